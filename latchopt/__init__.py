@@ -1,0 +1,29 @@
+"""latchopt: design latching MEMS shock sensors by simulation and multiobjective optimisation.
+
+Model and numbers from Currano (2010), *Latching MEMS shock sensor systems*, Chapter 4 and
+Appendix A.2. SI units everywhere; accelerations in g only at the API/CLI boundary.
+"""
+
+from .design import DesignError, LumpedParameters, SensorDesign
+from .dynamics.simulate import SimulationResult, Tolerances, simulate
+from .pulses import Pulse, half_sine, sampled, step, triangle
+from .threshold import ThresholdResult, friction_sensitivity, latch_threshold
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "SensorDesign",
+    "LumpedParameters",
+    "DesignError",
+    "simulate",
+    "SimulationResult",
+    "Tolerances",
+    "latch_threshold",
+    "ThresholdResult",
+    "friction_sensitivity",
+    "Pulse",
+    "half_sine",
+    "step",
+    "triangle",
+    "sampled",
+]

@@ -1,0 +1,200 @@
+"""One shock event: design + pulse + friction -> outcome, event times, bounce, trajectory."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..design import LumpedParameters, SensorDesign
+from ..pulses import G, Pulse, half_sine
+from . import kernel as K
+
+__all__ = ["Tolerances", "SimulationResult", "simulate", "MODELS", "parameter_vector"]
+
+#: model name -> kernel code. "1dof" is the printed A.2.2 force (factor 2 in F and in 2F/M);
+#: "1dof-single" carries the single factor of Eq 4.13.
+MODELS = {"2dof": 0, "1dof": 1, "1dof-single": 2}
+
+_OUTCOMES = {K.OUT_LATCHED: "latched", K.OUT_STOPPED: "stopped", K.OUT_TIMEOUT: "timed out", K.OUT_FAILED: "failed"}
+
+#: A.2.5 ``shock_final``: zm = 3e-7 -> cm = 2 zm sqrt(k/M) (N s/m as printed), latch zeta = 0.1.
+POST_LATCH_ZM = 3e-7
+POST_LATCH_ZETA = 0.1
+FRAME_STOP = 170e-6
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """Integrator accuracy. Local error per step <= atol + rtol |s| per component.
+
+    Positions are controlled on the scale of the contact penetration (nanometres), not of
+    the travel: the contact force is kc x penetration, so an absolute position tolerance is
+    what matters. Velocities likewise (a latch velocity error becomes a penetration error).
+    """
+
+    # Defaults from the convergence ladder in docs/fidelity.md: ten times tighter moves the
+    # Design 2 and Table 4.4 thresholds by ~1e-4 g, far inside the 0.01 g search precision.
+    rtol: float = 1e-4
+    atol_position: float = 1e-10  # m (the contact penetration is ~1-10 nm)
+    atol_velocity: float = 1e-5  # m/s
+    max_step: float = 2e-5  # s
+    max_steps: int = 2_000_000
+
+    def __post_init__(self) -> None:
+        for name in ("rtol", "atol_position", "atol_velocity", "max_step"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"tolerance {name} must be a positive number (got {v!r})")
+
+    def scaled(self, factor: float) -> "Tolerances":
+        """All tolerances multiplied by ``factor`` (0.1 = ten times tighter)."""
+        return Tolerances(self.rtol * factor, self.atol_position * factor, self.atol_velocity * factor,
+                          self.max_step, self.max_steps)
+
+
+DEFAULT_TOLERANCES = Tolerances()
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Outcome of one shock event (SI units; amplitude also in g)."""
+
+    outcome: str  # "latched", "stopped", "timed out" or "failed"
+    accel_g: float
+    mu: float
+    model: str
+    contact_time: float  # s, first mass-latch contact (nan if never)
+    end_time: float  # s, latch / stop / timeout time
+    end_travel: float  # m, y at the deciding event
+    end_velocity: float  # m/s, v at the deciding event (speed through ybar when latched)
+    max_bounce: float  # m, largest loss-of-contact gap
+    peak_contact_force: float  # N
+    contact_losses: int
+    sticks: int
+    steps: int
+    rejected_steps: int
+    events: int
+    ybar: float
+    trajectory: "object | None" = field(default=None, repr=False)  # pandas DataFrame
+
+    @property
+    def latched(self) -> bool:
+        return self.outcome == "latched"
+
+    @property
+    def latch_time(self) -> float:
+        """Time the mass passes ybar (s), nan when it does not latch."""
+        return self.end_time if self.latched else math.nan
+
+    @property
+    def latch_margin(self) -> float:
+        """Continuous latch margin (m), > 0 iff latched.
+
+        Latched: v^2 / (2 g) at ybar (the extra height the speed would buy against 1 g);
+        not latched: -(ybar - y) at the point the mass stops (remaining travel).
+        Both vanish at the threshold, which makes the margin a root-finding target.
+        """
+        if self.latched:
+            return self.end_velocity**2 / (2 * G)
+        return -(self.ybar - self.end_travel)
+
+
+def parameter_vector(lp: LumpedParameters, accel: float, mu: float, pulse: Pulse, model: str,
+                     tol: Tolerances, damping: float, post_latch_until: float | None) -> np.ndarray:
+    if model not in MODELS:
+        raise ValueError(f"unknown model {model!r}; choose one of {', '.join(MODELS)}")
+    p = np.zeros(K.N_PARAMS)
+    p[K.P_M] = lp.M
+    p[K.P_K] = lp.k
+    p[K.P_ML] = lp.m
+    p[K.P_KL] = lp.kl
+    p[K.P_KAX] = lp.kaxial
+    p[K.P_KC] = lp.kc
+    p[K.P_R] = lp.r
+    p[K.P_DI] = lp.di
+    p[K.P_YBAR] = lp.ybar
+    p[K.P_YC] = lp.yc
+    p[K.P_MU] = mu
+    p[K.P_CMASS] = damping
+    p[K.P_AMP] = accel
+    # A.2.5: both ode45 calls integrate up to duration + period, period = 1/f_n.
+    p[K.P_TEND] = pulse.duration + 1.0 / lp.natural_frequency
+    p[K.P_RTOL] = tol.rtol
+    p[K.P_ATOL_POS] = tol.atol_position
+    p[K.P_ATOL_VEL] = tol.atol_velocity
+    p[K.P_HMAX] = tol.max_step
+    p[K.P_MODEL] = MODELS[model]
+    p[K.P_POST] = 0.0 if post_latch_until is None else 1.0
+    p[K.P_TPOST] = 0.0 if post_latch_until is None else post_latch_until
+    p[K.P_POST_CMASS] = 2 * POST_LATCH_ZM * math.sqrt(lp.k / lp.M)
+    p[K.P_POST_ZETA] = POST_LATCH_ZETA
+    p[K.P_YFRAME] = FRAME_STOP
+    p[K.P_MAXSTEPS] = tol.max_steps
+    return p
+
+
+def _check_number(name: str, value, lo: float, hi: float | None = None) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise ValueError(f"{name} must be a number (got {value!r})")
+    value = float(value)
+    if not math.isfinite(value) or value < lo or (hi is not None and value > hi):
+        rng = f">= {lo:g}" + (f" and <= {hi:g}" if hi is not None else "")
+        raise ValueError(f"{name} = {value!r} must be finite and {rng}")
+    return value
+
+
+def simulate(design: SensorDesign, accel_g: float, mu: float = 0.3, *, pulse: Pulse | None = None,
+             model: str = "2dof", damping: float = 0.0, tolerances: Tolerances = DEFAULT_TOLERANCES,
+             trajectory: bool = False, post_latch_time: float | None = None) -> SimulationResult:
+    """Simulate one shock event.
+
+    Parameters
+    ----------
+    design : the sensor.
+    accel_g : pulse amplitude in g (9.81 m/s^2, as in A.2.5).
+    mu : mass-latch friction coefficient.
+    pulse : pulse shape (default: 5.9 ms half-sine).
+    model : "2dof" (default), "1dof" (A.2.2 as printed) or "1dof-single".
+    damping : viscous damping coefficient on the mass, N s/m (Eq 4.32); 0 in the thesis runs.
+    trajectory : also return the whole trajectory (t, y, v, x, u, F_N, phase) as a DataFrame,
+        continued through the post-latch phase (A.2.5 ``shock_final``).
+    post_latch_time : end of the recorded post-latch phase (s); default pulse end + 1/f_n.
+    """
+    accel_g = _check_number("accel_g", accel_g, 0.0)
+    mu = _check_number("mu", mu, 0.0, 10.0)
+    damping = _check_number("damping", damping, 0.0)
+    pulse = pulse if pulse is not None else half_sine()
+    lp = design.lumped()
+    post = None
+    if trajectory:
+        post = post_latch_time if post_latch_time is not None else pulse.duration + 1.0 / lp.natural_frequency
+    p = parameter_vector(lp, accel_g * G, mu, pulse, model, tolerances, damping, post)
+    res, rows = K.simulate_event(p, pulse.code, pulse.duration, pulse.times, pulse.shape,
+                                 pulse.breakpoints(), bool(trajectory))
+    traj = None
+    if trajectory:
+        import pandas as pd
+
+        traj = pd.DataFrame(rows, columns=["t", "y", "v", "x", "u", "F_N", "phase"])
+        traj["phase"] = traj["phase"].astype(int).map({0: "pre-contact", 1: "contact", 2: "post-latch"})
+    return SimulationResult(
+        outcome=_OUTCOMES.get(int(res[K.R_OUTCOME]), "failed"),
+        accel_g=accel_g,
+        mu=mu,
+        model=model,
+        contact_time=float(res[K.R_T_CONTACT]),
+        end_time=float(res[K.R_T_END]),
+        end_travel=float(res[K.R_Y_END]),
+        end_velocity=float(res[K.R_V_END]),
+        max_bounce=float(res[K.R_MAX_BOUNCE]),
+        peak_contact_force=float(res[K.R_PEAK_FORCE]),
+        contact_losses=int(res[K.R_CONTACT_LOSSES]),
+        sticks=int(res[K.R_STICKS]),
+        steps=int(res[K.R_STEPS]),
+        rejected_steps=int(res[K.R_REJECTED]),
+        events=int(res[K.R_EVENTS]),
+        ybar=lp.ybar,
+        trajectory=traj,
+    )

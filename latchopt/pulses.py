@@ -1,0 +1,115 @@
+"""Chip acceleration pulses a(t) = amplitude x shape(t), shape peaking at 1.
+
+The thesis drives the 2DOF model with a half-sine (A.2.3/A.2.5: a = A sin(pi t/T) for
+t <= T, zero after); step, triangular and sampled pulses are the Section 6.3 extensions.
+Amplitudes are chosen by the caller (in g at the API boundary); a pulse only knows its shape.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .dynamics import kernel
+
+__all__ = ["Pulse", "half_sine", "step", "triangle", "sampled", "G"]
+
+#: Standard gravity used by the thesis MATLAB (m/s^2 per g).
+G = 9.81
+
+_KINDS = {
+    "half-sine": kernel.PULSE_HALF_SINE,
+    "step": kernel.PULSE_STEP,
+    "triangle": kernel.PULSE_TRIANGLE,
+    "sampled": kernel.PULSE_SAMPLED,
+}
+
+
+@dataclass(frozen=True, eq=False)
+class Pulse:
+    """Pulse shape. ``duration`` (s) is the pulse width; a(t) = 0 for t > duration."""
+
+    kind: str = "half-sine"
+    duration: float = 5.9e-3
+    times: np.ndarray = field(default_factory=lambda: np.zeros(1))
+    shape: np.ndarray = field(default_factory=lambda: np.zeros(1))
+
+    def __post_init__(self) -> None:
+        if self.kind not in _KINDS:
+            raise ValueError(f"unknown pulse kind {self.kind!r}; choose one of {', '.join(_KINDS)}")
+        if not (isinstance(self.duration, (int, float)) and math.isfinite(self.duration) and self.duration > 0):
+            raise ValueError(f"pulse duration must be a positive number of seconds (got {self.duration!r})")
+        object.__setattr__(self, "duration", float(self.duration))
+        object.__setattr__(self, "times", np.ascontiguousarray(self.times, dtype=float))
+        object.__setattr__(self, "shape", np.ascontiguousarray(self.shape, dtype=float))
+
+    @property
+    def code(self) -> int:
+        return _KINDS[self.kind]
+
+    def breakpoints(self) -> np.ndarray:
+        """Times where the forcing is not smooth: the integrator never steps across them."""
+        if self.kind == "triangle":
+            return np.array([0.5 * self.duration, self.duration])
+        if self.kind == "sampled":
+            return np.unique(np.append(self.times, self.duration))
+        return np.array([self.duration])
+
+    def __call__(self, t: np.ndarray | float) -> np.ndarray:
+        """shape(t) (dimensionless), vectorised."""
+        t = np.asarray(t, dtype=float)
+        out = np.array([kernel.pulse_shape(float(ti), self.code, self.duration, self.times, self.shape)[0]
+                        for ti in t.ravel()])
+        return out.reshape(t.shape)
+
+    def to_dict(self) -> dict:
+        d = {"kind": self.kind, "duration": self.duration}
+        if self.kind == "sampled":
+            d.update(times=self.times.tolist(), shape=self.shape.tolist())
+        return d
+
+    def key(self) -> tuple:
+        return (self.kind, self.duration, tuple(self.times.tolist()), tuple(self.shape.tolist()))
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Pulse) and self.key() == other.key()
+
+    def __hash__(self) -> int:
+        return hash(self.key())
+
+
+def half_sine(duration: float = 5.9e-3) -> Pulse:
+    """A.2.5 pulse: sin(pi t / T) for 0 <= t <= T."""
+    return Pulse("half-sine", duration)
+
+
+def step(duration: float = 50e-3) -> Pulse:
+    """Constant acceleration for ``duration`` (A.2.2 drives the 1DOF model with a step)."""
+    return Pulse("step", duration)
+
+
+def triangle(duration: float = 5.9e-3) -> Pulse:
+    """Symmetric triangle peaking at T/2."""
+    return Pulse("triangle", duration)
+
+
+def sampled(times, accel) -> Pulse:
+    """A measured pulse: samples (t_i in s, a_i in any unit), linearly interpolated.
+
+    The shape is normalised to a peak of 1, so the amplitude passed to ``simulate`` is the
+    peak acceleration. The pulse ends at the last sample.
+    """
+    times = np.asarray(times, dtype=float)
+    accel = np.asarray(accel, dtype=float)
+    if times.ndim != 1 or times.shape != accel.shape or times.size < 2:
+        raise ValueError("sampled pulse needs two 1-D arrays of equal length >= 2 (times, accel)")
+    if not (np.all(np.isfinite(times)) and np.all(np.isfinite(accel))):
+        raise ValueError("sampled pulse contains NaN or infinite values")
+    if np.any(np.diff(times) <= 0) or times[0] < 0:
+        raise ValueError("sampled pulse times must start at >= 0 and increase strictly")
+    peak = np.max(np.abs(accel))
+    if peak == 0:
+        raise ValueError("sampled pulse is zero everywhere")
+    return Pulse("sampled", float(times[-1]), times, accel / peak)
