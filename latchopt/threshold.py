@@ -19,7 +19,7 @@ import math
 import time
 from dataclasses import dataclass, field
 
-from .design import SensorDesign
+from .design import LumpedParameters, SensorDesign
 from .dynamics.simulate import DEFAULT_TOLERANCES, SimulationResult, Tolerances, simulate
 from .pulses import Pulse
 
@@ -78,7 +78,7 @@ class _Oracle:
         return self._cache[accel_g]
 
 
-def latch_threshold(design: SensorDesign, mu: float = 0.3, *, pulse: Pulse | None = None, model: str = "2dof",
+def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *, pulse: Pulse | None = None, model: str = "2dof",
                     method: str = "margin", xtol_g: float | None = None, guess_g: float = 100.0,
                     max_g: float = 1000.0, tolerances: Tolerances = DEFAULT_TOLERANCES,
                     damping: float = 0.0) -> ThresholdResult:

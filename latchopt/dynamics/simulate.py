@@ -145,14 +145,14 @@ def _check_number(name: str, value, lo: float, hi: float | None = None) -> float
     return value
 
 
-def simulate(design: SensorDesign, accel_g: float, mu: float = 0.3, *, pulse: Pulse | None = None,
+def simulate(design: SensorDesign | LumpedParameters, accel_g: float, mu: float = 0.3, *, pulse: Pulse | None = None,
              model: str = "2dof", damping: float = 0.0, tolerances: Tolerances = DEFAULT_TOLERANCES,
              trajectory: bool = False, post_latch_time: float | None = None) -> SimulationResult:
     """Simulate one shock event.
 
     Parameters
     ----------
-    design : the sensor.
+    design : the sensor, or its lumped parameters directly (e.g. the A.2.3 case of Fig 4.6).
     accel_g : pulse amplitude in g (9.81 m/s^2, as in A.2.5).
     mu : mass-latch friction coefficient.
     pulse : pulse shape (default: 5.9 ms half-sine).
@@ -166,7 +166,7 @@ def simulate(design: SensorDesign, accel_g: float, mu: float = 0.3, *, pulse: Pu
     mu = _check_number("mu", mu, 0.0, 10.0)
     damping = _check_number("damping", damping, 0.0)
     pulse = pulse if pulse is not None else half_sine()
-    lp = design.lumped()
+    lp = design if isinstance(design, LumpedParameters) else design.lumped()
     post = None
     if trajectory:
         post = post_latch_time if post_latch_time is not None else pulse.duration + 1.0 / lp.natural_frequency

@@ -1,0 +1,40 @@
+"""Parsing of ``name=value`` overrides with optional length units (CLI boundary only)."""
+
+from __future__ import annotations
+
+import math
+import re
+
+__all__ = ["parse_quantity", "parse_assignment"]
+
+_UNITS = {"m": 1.0, "mm": 1e-3, "um": 1e-6, "µm": 1e-6, "μm": 1e-6, "nm": 1e-9,
+          "pa": 1.0, "gpa": 1e9, "kg/m3": 1.0, "g": None}
+_RE = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([a-zA-Zµμ/0-9]*)\s*$")
+
+
+def parse_quantity(text: str) -> float:
+    """'2mm' -> 0.002, '20.5um' -> 2.05e-05, '1.5e-3' -> 0.0015 (SI when no unit)."""
+    m = _RE.match(text)
+    if not m:
+        raise ValueError(f"cannot read {text!r} as a number with an optional unit (m, mm, um, nm, GPa)")
+    value, unit = float(m.group(1)), m.group(2).lower()
+    if not unit:
+        return value
+    scale = _UNITS.get(unit)
+    if scale is None:
+        raise ValueError(f"unknown unit {m.group(2)!r} in {text!r}; use m, mm, um (or µm), nm or GPa")
+    out = value * scale
+    if not math.isfinite(out):
+        raise ValueError(f"{text!r} is not finite")
+    return out
+
+
+def parse_assignment(text: str) -> tuple[str, float]:
+    """'Lf=2mm' -> ('Lf', 0.002)."""
+    if "=" not in text:
+        raise ValueError(f"--set expects NAME=VALUE (e.g. Lf=2mm), got {text!r}")
+    name, value = text.split("=", 1)
+    name = name.strip()
+    if not name:
+        raise ValueError(f"--set expects NAME=VALUE, got {text!r}")
+    return name, parse_quantity(value)
