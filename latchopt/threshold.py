@@ -159,14 +159,21 @@ def _search_margin(oracle, guess, max_g, xtol):
     x = guess
     step = max(0.02 * guess, 4 * xtol)
     flips = [0]  # consecutive probes that landed on the latched side (Illinois weight)
+    widths: list[float] = []
     while True:
         pts[x] = oracle(x).latch_margin
         flips[0] = flips[0] + 1 if pts[x] > 0 else 0
         lo, hi = bracket()
         if hi - lo <= xtol:
             return lo, hi
+        widths.append(hi - lo)
         est = estimate(lo, hi)
-        if est is None:  # only one side seen near the guess: march outward
+        if hi < max_g and len(widths) >= 3 and widths[-1] > 0.5 * widths[-3]:
+            # interpolation is not paying (a kinked or jumping margin): bisect, so the
+            # search is never slower than bisection
+            x = 0.5 * (lo + hi)
+            widths.clear()
+        elif est is None:  # only one side seen near the guess: march outward
             x = x - step if pts[x] > 0 else x + step
             step *= 2
         else:

@@ -95,7 +95,9 @@ R_EVENTS = 9
 R_CONTACT_LOSSES = 10
 R_STICKS = 11
 R_T_LOSS = 12  # time contact was lost on the final approach (nan if never)
-N_RESULT = 13
+R_V_MIN = 13  # smallest mass velocity at a step end in the contact phase
+R_GRAZING = 14  # switches taken at zero step length (grazing contact, see below)
+N_RESULT = 15
 
 # RODAS4 (Hairer & Wanner 1996), in the "K-form": G K_i = f(Y_i) + sum_j C_ij/h K_j + h g_i f_t
 _GAMMA = 0.25
@@ -253,6 +255,11 @@ def rhs(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, out):
         out[3] = -p[P_KL] * x / p[P_ML]
         return 0.0
     delta, sn, cs, kle, f = contact_terms(y, x, p)
+    if delta < 0.0:
+        # printed field: delta+ = max(delta, 0). The field is continuous across delta = 0
+        # (F vanishes there); the contact mode only decides where the kink is located.
+        delta = 0.0
+        f = 0.0
     mu = p[P_MU]
     out[1] = a - (p[P_K] * y + p[P_CMASS] * v) / M - 2.0 * f * (sn + sy * mu * cs) / M
     if sx == 0:
@@ -309,6 +316,12 @@ def jacobian(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, jac, ft
     cs = q / d
     d3 = d * d * d
     delta = 2.0 * p[P_R] - d
+    if delta < 0.0:  # clamped: no contact force; latch free (or held, when stuck)
+        if sx == 0:
+            jac[2, 3] = 0.0
+        else:
+            jac[3, 2] = -p[P_KL] / p[P_ML]
+        return
     kl = p[P_KL]
     kax = p[P_KAX]
     kc = p[P_KC]
@@ -597,6 +610,8 @@ def simulate_event(p, kind, duration, ts, shape, breaks, record):
     res = np.zeros(N_RESULT)
     res[R_T_CONTACT] = np.nan
     res[R_T_LOSS] = np.nan
+    res[R_V_MIN] = np.inf
+    grazing = 0
     buf = np.empty((1024 if record else 1, 7))
     nrec = 0
     s0 = np.zeros(4)
@@ -685,6 +700,33 @@ def simulate_event(p, kind, duration, ts, shape, breaks, record):
             if theta < theta_first:
                 theta_first = theta
                 first = ev
+        if first >= 0 and theta_first * h < 1e-14 and (
+            first == EV_LOSS or first == EV_REGAIN or first == EV_REVERSAL or first == EV_SLIP
+        ):
+            # Grazing: a switch located at the very start of the step (a residual of the
+            # previous one). Both sides of delta = 0 are the same continuous field and the
+            # friction jump is ~mu F with F ~ 0 here, so take the whole step and set the
+            # mode from its end state instead of chattering through zero-length steps.
+            grazing += 1
+            steps += 1
+            t = t1
+            for i in range(4):
+                s0[i] = s1[i]
+            d_end = penetration(s0[0], s0[2], p)
+            contact = 1 if d_end > 0.0 else 0
+            if contact == 1:
+                if s0[3] > 0.0:
+                    sx = 1
+                elif s0[3] < 0.0:
+                    sx = -1
+                else:
+                    sx = slide_direction(s0, p)
+                if sx == 0:
+                    s0[3] = 0.0
+            rhs(t, s0, phase, contact, sx, sy, p, kind, duration, ts, shape, f0)
+            if record:
+                buf, nrec = _record(buf, nrec, t, s0, _normal_force(phase, contact, s0, p), phase)
+            continue
         if first >= 0 and theta_first < 1.0:
             # re-take the step to the event so the next step starts on the switching surface
             h_ev = theta_first * h
@@ -696,6 +738,8 @@ def simulate_event(p, kind, duration, ts, shape, breaks, record):
         steps += 1
         h_used = t1 - t
         # bookkeeping of the accepted step
+        if phase == 1 and s1[1] < res[R_V_MIN]:
+            res[R_V_MIN] = s1[1]
         if phase == 1 and p[P_MODEL] == 0.0:
             if contact == 1:
                 fcur = _normal_force(phase, contact, s1, p)
@@ -809,4 +853,5 @@ def simulate_event(p, kind, duration, ts, shape, breaks, record):
     res[R_EVENTS] = events
     res[R_CONTACT_LOSSES] = losses
     res[R_STICKS] = sticks
+    res[R_GRAZING] = grazing
     return res, buf[:nrec]

@@ -29,29 +29,48 @@ FRAME_STOP = 170e-6
 class Tolerances:
     """Integrator accuracy. Local error per step <= atol + rtol |s| per component.
 
-    Positions are controlled on the scale of the contact penetration (nanometres), not of
-    the travel: the contact force is kc x penetration, so an absolute position tolerance is
-    what matters. Velocities likewise (a latch velocity error becomes a penetration error).
+    Positions are controlled on the scale of the contact penetration, not of the travel:
+    the contact force is kc x penetration, and a latch pressed by its own spring sits at
+    a penetration of about delta_ref = kl (r - di) / kc (0.2 nm for Design 2, 4 pm for the
+    0.1 N/m latch of Table 4.4). Unless given explicitly, atol_position is
+    ``penetration_fraction`` x delta_ref and atol_velocity is atol_position x 1e5 /s.
     """
 
-    # Defaults from the convergence ladder in docs/fidelity.md: ten times tighter moves the
-    # Design 2 and Table 4.4 thresholds by ~1e-4 g, far inside the 0.01 g search precision.
+    # Defaults from the convergence ladders in docs/fidelity.md: ten times tighter moves
+    # the Design 2 and Table 4.4 thresholds by < 1e-3 g, far inside the 0.01 g precision.
     rtol: float = 1e-4
-    atol_position: float = 1e-10  # m (the contact penetration is ~1-10 nm)
-    atol_velocity: float = 1e-5  # m/s
+    penetration_fraction: float = 0.5
+    atol_position: float | None = None  # m
+    atol_velocity: float | None = None  # m/s
     max_step: float = 2e-5  # s
     max_steps: int = 2_000_000
 
     def __post_init__(self) -> None:
-        for name in ("rtol", "atol_position", "atol_velocity", "max_step"):
+        for name in ("rtol", "penetration_fraction", "atol_position", "atol_velocity", "max_step"):
             v = getattr(self, name)
+            if v is None and name.startswith("atol"):
+                continue
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"tolerance {name} must be a positive number (got {v!r})")
 
     def scaled(self, factor: float) -> "Tolerances":
         """All tolerances multiplied by ``factor`` (0.1 = ten times tighter)."""
-        return Tolerances(self.rtol * factor, self.atol_position * factor, self.atol_velocity * factor,
-                          self.max_step, self.max_steps)
+        return Tolerances(
+            self.rtol * factor,
+            self.penetration_fraction * factor,
+            None if self.atol_position is None else self.atol_position * factor,
+            None if self.atol_velocity is None else self.atol_velocity * factor,
+            self.max_step,
+            self.max_steps,
+        )
+
+    def absolute(self, lp: LumpedParameters) -> tuple[float, float]:
+        """(atol_position m, atol_velocity m/s) for a design."""
+        pos = self.atol_position
+        if pos is None:
+            pos = self.penetration_fraction * lp.kl * (lp.r - lp.di) / lp.kc
+        vel = self.atol_velocity if self.atol_velocity is not None else pos * 1e5
+        return pos, vel
 
 
 DEFAULT_TOLERANCES = Tolerances()
@@ -69,6 +88,7 @@ class SimulationResult:
     end_time: float  # s, latch / stop / timeout time
     end_travel: float  # m, y at the deciding event
     end_velocity: float  # m/s, v at the deciding event (speed through ybar when latched)
+    min_contact_velocity: float  # m/s, slowest mass speed during the contact phase
     max_bounce: float  # m, largest loss-of-contact gap
     peak_contact_force: float  # N
     contact_losses: int
@@ -92,12 +112,14 @@ class SimulationResult:
     def latch_margin(self) -> float:
         """Continuous latch margin (m), > 0 iff latched.
 
-        Latched: v^2 / (2 g) at ybar (the extra height the speed would buy against 1 g);
-        not latched: -(ybar - y) at the point the mass stops (remaining travel).
-        Both vanish at the threshold, which makes the margin a root-finding target.
+        Latched: v_min^2 / (2 g), v_min the slowest speed on the way through the latch
+        (the speed to spare); not latched: -(ybar - y) where the mass stops (remaining
+        travel). The first vanishes at the threshold; the second does when the mass's
+        slowest point is at ybar, and jumps otherwise, so the search must not rely on it alone.
         """
         if self.latched:
-            return self.end_velocity**2 / (2 * G)
+            v = min(self.end_velocity, self.min_contact_velocity)
+            return max(v, 0.0) ** 2 / (2 * G) + 1e-15
         return -(self.ybar - self.end_travel)
 
 
@@ -122,8 +144,7 @@ def parameter_vector(lp: LumpedParameters, accel: float, mu: float, pulse: Pulse
     # A.2.5: both ode45 calls integrate up to duration + period, period = 1/f_n.
     p[K.P_TEND] = pulse.duration + 1.0 / lp.natural_frequency
     p[K.P_RTOL] = tol.rtol
-    p[K.P_ATOL_POS] = tol.atol_position
-    p[K.P_ATOL_VEL] = tol.atol_velocity
+    p[K.P_ATOL_POS], p[K.P_ATOL_VEL] = tol.absolute(lp)
     p[K.P_HMAX] = tol.max_step
     p[K.P_MODEL] = MODELS[model]
     p[K.P_POST] = 0.0 if post_latch_until is None else 1.0
@@ -188,6 +209,7 @@ def simulate(design: SensorDesign | LumpedParameters, accel_g: float, mu: float 
         end_time=float(res[K.R_T_END]),
         end_travel=float(res[K.R_Y_END]),
         end_velocity=float(res[K.R_V_END]),
+        min_contact_velocity=float(res[K.R_V_MIN]),
         max_bounce=float(res[K.R_MAX_BOUNCE]),
         peak_contact_force=float(res[K.R_PEAK_FORCE]),
         contact_losses=int(res[K.R_CONTACT_LOSSES]),

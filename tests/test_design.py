@@ -1,0 +1,91 @@
+import math
+
+import pytest
+
+from latchopt import DesignError, SensorDesign
+from latchopt.design import NAMED_DESIGNS
+
+
+def test_design2_lumped_parameters_match_table_4_1(design2):
+    lp = design2.lumped()
+    assert lp.M == pytest.approx(2.65e-7, rel=2e-3)
+    assert lp.k == pytest.approx(1.324, rel=1e-3)
+    assert lp.kc == pytest.approx(5.57e5, rel=2e-3)
+    assert lp.natural_frequency == pytest.approx(356, rel=2e-3)  # Table 4.1 f = 356 Hz
+
+
+def test_table_4_4_optimum_lumped_parameters(optimum):
+    lp = optimum.lumped()
+    assert lp.M == pytest.approx(396e-9, rel=2e-3)  # 396 ug
+    assert lp.k == pytest.approx(2.76, rel=2e-3)
+    assert lp.m == pytest.approx(80e-12, rel=1e-2)  # printed "80 ng"; it is 80 pg
+    assert lp.kl == pytest.approx(0.1, rel=1e-3)
+
+
+def test_latch_formulas_of_a23_give_table_4_1_latch():
+    # A.2.3 uses E = 169 GPa and m = ll wl t rho / 3 with rho = 2300: kl = 4.44, m = 56.4 pg
+    d = SensorDesign.named("design2").replace(youngs_modulus=169e9)
+    assert d.lumped().kl == pytest.approx(4.44, rel=2e-3)
+    assert 460e-6 * 8e-6 * 20e-6 * 2300 / 3 == pytest.approx(56.4e-12, rel=1e-3)
+
+
+def test_contact_onset_and_footprint(design2):
+    assert design2.contact_onset_travel == pytest.approx(91.9e-6, abs=0.01e-6)
+    assert design2.mass_width == pytest.approx(3.1e-3)
+    assert design2.Hm + 2 * design2.suspension_band_height == pytest.approx(2.55e-3)
+    assert design2.footprint_area == pytest.approx(3.1e-3 * 2.55e-3)
+
+
+def test_hole_count_is_robust_at_exact_integers(design2):
+    # (Wm - 40 um)/60 um is exactly 51 for Design 2; a naive ceil may give 52
+    assert design2.etch_holes == 34 * 51
+
+
+@pytest.mark.parametrize("name", list(NAMED_DESIGNS))
+def test_named_designs_build(name):
+    d = SensorDesign.named(name)
+    assert d.lumped().M > 0
+
+
+def test_replace_and_keywords(design2):
+    d = SensorDesign(Lf=2e-3, Wf=20.5e-6)
+    assert d.Hm == design2.Hm and d.Lf == 2e-3
+    e = design2.replace(wl=3e-6)
+    assert e.wl == 3e-6 and design2.wl == 8e-6
+    with pytest.raises(AttributeError):
+        design2.wl = 1.0  # frozen
+
+
+def test_toml_and_dict_round_trip(tmp_path, optimum):
+    path = tmp_path / "d.toml"
+    path.write_text(optimum.to_toml())
+    assert SensorDesign.from_toml(path) == optimum
+    assert SensorDesign.from_dict(optimum.to_dict()) == optimum
+    (tmp_path / "b.toml").write_text('[design]\nbase = "design2"\nwl = 3e-6\n')
+    assert SensorDesign.from_toml(tmp_path / "b.toml") == SensorDesign.named("design2").replace(wl=3e-6)
+
+
+@pytest.mark.parametrize(
+    "changes, fragment",
+    [
+        ({"Lf": "abc"}, "Lf must be a number"),
+        ({"Wf": math.nan}, "Wf must be finite"),
+        ({"Hm": math.inf}, "Hm must be finite"),
+        ({"wl": 0.0}, "wl = 0 is outside the allowed range 0 < wl"),
+        ({"ll": -1e-6}, "ll = -1e-06 is outside"),
+        ({"contact_poisson": 0.7}, "contact_poisson"),
+        ({"n_series": 2.5}, "n_series must be a whole number"),
+        ({"Hm": 50e-6, "Lf": 10e-6}, "non-positive proof mass"),
+        ({"di": 50e-6}, "di ="),
+    ],
+)
+def test_bad_input_names_the_field(design2, changes, fragment):
+    with pytest.raises(DesignError, match=fragment.replace("(", r"\(")):
+        design2.replace(**changes)
+
+
+def test_unknown_field_and_name():
+    with pytest.raises(DesignError, match="unknown design field.*bogus"):
+        SensorDesign.from_dict({"bogus": 1.0})
+    with pytest.raises(DesignError, match="unknown design 'nope'"):
+        SensorDesign.named("nope")

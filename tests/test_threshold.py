@@ -1,0 +1,42 @@
+import math
+
+import pytest
+
+from latchopt import SensorDesign, latch_threshold, simulate
+
+
+def test_thesis_search_agrees_with_margin_search(optimum):
+    fast = latch_threshold(optimum, 0.3)
+    thesis = latch_threshold(optimum, 0.3, method="thesis", guess_g=100)
+    assert thesis.method == "thesis" and thesis.bracket[1] - thesis.bracket[0] < 0.1
+    assert thesis.threshold_g == pytest.approx(fast.threshold_g, abs=0.1)
+    assert fast.simulations < thesis.simulations
+
+
+def test_result_fields(optimum):
+    r = latch_threshold(optimum, 0.6, guess_g=99)
+    lo, hi = r.bracket
+    assert r.latches and hi == r.threshold_g and 0 < hi - lo <= 0.01
+    assert r.simulations == len(r.history) and r.seconds > 0
+    assert r.to_dict()["threshold_g"] == r.threshold_g
+
+
+def test_design_that_does_not_latch_at_1000g_says_so():
+    stiff = SensorDesign.named("design2").replace(wl=18e-6, ll=200e-6, Wf=20e-6, Lf=1e-3)
+    r = latch_threshold(stiff, 0.6)
+    assert not r.latches and math.isinf(r.threshold_g)
+    assert r.simulations == 1
+    assert r.to_dict()["threshold_g"] is None
+    assert not simulate(stiff, 1000, 0.6).latched
+
+
+def test_guess_far_off_still_brackets(optimum):
+    a = latch_threshold(optimum, 0.3, guess_g=5)
+    b = latch_threshold(optimum, 0.3, guess_g=900)
+    assert a.threshold_g == pytest.approx(b.threshold_g, abs=0.01)
+
+
+@pytest.mark.parametrize("kw", [{"method": "golden"}, {"xtol_g": 0}, {"max_g": math.nan}])
+def test_bad_arguments(optimum, kw):
+    with pytest.raises(ValueError):
+        latch_threshold(optimum, 0.3, **kw)
