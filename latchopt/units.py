@@ -8,7 +8,7 @@ import re
 __all__ = ["parse_quantity", "parse_assignment"]
 
 _UNITS = {"m": 1.0, "mm": 1e-3, "um": 1e-6, "µm": 1e-6, "μm": 1e-6, "nm": 1e-9,
-          "pa": 1.0, "gpa": 1e9, "kg/m3": 1.0, "g": None}
+          "pa": 1.0, "gpa": 1e9, "kg/m3": 1.0, "s": 1.0, "ms": 1e-3, "us": 1e-6}
 _RE = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([a-zA-Zµμ/0-9]*)\s*$")
 
 
@@ -22,7 +22,7 @@ def parse_quantity(text: str) -> float:
         return value
     scale = _UNITS.get(unit)
     if scale is None:
-        raise ValueError(f"unknown unit {m.group(2)!r} in {text!r}; use m, mm, um (or µm), nm or GPa")
+        raise ValueError(f"unknown unit {m.group(2)!r} in {text!r}; use m, mm, um (or µm), nm, GPa, s, ms or us")
     out = value * scale
     if not math.isfinite(out):
         raise ValueError(f"{text!r} is not finite")

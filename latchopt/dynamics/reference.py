@@ -90,7 +90,7 @@ def reference_simulate(design: SensorDesign | LumpedParameters, accel_g: float, 
         if seg_end <= t0:
             continue
         sol = solve_ivp(shock_init, (t0, seg_end), s0, method=method, rtol=rtol, atol=atol,
-                        events=[reach(lp.yc), stop], max_step=T / 50)
+                        events=[reach(lp.yc), stop], max_step=T / 50, t_eval=[seg_end])
         nfev += sol.nfev
         if sol.status == 1:
             if len(sol.t_events[1]):
@@ -103,8 +103,9 @@ def reference_simulate(design: SensorDesign | LumpedParameters, accel_g: float, 
     else:
         return ReferenceResult("timed out", math.nan, t_end, s0[0], s0[1], nfev)
     for seg_end in ((T, t_end) if t0 < T else (t_end,)):
+        # t_eval at the end only: millions of nanosecond steps are not kept in memory
         sol = solve_ivp(latchfr, (t0, seg_end), s0, method=method, rtol=rtol, atol=atol,
-                        events=[reach(ybar), stop], first_step=1e-12, max_step=1e-7)
+                        events=[reach(ybar), stop], first_step=1e-12, max_step=1e-7, t_eval=[seg_end])
         nfev += sol.nfev
         if sol.status == 1:
             if len(sol.t_events[0]):

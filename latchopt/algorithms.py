@@ -1,0 +1,87 @@
+"""*How* the search goes: pymoo GA / NSGA-II, and the gradient stage of the GA -> gradient hybrid.
+
+The thesis (Section 4.6, A.2.5-A.2.6) ran MATLAB's ga (population 100, elite 2, uniform
+creation, stochastic-uniform selection) and then fmincon from the GA's best point. Here:
+
+* GA: pymoo ``GA`` with uniform random initial sampling; its (mu + lambda) survival keeps
+  the best designs (elitism) and duplicates are eliminated. pymoo's default binary
+  tournament replaces MATLAB's stochastic-uniform selection.
+* NSGA-II: pymoo ``NSGA2`` with the same sampling.
+* Gradient stage: scipy SLSQP on bound-normalised variables z in [0, 1], with bounds and
+  the threshold-window constraint, gradients by forward differences evaluated as one
+  parallel batch. Step choice: thresholds come from a bracketing search whose answer
+  moves in steps of its precision (a noise floor of xtol), so the local stage runs the
+  search at ``local_xtol_g`` = 0.002 g and differentiates with dz = 1e-3 (0.1 % of each
+  range): for the Table 4.4 neighbourhood that moves thresholds by ~0.05-0.5 g, 25-250x
+  the noise floor, while staying small against the curvature seen in the GA archive.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pymoo.algorithms.moo.nsga2 import NSGA2
+from pymoo.algorithms.soo.nonconvex.ga import GA
+from pymoo.operators.sampling.rnd import FloatRandomSampling
+
+from .specs import RunSpec
+
+__all__ = ["make_algorithm", "local_search"]
+
+
+def make_algorithm(spec: RunSpec):
+    if spec.algorithm in ("ga", "hybrid"):
+        return GA(pop_size=spec.pop_size, sampling=FloatRandomSampling(), eliminate_duplicates=True)
+    if spec.algorithm == "nsga2":
+        return NSGA2(pop_size=spec.pop_size, sampling=FloatRandomSampling(), eliminate_duplicates=True)
+    raise ValueError(f"{spec.algorithm!r} has no population stage")
+
+
+def local_search(evaluate_batch, objective, constraint, x0, lower, upper, fd_step, maxiter, on_iteration=None):
+    """SLSQP from ``x0`` (SI) with forward-difference gradients from parallel batches.
+
+    ``evaluate_batch(X) -> list[record]``; ``objective(rec)``/``constraint(rec)`` map a record
+    to f and g (g <= 0 feasible). Returns (x_best, scipy result).
+    """
+    from scipy.optimize import minimize
+
+    lower = np.asarray(lower, float)
+    upper = np.asarray(upper, float)
+    span = upper - lower
+    n = len(lower)
+
+    def to_x(z):
+        return lower + np.clip(z, 0.0, 1.0) * span
+
+    cache: dict[tuple, tuple[float, float, np.ndarray, np.ndarray]] = {}
+
+    def stencil(z):
+        key = tuple(np.round(z, 14))
+        if key not in cache:
+            zs = [np.array(z, float)]
+            steps = []
+            for i in range(n):
+                h = fd_step if z[i] + fd_step <= 1.0 else -fd_step  # stay inside the bounds
+                zi = np.array(z, float)
+                zi[i] += h
+                zs.append(zi)
+                steps.append(h)
+            recs = evaluate_batch(np.array([to_x(v) for v in zs]))
+            f = np.array([objective(r) for r in recs])
+            g = np.array([constraint(r) for r in recs])
+            steps = np.array(steps)
+            cache[key] = (f[0], g[0], (f[1:] - f[0]) / steps, (g[1:] - g[0]) / steps)
+            if on_iteration is not None:
+                on_iteration()
+        return cache[key]
+
+    z0 = np.clip((np.asarray(x0, float) - lower) / span, 0.0, 1.0)
+    res = minimize(
+        lambda z: stencil(z)[0],
+        z0,
+        jac=lambda z: stencil(z)[2],
+        method="SLSQP",
+        bounds=[(0.0, 1.0)] * n,
+        constraints=[{"type": "ineq", "fun": lambda z: -stencil(z)[1], "jac": lambda z: -stencil(z)[3]}],
+        options={"maxiter": maxiter, "ftol": 1e-6},
+    )
+    return to_x(res.x), res
