@@ -63,7 +63,7 @@ class Evaluator:
             self._parallel = None
         else:
             self._parallel = self._stack.enter_context(
-                Parallel(n_jobs=self.n_jobs, backend="loky", return_as="generator_unordered"))
+                Parallel(n_jobs=self.n_jobs, backend="loky", return_as="generator_unordered", batch_size=1))
         return self
 
     def __exit__(self, *exc):
