@@ -114,6 +114,7 @@ class _Run:
         self.progress = progress
         self.fault = _fault_hook()
         self.rows = rd.read_journal()
+        self.written = {(r["stage"], r["generation"], r["index"]): r for r in self.rows}
         self.obj_cols = [{"friction_sensitivity": "friction_sensitivity", "footprint": "footprint_mm2",
                           "threshold_error": "threshold_error_g"}[o] for o in spec.problem.objectives]
         self.t_start = time.time()
@@ -128,11 +129,17 @@ class _Run:
         return memo
 
     def on_record(self, context, index, rec, cached):
-        row = {"stage": context.get("stage"), "generation": context.get("generation"), "index": index,
-               "xtol_g": context.get("xtol_g", self.spec.problem.xtol_g), "cached": bool(cached)} | rec
+        where = (context.get("stage"), context.get("generation"), index)
+        old = self.written.get(where)
+        p = self.spec.problem
+        if cached and old is not None and all(old[v] == rec[v] for v in p.variables):
+            return  # replay of a generation interrupted after this row was journaled
+        row = {"stage": where[0], "generation": where[1], "index": index,
+               "xtol_g": context.get("xtol_g", p.xtol_g), "cached": bool(cached)} | rec
         if cached:
             row = row | {"simulations": 0}
         self.rows.append(row)
+        self.written[where] = row
         self.rd.append(row)
         self.fault("after-evaluation")
 
@@ -310,6 +317,8 @@ def run(spec: RunSpec, out: str | Path | None = None, *, fresh: bool = False, pr
             raise RunError(f"{rd.path} holds a run of a different spec (fingerprint {meta.get('fingerprint')} != "
                            f"{spec.fingerprint()}); nothing was changed. Use --fresh to start over (old results are "
                            "moved aside) or --out DIR")
+        for stale in rd.path.glob("*.tmp"):  # half-written temp files of a killed process
+            stale.unlink()
         r = _Run(spec, rd, progress)
         intact = r.rows
         if rd.journal.is_file() and len(intact) != sum(1 for _ in open(rd.journal)):

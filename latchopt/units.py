@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import math
 import re
+from decimal import Decimal
 
 __all__ = ["parse_quantity", "parse_assignment"]
 
-_UNITS = {"m": 1.0, "mm": 1e-3, "um": 1e-6, "µm": 1e-6, "μm": 1e-6, "nm": 1e-9,
-          "pa": 1.0, "gpa": 1e9, "kg/m3": 1.0, "s": 1.0, "ms": 1e-3, "us": 1e-6}
+# decimal exponent of each unit: scaling in Decimal keeps "5.9ms" == 5.9e-3 exactly
+_EXPONENTS = {"m": 0, "mm": -3, "um": -6, "µm": -6, "μm": -6, "nm": -9, "s": 0, "ms": -3, "us": -6,
+              "pa": 0, "gpa": 9}
 _RE = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([a-zA-Zµμ/0-9]*)\s*$")
 
 
@@ -17,13 +19,13 @@ def parse_quantity(text: str) -> float:
     m = _RE.match(text)
     if not m:
         raise ValueError(f"cannot read {text!r} as a number with an optional unit (m, mm, um, nm, GPa)")
-    value, unit = float(m.group(1)), m.group(2).lower()
+    number, unit = m.group(1), m.group(2).lower()
     if not unit:
-        return value
-    scale = _UNITS.get(unit)
-    if scale is None:
+        return float(number)
+    if unit in _EXPONENTS:
+        out = float(Decimal(number).scaleb(_EXPONENTS[unit]))
+    else:
         raise ValueError(f"unknown unit {m.group(2)!r} in {text!r}; use m, mm, um (or µm), nm, GPa, s, ms or us")
-    out = value * scale
     if not math.isfinite(out):
         raise ValueError(f"{text!r} is not finite")
     return out
