@@ -226,16 +226,17 @@ class _Run:
         algorithm, completed = self.load_checkpoint()
         if algorithm is None:
             algorithm = make_algorithm(spec)
-            algorithm.setup(problem, termination=MaximumGenerationTermination(spec.generations), seed=spec.seed,
+            # pymoo's n_gen runs one ahead of completed generations: its own termination
+            # is set one further and our loop counts generations (== algorithm.next() calls)
+            algorithm.setup(problem, termination=MaximumGenerationTermination(spec.generations + 1), seed=spec.seed,
                             verbose=False)
         else:
             algorithm.problem = problem  # the evaluator (pool, journal) is never pickled
-            algorithm.termination = MaximumGenerationTermination(spec.generations)  # absolute, not "N more"
-            algorithm.termination.update(algorithm)
+            # absolute, not "N more" (minimize() would ignore it on a loaded algorithm)
+            algorithm.termination = MaximumGenerationTermination(spec.generations + 1)
             self.progress(f"[{spec.name}] resuming after generation {completed} from {self.rd.checkpoint}")
         self.first_gen = completed + 1
-        # one generation = one algorithm.next() (pymoo's own n_gen runs one ahead)
-        while algorithm.has_next() and completed < spec.generations:
+        while completed < spec.generations:
             gen = completed + 1
             evaluator.context = {"stage": stage, "generation": gen, "xtol_g": spec.problem.xtol_g}
             self.fault("generation-start", gen)

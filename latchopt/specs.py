@@ -223,11 +223,16 @@ def load_run(name_or_path: str, root: Path | None = None) -> RunSpec:
         raise SpecError(f"{where}: missing key 'problem' (name of a problems/*.toml file)")
     prob_path = Path(data["problem"])
     if prob_path.suffix != ".toml":
-        prob_path = path.parent.parent / "problems" / f"{data['problem']}.toml"
-    elif not prob_path.is_absolute():
-        prob_path = path.parent / prob_path
-    if not prob_path.is_file():
-        raise SpecError(f"{where}: problem: {data['problem']!r} not found (looked for {prob_path})")
+        name = f"{data['problem']}.toml"
+        candidates = [path.parent.parent / "problems" / name, path.parent / name,
+                      (root or project_root()) / "problems" / name]
+    else:
+        candidates = [prob_path if prob_path.is_absolute() else path.parent / prob_path]
+    found = [c for c in candidates if c.is_file()]
+    if not found:
+        raise SpecError(f"{where}: problem: {data['problem']!r} not found (looked for "
+                        f"{', '.join(str(c) for c in candidates)})")
+    prob_path = found[0]
     problem = load_problem(prob_path)
     alg = data.get("algorithm", {})
     if not isinstance(alg, dict) or "name" not in alg:

@@ -1,0 +1,167 @@
+"""Write the three notebooks (kept as code here so they review as text): python notebooks/build_notebooks.py"""
+
+from pathlib import Path
+
+import nbformat as nbf
+
+HERE = Path(__file__).parent
+
+
+def nb(cells):
+    book = nbf.v4.new_notebook()
+    book.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    book.cells = [nbf.v4.new_markdown_cell(c[3:]) if c.startswith("md:") else nbf.v4.new_code_cell(c.strip())
+                  for c in cells]
+    return book
+
+
+SETUP = """
+from pathlib import Path
+import pandas as pd
+import matplotlib.pyplot as plt
+from latchopt import SensorDesign, latch_threshold, simulate, friction_sensitivity
+RUNS = Path("..") / "runs" if (Path("..") / "runs").is_dir() else Path("runs")
+"""
+
+pareto = [
+    "md:# Friction sensitivity vs footprint: the Pareto front (thesis Section 6.3)\n"
+    "Loads the archived `nsga2-footprint` run with pandas, picks a design on the front and simulates it.",
+    SETUP,
+    """
+front = pd.read_parquet(RUNS / "nsga2-footprint" / "result.parquet")
+evals = pd.read_parquet(RUNS / "nsga2-footprint" / "evaluations.parquet")
+gens = pd.read_parquet(RUNS / "nsga2-footprint" / "generations.parquet")
+print(f"{len(evals)} evaluations, {int(evals.feasible.sum())} feasible, front of {len(front)} designs")
+front[["Lf", "Wf", "Hm", "wl", "ll", "threshold_g_mu0.3", "threshold_g_mu0.6", "friction_sensitivity", "footprint_mm2"]].head()
+""",
+    """
+d2 = SensorDesign.named("design2")
+fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+feas = evals[evals.feasible]
+ax[0].scatter(feas.footprint_mm2, feas.friction_sensitivity, s=6, c="0.8", label="feasible evaluations")
+sc = ax[0].scatter(front.footprint_mm2, front.friction_sensitivity, c=front.wl * 1e6, s=30, cmap="viridis", label="front")
+plt.colorbar(sc, ax=ax[0], label="latch width wl (µm)")
+ax[0].axvline(d2.footprint_area * 1e6, color="k", ls=":", label="Design 2 footprint")
+ax[0].set_yscale("log"); ax[0].set_xlabel("footprint (mm²)"); ax[0].set_ylabel("friction sensitivity S"); ax[0].legend()
+ax[1].plot(gens.generation, gens.hypervolume, "o-"); ax[1].set_xlabel("generation"); ax[1].set_ylabel("hypervolume")
+fig.tight_layout()
+""",
+    "md:Pick a design by a trade-off rule: the smallest sensor whose friction sensitivity is at most 0.02 "
+    "(change the rule, or pick `front.iloc[i]` by index).",
+    """
+rule = front[front.friction_sensitivity <= 0.02]
+pick = (rule if len(rule) else front).sort_values("footprint_mm2").iloc[0]
+design = SensorDesign.named("design2").replace(**{v: float(pick[v]) for v in ["Lf", "Wf", "Hm", "wl", "ll"]})
+lp = design.lumped()
+pd.Series({"Lf (mm)": design.Lf * 1e3, "Wf (µm)": design.Wf * 1e6, "Hm (mm)": design.Hm * 1e3,
+           "wl (µm)": design.wl * 1e6, "ll (µm)": design.ll * 1e6, "footprint (mm²)": design.footprint_area * 1e6,
+           "M (µg)": lp.M * 1e9, "k (N/m)": lp.k, "m (pg)": lp.m * 1e12, "kl (N/m)": lp.kl,
+           "f_n (Hz)": lp.natural_frequency, "S (archived)": pick.friction_sensitivity})
+""",
+    """
+mus = [0.1, 0.3, 0.6, 0.8]
+curve, guess = [], pick["threshold_g_mu0.3"]
+for mu in mus:
+    guess = latch_threshold(design, mu, guess_g=guess).threshold_g
+    curve.append(guess)
+base = [latch_threshold(d2, mu, guess_g=100).threshold_g for mu in mus]
+plt.plot(mus, curve, "o-", label="picked design"); plt.plot(mus, base, "s--", label="Design 2")
+plt.xlabel("friction coefficient µ"); plt.ylabel("threshold (g)"); plt.legend(); plt.ylim(0, None)
+""",
+    """
+r = simulate(design, 1.1 * curve[1], 0.3, trajectory=True)
+tr = r.trajectory
+fig, ax = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+ax[0].plot(tr.t * 1e3, tr.y * 1e6); ax[0].set_ylabel("mass y (µm)")
+ax[1].plot(tr.t * 1e3, tr.x * 1e6, color="C1"); ax[1].set_ylabel("latch x (µm)")
+ax[2].plot(tr.t * 1e3, tr.F_N * 1e3, color="C2", lw=0.5); ax[2].set_ylabel("contact force (mN)"); ax[2].set_xlabel("time (ms)")
+print(r.outcome, f"contact {r.contact_time*1e3:.3f} ms, latched {r.latch_time*1e3:.3f} ms, bounce {r.max_bounce*1e6:.2f} µm")
+""",
+]
+
+figures = [
+    "md:# Chapter 4 figures regenerated from the model\nEach panel prints the thesis value beside ours.",
+    SETUP,
+    """
+from latchopt.design import LumpedParameters
+base = SensorDesign.named("design2").lumped()
+fig46 = LumpedParameters(M=2.65e-7, k=1.324, m=5.64e-11, kl=4.44, kaxial=169e9 * 8e-6 * 20e-6 / 460e-6,
+                         kc=base.kc, r=base.r, di=base.di, ybar=base.ybar, yc=base.yc)
+r = simulate(fig46, 120, 0.1, trajectory=True)
+tr = r.trajectory
+fig, ax = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+ax[0].plot(tr.t * 1e3, tr.y * 1e6); ax[0].set_ylabel("mass (µm)"); ax[0].set_xlim(0, 6)
+ax[1].plot(tr.t * 1e3, tr.x * 1e6, color="C1"); ax[1].set_ylabel("latch (µm)"); ax[1].set_xlabel("time (ms)")
+fig.suptitle("Fig 4.6: Design 2, µ = 0.1, 120 g x 5.9 ms")
+print(f"first contact {r.contact_time*1e3:.3f} ms (thesis 1.059), past latch {r.latch_time*1e3:.3f} ms (thesis ~1.4), "
+      f"bounce {r.max_bounce*1e6:.2f} µm (thesis 0.4-0.5), peak force {r.peak_contact_force*1e3:.2f} mN (thesis ~2.5)")
+""",
+    """
+contact = tr[(tr.t > 1.05e-3) & (tr.t < 1.42e-3)]
+plt.figure(figsize=(8, 3)); plt.plot(contact.t * 1e3, contact.F_N * 1e3, lw=0.4)
+plt.xlabel("time (ms)"); plt.ylabel("contact force (mN)"); plt.title("Fig 4.8: contact force (rattling latch)")
+""",
+    """
+mus = [0.1, 0.3, 0.6, 0.8]
+d2, opt = SensorDesign.named("design2"), SensorDesign.named("table4.4")
+t2 = [latch_threshold(d2, mu, guess_g=100).threshold_g for mu in mus]
+to = [latch_threshold(opt, mu, guess_g=98).threshold_g for mu in mus]
+plt.plot(mus, t2, "o-", label="Design 2 (thesis 89 ... 183 g)")
+plt.plot(mus, to, "s-", label="Table 4.4 optimum (thesis 98.2 ... 99.8 g)")
+plt.xlabel("µ"); plt.ylabel("threshold (g)"); plt.ylim(0, 200); plt.legend(); plt.title("Fig 4.19 / 4.26")
+pd.DataFrame({"mu": mus, "Design 2 (g)": t2, "optimum (g)": to})
+""",
+    """
+rows = []
+for mu in (0.1, 0.3, 0.6):
+    two = latch_threshold(d2, mu).threshold_g
+    one = latch_threshold(d2, mu, model="1dof", guess_g=1.4 * two).threshold_g
+    rows.append({"mu": mu, "2DOF (g)": two, "1DOF as printed (g)": one, "excess": one / two - 1})
+pd.DataFrame(rows)  # Fig 4.13: thesis says 1DOF is 10-20 % higher for Design 2 (see docs/fidelity.md)
+""",
+    """
+sweeps = {"Hm": [1.8e-3, 2.025e-3, 2.4e-3], "Lf": [1.3e-3, 1.495e-3, 1.7e-3], "Wf": [11e-6, 12e-6, 13e-6],
+          "wl": [7e-6, 8e-6, 9e-6], "ll": [400e-6, 460e-6, 540e-6]}
+fig, ax = plt.subplots(1, 5, figsize=(15, 3))
+for a, (name, values) in zip(ax, sweeps.items()):
+    ts = [latch_threshold(d2.replace(**{name: v}), 0.3, guess_g=106).threshold_g for v in values]
+    a.plot([v * 1e6 for v in values], ts, "o-"); a.set_xlabel(f"{name} (µm)"); a.set_ylabel("T (g)")
+fig.suptitle("Fig 4.14-4.18 trends at µ = 0.3: falls with Hm, Lf, ll; rises with Wf, wl"); fig.tight_layout()
+""",
+]
+
+compare = [
+    "md:# Comparing the GA, the GA→gradient hybrid, the gradient alone and NSGA-II from their archives",
+    SETUP,
+    """
+runs = {}
+for name in ["ga-friction", "hybrid-friction", "gradient-design2", "nsga2-footprint"]:
+    p = RUNS / name
+    if (p / "evaluations.parquet").is_file():
+        runs[name] = {t: pd.read_parquet(p / f"{t}.parquet") for t in ("evaluations", "generations", "result")}
+summary = pd.DataFrame({n: {"evaluations": len(r["evaluations"]), "feasible": int(r["evaluations"].feasible.sum()),
+                            "best S": r["result"].friction_sensitivity.min(),
+                            "simulations": int(r["evaluations"].simulations.sum())} for n, r in runs.items()}).T
+summary
+""",
+    """
+fig, ax = plt.subplots(figsize=(8, 4))
+for name, r in runs.items():
+    g = r["generations"]
+    col = "best_friction_sensitivity"
+    if col in g:
+        x = range(1, len(g) + 1)
+        ax.plot(x, g[col], "o-", ms=3, label=name)
+ax.set_yscale("log"); ax.set_xlabel("generation / gradient step (in order)"); ax.set_ylabel("best feasible S"); ax.legend()
+""",
+    """
+# the hybrid's gradient stage starts where its GA stopped
+if "hybrid-friction" in runs:
+    ev = runs["hybrid-friction"]["evaluations"]
+    print(ev.groupby("stage").apply(lambda d: d[d.feasible].friction_sensitivity.min(), include_groups=False))
+""",
+]
+
+for name, cells in (("pareto-front", pareto), ("thesis-figures", figures), ("resume-and-compare", compare)):
+    nbf.write(nb(cells), HERE / f"{name}.ipynb")
+    print("wrote", HERE / f"{name}.ipynb")

@@ -1,0 +1,165 @@
+"""End-to-end runs on tiny specs: archive tables, resume after kills, refusals, lock."""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+DATA = Path(__file__).parent / "data"
+TIMING = ["seconds", "worker"]
+
+
+def cli(*args, env=None, cwd=None):
+    """Run the CLI; output goes through files, not pipes: worker processes orphaned by a
+    SIGKILL would hold pipes open and block the read."""
+    e = dict(os.environ)
+    e.pop("LATCHOPT_FAULT", None)
+    e.update(env or {})
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        p = subprocess.run([sys.executable, "-m", "latchopt", *args], stdout=out, stderr=err, env=e, cwd=cwd,
+                           timeout=600)
+        out.seek(0)
+        err.seek(0)
+        return subprocess.CompletedProcess(p.args, p.returncode, out.read(), err.read())
+
+
+@pytest.fixture(scope="module")
+def specs(tmp_path_factory):
+    d = tmp_path_factory.mktemp("specs")
+    for f in DATA.glob("*.toml"):
+        shutil.copy(f, d / f.name)
+    return d
+
+
+@pytest.fixture(scope="module")
+def reference(specs, tmp_path_factory):
+    out = tmp_path_factory.mktemp("ref") / "run"
+    r = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    return out, r
+
+
+def table(path):
+    return pd.read_parquet(path / "evaluations.parquet").drop(columns=TIMING)
+
+
+def test_archive_tables_and_columns(reference):
+    out, r = reference
+    ev = pd.read_parquet(out / "evaluations.parquet")
+    for col in ["stage", "generation", "index", "Lf", "Wf", "Hm", "wl", "ll", "threshold_g_mu0.3",
+                "threshold_g_mu0.6", "friction_sensitivity", "footprint_mm2", "constraint_threshold_window",
+                "feasible", "simulations", "seconds", "worker"]:
+        assert col in ev.columns
+    assert len(ev) == 18 and sorted(ev.generation.unique()) == [1, 2, 3]
+    gens = pd.read_parquet(out / "generations.parquet")
+    assert list(gens.generation) == [1, 2, 3] and "hypervolume" in gens and gens.hypervolume.is_monotonic_increasing
+    res = pd.read_parquet(out / "result.parquet")
+    assert len(res) >= 1 and res.feasible.all()
+    assert (out / "result.csv").is_file()
+    meta = json.loads((out / "run.json").read_text())
+    assert meta["status"] == "finished" and meta["seed"] == 3 and "pymoo" in meta["versions"]
+    # one progress line per generation
+    assert sum("nsga2 " in line and "/3 |" in line for line in r.stdout.splitlines()) == 3
+
+
+@pytest.mark.parametrize("fault", ["after-evaluation:2", "checkpoint-write:2", "after-checkpoint:1",
+                                   "generation-start:3"])
+def test_resume_after_kill_equals_uninterrupted(reference, specs, tmp_path, fault):
+    out = tmp_path / "run"
+    killed = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out), env={"LATCHOPT_FAULT": fault})
+    assert killed.returncode == -9  # SIGKILL, no chance to clean up
+    resumed = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out))
+    assert resumed.returncode == 0, resumed.stderr
+    pd.testing.assert_frame_equal(table(out), table(reference[0]))
+    pd.testing.assert_frame_equal(pd.read_parquet(out / "result.parquet").drop(columns=TIMING),
+                                  pd.read_parquet(reference[0] / "result.parquet").drop(columns=TIMING))
+    assert not list(out.glob("*.tmp"))
+
+
+def test_finished_run_is_shown_and_can_be_extended(reference, specs, tmp_path):
+    out = tmp_path / "run"
+    shutil.copytree(reference[0], out)
+    again = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out))
+    assert again.returncode == 0 and "This run is finished" in again.stdout and "--generations" in again.stdout
+    ext = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out), "--generations", "4")
+    assert ext.returncode == 0, ext.stderr
+    ev = pd.read_parquet(out / "evaluations.parquet")
+    assert sorted(ev.generation.unique()) == [1, 2, 3, 4]
+    pd.testing.assert_frame_equal(ev[ev.generation <= 3].drop(columns=TIMING), table(reference[0]))
+
+
+def test_foreign_or_corrupt_checkpoint_is_refused(reference, specs, tmp_path):
+    out = tmp_path / "run"
+    shutil.copytree(reference[0], out)
+    other = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out), "--seed", "4")
+    assert other.returncode == 2 and "different spec" in other.stderr and "--fresh" in other.stderr
+    assert "Traceback" not in other.stderr
+    (out / "run.json").unlink()  # only the checkpoint is left to tell
+    ck = out / "checkpoint.pkl"
+    ck.write_bytes(b"garbage")
+    before = ck.read_bytes()
+    bad = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out), "--generations", "5")
+    assert bad.returncode == 2 and "corrupt" in bad.stderr and "--fresh" in bad.stderr
+    assert ck.read_bytes() == before  # never silently overwritten
+
+
+def test_fresh_moves_old_results_aside(reference, specs, tmp_path):
+    out = tmp_path / "run"
+    shutil.copytree(reference[0], out)
+    r = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out), "--fresh", "--generations", "1")
+    assert r.returncode == 0, r.stderr
+    aside = [p for p in tmp_path.iterdir() if p.name.startswith("run.old-")]
+    assert len(aside) == 1 and (aside[0] / "evaluations.parquet").is_file()
+    assert len(pd.read_parquet(out / "evaluations.parquet")) == 6
+
+
+def test_second_process_is_refused_by_the_lock(specs, tmp_path):
+    out = tmp_path / "run"
+    out.mkdir()
+    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        (out / ".lock").write_text(str(sleeper.pid))
+        r = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out))
+        assert r.returncode == 2 and "in use by process" in r.stderr
+    finally:
+        sleeper.kill()
+        sleeper.wait()
+    # a stale lock of a dead process is taken over
+    r = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out), "--generations", "1")
+    assert r.returncode == 0, r.stderr
+
+
+def test_hybrid_runs_ga_then_gradient(specs, tmp_path):
+    out = tmp_path / "run"
+    r = cli("run", str(specs / "tiny-hybrid.toml"), "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    ev = pd.read_parquet(out / "evaluations.parquet")
+    assert set(ev.stage) == {"ga", "local"}
+    local = ev[ev.stage == "local"]
+    assert (local.xtol_g == 0.002).all() and len(local) % 6 == 0  # point + 5 finite-difference neighbours
+    res = pd.read_parquet(out / "result.parquet")
+    assert len(res) == 1
+    best_ga = ev[(ev.stage == "ga") & ev.feasible].friction_sensitivity.min()
+    assert res.friction_sensitivity.iloc[0] <= best_ga
+
+
+def test_bad_spec_fails_before_any_simulation(tmp_path):
+    p = tmp_path / "bad.toml"
+    p.write_text('problem = "friction-sensitivity"\n[algorithm]\nname = "simplex"\n')
+    r = cli("run", str(p))
+    assert r.returncode == 2 and "unknown algorithm 'simplex'" in r.stderr and str(p) in r.stderr
+    r = cli("run", "no-such-run")
+    assert r.returncode == 2 and "known runs" in r.stderr
+
+
+def test_list_and_show(reference):
+    r = cli("list")
+    assert r.returncode == 0 and "nsga2-footprint" in r.stdout and "friction-sensitivity" in r.stdout
+    r = cli("show", str(reference[0]))
+    assert r.returncode == 0 and "front:" in r.stdout and "generations done: 3" in r.stdout
