@@ -137,7 +137,7 @@ compare = [
 runs = {}
 for name in ["ga-friction", "hybrid-friction", "gradient-design2", "nsga2-footprint"]:
     p = RUNS / name
-    if (p / "evaluations.parquet").is_file():
+    if (p / "result.parquet").is_file():  # finished archives only
         runs[name] = {t: pd.read_parquet(p / f"{t}.parquet") for t in ("evaluations", "generations", "result")}
 summary = pd.DataFrame({n: {"evaluations": len(r["evaluations"]), "feasible": int(r["evaluations"].feasible.sum()),
                             "best S": r["result"].friction_sensitivity.min(),

@@ -1,0 +1,50 @@
+import json
+import subprocess
+import sys
+
+import pytest
+
+
+def cli(*args):
+    return subprocess.run([sys.executable, "-m", "latchopt", *args], capture_output=True, text=True, timeout=300)
+
+
+def test_simulate_json_and_plot(tmp_path):
+    png = tmp_path / "t.png"
+    r = cli("simulate", "--design", "design2", "--accel", "120", "--mu", "0.1", "--json", "--plot", str(png))
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["latched"] and out["outcome"] == "latched"
+    assert out["contact_time_s"] == pytest.approx(1.059e-3, abs=2e-6)
+    assert png.stat().st_size > 10_000
+
+
+def test_set_with_units_changes_the_design():
+    a = json.loads(cli("simulate", "--accel", "120", "--json").stdout)
+    b = json.loads(cli("simulate", "--accel", "120", "--set", "Lf=1.6mm", "--set", "wl=7.5um", "--json").stdout)
+    assert a["contact_time_s"] != b["contact_time_s"]
+
+
+def test_threshold_json_with_friction_sensitivity():
+    r = cli("threshold", "--design", "table4.4", "--mu", "0.3", "0.6", "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    t3, t6 = out["thresholds"]["0.3"], out["thresholds"]["0.6"]
+    assert {"threshold_g", "simulations", "seconds"} <= set(t3)
+    assert out["friction_sensitivity"] == pytest.approx(t6["threshold_g"] / t3["threshold_g"] - 1)
+
+
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (["simulate", "--accel", "100", "--set", "Lf=-2mm"], "Lf"),
+        (["simulate", "--accel", "100", "--set", "Lf=2parsecs"], "unknown unit"),
+        (["simulate", "--accel", "100", "--set", "bogus=1"], "unknown design field"),
+        (["simulate", "--accel", "100", "--design", "design9"], "unknown design"),
+        (["threshold", "--mu", "nan"], "mu"),
+    ],
+)
+def test_errors_are_one_line(args, fragment):
+    r = cli(*args)
+    assert r.returncode == 2
+    assert fragment in r.stderr and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
