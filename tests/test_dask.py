@@ -1,6 +1,7 @@
 """Dask backend: a real LocalCluster (2 workers, loopback), same results as loky, survives a dead worker."""
 
 import os
+import signal
 import threading
 import time
 from pathlib import Path
@@ -35,13 +36,11 @@ def test_worker_killed_mid_generation_loses_nothing():
         expected = [r["threshold_g_mu0.3"] for r in ev(X)]
     with Evaluator(spec, n_jobs=2, backend="dask") as ev:
         victim = sorted(ev._client.scheduler_info()["workers"])[0]
+        pid = ev._client.run(os.getpid, workers=[victim])[victim]
 
         def kill():
-            time.sleep(1.0)
-            try:
-                ev._client.run(os._exit, 1, workers=[victim], wait=False)
-            except Exception:  # noqa: BLE001 - the connection dies with the worker
-                pass
+            time.sleep(1.5)  # mid-generation: six designs take several seconds on two workers
+            os.kill(pid, signal.SIGKILL)
 
         threading.Thread(target=kill, daemon=True).start()
         got = [r["threshold_g_mu0.3"] for r in ev(X)]
