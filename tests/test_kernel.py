@@ -167,3 +167,11 @@ def test_simulate_rejects_bad_input(design2, bad):
     kw = {"accel_g": 100, "mu": 0.3} | bad
     with pytest.raises(ValueError):
         simulate(design2, **kw)
+
+
+def test_stop_event_not_hidden_by_a_grazing_switch(design2):
+    # Regression: a grazing contact switch at the start of the step in which v crosses 0
+    # used to swallow the v = 0 event (found with a pulse 1 ulp longer than 5.9 ms).
+    for duration in (5.9e-3, 5.9 * 1e-3):
+        r = simulate(design2, 100.0, 0.3, pulse=half_sine(duration))
+        assert r.outcome == "stopped" and r.min_contact_velocity > -1e-3

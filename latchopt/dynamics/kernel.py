@@ -648,6 +648,7 @@ def simulate_event(p, kind, duration, ts, shape, breaks, record):
         buf, nrec = _record(buf, nrec, t, s0, 0.0, phase)
     max_steps = int(p[P_MAXSTEPS])
     outcome = 0
+    moving = False  # the mass has moved forward (v > 0) at a step end
     while True:
         if steps + rejected > max_steps:
             outcome = OUT_FAILED
@@ -678,6 +679,8 @@ def simulate_event(p, kind, duration, ts, shape, breaks, record):
         # which switching functions turned?
         first = -1
         theta_first = 2.0
+        first_term = -1  # earliest terminal event (latched / stopped) in this step
+        theta_term = 2.0
         for ev in range(N_EVENTS):
             active = False
             if phase == 0:
@@ -692,14 +695,21 @@ def simulate_event(p, kind, duration, ts, shape, breaks, record):
                         active = ev == EV_REGAIN
             if not active:
                 continue
-            if ev == EV_STOP and not s0[1] > 0.0:
-                continue  # v = 0 only counts falling
+            if ev == EV_STOP and not moving:
+                continue  # v = 0 only counts falling, once the mass has started to move
             if oriented_value(ev, s1, sx, p) > 0.0:
                 continue
             theta = locate(ev, sx, h, s0, f0, s1, f1, p, tmp)
             if theta < theta_first:
                 theta_first = theta
                 first = ev
+            if (ev == EV_LATCH or ev == EV_STOP) and theta < theta_term:
+                theta_term = theta
+                first_term = ev
+        if first >= 0 and theta_first * h < 1e-14 and first_term >= 0:
+            # a grazing switch at the step start never hides a terminal event in the step
+            first = first_term
+            theta_first = theta_term
         if first >= 0 and theta_first * h < 1e-14 and (
             first == EV_LOSS or first == EV_REGAIN or first == EV_REVERSAL or first == EV_SLIP
         ):
@@ -709,6 +719,8 @@ def simulate_event(p, kind, duration, ts, shape, breaks, record):
             # mode from its end state instead of chattering through zero-length steps.
             grazing += 1
             steps += 1
+            if s1[1] > 0.0:
+                moving = True
             t = t1
             for i in range(4):
                 s0[i] = s1[i]
@@ -736,6 +748,8 @@ def simulate_event(p, kind, duration, ts, shape, breaks, record):
             rhs(t1, s1, phase, contact, sx, sy, p, kind, duration, ts, shape, f1)
             hit_stop = False
         steps += 1
+        if s1[1] > 0.0:
+            moving = True
         h_used = t1 - t
         # bookkeeping of the accepted step
         if phase == 1 and s1[1] < res[R_V_MIN]:
