@@ -29,6 +29,11 @@ def add_commands(sub) -> None:
     p.add_argument("--fresh", action="store_true", help="start over; the old directory is moved aside, never deleted")
     p.set_defaults(func=cmd_run)
 
+    p = sub.add_parser("report", help="figures and comparison tables of a finished run (PNG/CSV in its directory)")
+    p.add_argument("name", help="run name (runs/NAME.toml) or path to a run spec")
+    p.add_argument("--out", help="run directory [runs/NAME/]")
+    p.set_defaults(func=cmd_report)
+
     p = sub.add_parser("list", help="problems and runs with their status")
     p.set_defaults(func=cmd_list)
 
@@ -75,8 +80,11 @@ def cmd_run(args) -> int:
               f"{meta.get('generations_done', 0) + 10}\nTo redo it from scratch (old results moved aside): "
               f"python -m latchopt run {args.name} --fresh   or into another directory: --out DIR")
         return 0
-    print(f"[{spec.name}] {spec.algorithm} on {spec.problem.name}: pop {spec.pop_size}, "
-          f"{spec.generations} generations, seed {spec.seed}, {spec.n_jobs} jobs ({spec.backend}) -> {path}")
+    budget = {"sweep": f"{math.prod(len(v) for _, v in spec.sweep)} designs",
+              "gradient": f"SLSQP from {spec.local_start}, <= {spec.local_maxiter} iterations"}.get(
+        spec.algorithm, f"pop {spec.pop_size}, {spec.generations} generations, seed {spec.seed}")
+    print(f"[{spec.name}] {spec.algorithm} on {spec.problem.name}: {budget}, {spec.n_jobs} jobs ({spec.backend})"
+          f" -> {path}")
     print(f"[{spec.name}] Ctrl-C stops after saving what is done; run the same command again to resume.")
     try:
         summary = run(spec, path, fresh=args.fresh, progress=lambda s: print(s, flush=True))
@@ -88,6 +96,23 @@ def cmd_run(args) -> int:
         return 130
     print(f"[{spec.name}] finished: {summary.evaluations} evaluations in {path}")
     _show(rd, rd.read_meta())
+    return 0
+
+
+def cmd_report(args) -> int:
+    from .report import write_report
+
+    try:
+        spec = load_run(args.name)
+    except SpecError as exc:
+        raise _user_error(exc) from None
+    rd = RunDirectory(_run_dir(spec, args.out))
+    meta = rd.read_meta()
+    if meta.get("status") != "finished":
+        raise _user_error(f"{rd.path}: the run is not finished (status {meta.get('status', 'not started')!r}); "
+                          f"run python -m latchopt run {args.name} first")
+    for p in write_report(spec, rd.path):
+        print(f"wrote {p}")
     return 0
 
 
@@ -140,7 +165,10 @@ def _show(rd: RunDirectory, meta: dict) -> None:
         spec = meta.get("spec", {}).get("problem", {})
         variables = spec.get("variables", ["Lf", "Wf", "Hm", "wl", "ll"])
         mus = spec.get("mu", [0.3, 0.6])
-        if len(res) == 1:
+        if meta.get("spec", {}).get("algorithm") == "sweep":
+            cols = [c for c in res.columns if c.startswith("threshold_g_mu")]
+            print(f"sweep: {len(res)} designs, thresholds {res[cols].min().min():.2f}-{res[cols].max().max():.2f} g")
+        elif len(res) == 1:
             r = res.iloc[0]
             geo = ", ".join(f"{v} {r[v] * 1e6:.4g} um" for v in variables)
             th = ", ".join(f"T({m:g}) {r[f'threshold_g_mu{m:g}']:.3f} g" for m in mus)

@@ -78,7 +78,7 @@ def evaluations_frame(rows: list[dict]) -> pd.DataFrame:
     for r in rows:
         latest[(r["stage"], r["generation"], r["index"])] = r
     df = pd.DataFrame(list(latest.values()))
-    order = {"ga": 0, "nsga2": 0, "local": 1}
+    order = {"ga": 0, "nsga2": 0, "sweep": 0, "local": 1}
     df["_o"] = df["stage"].map(order).fillna(2)
     df = df.sort_values(["_o", "generation", "index"]).drop(columns="_o").reset_index(drop=True)
     return df
@@ -288,9 +288,28 @@ class _Run:
                      lambda r: (constraint_vector(p, r) or [-1.0])[0], x0, p.lower, p.upper, spec.fd_step,
                      spec.local_maxiter, on_iteration=done_iteration)
 
+    def sweep_stage(self, evaluator, gens):
+        """Thresholds on a grid of one or two variables, the others at the base design (Section 4.5)."""
+        import itertools
+
+        spec = self.spec
+        p = spec.problem
+        base = p.base_design()
+        names = [k for k, _ in spec.sweep]
+        grid = list(itertools.product(*[vals for _, vals in spec.sweep]))
+        X = np.array([[dict(zip(names, pt)).get(v, getattr(base, v)) for v in p.variables] for pt in grid])
+        self.first_gen = 1
+        evaluator.context = {"stage": "sweep", "generation": 1, "xtol_g": p.xtol_g}
+        self.progress(f"[{spec.name}] sweep of {' x '.join(names)}: {len(grid)} designs x {len(p.mu)} friction values")
+        evaluator(X)
+        gens[:] = [self.generation_row("sweep", 1, self.frame())]
+        self.progress(self.progress_line(gens[-1], 1))
+
     def result(self) -> pd.DataFrame:
         df = self.frame()
         if df.empty:
+            return df
+        if self.spec.algorithm == "sweep":
             return df
         if len(self.obj_cols) > 1:
             return pareto_front(df, self.obj_cols)
@@ -342,6 +361,8 @@ def run(spec: RunSpec, out: str | Path | None = None, *, fresh: bool = False, pr
                 r.population_stage(evaluator, gens)
             if spec.algorithm in ("hybrid", "gradient"):
                 r.local_stage(evaluator, gens)
+            if spec.algorithm == "sweep":
+                r.sweep_stage(evaluator, gens)
         res = r.result()
         r.write_tables(gens)
         rd.write_table("result", res, csv=True)

@@ -21,7 +21,7 @@ from .units import parse_quantity
 __all__ = ["SpecError", "ProblemSpec", "RunSpec", "load_problem", "load_run", "project_root", "find_run_spec"]
 
 OBJECTIVES = ("friction_sensitivity", "footprint", "threshold_error")
-ALGORITHMS = ("ga", "nsga2", "hybrid", "gradient")
+ALGORITHMS = ("ga", "nsga2", "hybrid", "gradient", "sweep")
 
 
 class SpecError(ValueError):
@@ -97,6 +97,7 @@ class RunSpec:
     local_xtol_g: float = 0.002
     hv_ref: tuple[float, ...] = ()  # hypervolume reference point in objective space
     description: str = ""
+    sweep: tuple = ()  # ((variable, (values...)), ...) for algorithm "sweep"
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -108,6 +109,8 @@ class RunSpec:
         d = self.to_dict()
         for k in ("generations", "n_jobs", "backend", "scheduler", "description", "name", "local_maxiter"):
             d.pop(k, None)
+        if not d.get("sweep"):
+            d.pop("sweep", None)  # keeps fingerprints of non-sweep archives as they were
         d["problem"].pop("description", None)
         return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
@@ -194,7 +197,7 @@ def load_problem(path: str | Path) -> ProblemSpec:
 
 
 _RUN_KEYS = {"name", "description", "problem", "algorithm", "termination", "seed", "n_jobs", "backend",
-             "scheduler", "hypervolume", "local"}
+             "scheduler", "hypervolume", "local", "sweep"}
 
 
 def find_run_spec(name_or_path: str, root: Path | None = None) -> Path:
@@ -252,6 +255,27 @@ def load_run(name_or_path: str, root: Path | None = None) -> RunSpec:
         raise SpecError(f"{where}: hypervolume.ref needs {n_obj} values (one per objective)")
     if alg["name"] == "nsga2" and n_obj < 2:
         raise SpecError(f"{where}: nsga2 needs a problem with two or more objectives ({problem.name} has {n_obj})")
+    sweep = []
+    for key, val in data.get("sweep", {}).items():
+        if key not in problem.variables:
+            raise SpecError(f"{where}: sweep.{key} must be one of the problem's variables ({', '.join(problem.variables)})")
+        if isinstance(val, dict):
+            _check_keys(f"{where} [sweep.{key}]", val, {"start", "stop", "num"})
+            import numpy as np
+
+            lo, hi = (_value(where, f"sweep.{key}.{b}", val[b]) for b in ("start", "stop"))
+            values = tuple(float(v) for v in np.linspace(lo, hi, int(val.get("num", 11))))
+        elif isinstance(val, list) and val:
+            values = tuple(_value(where, f"sweep.{key}", v) for v in val)
+        else:
+            raise SpecError(f"{where}: sweep.{key} must be a list of values or {{start, stop, num}}")
+        if any(v <= 0 for v in values):
+            raise SpecError(f"{where}: sweep.{key} values must be positive")
+        sweep.append((key, values))
+    if alg["name"] == "sweep" and not 1 <= len(sweep) <= 2:
+        raise SpecError(f"{where}: a sweep run needs a [sweep] table with one or two variables")
+    if alg["name"] != "sweep" and sweep:
+        raise SpecError(f"{where}: [sweep] is only for algorithm.name = \"sweep\"")
     if alg["name"] in ("ga", "hybrid", "gradient") and n_obj != 1:
         raise SpecError(f"{where}: {alg['name']} needs a single-objective problem ({problem.name} has {n_obj})")
     start = local.get("start")
@@ -269,7 +293,7 @@ def load_run(name_or_path: str, root: Path | None = None) -> RunSpec:
         scheduler=data.get("scheduler"), elitism=int(alg.get("elitism", 2)),
         local_maxiter=int(local.get("maxiter", 50)), local_start=start,
         fd_step=float(local.get("fd_step", 1e-3)), local_xtol_g=float(local.get("xtol_g", 0.002)),
-        hv_ref=hv_ref, description=data.get("description", ""),
+        hv_ref=hv_ref, description=data.get("description", ""), sweep=tuple(sweep),
     )
     if spec.pop_size < 2 or spec.generations < 0 or spec.n_jobs < 1:
         raise SpecError(f"{where}: need pop_size >= 2, generations >= 0 and n_jobs >= 1")

@@ -23,12 +23,21 @@ def random_designs(n=10, seed=20101):
 
 
 DESIGNS = random_designs()
-CASES = [pytest.param(i, id=f"design{i}", marks=() if i < 2 else pytest.mark.slow) for i in range(len(DESIGNS))]
+# scipy needs ~10 s per run on the softest random latch, 2 min on the next, 12 min at kl ~ 5 N/m:
+# CI runs the softest random design and the Table 4.4 optimum; -m slow runs all ten.
+CASES = [pytest.param(i, id=f"random{i}", marks=() if i < 1 else pytest.mark.slow) for i in range(len(DESIGNS))]
 
 
-@pytest.mark.parametrize("i", CASES)
+def _case(i):
+    if i == "table4.4":
+        d = SensorDesign.named("table4.4")
+        return d, latch_threshold(d, 0.3).threshold_g
+    return DESIGNS[i]
+
+
+@pytest.mark.parametrize("i", CASES + ["table4.4"])
 def test_kernel_agrees_with_scipy_reference(i):
-    design, threshold = DESIGNS[i]
+    design, threshold = _case(i)
     below = reference_simulate(design, threshold - 0.05, 0.3, rtol=1e-8)
     above = reference_simulate(design, threshold + 0.05, 0.3, rtol=1e-8)
     assert not below.latched, "scipy latches 0.05 g below the kernel threshold"
