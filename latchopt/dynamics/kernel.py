@@ -572,6 +572,17 @@ def slide_direction(s, p):
     return 0
 
 
+@njit(cache=True)
+def latch_sign(s, p):
+    """Friction sign on (re)entering contact: the latch's direction of motion, or the
+    Coulomb decision when it is momentarily at rest."""
+    if s[3] > 0.0:
+        return 1
+    if s[3] < 0.0:
+        return -1
+    return slide_direction(s, p)
+
+
 # ---- trajectory buffer --------------------------------------------------------------------
 @njit(cache=True)
 def _record(buf, n, t, s, f_n, phase):
@@ -727,12 +738,7 @@ def simulate_event(p, kind, duration, ts, shape, breaks, record):
             d_end = penetration(s0[0], s0[2], p)
             contact = 1 if d_end > 0.0 else 0
             if contact == 1:
-                if s0[3] > 0.0:
-                    sx = 1
-                elif s0[3] < 0.0:
-                    sx = -1
-                else:
-                    sx = slide_direction(s0, p)
+                sx = latch_sign(s0, p)
                 if sx == 0:
                     s0[3] = 0.0
             rhs(t, s0, phase, contact, sx, sy, p, kind, duration, ts, shape, f0)
@@ -826,12 +832,7 @@ def simulate_event(p, kind, duration, ts, shape, breaks, record):
                 contact = 1
                 if bounce_depth > max_bounce:
                     max_bounce = bounce_depth
-                if s0[3] > 0.0:
-                    sx = 1
-                elif s0[3] < 0.0:
-                    sx = -1
-                else:
-                    sx = slide_direction(s0, p)
+                sx = latch_sign(s0, p)
                 res[R_T_LOSS] = np.nan
                 rhs(t, s0, phase, contact, sx, sy, p, kind, duration, ts, shape, f0)
                 h = min(h, 1e-9)
