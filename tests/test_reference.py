@@ -42,6 +42,9 @@ def test_kernel_agrees_with_scipy_reference(i):
     above = reference_simulate(design, threshold + 0.05, 0.3, rtol=1e-8)
     assert not below.latched, "scipy latches 0.05 g below the kernel threshold"
     assert above.latched, "scipy does not latch 0.05 g above the kernel threshold"
-    ours = simulate(design, threshold + 0.05, 0.3)
-    assert ours.contact_time == pytest.approx(above.contact_time, rel=1e-6)
-    assert ours.latch_time == pytest.approx(above.end_time, rel=2e-3)
+    # event times where they are well conditioned: 0.05 g above threshold the mass crawls
+    # through ybar and its latch time is ill-conditioned, so compare at 1.1 x threshold
+    clear = reference_simulate(design, 1.1 * threshold, 0.3, rtol=1e-8)
+    ours = simulate(design, 1.1 * threshold, 0.3)
+    assert ours.contact_time == pytest.approx(clear.contact_time, rel=1e-6)
+    assert ours.latch_time == pytest.approx(clear.end_time, rel=1e-3)
