@@ -146,7 +146,13 @@ def _sweep_plot(spec: RunSpec, ev: pd.DataFrame, path: Path) -> list[Path]:
     names = [k for k, _ in spec.sweep]
     cols = [c for c in ev.columns if c.startswith("threshold_g_mu")]
     fig, ax = plt.subplots(figsize=(6, 4))
-    if len(names) == 1:
+    if len(ev) == 1 and len(cols) > 1:  # one design, many friction values: threshold vs mu
+        mus = [float(c[14:]) for c in cols]
+        ax.plot(mus, [ev[c].iloc[0] for c in cols], "o-")
+        ax.set_xlabel("friction coefficient µ")
+        ax.set_ylabel("threshold (g)")
+        ax.set_ylim(0, None)
+    elif len(names) == 1:
         v = names[0]
         for c in cols:
             d = ev.sort_values(v)
