@@ -66,20 +66,21 @@ def main() -> None:
         f"{(f46.contact_time - 1.059e-3) * 1e6:+.1f} us")
     row("Fig 4.6 case: past the latch", "~1.4 ms", f"{f46.latch_time * 1e3:.3f} ms",
         f"{(f46.latch_time - 1.4e-3) * 1e6:+.0f} us")
-    row("Fig 4.6 case: largest bounce", "0.4-0.5 um", f"{f46.max_bounce * 1e6:.2f} um", "in range")
+    row("Fig 4.6 case: largest bounce", "0.4-0.5 um", f"{f46.max_bounce * 1e6:.2f} um",
+        "in range" if 0.4e-6 <= f46.max_bounce <= 0.5e-6 else f"{(f46.max_bounce - 0.4e-6) * 1e6:+.2f} um from 0.4")
     row("Fig 4.6 case: peak contact force (Fig 4.8)", "~2.5 mN", f"{f46.peak_contact_force * 1e3:.2f} mN",
         f"{(f46.peak_contact_force / 2.5e-3 - 1) * 100:+.0f} % (note 2)")
     row("Fig 4.6 case: losses of contact", "'many'", f"{f46.contact_losses}", "-")
     row("latch frequency (Table 4.1)", "44.7 kHz", f"{fig46_case().latch_frequency / 1e3:.1f} kHz", "0")
 
-    for name, design, pulse_ms in (("Design 2", d2, 5.9), ("Design 1", d1, 8.0)):
+    for name, design, duration in (("Design 2", d2, 5.9e-3), ("Design 1", d1, 8e-3)):
         from latchopt.pulses import half_sine
 
         ratios = []
         for mu in (0.1, 0.3, 0.6):
-            two = latch_threshold(design, mu, pulse=half_sine(pulse_ms * 1e-3)).threshold_g
-            one = latch_threshold(design, mu, model="1dof", pulse=half_sine(pulse_ms * 1e-3), guess_g=1.4 * two)
-            single = latch_threshold(design, mu, model="1dof-single", pulse=half_sine(pulse_ms * 1e-3), guess_g=two)
+            two = latch_threshold(design, mu, pulse=half_sine(duration)).threshold_g
+            one = latch_threshold(design, mu, model="1dof", pulse=half_sine(duration), guess_g=1.4 * two)
+            single = latch_threshold(design, mu, model="1dof-single", pulse=half_sine(duration), guess_g=two)
             ratios.append((mu, two, one.threshold_g, single.threshold_g))
         thesis = "+10 to +20 %" if name == "Design 2" else "~+30 %"
         ours = ", ".join(f"mu {mu}: {one / two - 1:+.0%} (single factor {s / two - 1:+.1%})"
