@@ -15,10 +15,10 @@ The journal is the source of truth: it alone rebuilds the memo on resume.
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import json
 import os
-import signal
 import subprocess
 import sys
 import tempfile
@@ -56,17 +56,9 @@ def atomic_write_bytes(path: Path, data: bytes, fault=None) -> None:
         finally:
             os.close(dfd)
     except BaseException:
-        with _suppress():
+        with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
-
-
-class _suppress:
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return True
 
 
 def _atomic_parquet(df: pd.DataFrame, path: Path) -> None:
@@ -77,7 +69,7 @@ def _atomic_parquet(df: pd.DataFrame, path: Path) -> None:
         os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except BaseException:
-        with _suppress():
+        with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
 
@@ -223,15 +215,3 @@ class RunDirectory:
             n += 1
         self.path.rename(target)
         return target
-
-
-def install_sigterm_as_interrupt() -> None:
-    """SIGTERM behaves like Ctrl-C: finish cleanly at the next safe point."""
-
-    def handler(signum, frame):
-        raise KeyboardInterrupt
-
-    try:
-        signal.signal(signal.SIGTERM, handler)
-    except ValueError:  # not in the main thread
-        pass

@@ -13,7 +13,6 @@ worse than any latching design.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 
 import numpy as np
 from pymoo.core.problem import Problem

@@ -7,7 +7,7 @@ import math
 from pathlib import Path
 
 from .archive import RunDirectory, RunError
-from .specs import SpecError, find_run_spec, load_problem, load_run, project_root
+from .specs import SpecError, load_problem, load_run, project_root
 
 
 def _user_error(exc):

@@ -27,13 +27,10 @@ from .algorithms import local_search, make_algorithm
 from .archive import CHECKPOINT_FORMAT, RunDirectory, RunError, atomic_write_bytes, git_commit, package_versions
 from .design import SensorDesign
 from .evaluation import Evaluator, design_key
-from .problems import LatchProblem, constraint_vector, objective_vector, threshold_column
+from .problems import LatchProblem, constraint_vector, objective_vector
 from .specs import RunSpec, project_root
 
 __all__ = ["run", "RunSummary", "evaluations_frame", "pareto_front"]
-
-# journal columns that describe the run, not the design (excluded when comparing runs)
-TIMING_COLUMNS = ("seconds", "worker")
 
 
 @dataclass

@@ -1,12 +1,9 @@
 """End-to-end runs on tiny specs: archive tables, resume after kills, refusals, lock."""
 
 import json
-import os
 import shutil
 import subprocess
 import sys
-import tempfile
-from pathlib import Path
 
 import pandas as pd
 import pytest

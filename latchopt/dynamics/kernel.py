@@ -654,7 +654,7 @@ def simulate_event(p, kind, duration, ts, shape, breaks, record):
     max_bounce = 0.0
     peak = 0.0
     bounce_depth = 0.0
-    fn_now = rhs(t, s0, phase, contact, sx, sy, p, kind, duration, ts, shape, f0)
+    rhs(t, s0, phase, contact, sx, sy, p, kind, duration, ts, shape, f0)
     if record:
         buf, nrec = _record(buf, nrec, t, s0, 0.0, phase)
     max_steps = int(p[P_MAXSTEPS])
