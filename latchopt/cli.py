@@ -94,7 +94,7 @@ def cmd_threshold(args) -> int:
     design = _design(args)
     pulse = _pulse(args)
     results = {}
-    guess = args.guess
+    guess = args.guess  # None: each search starts from the single-factor 1DOF threshold
     for mu in args.mu:
         try:
             r = latch_threshold(design, mu, pulse=pulse, model=args.model, method=args.method,
@@ -102,8 +102,6 @@ def cmd_threshold(args) -> int:
         except ValueError as exc:
             raise UserError(str(exc)) from None
         results[mu] = r
-        if r.latches:
-            guess = r.threshold_g
         if not args.json:
             if r.latches:
                 print(f"mu = {mu:g}: threshold {r.threshold_g:.3f} g (bracket {r.bracket[0]:.3f}-{r.bracket[1]:.3f} g,"
@@ -141,7 +139,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mu", type=float, nargs="+", default=[0.3, 0.6], help="friction coefficients [0.3 0.6]")
     p.add_argument("--method", choices=["margin", "thesis"], default="margin")
     p.add_argument("--xtol", type=float, default=None, help="bracket width in g [0.01; thesis 0.1]")
-    p.add_argument("--guess", type=float, default=100.0, help="starting guess in g [100]")
+    p.add_argument("--guess", type=float, default=None,
+                   help="starting guess in g [the 1DOF single-factor threshold; 100 for --method thesis]")
     p.add_argument("--max-g", type=float, default=1000.0, help="largest amplitude tried [1000]")
     p.set_defaults(func=cmd_threshold)
 

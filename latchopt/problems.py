@@ -46,14 +46,13 @@ def evaluate_design(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | Non
     rec: dict = {k: float(v) for k, v in zip(spec.variables, x)}
     sims = 0
     thresholds = []
-    guess = spec.target_g
     latches_all = True
     for mu in spec.mu:
-        r = latch_threshold(design, mu, pulse=pulse, xtol_g=xtol, guess_g=guess, max_g=spec.max_g)
+        # no guess: the search starts from the (cheap, 0.4 %-close) single-factor 1DOF threshold
+        r = latch_threshold(design, mu, pulse=pulse, xtol_g=xtol, max_g=spec.max_g)
         sims += r.simulations
         if r.latches:
             t = r.threshold_g
-            guess = t
         else:
             t = NON_LATCHING_FACTOR * spec.max_g
             latches_all = False

@@ -40,7 +40,7 @@ def table_4_4(problem: ProblemSpec, best: pd.Series) -> pd.DataFrame:
     for label, name in (("Design 2", "design2"), ("thesis optimum (Table 4.4), our model", "table4.4")):
         d = SensorDesign.named(name)
         t3 = latch_threshold(d, 0.3).threshold_g
-        t6 = latch_threshold(d, 0.6, guess_g=t3).threshold_g
+        t6 = latch_threshold(d, 0.6).threshold_g
         rows.append(_row(label, d, t3, t6))
     ours = _design_from_row(problem, best)
     rows.append(_row("latchopt optimum", ours, float(best["threshold_g_mu0.3"]), float(best["threshold_g_mu0.6"])))
@@ -56,10 +56,8 @@ def friction_curves(designs: dict[str, SensorDesign], mus=MU_CURVE) -> pd.DataFr
 
     out = []
     for label, d in designs.items():
-        guess = 100.0
         for mu in mus:
-            r = latch_threshold(d, mu, guess_g=guess)
-            guess = r.threshold_g if r.latches else guess
+            r = latch_threshold(d, mu)
             out.append({"design": label, "mu": mu, "threshold_g": r.threshold_g})
     return pd.DataFrame(out)
 

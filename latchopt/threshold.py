@@ -3,14 +3,19 @@
 Two searches:
 
 * ``method="margin"`` (default): root of the continuous latch margin (remaining travel when
-  the mass stops, < 0; v^2/2g when it passes ybar, > 0) by a safeguarded Illinois
-  (regula falsi) iteration on a bracket, warm-started from a guess. Returns the smallest
-  amplitude seen to latch once the bracket is narrower than ``xtol_g`` (0.01 g default).
+  the mass stops, < 0; v^2/2g when it passes ybar, > 0) by a safeguarded secant / regula
+  falsi iteration on a bracket. It starts from the threshold of the single-factor 1DOF model
+  (Eq 4.13; about a millisecond), which lies 0.01-0.4 % below the 2DOF one on the designs
+  of the archived runs, so a Design 2 threshold takes ~5 simulations instead of ~10.
+  Returns the smallest amplitude seen to latch once the bracket is narrower than ``xtol_g``
+  (0.01 g default).
 * ``method="thesis"``: the guess-and-test search of A.2.5 ``find_thresh`` (start at the
-  guess, 2 g steps halved on overshoot, stop when hi - lo < 0.1 g, threshold = hi).
+  guess, 2 g steps halved on overshoot, stop when hi - lo < 0.1 g, threshold = hi); it
+  first tests ``max_g`` as A.2.5 does.
 
-Both first test ``max_g`` (1000 g): a design that does not latch there is reported as such
-(``latches=False``, ``threshold_g = inf``), never as a silent 1000.
+A design that does not latch at ``max_g`` (1000 g) is reported as such (``latches=False``,
+``threshold_g = inf``), never as a silent 1000. The margin search only simulates ``max_g``
+when nothing below it latched.
 """
 
 from __future__ import annotations
@@ -38,6 +43,7 @@ class ThresholdResult:
     mu: float
     method: str
     history: tuple = field(default=(), repr=False)  # ((accel_g, margin_m, outcome), ...)
+    guess_g: float = math.nan  # where the search started (g)
 
     def to_dict(self) -> dict:
         return {
@@ -48,6 +54,7 @@ class ThresholdResult:
             "seconds": self.seconds,
             "mu": self.mu,
             "method": self.method,
+            "guess_g": self.guess_g,
         }
 
 
@@ -79,13 +86,15 @@ class _Oracle:
 
 
 def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *, pulse: Pulse | None = None, model: str = "2dof",
-                    method: str = "margin", xtol_g: float | None = None, guess_g: float = 100.0,
+                    method: str = "margin", xtol_g: float | None = None, guess_g: float | None = None,
                     max_g: float = 1000.0, tolerances: Tolerances = DEFAULT_TOLERANCES,
                     damping: float = 0.0) -> ThresholdResult:
     """Smallest latching amplitude (g) of ``design`` at friction ``mu``.
 
     ``xtol_g`` is the final bracket width: 0.01 g for ``margin``, 0.1 g for ``thesis``.
-    ``guess_g`` warm-starts the search (e.g. the threshold at another mu).
+    ``guess_g`` warm-starts the search. Default: for the 2DOF model, the single-factor 1DOF
+    threshold (see the module docstring; its cost is included in ``seconds``); otherwise
+    100 g, as A.2.5 starts.
     """
     if method not in ("margin", "thesis"):
         raise ValueError(f"unknown threshold method {method!r}; choose 'margin' or 'thesis'")
@@ -95,16 +104,28 @@ def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *,
         raise ValueError(f"xtol_g must be a positive number of g (got {xtol_g!r})")
     if not (math.isfinite(max_g) and max_g > 0):
         raise ValueError(f"max_g must be a positive number of g (got {max_g!r})")
-    guess_g = float(min(max(guess_g, xtol_g), max_g)) if math.isfinite(guess_g) else 100.0
     start = time.perf_counter()
+    if guess_g is None:
+        guess_g = 100.0
+        if model == "2dof" and method == "margin":
+            guess_g = latch_threshold(design, mu, pulse=pulse, model="1dof-single", xtol_g=xtol_g, guess_g=100.0,
+                                      max_g=max_g, tolerances=tolerances, damping=damping).threshold_g
+    guess_g = float(min(max(guess_g, xtol_g), max_g)) if math.isfinite(guess_g) else max_g
     oracle = _Oracle(design, mu, pulse, model, tolerances, damping)
-    if not oracle(max_g).latched:
-        return ThresholdResult(math.inf, (max_g, math.inf), len(oracle.history), time.perf_counter() - start,
-                               False, mu, method, tuple(oracle.history))
-    search = _search_margin if method == "margin" else _search_thesis
-    lo, hi = search(oracle, guess_g, max_g, xtol_g)
-    return ThresholdResult(hi, (lo, hi), len(oracle.history), time.perf_counter() - start, True, mu, method,
-                           tuple(oracle.history))
+    if method == "thesis":
+        if not oracle(max_g).latched:
+            bracket = None
+        else:
+            bracket = _search_thesis(oracle, guess_g, max_g, xtol_g)
+    else:
+        bracket = _search_margin(oracle, guess_g, max_g, xtol_g)
+    seconds = time.perf_counter() - start
+    if bracket is None:
+        return ThresholdResult(math.inf, (max_g, math.inf), len(oracle.history), seconds, False, mu, method,
+                               tuple(oracle.history), guess_g)
+    lo, hi = bracket
+    return ThresholdResult(hi, (lo, hi), len(oracle.history), seconds, True, mu, method, tuple(oracle.history),
+                           guess_g)
 
 
 def _search_thesis(oracle, guess, max_g, xtol):
@@ -128,54 +149,79 @@ def _search_thesis(oracle, guess, max_g, xtol):
 def _search_margin(oracle, guess, max_g, xtol):
     """Bracket the root of the latch margin from ``guess``, then close the bracket to ``xtol``.
 
-    The margin is smooth on each side of the threshold but kinked at it (remaining travel
-    on one side, v^2/2g on the other, with different slopes), so a plain regula falsi
-    crawls. Instead the root is extrapolated from the two points nearest to it on the
-    same side (preferring the not-latched side, whose travel margin is nearly linear),
-    and probes are placed just beyond the estimate so that two probes close the bracket.
+    Returns (lo, hi), or None when ``max_g`` does not latch.
+
+    Bracketing marches away from the guess in doubling steps, jumping ahead by the secant
+    through the two nearest same-side points when that is shorter. The margin is smooth on
+    each side of the threshold but kinked at it (remaining travel on one side, v^2/2g on
+    the other, with different slopes), so a plain regula falsi crawls. Instead the root is
+    extrapolated from the two points nearest to it on the same side (preferring the
+    not-latched side, whose travel margin is nearly linear), and probes are placed just
+    beyond the estimate so that two probes close the bracket; a bisection safeguard keeps
+    the search never slower than bisection.
     """
     pad = 0.45 * xtol
-    pts: dict[float, float] = {max_g: oracle(max_g).latch_margin}
+    pts: dict[float, float] = {}
 
-    def bracket():
-        below = [a for a, m in pts.items() if m <= 0]
-        above = [a for a, m in pts.items() if m > 0]
-        return (max(below) if below else 0.0), min(above)
+    def secant(pair):
+        if len(pair) == 2 and pts[pair[1]] != pts[pair[0]]:
+            a0, a1 = pair
+            return a1 - pts[a1] * (a1 - a0) / (pts[a1] - pts[a0])
+        return None
 
     def estimate(lo, hi):
         below = sorted(a for a, m in pts.items() if m <= 0 and a <= lo)[-2:]
         above = sorted(a for a, m in pts.items() if m > 0 and a >= hi)[:2]
         for pair in (below, above):
-            if len(pair) == 2 and pts[pair[1]] != pts[pair[0]]:
-                a0, a1 = pair
-                est = a1 - pts[a1] * (a1 - a0) / (pts[a1] - pts[a0])
-                if lo < est < hi:
-                    return est
+            est = secant(pair)
+            if est is not None and lo < est < hi:
+                return est
         if below and above:  # regula falsi across the kink, pulled toward the stopped side
-            w = 0.5 ** flips[0]
+            w = 0.5 ** flips
             return lo - pts[lo] * (hi - lo) / (w * pts[hi] - pts[lo])
         return None
 
     x = guess
-    step = max(0.02 * guess, 4 * xtol)
-    flips = [0]  # consecutive probes that landed on the latched side (Illinois weight)
+    step = max(2e-3 * guess, 4 * xtol)
+    flips = 0  # consecutive probes that landed on the latched side (Illinois weight)
     widths: list[float] = []
     while True:
         pts[x] = oracle(x).latch_margin
-        flips[0] = flips[0] + 1 if pts[x] > 0 else 0
-        lo, hi = bracket()
+        flips = flips + 1 if pts[x] > 0 else 0
+        below = [a for a, m in pts.items() if m <= 0]
+        above = [a for a, m in pts.items() if m > 0]
+        if not above:  # march up towards max_g
+            if x >= max_g:
+                return None
+            est = secant(sorted(below)[-2:])
+            x_next = x + step
+            if est is not None and x + pad < est + pad < x_next:
+                x_next = est + pad
+            x = min(x_next, max_g)
+            step *= 2
+            continue
+        if not below:  # march down towards 0 g (which never latches)
+            est = secant(sorted(above)[:2])
+            x_next = max(x - step, 0.5 * x)
+            if est is not None and x_next < est - pad < x - pad:
+                x_next = est - pad
+            step *= 2
+            if x - 0.0 <= xtol:
+                return 0.0, x
+            x = x_next
+            continue
+        lo, hi = max(below), min(above)
         if hi - lo <= xtol:
             return lo, hi
         widths.append(hi - lo)
         est = estimate(lo, hi)
-        if hi < max_g and len(widths) >= 3 and widths[-1] > 0.5 * widths[-3]:
+        if len(widths) >= 3 and widths[-1] > 0.5 * widths[-3]:
             # interpolation is not paying (a kinked or jumping margin): bisect, so the
             # search is never slower than bisection
             x = 0.5 * (lo + hi)
             widths.clear()
-        elif est is None:  # only one side seen near the guess: march outward
-            x = x - step if pts[x] > 0 else x + step
-            step *= 2
+        elif est is None:
+            x = 0.5 * (lo + hi)
         else:
             # land just past the estimate, on the side whose end is farther away
             x = est + pad if (hi - est) > (est - lo) else est - pad
