@@ -344,14 +344,25 @@ def run(spec: RunSpec, out: str | Path | None = None, *, fresh: bool = False, pr
         meta = meta or {"started": now, "resumed": []}
         if meta.get("status") in ("running", "interrupted", "finished"):
             meta.setdefault("resumed", []).append(now)
+        if "sessions" not in meta and meta.get("git_commit"):
+            # archives written before sessions were recorded: keep what run.json said last
+            meta["sessions"] = [{"started": meta.get("started"), "command": meta.get("command"),
+                                 "git_commit": meta.get("git_commit"), "from_generation": None,
+                                 "note": "last session before per-session records"}]
+        command = command or " ".join(["python -m latchopt"] + sys.argv[1:])
+        commit = git_commit(project_root())
+        # a run extended or resumed by newer code says which generations which commit made
+        meta.setdefault("sessions", []).append({"started": now, "command": command, "git_commit": commit})
         meta.update(name=spec.name, fingerprint=spec.fingerprint(), spec=spec.to_dict(), seed=spec.seed,
-                    versions=package_versions(), git_commit=git_commit(project_root()), status="running",
-                    command=command or " ".join(["python -m latchopt"] + sys.argv[1:]), pid=os.getpid())
-        rd.write_meta(meta)
+                    versions=package_versions(), git_commit=commit, status="running",
+                    command=command, pid=os.getpid())
         gens = []
         old = rd.read_table("generations")
         if old is not None:
             gens = old.to_dict("records")
+        meta["sessions"][-1]["from_generation"] = int(max((g["generation"] for g in gens if g["stage"] != "local"),
+                                                          default=0))
+        rd.write_meta(meta)
         with Evaluator(spec.problem, spec.n_jobs, spec.backend, spec.scheduler, on_record=r.on_record,
                        memo=r.memo()) as evaluator:
             if spec.algorithm in ("ga", "nsga2", "hybrid"):

@@ -54,6 +54,9 @@ def test_finished_run_is_shown_and_can_be_extended(reference, specs, tmp_path):
     ev = pd.read_parquet(out / "evaluations.parquet")
     assert sorted(ev.generation.unique()) == [1, 2, 3, 4]
     pd.testing.assert_frame_equal(ev[ev.generation <= 3].drop(columns=TIMING), table(reference[0]))
+    sessions = json.loads((out / "run.json").read_text())["sessions"]
+    assert [s["from_generation"] for s in sessions] == [0, 3]  # showing the finished run added none
+    assert all("git_commit" in s and "--generations" in sessions[1]["command"] for s in sessions)
 
 
 def test_foreign_or_corrupt_checkpoint_is_refused(reference, specs, tmp_path):
