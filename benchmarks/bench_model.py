@@ -41,7 +41,8 @@ def main() -> None:
     d = SensorDesign.named("design2")
     simulate(d, 120, 0.3)  # load the compiled kernel
     t_sim, ours = best_of(lambda: simulate(d, 120, 0.3), 5)
-    t_thr, thr = best_of(lambda: latch_threshold(d, 0.3, guess_g=100), 3)
+    t_thr, thr = best_of(lambda: latch_threshold(d, 0.3), 3)  # default start: the 1DOF threshold
+    t_cold, cold = best_of(lambda: latch_threshold(d, 0.3, guess_g=100), 3)
     truth = simulate(d, 120, 0.3, tolerances=Tolerances().scaled(1e-3)).latch_time
     t_ref, ref = best_of(lambda: reference_simulate(d, 120, 0.3, rtol=args.rtol), 1)
     t_ref_thr = t_ref * thr.simulations
@@ -52,7 +53,8 @@ def main() -> None:
     print(f"  scipy DOP853 rtol {args.rtol:.0e}: {t_ref:.1f} s (latch-time error {abs(ref.end_time - truth):.1e} s)"
           f"  ->  ratio {t_ref / t_sim:.0f}x")
     print(f"threshold, Design 2, mu 0.3, 0.01 g: latchopt {t_thr * 1e3:.0f} ms, {thr.simulations} simulations, "
-          f"{thr.threshold_g:.3f} g")
+          f"{thr.threshold_g:.3f} g (search started at the 1DOF threshold {thr.guess_g:.2f} g; from a 100 g "
+          f"guess: {t_cold * 1e3:.0f} ms, {cold.simulations} simulations)")
     print(f"  scipy (estimated, >= {thr.simulations} x {t_ref:.0f} s): >= {t_ref_thr / 60:.0f} min  ->  ratio "
           f">= {t_ref_thr / t_thr:.0f}x")
 
