@@ -105,9 +105,11 @@ def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *,
     if not (math.isfinite(max_g) and max_g > 0):
         raise ValueError(f"max_g must be a positive number of g (got {max_g!r})")
     start = time.perf_counter()
+    first_step = 0.02  # relative first step from the guess
     if guess_g is None:
         guess_g = 100.0
         if model == "2dof" and method == "margin":
+            first_step = 0.002  # the 1DOF threshold is 0.01-0.4 % low
             guess_g = latch_threshold(design, mu, pulse=pulse, model="1dof-single", xtol_g=xtol_g, guess_g=100.0,
                                       max_g=max_g, tolerances=tolerances, damping=damping).threshold_g
     guess_g = float(min(max(guess_g, xtol_g), max_g)) if math.isfinite(guess_g) else max_g
@@ -118,7 +120,7 @@ def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *,
         else:
             bracket = _search_thesis(oracle, guess_g, max_g, xtol_g)
     else:
-        bracket = _search_margin(oracle, guess_g, max_g, xtol_g)
+        bracket = _search_margin(oracle, guess_g, max_g, xtol_g, first_step)
     seconds = time.perf_counter() - start
     if bracket is None:
         return ThresholdResult(math.inf, (max_g, math.inf), len(oracle.history), seconds, False, mu, method,
@@ -146,10 +148,11 @@ def _search_thesis(oracle, guess, max_g, xtol):
     return lo, hi
 
 
-def _search_margin(oracle, guess, max_g, xtol):
+def _search_margin(oracle, guess, max_g, xtol, first_step=0.02):
     """Bracket the root of the latch margin from ``guess``, then close the bracket to ``xtol``.
 
-    Returns (lo, hi), or None when ``max_g`` does not latch.
+    Returns (lo, hi), or None when ``max_g`` does not latch. ``first_step`` is the first
+    move from the guess, relative to it.
 
     Bracketing marches away from the guess in doubling steps, jumping ahead by the secant
     through the two nearest same-side points when that is shorter. The margin is smooth on
@@ -182,7 +185,7 @@ def _search_margin(oracle, guess, max_g, xtol):
         return None
 
     x = guess
-    step = max(2e-3 * guess, 4 * xtol)
+    step = max(first_step * guess, 4 * xtol)
     flips = 0  # consecutive probes that landed on the latched side (Illinois weight)
     widths: list[float] = []
     while True:

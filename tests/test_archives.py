@@ -1,12 +1,15 @@
 """Archived runs must match the committed code: same spec fingerprint, reproducible thresholds."""
 
 import json
+import warnings
 from pathlib import Path
 
 import pandas as pd
 import pytest
 
-from latchopt.problems import evaluate_design, threshold_column
+from latchopt import SensorDesign, latch_threshold, simulate
+from latchopt.problems import NON_LATCHING_FACTOR, threshold_column
+from latchopt.pulses import half_sine
 from latchopt.specs import load_run
 
 ROOT = Path(__file__).parent.parent
@@ -19,6 +22,21 @@ def test_there_are_archives():
 
 @pytest.mark.parametrize("name", ARCHIVED)
 def test_archive_matches_committed_spec_and_model(name):
+    """The committed model reproduces the archived thresholds of a sample of designs.
+
+    "Within the threshold precision" is checked without re-running the search: the
+    committed model must latch at T + xtol and not at T - xtol, T the archived threshold,
+    i.e. its own threshold lies within xtol of T. A model that moved the threshold by more
+    than xtol fails; the search path (which may change between commits) does not enter.
+
+    Some designs have no threshold at the 0.01 g scale: where the mass's slowest point lies
+    short of ybar at ~1e-4 m/s, whether it stops there is decided by the latch's stick-slip
+    chatter, and latched(amplitude) alternates over a band (ll = 200 um in sweep-fig4.18-ll:
+    latched at 942.6806 g, stopped at 942.6781 and 942.6831 g). Any change of rounding moves
+    the crossing a search finds inside such a band. For these the test asserts the weaker,
+    still falsifiable claim that the committed model is non-monotone around T, i.e. T lies in
+    its band (amplitudes T + k xtol / 4, |k| <= 12, show both outcomes out of order).
+    """
     meta = json.loads((ROOT / "runs" / name / "run.json").read_text())
     spec = load_run(name, ROOT)
     assert meta["fingerprint"] == spec.fingerprint(), "the spec changed since this archive was made"
@@ -26,9 +44,48 @@ def test_archive_matches_committed_spec_and_model(name):
     ev = pd.read_parquet(ROOT / "runs" / name / "evaluations.parquet")
     feas = ev[ev.feasible & ~ev.cached]
     sample = pd.concat([feas.head(1), feas.tail(1), ev[~ev.cached].sample(1, random_state=0)])
+    pulse = half_sine(spec.problem.pulse_duration)
     for _, row in sample.iterrows():
-        x = tuple(row[v] for v in spec.problem.variables)
-        rec = evaluate_design(spec.problem, x, row["xtol_g"])
+        design = SensorDesign.from_dict({v: row[v] for v in spec.problem.variables}, base=spec.problem.base_design())
+        xtol = row["xtol_g"]
         for mu in spec.problem.mu:
-            col = threshold_column(mu)
-            assert rec[col] == pytest.approx(row[col], abs=row["xtol_g"]), f"{name}: {col} drifted"
+            t = row[threshold_column(mu)]
+            if t >= NON_LATCHING_FACTOR * spec.problem.max_g:
+                assert not simulate(design, spec.problem.max_g, mu, pulse=pulse).latched, f"{name}: mu {mu} drifted"
+                continue
+            if not _threshold_reproduced(design, t, mu, xtol, pulse, name):
+                warnings.warn(f"{name}: the threshold near {t:.3f} g (mu {mu}) is not defined to {xtol} g: "
+                              f"latched(amplitude) alternates there", stacklevel=1)
+
+
+def _threshold_reproduced(design, t, mu, xtol, pulse, name="") -> bool:
+    """True: the model's threshold is within xtol of t. False: t lies in a non-monotone band.
+
+    Raises AssertionError otherwise (the model drifted)."""
+    if simulate(design, t + xtol, mu, pulse=pulse).latched and not simulate(design, t - xtol, mu, pulse=pulse).latched:
+        return True
+    outcomes = [simulate(design, t + k * xtol / 4, mu, pulse=pulse).latched for k in range(-12, 13)]
+    non_monotone = any(a and not b for a, b in zip(outcomes, outcomes[1:]))
+    assert non_monotone, f"{name}: threshold {t:.4f} g at mu {mu} drifted by more than {xtol} g: {outcomes}"
+    return False
+
+
+def test_the_archive_check_catches_a_drift(optimum):
+    t = latch_threshold(optimum, 0.3).threshold_g
+    assert _threshold_reproduced(optimum, t, 0.3, 0.01, half_sine())
+    with pytest.raises(AssertionError, match="drifted"):
+        _threshold_reproduced(optimum, t + 0.05, 0.3, 0.01, half_sine())
+
+
+def test_archived_objectives_follow_from_the_archived_thresholds():
+    """S, footprint and the window constraint are recomputed from each archive's own columns."""
+    for name in ARCHIVED:
+        spec = load_run(name, ROOT)
+        ev = pd.read_parquet(ROOT / "runs" / name / "evaluations.parquet")
+        if len(spec.problem.mu) < 2 or "friction_sensitivity" not in ev:
+            continue
+        t1, t2 = (ev[threshold_column(mu)] for mu in spec.problem.mu[:2])
+        assert (ev.friction_sensitivity - (t2 / t1 - 1)).abs().max() < 1e-12, name
+        row = ev.iloc[0]
+        design = SensorDesign.from_dict({v: row[v] for v in spec.problem.variables}, base=spec.problem.base_design())
+        assert row["footprint_mm2"] == pytest.approx(design.footprint_area * 1e6, rel=1e-12), name
