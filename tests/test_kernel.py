@@ -187,32 +187,3 @@ def test_crossing_inside_the_stopping_step_latches():
         r = simulate(ga_best, a, 0.3)
         assert r.latched or r.end_travel < r.ybar  # a stopped mass never sits past ybar
         assert (r.latch_margin > 0) == r.latched
-
-
-@settings(max_examples=60, deadline=None)
-@given(
-    dy=st.floats(-2e-6, 2e-6),
-    dx=st.floats(-3e-6, 3e-6),
-    sx=st.sampled_from([-1, 0, 1]),
-    phase_contact=st.sampled_from([(0, 0), (1, 0), (1, 1), (2, 0)]),
-    log_h=st.floats(-11, -4),
-)
-def test_structured_newton_solve_matches_dense_solve(dy, dx, sx, phase_contact, log_h):
-    d = SensorDesign.named("design2")
-    p = _params(d, 0.4)
-    lp = d.lumped()
-    phase, contact = phase_contact
-    s = np.array([lp.ybar - 20e-6 + dy, 0.3, 24e-6 + dx, 0.1])
-    args = (K.PULSE_HALF_SINE, 5.9e-3, np.zeros(1), np.zeros(1))
-    jac = np.zeros((4, 4))
-    K.jacobian(1e-3, s, phase, contact, sx, 1, p, *args, jac, np.zeros(4), np.zeros(4))
-    c = 1.0 / (10.0**log_h * 0.25)
-    b = np.array([1e-3, -2.0, 3e-4, 5.0])
-    g = np.zeros((4, 4))
-    assert K.newton_factor(jac, c, g)
-    k = b.copy()
-    K.newton_solve(g, k)
-    # backward error, componentwise (what a pivoted LU guarantees too)
-    gmat = c * np.eye(4) - jac
-    assert np.all(np.abs(gmat @ k - b) <= 1e-14 * (np.abs(gmat) @ np.abs(k) + np.abs(b)))
-    assert np.allclose(k, np.linalg.solve(gmat, b), rtol=1e-12, atol=0)

@@ -349,115 +349,97 @@ def jacobian(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, jac, ft
 
 
 # ---- linear algebra -----------------------------------------------------------------------
-# The Rosenbrock matrix is G = c I - J with c = 1/(h gamma). In every mode the Jacobian has
-# the structure of two coupled second-order equations (see ``jacobian``):
-#     row 0 = [0, 1, 0, 0],  row 2 = [0, 0, 0, e] (e = 1, or 0 while the latch is held),
-#     J[1, 3] = J[3, 1] = 0,
-# so G k = b reduces to a 2x2 system in (k0, k2): an exact elimination, several times
-# cheaper than a pivoted 4x4 LU and its six triangular solves.
 @njit(cache=True)
-def newton_factor(jac, c, g):
-    """Store in the 4x4 work array ``g`` what ``newton_solve`` needs for (c I - jac) k = b.
-
-    Returns False if the reduced system is singular.
-    """
-    e = jac[2, 3]
-    c1 = c - jac[1, 1]
-    c3 = c - jac[3, 3]
-    a11 = c1 * c - jac[1, 0]
-    a12 = -jac[1, 2]
-    if e != 0.0:
-        a21 = -jac[3, 0]
-        a22 = c3 * c - jac[3, 2]
-        det = a11 * a22 - a12 * a21
-    else:
-        a21 = 0.0
-        a22 = 0.0
-        det = a11
-    g[0, 0] = c
-    g[0, 1] = e
-    g[0, 2] = c1
-    g[0, 3] = c3
-    g[1, 0] = a11
-    g[1, 1] = a12
-    g[1, 2] = a21
-    g[1, 3] = a22
-    g[2, 0] = det
-    g[2, 1] = jac[3, 0]
-    g[2, 2] = jac[3, 2]
-    g[2, 3] = jac[1, 0]
-    g[3, 0] = jac[1, 2]
-    return det != 0.0 and c3 != 0.0 and c != 0.0
+def lu_factor4(a, piv):
+    """In-place LU with partial pivoting of a 4x4 matrix. Returns False if singular."""
+    n = 4
+    for k in range(n):
+        imax = k
+        vmax = abs(a[k, k])
+        for i in range(k + 1, n):
+            if abs(a[i, k]) > vmax:
+                vmax = abs(a[i, k])
+                imax = i
+        piv[k] = imax
+        if vmax == 0.0:
+            return False
+        if imax != k:
+            for j in range(n):
+                tmp = a[k, j]
+                a[k, j] = a[imax, j]
+                a[imax, j] = tmp
+        for i in range(k + 1, n):
+            a[i, k] /= a[k, k]
+            for j in range(k + 1, n):
+                a[i, j] -= a[i, k] * a[k, j]
+    return True
 
 
 @njit(cache=True)
-def newton_solve(g, b):
-    """Solve (c I - J) k = b in place, with g from ``newton_factor``.
-
-    Rows 0 and 2 give k1 = c k0 - b0 and (when e = 1) k3 = c k2 - b2; substituted into
-    rows 1 and 3 they leave [[a11, a12], [a21, a22]] (k0, k2) = (b1 + c1 b0, b3 + c3 b2).
-    k1 and k3 are then taken from rows 1 and 3, which avoids the cancellation in c k0 - b0.
-    """
-    c = g[0, 0]
-    c1 = g[0, 2]
-    c3 = g[0, 3]
-    r1 = b[1] + c1 * b[0]
-    if g[0, 1] != 0.0:
-        r3 = b[3] + c3 * b[2]
-        det = g[2, 0]
-        k0 = (r1 * g[1, 3] - g[1, 1] * r3) / det
-        k2 = (g[1, 0] * r3 - g[1, 2] * r1) / det
-    else:  # latch held: row 2 is c k2 = b2
-        k2 = b[2] / c
-        k0 = (r1 - g[1, 1] * k2) / g[1, 0]
-    k1 = (b[1] + g[2, 3] * k0 + g[3, 0] * k2) / c1
-    k3 = (b[3] + g[2, 1] * k0 + g[2, 2] * k2) / c3
-    b[0] = k0
-    b[1] = k1
-    b[2] = k2
-    b[3] = k3
+def lu_solve4(a, piv, b):
+    n = 4
+    for k in range(n):
+        if piv[k] != k:
+            tmp = b[k]
+            b[k] = b[piv[k]]
+            b[piv[k]] = tmp
+    for i in range(n):
+        acc = b[i]
+        for j in range(i):
+            acc -= a[i, j] * b[j]
+        b[i] = acc
+    for i in range(n - 1, -1, -1):
+        acc = b[i]
+        for j in range(i + 1, n):
+            acc -= a[i, j] * b[j]
+        b[i] = acc / a[i, i]
 
 
 # ---- one RODAS4 step ----------------------------------------------------------------------
 @njit(cache=True)
-def rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, kind, duration, ts, shape, s1, kk, g, jac, ft, tmp, ftmp):
+def rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, kind, duration, ts, shape, s1, kk, g, piv, jac, ft, tmp, ftmp):
     """Advance (t, s0) by h; new state in s1. Returns the scaled RMS error estimate."""
     jacobian(t, s0, phase, contact, sx, sy, p, kind, duration, ts, shape, jac, ft, tmp)
-    if not newton_factor(jac, 1.0 / (h * _GAMMA), g):
+    inv = 1.0 / (h * _GAMMA)
+    for i in range(4):
+        for j in range(4):
+            g[i, j] = -jac[i, j]
+        g[i, i] += inv
+    if not lu_factor4(g, piv):
         return math.inf
     hinv = 1.0 / h
     # stage 1
     for i in range(4):
         kk[0, i] = f0[i] + h * _G1 * ft[i]
-    newton_solve(g, kk[0])
+    lu_solve4(g, piv, kk[0])
     # stage 2
     for i in range(4):
         tmp[i] = s0[i] + _A21 * kk[0, i]
     rhs(t + _AL2 * h, tmp, phase, contact, sx, sy, p, kind, duration, ts, shape, ftmp)
     for i in range(4):
         kk[1, i] = ftmp[i] + hinv * (_C21 * kk[0, i]) + h * _G2 * ft[i]
-    newton_solve(g, kk[1])
+    lu_solve4(g, piv, kk[1])
     # stage 3
     for i in range(4):
         tmp[i] = s0[i] + _A31 * kk[0, i] + _A32 * kk[1, i]
     rhs(t + _AL3 * h, tmp, phase, contact, sx, sy, p, kind, duration, ts, shape, ftmp)
     for i in range(4):
         kk[2, i] = ftmp[i] + hinv * (_C31 * kk[0, i] + _C32 * kk[1, i]) + h * _G3 * ft[i]
-    newton_solve(g, kk[2])
+    lu_solve4(g, piv, kk[2])
     # stage 4
     for i in range(4):
         tmp[i] = s0[i] + _A41 * kk[0, i] + _A42 * kk[1, i] + _A43 * kk[2, i]
     rhs(t + _AL4 * h, tmp, phase, contact, sx, sy, p, kind, duration, ts, shape, ftmp)
     for i in range(4):
         kk[3, i] = ftmp[i] + hinv * (_C41 * kk[0, i] + _C42 * kk[1, i] + _C43 * kk[2, i]) + h * _G4 * ft[i]
-    newton_solve(g, kk[3])
+    lu_solve4(g, piv, kk[3])
     # stage 5
     for i in range(4):
         tmp[i] = s0[i] + _A51 * kk[0, i] + _A52 * kk[1, i] + _A53 * kk[2, i] + _A54 * kk[3, i]
     rhs(t + h, tmp, phase, contact, sx, sy, p, kind, duration, ts, shape, ftmp)
     for i in range(4):
         kk[4, i] = ftmp[i] + hinv * (_C51 * kk[0, i] + _C52 * kk[1, i] + _C53 * kk[2, i] + _C54 * kk[3, i])
-    newton_solve(g, kk[4])
+    lu_solve4(g, piv, kk[4])
     # stage 6 (stiffly accurate: s1 = Y5 + K6, K6 is the error estimate)
     for i in range(4):
         tmp[i] += kk[4, i]
@@ -466,7 +448,7 @@ def rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, kind, duration, ts, shap
         kk[5, i] = ftmp[i] + hinv * (
             _C61 * kk[0, i] + _C62 * kk[1, i] + _C63 * kk[2, i] + _C64 * kk[3, i] + _C65 * kk[4, i]
         )
-    newton_solve(g, kk[5])
+    lu_solve4(g, piv, kk[5])
     err = 0.0
     rtol = p[P_RTOL]
     for i in range(4):
@@ -658,6 +640,7 @@ def simulate_event(p, kind, duration, ts, shape, breaks, record):
     g = np.zeros((4, 4))
     jac = np.zeros((4, 4))
     ft = np.zeros(4)
+    piv = np.zeros(4, dtype=np.int64)
 
     t = 0.0
     phase = 0
@@ -699,7 +682,7 @@ def simulate_event(p, kind, duration, ts, shape, breaks, record):
         if h <= 0.0:
             h = 1e-15
         err = rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, kind, duration, ts, shape,
-                         s1, kk, g, jac, ft, tmp, ftmp)
+                         s1, kk, g, piv, jac, ft, tmp, ftmp)
         if not (err <= 1.0):
             rejected += 1
             if math.isfinite(err):
@@ -786,13 +769,14 @@ def simulate_event(p, kind, duration, ts, shape, breaks, record):
             # re-take the step to the event so the next step starts on the switching surface
             h_ev = theta_first * h
             err = rodas_step(t, s0, f0, h_ev, phase, contact, sx, sy, p, kind, duration, ts, shape,
-                             s1, kk, g, jac, ft, tmp, ftmp)
+                             s1, kk, g, piv, jac, ft, tmp, ftmp)
             t1 = t + h_ev
             rhs(t1, s1, phase, contact, sx, sy, p, kind, duration, ts, shape, f1)
             hit_stop = False
         steps += 1
         if s1[1] > 0.0:
             moving = True
+        h_used = t1 - t
         # bookkeeping of the accepted step
         if phase == 1 and s1[1] < res[R_V_MIN]:
             res[R_V_MIN] = s1[1]
@@ -820,7 +804,7 @@ def simulate_event(p, kind, duration, ts, shape, breaks, record):
             fac = min(5.0, max(0.2, 0.9 * err ** -0.25))
         else:
             fac = 5.0
-        h = min(hmax, h * fac) if first < 0 else min(hmax, h)
+        h = min(hmax, max(h_used, h) * fac) if first < 0 else min(hmax, h)
 
         if first >= 0:
             events += 1
