@@ -40,3 +40,11 @@ def test_guess_far_off_still_brackets(optimum):
 def test_bad_arguments(optimum, kw):
     with pytest.raises(ValueError):
         latch_threshold(optimum, 0.3, **kw)
+
+
+def test_default_search_starts_from_the_1dof_threshold(design2):
+    r = latch_threshold(design2, 0.3)
+    single = latch_threshold(design2, 0.3, model="1dof-single")
+    assert r.guess_g == single.threshold_g < r.threshold_g < 1.004 * single.threshold_g
+    assert r.simulations <= 6  # ~10 from a 100 g guess
+    assert all(a < 1000 for a, *_ in r.history)  # max_g is only simulated when nothing below latches
