@@ -198,7 +198,7 @@ def _search_margin(oracle, guess, max_g, xtol, first_step=0.02):
                 return None
             est = secant(sorted(below)[-2:])
             x_next = x + step
-            if est is not None and x + pad < est + pad < x_next:
+            if est is not None and x < est < x_next - pad:  # the secant lands nearer: probe just past it
                 x_next = est + pad
             x = min(x_next, max_g)
             step *= 2
@@ -206,10 +206,10 @@ def _search_margin(oracle, guess, max_g, xtol, first_step=0.02):
         if not below:  # march down towards 0 g (which never latches)
             est = secant(sorted(above)[:2])
             x_next = max(x - step, 0.5 * x)
-            if est is not None and x_next < est - pad < x - pad:
+            if est is not None and x_next + pad < est < x:
                 x_next = est - pad
             step *= 2
-            if x - 0.0 <= xtol:
+            if x <= xtol:
                 return 0.0, x
             x = x_next
             continue
