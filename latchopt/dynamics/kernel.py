@@ -32,6 +32,13 @@ pulse breakpoints (steps never cross them), and the terminal thesis events
 y = ybar rising (latched), v = 0 falling (stopped), t = T + 1/f_n (timed out).
 Each event is located on a cubic Hermite interpolant of the step (Illinois method),
 and the step is then re-taken to the event time, so every step integrates a smooth field.
+
+Speed notes (measured, bit-identical results): the small switching-function helpers, called
+at every step end and in every event-location iteration, are inlined at numba-IR level
+(``inline="always"``) because a call cost more than their arithmetic (-17 % per simulation,
++6 s cold compile); inlining the Rosenbrock stages too gained nothing and took 90 s to
+compile. A rejected trial or an event re-take starts from the same point, so it reuses the
+Jacobian.
 """
 
 from __future__ import annotations
@@ -170,7 +177,7 @@ def pulse_shape(t, kind, duration, ts, shape):
 
 
 # ---- contact geometry ---------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def penetration(y, x, p):
     """delta = 2r - D (m): positive when the cylinders overlap (A.2.5 ``int2``)."""
     pp = p[P_YBAR] - y
@@ -397,9 +404,15 @@ def lu_solve4(a, piv, b):
 
 # ---- one RODAS4 step ----------------------------------------------------------------------
 @njit(cache=True)
-def rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, kind, duration, ts, shape, s1, kk, g, piv, jac, ft, tmp, ftmp):
-    """Advance (t, s0) by h; new state in s1. Returns the scaled RMS error estimate."""
-    jacobian(t, s0, phase, contact, sx, sy, p, kind, duration, ts, shape, jac, ft, tmp)
+def rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, kind, duration, ts, shape, s1, kk, g, piv, jac, ft, tmp, ftmp,
+               reuse_jac=False):
+    """Advance (t, s0) by h; new state in s1. Returns the scaled RMS error estimate.
+
+    ``reuse_jac``: ``jac``/``ft`` already hold the Jacobian at this (t, s0, mode), as after a
+    rejected trial or when re-taking a step to an event; skips recomputing it.
+    """
+    if not reuse_jac:
+        jacobian(t, s0, phase, contact, sx, sy, p, kind, duration, ts, shape, jac, ft, tmp)
     inv = 1.0 / (h * _GAMMA)
     for i in range(4):
         for j in range(4):
@@ -461,7 +474,7 @@ def rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, kind, duration, ts, shap
 
 
 # ---- dense output (cubic Hermite) ---------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def hermite(theta, h, s0, f0, s1, f1, out):
     t2 = theta * theta
     t3 = t2 * theta
@@ -484,7 +497,7 @@ EV_SLIP = 6  # mu F sin - |N| (stuck)
 N_EVENTS = 7
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def event_value(ev, s, p):
     y = s[0]
     if ev == EV_LATCH:
@@ -503,7 +516,7 @@ def event_value(ev, s, p):
     return 0.0  # EV_REVERSAL handled by the caller (needs sx)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def oriented_value(ev, s, sx, p):
     if ev == EV_REVERSAL:
         return sx * s[3]
@@ -665,6 +678,7 @@ def simulate_event(p, kind, duration, ts, shape, breaks, record):
     max_steps = int(p[P_MAXSTEPS])
     outcome = 0
     moving = False  # the mass has moved forward (v > 0) at a step end
+    retry = False  # the next trial starts from the same point as the last (rejected) one
     while True:
         if steps + rejected > max_steps:
             outcome = OUT_FAILED
@@ -682,9 +696,11 @@ def simulate_event(p, kind, duration, ts, shape, breaks, record):
         if h <= 0.0:
             h = 1e-15
         err = rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, kind, duration, ts, shape,
-                         s1, kk, g, piv, jac, ft, tmp, ftmp)
+                         s1, kk, g, piv, jac, ft, tmp, ftmp, retry)
+        retry = False
         if not (err <= 1.0):
             rejected += 1
+            retry = True  # same (t, s0, mode): the Jacobian is still valid
             if math.isfinite(err):
                 h *= max(0.2, 0.9 * err ** -0.25)
             else:
@@ -769,7 +785,7 @@ def simulate_event(p, kind, duration, ts, shape, breaks, record):
             # re-take the step to the event so the next step starts on the switching surface
             h_ev = theta_first * h
             err = rodas_step(t, s0, f0, h_ev, phase, contact, sx, sy, p, kind, duration, ts, shape,
-                             s1, kk, g, piv, jac, ft, tmp, ftmp)
+                             s1, kk, g, piv, jac, ft, tmp, ftmp, True)
             t1 = t + h_ev
             rhs(t1, s1, phase, contact, sx, sy, p, kind, duration, ts, shape, f1)
             hit_stop = False
