@@ -6,7 +6,9 @@ Two searches:
   the mass stops, < 0; v^2/2g when it passes ybar, > 0) by a safeguarded secant / regula
   falsi iteration on a bracket. It starts from the threshold of the single-factor 1DOF model
   (Eq 4.13; about a millisecond), which lies 0.01-0.4 % below the 2DOF one on the designs
-  of the archived runs, so a Design 2 threshold takes ~5 simulations instead of ~10.
+  of the archived runs, and uses that model's margin slope to place the next probes on
+  either side of the 2DOF threshold: a Design 2 threshold takes 3 simulations (10 from a
+  100 g guess).
   Returns the smallest amplitude seen to latch once the bracket is narrower than ``xtol_g``
   (0.01 g default).
 * ``method="thesis"``: the guess-and-test search of A.2.5 ``find_thresh`` (start at the
@@ -106,12 +108,12 @@ def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *,
         raise ValueError(f"max_g must be a positive number of g (got {max_g!r})")
     start = time.perf_counter()
     first_step = 0.02  # relative first step from the guess
+    slope = None
     if guess_g is None:
         guess_g = 100.0
         if model == "2dof" and method == "margin":
             first_step = 0.002  # the 1DOF threshold is 0.01-0.4 % low
-            guess_g = latch_threshold(design, mu, pulse=pulse, model="1dof-single", xtol_g=xtol_g, guess_g=100.0,
-                                      max_g=max_g, tolerances=tolerances, damping=damping).threshold_g
+            guess_g, slope = _one_dof_start(design, mu, pulse, xtol_g, max_g, tolerances, damping)
     guess_g = float(min(max(guess_g, xtol_g), max_g)) if math.isfinite(guess_g) else max_g
     oracle = _Oracle(design, mu, pulse, model, tolerances, damping)
     if method == "thesis":
@@ -120,7 +122,7 @@ def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *,
         else:
             bracket = _search_thesis(oracle, guess_g, max_g, xtol_g)
     else:
-        bracket = _search_margin(oracle, guess_g, max_g, xtol_g, first_step)
+        bracket = _search_margin(oracle, guess_g, max_g, xtol_g, first_step, slope)
     seconds = time.perf_counter() - start
     if bracket is None:
         return ThresholdResult(math.inf, (max_g, math.inf), len(oracle.history), seconds, False, mu, method,
@@ -128,6 +130,31 @@ def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *,
     lo, hi = bracket
     return ThresholdResult(hi, (lo, hi), len(oracle.history), seconds, True, mu, method, tuple(oracle.history),
                            guess_g)
+
+
+def _one_dof_start(design, mu, pulse, xtol, max_g, tolerances, damping):
+    """(threshold g, stopped-side margin slope m/g) of the single-factor 1DOF model.
+
+    The 2DOF margin search starts from this threshold. The slope of the remaining travel
+    with amplitude below the threshold is set by the mass and its suspension, so the 1DOF
+    slope predicts the 2DOF one between the two thresholds (within 0.5 % on Design 2, Table
+    4.4, ga-best and 12 archived NSGA-II designs at mu = 0.3 and 0.6; the 2DOF margin is
+    rougher on shorter baselines): one 2DOF simulation at the start then places the next
+    two probes on either side of the 2DOF threshold. None when it cannot be measured.
+    """
+    one = latch_threshold(design, mu, pulse=pulse, model="1dof-single", xtol_g=xtol, guess_g=100.0, max_g=max_g,
+                          tolerances=tolerances, damping=damping)
+    if not one.latches:
+        return one.threshold_g, None
+    lo = one.bracket[0]
+    below = [(a, m) for a, m, _ in one.history if a == lo and m < 0]
+    if not below:
+        return one.threshold_g, None
+    a1 = lo * (1 - 1e-3)  # a 0.1 % baseline: the 1DOF margin is smooth, no chatter
+    m1 = simulate(design, a1, mu=mu, pulse=pulse, model="1dof-single", tolerances=tolerances,
+                  damping=damping).latch_margin
+    slope = (below[0][1] - m1) / (lo - a1)
+    return one.threshold_g, (slope if m1 < 0 and slope > 0 else None)
 
 
 def _search_thesis(oracle, guess, max_g, xtol):
@@ -148,11 +175,13 @@ def _search_thesis(oracle, guess, max_g, xtol):
     return lo, hi
 
 
-def _search_margin(oracle, guess, max_g, xtol, first_step=0.02):
+def _search_margin(oracle, guess, max_g, xtol, first_step=0.02, slope=None):
     """Bracket the root of the latch margin from ``guess``, then close the bracket to ``xtol``.
 
     Returns (lo, hi), or None when ``max_g`` does not latch. ``first_step`` is the first
-    move from the guess, relative to it.
+    move from the guess, relative to it. ``slope`` (m/g, optional) is a predicted slope of
+    the not-latched margin: with a single not-latched point it stands in for the secant,
+    so that a stopped first probe is followed by two probes straddling the predicted root.
 
     Bracketing marches away from the guess in doubling steps, jumping ahead by the secant
     through the two nearest same-side points when that is shorter. The margin is smooth on
@@ -166,17 +195,19 @@ def _search_margin(oracle, guess, max_g, xtol, first_step=0.02):
     pad = 0.45 * xtol
     pts: dict[float, float] = {}
 
-    def secant(pair):
+    def secant(pair, stopped=False):
         if len(pair) == 2 and pts[pair[1]] != pts[pair[0]]:
             a0, a1 = pair
             return a1 - pts[a1] * (a1 - a0) / (pts[a1] - pts[a0])
+        if len(pair) == 1 and stopped and slope is not None:
+            return pair[0] - pts[pair[0]] / slope
         return None
 
     def estimate(lo, hi):
         below = sorted(a for a, m in pts.items() if m <= 0 and a <= lo)[-2:]
         above = sorted(a for a, m in pts.items() if m > 0 and a >= hi)[:2]
-        for pair in (below, above):
-            est = secant(pair)
+        for pair, stopped in ((below, True), (above, False)):
+            est = secant(pair, stopped)
             if est is not None and lo < est < hi:
                 return est
         if below and above:  # regula falsi across the kink, pulled toward the stopped side
@@ -196,10 +227,12 @@ def _search_margin(oracle, guess, max_g, xtol, first_step=0.02):
         if not above:  # march up towards max_g
             if x >= max_g:
                 return None
-            est = secant(sorted(below)[-2:])
+            est = secant(sorted(below)[-2:], True)
             x_next = x + step
             if est is not None and x < est < x_next - pad:  # the secant lands nearer: probe just past it
                 x_next = est + pad
+            elif est is not None and slope is not None and len(below) == 1 and x < est < 1.05 * x:
+                x_next = est + pad  # the predicted slope: trust it once, a bit beyond the first step
             x = min(x_next, max_g)
             step *= 2
             continue

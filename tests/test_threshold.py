@@ -3,6 +3,8 @@ import math
 import pytest
 
 from latchopt import SensorDesign, latch_threshold, simulate
+from latchopt.dynamics.simulate import DEFAULT_TOLERANCES
+from latchopt.threshold import _one_dof_start
 
 
 def test_thesis_search_agrees_with_margin_search(optimum):
@@ -46,5 +48,21 @@ def test_default_search_starts_from_the_1dof_threshold(design2):
     r = latch_threshold(design2, 0.3)
     single = latch_threshold(design2, 0.3, model="1dof-single")
     assert r.guess_g == single.threshold_g < r.threshold_g < 1.004 * single.threshold_g
-    assert r.simulations <= 6  # ~10 from a 100 g guess
+    assert r.simulations <= 3  # ~10 from a 100 g guess, 5 without the 1DOF slope
     assert all(a < 1000 for a, *_ in r.history)  # max_g is only simulated when nothing below latches
+
+
+@pytest.mark.parametrize("name", ["design2", "table4.4"])
+@pytest.mark.parametrize("mu", [0.3, 0.6])
+def test_the_1dof_slope_predicts_the_2dof_margin(name, mu):
+    """Below the threshold the remaining travel falls with amplitude at the 1DOF model's rate."""
+    design = SensorDesign.named(name)
+    t1, slope = _one_dof_start(design, mu, None, 0.01, 1000.0, DEFAULT_TOLERANCES, 0.0)
+    r = latch_threshold(design, mu)
+    lo, hi = r.bracket
+    assert r.simulations <= 3 and hi - lo <= 0.01
+    assert not simulate(design, lo, mu=mu).latched and simulate(design, hi, mu=mu).latched
+    # the secant between the 1DOF threshold and the 2DOF bracket's low end (both stopped)
+    m1, m_lo = simulate(design, t1, mu=mu).latch_margin, simulate(design, lo, mu=mu).latch_margin
+    assert t1 < lo and m1 < m_lo < 0
+    assert (m_lo - m1) / (lo - t1) == pytest.approx(slope, rel=0.01)
