@@ -38,7 +38,9 @@ at every step end and in every event-location iteration, are inlined at numba-IR
 (``inline="always"``) because a call cost more than their arithmetic (-17 % per simulation,
 +6 s cold compile); inlining the Rosenbrock stages too gained nothing and took 90 s to
 compile. A rejected trial or an event re-take starts from the same point, so it reuses the
-Jacobian.
+Jacobian. ``error_model="numpy"`` drops the zero-divisor check Python semantics put on every
+float division (-20 %; a zero divisor gives inf/nan, which the callers already treat as a
+failed trial or a bisection fallback).
 """
 
 from __future__ import annotations
@@ -143,7 +145,7 @@ _G4 = -0.3620000000000023e-01
 
 
 # ---- pulse --------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def pulse_shape(t, kind, duration, ts, shape):
     """Normalised chip acceleration a(t)/A and its slope (1/s). Zero after the pulse."""
     if t < 0.0 or t > duration:
@@ -177,7 +179,7 @@ def pulse_shape(t, kind, duration, ts, shape):
 
 
 # ---- contact geometry ---------------------------------------------------------------------
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def penetration(y, x, p):
     """delta = 2r - D (m): positive when the cylinders overlap (A.2.5 ``int2``)."""
     pp = p[P_YBAR] - y
@@ -185,7 +187,7 @@ def penetration(y, x, p):
     return 2.0 * p[P_R] - math.sqrt(pp * pp + q * q)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def contact_terms(y, x, p):
     """(delta, sin th, cos th, kl_eff, F) with F = (kl_eff + kc) delta, unclamped."""
     pp = p[P_YBAR] - y
@@ -198,14 +200,14 @@ def contact_terms(y, x, p):
     return delta, s, c, kle, (kle + p[P_KC]) * delta
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def latch_forces(y, x, p):
     """(N, Ff): latch drive -kl x + kc delta cos, and the friction bound mu F sin (N)."""
     delta, s, c, kle, f = contact_terms(y, x, p)
     return -p[P_KL] * x + p[P_KC] * delta * c, p[P_MU] * f * s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def one_dof_force(y, p):
     """F1 of A.2.2 (N) per latch times the printed factor; inf when the latch self-locks."""
     r = p[P_R]
@@ -224,7 +226,7 @@ def one_dof_force(y, p):
 
 
 # ---- right-hand side and Jacobian -------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rhs(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, out):
     """ds/dt in the given mode. ``contact``/``sx``/``sy`` are frozen over a step."""
     y = s[0]
@@ -277,7 +279,7 @@ def rhs(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, out):
     return f
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def jacobian(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, jac, ft, work):
     """Analytic d(rhs)/ds into ``jac`` (4x4) and d(rhs)/dt into ``ft``."""
     for i in range(4):
@@ -356,7 +358,7 @@ def jacobian(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, jac, ft
 
 
 # ---- linear algebra -----------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def lu_factor4(a, piv):
     """In-place LU with partial pivoting of a 4x4 matrix. Returns False if singular."""
     n = 4
@@ -382,7 +384,7 @@ def lu_factor4(a, piv):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def lu_solve4(a, piv, b):
     n = 4
     for k in range(n):
@@ -403,7 +405,7 @@ def lu_solve4(a, piv, b):
 
 
 # ---- one RODAS4 step ----------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, kind, duration, ts, shape, s1, kk, g, piv, jac, ft, tmp, ftmp,
                reuse_jac=False):
     """Advance (t, s0) by h; new state in s1. Returns the scaled RMS error estimate.
@@ -474,7 +476,7 @@ def rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, kind, duration, ts, shap
 
 
 # ---- dense output (cubic Hermite) ---------------------------------------------------------
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def hermite(theta, h, s0, f0, s1, f1, out):
     t2 = theta * theta
     t3 = t2 * theta
@@ -497,7 +499,7 @@ EV_SLIP = 6  # mu F sin - |N| (stuck)
 N_EVENTS = 7
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def event_value(ev, s, p):
     y = s[0]
     if ev == EV_LATCH:
@@ -516,14 +518,14 @@ def event_value(ev, s, p):
     return 0.0  # EV_REVERSAL handled by the caller (needs sx)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def oriented_value(ev, s, sx, p):
     if ev == EV_REVERSAL:
         return sx * s[3]
     return event_value(ev, s, p)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def locate(ev, sx, h, s0, f0, s1, f1, p, tmp, b_end=1.0):
     """Fraction theta in (0, b_end] of the step where the oriented switching function turns <= 0.
 
@@ -577,7 +579,7 @@ def locate(ev, sx, h, s0, f0, s1, f1, p, tmp, b_end=1.0):
     return b
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def slide_direction(s, p):
     """Latch velocity sign after u = 0 in contact: +1, -1, or 0 (sticks; Coulomb/Filippov)."""
     n, ff = latch_forces(s[0], s[2], p)
@@ -590,7 +592,7 @@ def slide_direction(s, p):
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def latch_sign(s, p):
     """Friction sign on (re)entering contact: the latch's direction of motion, or the
     Coulomb decision when it is momentarily at rest."""
@@ -602,7 +604,7 @@ def latch_sign(s, p):
 
 
 # ---- trajectory buffer --------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _record(buf, n, t, s, f_n, phase):
     if n >= buf.shape[0]:
         new = np.empty((buf.shape[0] * 2, buf.shape[1]))
@@ -618,7 +620,7 @@ def _record(buf, n, t, s, f_n, phase):
     return buf, n + 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _normal_force(phase, contact, s, p):
     if phase != 1:
         return 0.0
@@ -633,7 +635,7 @@ def _normal_force(phase, contact, s, p):
 
 
 # ---- driver -------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def simulate_event(p, kind, duration, ts, shape, breaks, record):
     """Integrate one shock event. Returns (result vector, trajectory rows [t y v x u F phase])."""
     res = np.zeros(N_RESULT)
