@@ -48,7 +48,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import carray, njit, types
+from numba.extending import intrinsic
 
 # ---- parameter vector layout ------------------------------------------------------------
 P_M = 0
@@ -385,23 +386,24 @@ def lu_factor4(a, piv):
 
 
 @njit(cache=True, error_model="numpy")
-def lu_solve4(a, piv, b):
+def lu_solve4(a, piv, kk, row):
+    """Solve in place for row ``row`` of ``kk`` (no row view: a view costs a refcount pair)."""
     n = 4
     for k in range(n):
         if piv[k] != k:
-            tmp = b[k]
-            b[k] = b[piv[k]]
-            b[piv[k]] = tmp
+            tmp = kk[row, k]
+            kk[row, k] = kk[row, piv[k]]
+            kk[row, piv[k]] = tmp
     for i in range(n):
-        acc = b[i]
+        acc = kk[row, i]
         for j in range(i):
-            acc -= a[i, j] * b[j]
-        b[i] = acc
+            acc -= a[i, j] * kk[row, j]
+        kk[row, i] = acc
     for i in range(n - 1, -1, -1):
-        acc = b[i]
+        acc = kk[row, i]
         for j in range(i + 1, n):
-            acc -= a[i, j] * b[j]
-        b[i] = acc / a[i, i]
+            acc -= a[i, j] * kk[row, j]
+        kk[row, i] = acc / a[i, i]
 
 
 # ---- one RODAS4 step ----------------------------------------------------------------------
@@ -420,41 +422,40 @@ def rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, kind, duration, ts, shap
         for j in range(4):
             g[i, j] = -jac[i, j]
         g[i, i] += inv
-    if not lu_factor4(g, piv):
-        return math.inf
+    regular = lu_factor4(g, piv)
     hinv = 1.0 / h
     # stage 1
     for i in range(4):
         kk[0, i] = f0[i] + h * _G1 * ft[i]
-    lu_solve4(g, piv, kk[0])
+    lu_solve4(g, piv, kk, 0)
     # stage 2
     for i in range(4):
         tmp[i] = s0[i] + _A21 * kk[0, i]
     rhs(t + _AL2 * h, tmp, phase, contact, sx, sy, p, kind, duration, ts, shape, ftmp)
     for i in range(4):
         kk[1, i] = ftmp[i] + hinv * (_C21 * kk[0, i]) + h * _G2 * ft[i]
-    lu_solve4(g, piv, kk[1])
+    lu_solve4(g, piv, kk, 1)
     # stage 3
     for i in range(4):
         tmp[i] = s0[i] + _A31 * kk[0, i] + _A32 * kk[1, i]
     rhs(t + _AL3 * h, tmp, phase, contact, sx, sy, p, kind, duration, ts, shape, ftmp)
     for i in range(4):
         kk[2, i] = ftmp[i] + hinv * (_C31 * kk[0, i] + _C32 * kk[1, i]) + h * _G3 * ft[i]
-    lu_solve4(g, piv, kk[2])
+    lu_solve4(g, piv, kk, 2)
     # stage 4
     for i in range(4):
         tmp[i] = s0[i] + _A41 * kk[0, i] + _A42 * kk[1, i] + _A43 * kk[2, i]
     rhs(t + _AL4 * h, tmp, phase, contact, sx, sy, p, kind, duration, ts, shape, ftmp)
     for i in range(4):
         kk[3, i] = ftmp[i] + hinv * (_C41 * kk[0, i] + _C42 * kk[1, i] + _C43 * kk[2, i]) + h * _G4 * ft[i]
-    lu_solve4(g, piv, kk[3])
+    lu_solve4(g, piv, kk, 3)
     # stage 5
     for i in range(4):
         tmp[i] = s0[i] + _A51 * kk[0, i] + _A52 * kk[1, i] + _A53 * kk[2, i] + _A54 * kk[3, i]
     rhs(t + h, tmp, phase, contact, sx, sy, p, kind, duration, ts, shape, ftmp)
     for i in range(4):
         kk[4, i] = ftmp[i] + hinv * (_C51 * kk[0, i] + _C52 * kk[1, i] + _C53 * kk[2, i] + _C54 * kk[3, i])
-    lu_solve4(g, piv, kk[4])
+    lu_solve4(g, piv, kk, 4)
     # stage 6 (stiffly accurate: s1 = Y5 + K6, K6 is the error estimate)
     for i in range(4):
         tmp[i] += kk[4, i]
@@ -463,7 +464,7 @@ def rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, kind, duration, ts, shap
         kk[5, i] = ftmp[i] + hinv * (
             _C61 * kk[0, i] + _C62 * kk[1, i] + _C63 * kk[2, i] + _C64 * kk[3, i] + _C65 * kk[4, i]
         )
-    lu_solve4(g, piv, kk[5])
+    lu_solve4(g, piv, kk, 5)
     err = 0.0
     rtol = p[P_RTOL]
     for i in range(4):
@@ -472,7 +473,7 @@ def rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, kind, duration, ts, shap
         sc = atol + rtol * max(abs(s0[i]), abs(s1[i]))
         e = kk[5, i] / sc
         err += e * e
-    return math.sqrt(err / 4.0)
+    return math.sqrt(err / 4.0) if regular else math.inf
 
 
 # ---- dense output (cubic Hermite) ---------------------------------------------------------
@@ -634,10 +635,40 @@ def _normal_force(phase, contact, s, p):
     return contact_terms(s[0], s[2], p)[4]
 
 
+# ---- unowned views ------------------------------------------------------------------------
+# Every array passed to a compiled call gets an atomic reference-count increment on entry and a
+# decrement on exit; with a dozen scratch arrays per Rosenbrock step that was ~20 % of the run
+# time. The driver therefore hands its callees views without a memory owner (numba.carray on
+# a raw pointer: reference counting skips them), over buffers that stay alive to the end.
+@intrinsic
+def _pointer(typingctx, address, dtype):
+    ptr_type = types.CPointer(dtype.dtype)
+    sig = ptr_type(address, dtype)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(ptr_type))
+
+    return sig, codegen
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _unowned(a, start, n):
+    """Flat view a[start:start + n] of a contiguous 1-D array, without an owner."""
+    return carray(_pointer(a.ctypes.data + start * a.itemsize, a.dtype), (n,))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _unowned2(a, start, rows, cols):
+    return carray(_pointer(a.ctypes.data + start * a.itemsize, a.dtype), (rows, cols))
+
+
 # ---- driver -------------------------------------------------------------------------------
 @njit(cache=True, error_model="numpy")
-def simulate_event(p, kind, duration, ts, shape, breaks, record):
+def simulate_event(p_in, kind, duration, ts_in, shape_in, breaks, record):
     """Integrate one shock event. Returns (result vector, trajectory rows [t y v x u F phase])."""
+    p = _unowned(p_in, 0, p_in.shape[0])
+    ts = _unowned(ts_in, 0, ts_in.shape[0])
+    shape = _unowned(shape_in, 0, shape_in.shape[0])
     res = np.zeros(N_RESULT)
     res[R_T_CONTACT] = np.nan
     res[R_T_LOSS] = np.nan
@@ -645,17 +676,19 @@ def simulate_event(p, kind, duration, ts, shape, breaks, record):
     grazing = 0
     buf = np.empty((1024 if record else 1, 7))
     nrec = 0
-    s0 = np.zeros(4)
-    s1 = np.zeros(4)
-    f0 = np.zeros(4)
-    f1 = np.zeros(4)
-    tmp = np.zeros(4)
-    ftmp = np.zeros(4)
-    kk = np.zeros((6, 4))
-    g = np.zeros((4, 4))
-    jac = np.zeros((4, 4))
-    ft = np.zeros(4)
-    piv = np.zeros(4, dtype=np.int64)
+    work = np.zeros(7 * 4 + 14 * 4)  # scratch, owned here, kept alive to the end (see _unowned)
+    ipiv = np.zeros(4, dtype=np.int64)
+    s0 = _unowned(work, 0, 4)
+    s1 = _unowned(work, 4, 4)
+    f0 = _unowned(work, 8, 4)
+    f1 = _unowned(work, 12, 4)
+    tmp = _unowned(work, 16, 4)
+    ftmp = _unowned(work, 20, 4)
+    ft = _unowned(work, 24, 4)
+    kk = _unowned2(work, 28, 6, 4)
+    g = _unowned2(work, 52, 4, 4)
+    jac = _unowned2(work, 68, 4, 4)
+    piv = _unowned(ipiv, 0, 4)
 
     t = 0.0
     phase = 0
@@ -709,7 +742,7 @@ def simulate_event(p, kind, duration, ts, shape, breaks, record):
                 h *= 0.1
             continue
         t1 = t + h
-        rhs(t1, s1, phase, contact, sx, sy, p, kind, duration, ts, shape, f1)
+        f_end = rhs(t1, s1, phase, contact, sx, sy, p, kind, duration, ts, shape, f1)  # F_N at s1
         # which switching functions turned?
         first = -1
         theta_first = 2.0
@@ -789,7 +822,7 @@ def simulate_event(p, kind, duration, ts, shape, breaks, record):
             err = rodas_step(t, s0, f0, h_ev, phase, contact, sx, sy, p, kind, duration, ts, shape,
                              s1, kk, g, piv, jac, ft, tmp, ftmp, True)
             t1 = t + h_ev
-            rhs(t1, s1, phase, contact, sx, sy, p, kind, duration, ts, shape, f1)
+            f_end = rhs(t1, s1, phase, contact, sx, sy, p, kind, duration, ts, shape, f1)
             hit_stop = False
         steps += 1
         if s1[1] > 0.0:
@@ -800,9 +833,8 @@ def simulate_event(p, kind, duration, ts, shape, breaks, record):
             res[R_V_MIN] = s1[1]
         if phase == 1 and p[P_MODEL] == 0.0:
             if contact == 1:
-                fcur = _normal_force(phase, contact, s1, p)
-                if fcur > peak:
-                    peak = fcur
+                if f_end > peak:
+                    peak = f_end
             else:
                 dd = -penetration(s1[0], s1[2], p)
                 if dd > bounce_depth:
@@ -907,4 +939,6 @@ def simulate_event(p, kind, duration, ts, shape, breaks, record):
     res[R_CONTACT_LOSSES] = losses
     res[R_STICKS] = sticks
     res[R_GRAZING] = grazing
+    if work.shape[0] == 0 or ipiv.shape[0] == 0:  # keeps the owners alive past the views' last use
+        res[R_OUTCOME] = OUT_FAILED
     return res, buf[:nrec]
