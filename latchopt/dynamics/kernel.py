@@ -43,6 +43,8 @@ float division (-20 %; a zero divisor gives inf/nan, which the callers already t
 failed trial or a bisection fallback). The LU factor stores its pivots inverted, so the six
 solves per step multiply instead of divide (-13 %; this one changes results at rounding level:
 30 archived design/mu thresholds unchanged to 1e-4 g, the archive test checks all of them).
+Likewise the field multiplies by 1/M, 1/m, 1/D and writes kl_eff with one division (-8 %,
+same check).
 """
 
 from __future__ import annotations
@@ -79,7 +81,10 @@ P_POST_CMASS = 21  # post-latch mass damping coefficient, N s/m
 P_POST_ZETA = 22  # post-latch latch damping ratio
 P_YFRAME = 23  # extension-frame stop after latching (170 um)
 P_MAXSTEPS = 24
-N_PARAMS = 25
+P_INV_M = 25  # 1/M, 1/m: the field multiplies (a division is ~4x a multiplication)
+P_INV_ML = 26
+P_KLKAX = 27  # kl * kaxial
+N_PARAMS = 28
 
 # pulse kinds
 PULSE_HALF_SINE = 0
@@ -196,10 +201,11 @@ def contact_terms(y, x, p):
     pp = p[P_YBAR] - y
     q = p[P_R] + p[P_DI] + x
     d = math.sqrt(pp * pp + q * q)
-    s = pp / d
-    c = q / d
+    inv_d = 1.0 / d
+    s = pp * inv_d
+    c = q * inv_d
     delta = 2.0 * p[P_R] - d
-    kle = 1.0 / (c * c / p[P_KL] + s * s / p[P_KAX])
+    kle = p[P_KLKAX] / (c * c * p[P_KAX] + s * s * p[P_KL])  # 1 / (cos^2/kl + sin^2/kaxial)
     return delta, s, c, kle, (kle + p[P_KC]) * delta
 
 
@@ -238,11 +244,11 @@ def rhs(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, out):
     u = s[3]
     a, _ = pulse_shape(t, kind, duration, ts, shape)
     a *= p[P_AMP]
-    M = p[P_M]
+    inv_m = p[P_INV_M]
     out[0] = v
     out[2] = u
     if phase == 0:
-        out[1] = a - (p[P_K] * y + p[P_CMASS] * v) / M
+        out[1] = a - (p[P_K] * y + p[P_CMASS] * v) * inv_m
         out[2] = 0.0
         out[3] = 0.0
         return 0.0
@@ -252,19 +258,19 @@ def rhs(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, out):
             fm = p[P_KAX] * (y - p[P_YFRAME])
         elif y < p[P_YBAR]:
             fm = p[P_KAX] * (y - p[P_YBAR])
-        out[1] = a - (p[P_K] * y + (p[P_CMASS] + p[P_POST_CMASS]) * v + 2.0 * fm) / M
+        out[1] = a - (p[P_K] * y + (p[P_CMASS] + p[P_POST_CMASS]) * v + 2.0 * fm) * inv_m
         cl = 2.0 * p[P_POST_ZETA] * math.sqrt(p[P_KL] * p[P_ML])
-        out[3] = -(p[P_KL] * x + cl * u) / p[P_ML]
+        out[3] = -(p[P_KL] * x + cl * u) * p[P_INV_ML]
         return 0.0
     if p[P_MODEL] != 0.0:
         f1 = one_dof_force(y, p)
-        out[1] = a - (p[P_K] * y + p[P_CMASS] * v + 2.0 * f1) / M
+        out[1] = a - (p[P_K] * y + p[P_CMASS] * v + 2.0 * f1) * inv_m
         out[2] = 0.0
         out[3] = 0.0
         return f1
     if contact == 0:
-        out[1] = a - (p[P_K] * y + p[P_CMASS] * v) / M
-        out[3] = -p[P_KL] * x / p[P_ML]
+        out[1] = a - (p[P_K] * y + p[P_CMASS] * v) * inv_m
+        out[3] = -p[P_KL] * x * p[P_INV_ML]
         return 0.0
     delta, sn, cs, kle, f = contact_terms(y, x, p)
     if delta < 0.0:
@@ -273,12 +279,12 @@ def rhs(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, out):
         delta = 0.0
         f = 0.0
     mu = p[P_MU]
-    out[1] = a - (p[P_K] * y + p[P_CMASS] * v) / M - 2.0 * f * (sn + sy * mu * cs) / M
+    out[1] = a - (p[P_K] * y + p[P_CMASS] * v + 2.0 * f * (sn + sy * mu * cs)) * inv_m
     if sx == 0:
         out[2] = 0.0
         out[3] = 0.0
     else:
-        out[3] = (-p[P_KL] * x + p[P_KC] * delta * cs - sx * mu * f * sn) / p[P_ML]
+        out[3] = (-p[P_KL] * x + p[P_KC] * delta * cs - sx * mu * f * sn) * p[P_INV_ML]
     return f
 
 
@@ -291,20 +297,21 @@ def jacobian(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, jac, ft
             jac[i, j] = 0.0
     _, slope = pulse_shape(t, kind, duration, ts, shape)
     ft[1] = p[P_AMP] * slope
-    M = p[P_M]
+    inv_m = p[P_INV_M]
+    inv_ml = p[P_INV_ML]
     jac[0, 1] = 1.0
-    jac[1, 0] = -p[P_K] / M
-    jac[1, 1] = -p[P_CMASS] / M
+    jac[1, 0] = -p[P_K] * inv_m
+    jac[1, 1] = -p[P_CMASS] * inv_m
     if phase == 0:
         return
     if phase == 2:
         y = s[0]
         if y > p[P_YFRAME] or y < p[P_YBAR]:
-            jac[1, 0] -= 2.0 * p[P_KAX] / M
-        jac[1, 1] -= p[P_POST_CMASS] / M
+            jac[1, 0] -= 2.0 * p[P_KAX] * inv_m
+        jac[1, 1] -= p[P_POST_CMASS] * inv_m
         jac[2, 3] = 1.0
-        jac[3, 2] = -p[P_KL] / p[P_ML]
-        jac[3, 3] = -2.0 * p[P_POST_ZETA] * math.sqrt(p[P_KL] * p[P_ML]) / p[P_ML]
+        jac[3, 2] = -p[P_KL] * inv_ml
+        jac[3, 3] = -2.0 * p[P_POST_ZETA] * math.sqrt(p[P_KL] * p[P_ML]) * inv_ml
         return
     if p[P_MODEL] != 0.0:
         # 1DOF: not stiff; a central difference is ample for the Rosenbrock matrix.
@@ -313,51 +320,51 @@ def jacobian(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, jac, ft
         fp = one_dof_force(y + h, p)
         fm = one_dof_force(y - h, p)
         if math.isfinite(fp) and math.isfinite(fm):
-            jac[1, 0] -= 2.0 * (fp - fm) / (2.0 * h) / M
+            jac[1, 0] -= (fp - fm) / h * inv_m
         return
     jac[2, 3] = 1.0
     if contact == 0:
-        jac[3, 2] = -p[P_KL] / p[P_ML]
+        jac[3, 2] = -p[P_KL] * inv_ml
         return
     y = s[0]
     x = s[2]
     pp = p[P_YBAR] - y
     q = p[P_R] + p[P_DI] + x
     d = math.sqrt(pp * pp + q * q)
-    sn = pp / d
-    cs = q / d
-    d3 = d * d * d
+    inv_d = 1.0 / d
+    sn = pp * inv_d
+    cs = q * inv_d
+    inv_d3 = inv_d * inv_d * inv_d
     delta = 2.0 * p[P_R] - d
     if delta < 0.0:  # clamped: no contact force; latch free (or held, when stuck)
         if sx == 0:
             jac[2, 3] = 0.0
         else:
-            jac[3, 2] = -p[P_KL] / p[P_ML]
+            jac[3, 2] = -p[P_KL] * inv_ml
         return
     kl = p[P_KL]
     kax = p[P_KAX]
     kc = p[P_KC]
     mu = p[P_MU]
-    m = p[P_ML]
-    g = cs * cs / kl + sn * sn / kax
-    kle = 1.0 / g
+    kle = p[P_KLKAX] / (cs * cs * kax + sn * sn * kl)  # 1 / (cos^2/kl + sin^2/kaxial)
     f = (kle + kc) * delta
-    ds_dy = -q * q / d3
-    ds_dx = -pp * q / d3
-    dc_dy = pp * q / d3
-    dc_dx = pp * pp / d3
-    dkle_dy = -kle * kle * (2.0 * cs * dc_dy / kl + 2.0 * sn * ds_dy / kax)
-    dkle_dx = -kle * kle * (2.0 * cs * dc_dx / kl + 2.0 * sn * ds_dx / kax)
+    ds_dy = -q * q * inv_d3
+    ds_dx = -pp * q * inv_d3
+    dc_dy = pp * q * inv_d3
+    dc_dx = pp * pp * inv_d3
+    # d(kle)/ds = -kle^2 d(cos^2/kl + sin^2/kaxial)/ds
+    dkle_dy = -kle * kle * 2.0 * (cs * dc_dy * kax + sn * ds_dy * kl) / p[P_KLKAX]
+    dkle_dx = -kle * kle * 2.0 * (cs * dc_dx * kax + sn * ds_dx * kl) / p[P_KLKAX]
     df_dy = dkle_dy * delta + (kle + kc) * sn
     df_dx = dkle_dx * delta - (kle + kc) * cs
     hh = sn + sy * mu * cs
-    jac[1, 0] -= 2.0 * (df_dy * hh + f * (ds_dy + sy * mu * dc_dy)) / M
-    jac[1, 2] = -2.0 * (df_dx * hh + f * (ds_dx + sy * mu * dc_dx)) / M
+    jac[1, 0] -= 2.0 * (df_dy * hh + f * (ds_dy + sy * mu * dc_dy)) * inv_m
+    jac[1, 2] = -2.0 * (df_dx * hh + f * (ds_dx + sy * mu * dc_dx)) * inv_m
     if sx == 0:
         jac[2, 3] = 0.0
         return
-    jac[3, 0] = (kc * (sn * cs + delta * dc_dy) - sx * mu * (df_dy * sn + f * ds_dy)) / m
-    jac[3, 2] = (-kl + kc * (-cs * cs + delta * dc_dx) - sx * mu * (df_dx * sn + f * ds_dx)) / m
+    jac[3, 0] = (kc * (sn * cs + delta * dc_dy) - sx * mu * (df_dy * sn + f * ds_dy)) * inv_ml
+    jac[3, 2] = (-kl + kc * (-cs * cs + delta * dc_dx) - sx * mu * (df_dx * sn + f * ds_dx)) * inv_ml
 
 
 # ---- linear algebra -----------------------------------------------------------------------

@@ -153,6 +153,9 @@ def parameter_vector(lp: LumpedParameters, accel: float, mu: float, pulse: Pulse
     p[K.P_POST_ZETA] = POST_LATCH_ZETA
     p[K.P_YFRAME] = FRAME_STOP
     p[K.P_MAXSTEPS] = tol.max_steps
+    p[K.P_INV_M] = 1.0 / lp.M
+    p[K.P_INV_ML] = 1.0 / lp.m
+    p[K.P_KLKAX] = lp.kl * lp.kaxial
     return p
 
 
