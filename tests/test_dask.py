@@ -39,7 +39,12 @@ def test_worker_killed_mid_generation_loses_nothing():
         pid = ev._client.run(os.getpid, workers=[victim])[victim]
 
         def kill():
-            time.sleep(1.5)  # mid-generation: six designs take several seconds on two workers
+            # mid-generation: as soon as the victim is working on a design (not after a fixed
+            # delay, which a faster model outruns)
+            deadline = time.monotonic() + 60
+            while time.monotonic() < deadline and not ev._client.processing(workers=[victim]).get(victim):
+                time.sleep(0.01)
+            time.sleep(0.05)
             os.kill(pid, signal.SIGKILL)
 
         threading.Thread(target=kill, daemon=True).start()
