@@ -33,18 +33,18 @@ y = ybar rising (latched), v = 0 falling (stopped), t = T + 1/f_n (timed out).
 Each event is located on a cubic Hermite interpolant of the step (Illinois method),
 and the step is then re-taken to the event time, so every step integrates a smooth field.
 
-Speed notes (measured, bit-identical results): the small switching-function helpers, called
-at every step end and in every event-location iteration, are inlined at numba-IR level
-(``inline="always"``) because a call cost more than their arithmetic (-17 % per simulation,
-+6 s cold compile); inlining the Rosenbrock stages too gained nothing and took 90 s to
-compile. A rejected trial or an event re-take starts from the same point, so it reuses the
-Jacobian. ``error_model="numpy"`` drops the zero-divisor check Python semantics put on every
-float division (-20 %; a zero divisor gives inf/nan, which the callers already treat as a
-failed trial or a bisection fallback). The LU factor stores its pivots inverted, so the six
-solves per step multiply instead of divide (-13 %; this one changes results at rounding level:
-30 archived design/mu thresholds unchanged to 1e-4 g, the archive test checks all of them).
-Likewise the field multiplies by 1/M, 1/m, 1/D and writes kl_eff with one division (-8 %,
-same check).
+Speed notes (each measured on Design 2 near its threshold; 58 -> 27 ms per simulation in all).
+Bit-identical: the small switching-function helpers, called at every step end and in every
+event-location iteration, are inlined at numba-IR level, since a call cost more than their
+arithmetic (-17 %, +6 s cold compile; inlining the Rosenbrock step as well was slower and
+took 60-90 s to compile); numpy's error model drops the zero-divisor branch Python semantics
+put on every division (-20 %; a zero divisor gives inf/nan, which the callers treat as a
+failed trial or fall back to bisection on); the driver hands its callees scratch arrays
+without an owner, so no atomic reference counting per call (-7 %, see ``_unowned``); a
+rejected trial or an event re-take reuses the Jacobian. At rounding level (thresholds of 30
+archived design/mu pairs unchanged to 1e-4 g; the archive test checks the committed runs):
+the LU keeps its pivots inverted so the six solves per step multiply (-13 %), and the field
+multiplies by 1/M, 1/m, 1/D and forms kl_eff with one division (-8 %).
 """
 
 from __future__ import annotations
@@ -54,6 +54,11 @@ import math
 import numpy as np
 from numba import carray, njit, types
 from numba.extending import intrinsic
+
+# numpy's error model: a zero divisor gives inf/nan rather than a checked branch per division
+_compiled = njit(cache=True, error_model="numpy")
+# inlined at numba-IR level into each caller (small helpers called at every step end)
+_compiled_inline = njit(cache=True, inline="always", error_model="numpy")
 
 # ---- parameter vector layout ------------------------------------------------------------
 P_M = 0
@@ -153,7 +158,7 @@ _G4 = -0.3620000000000023e-01
 
 
 # ---- pulse --------------------------------------------------------------------------------
-@njit(cache=True, error_model="numpy")
+@_compiled
 def pulse_shape(t, kind, duration, ts, shape):
     """Normalised chip acceleration a(t)/A and its slope (1/s). Zero after the pulse."""
     if t < 0.0 or t > duration:
@@ -187,7 +192,7 @@ def pulse_shape(t, kind, duration, ts, shape):
 
 
 # ---- contact geometry ---------------------------------------------------------------------
-@njit(cache=True, inline="always", error_model="numpy")
+@_compiled_inline
 def penetration(y, x, p):
     """delta = 2r - D (m): positive when the cylinders overlap (A.2.5 ``int2``)."""
     pp = p[P_YBAR] - y
@@ -195,7 +200,7 @@ def penetration(y, x, p):
     return 2.0 * p[P_R] - math.sqrt(pp * pp + q * q)
 
 
-@njit(cache=True, error_model="numpy")
+@_compiled
 def contact_terms(y, x, p):
     """(delta, sin th, cos th, kl_eff, F) with F = (kl_eff + kc) delta, unclamped."""
     pp = p[P_YBAR] - y
@@ -209,14 +214,14 @@ def contact_terms(y, x, p):
     return delta, s, c, kle, (kle + p[P_KC]) * delta
 
 
-@njit(cache=True, error_model="numpy")
+@_compiled
 def latch_forces(y, x, p):
     """(N, Ff): latch drive -kl x + kc delta cos, and the friction bound mu F sin (N)."""
     delta, s, c, kle, f = contact_terms(y, x, p)
     return -p[P_KL] * x + p[P_KC] * delta * c, p[P_MU] * f * s
 
 
-@njit(cache=True, error_model="numpy")
+@_compiled
 def one_dof_force(y, p):
     """F1 of A.2.2 (N) per latch times the printed factor; inf when the latch self-locks."""
     r = p[P_R]
@@ -235,7 +240,7 @@ def one_dof_force(y, p):
 
 
 # ---- right-hand side and Jacobian -------------------------------------------------------
-@njit(cache=True, error_model="numpy")
+@_compiled
 def rhs(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, out):
     """ds/dt in the given mode. ``contact``/``sx``/``sy`` are frozen over a step."""
     y = s[0]
@@ -288,7 +293,7 @@ def rhs(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, out):
     return f
 
 
-@njit(cache=True, error_model="numpy")
+@_compiled
 def jacobian(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, jac, ft, work):
     """Analytic d(rhs)/ds into ``jac`` (4x4) and d(rhs)/dt into ``ft``."""
     for i in range(4):
@@ -368,7 +373,7 @@ def jacobian(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, jac, ft
 
 
 # ---- linear algebra -----------------------------------------------------------------------
-@njit(cache=True, error_model="numpy")
+@_compiled
 def lu_factor4(a, piv):
     """In-place LU with partial pivoting of a 4x4 matrix. Returns False if singular."""
     n = 4
@@ -396,7 +401,7 @@ def lu_factor4(a, piv):
     return True
 
 
-@njit(cache=True, error_model="numpy")
+@_compiled
 def lu_solve4(a, piv, kk, row):
     """Solve in place for row ``row`` of ``kk`` (no row view: a view costs a refcount pair)."""
     n = 4
@@ -418,7 +423,7 @@ def lu_solve4(a, piv, kk, row):
 
 
 # ---- one RODAS4 step ----------------------------------------------------------------------
-@njit(cache=True, error_model="numpy")
+@_compiled
 def rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, kind, duration, ts, shape, s1, kk, g, piv, jac, ft, tmp, ftmp,
                reuse_jac=False):
     """Advance (t, s0) by h; new state in s1. Returns the scaled RMS error estimate.
@@ -488,7 +493,7 @@ def rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, kind, duration, ts, shap
 
 
 # ---- dense output (cubic Hermite) ---------------------------------------------------------
-@njit(cache=True, inline="always", error_model="numpy")
+@_compiled_inline
 def hermite(theta, h, s0, f0, s1, f1, out):
     t2 = theta * theta
     t3 = t2 * theta
@@ -511,7 +516,7 @@ EV_SLIP = 6  # mu F sin - |N| (stuck)
 N_EVENTS = 7
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@_compiled_inline
 def event_value(ev, s, p):
     y = s[0]
     if ev == EV_LATCH:
@@ -530,14 +535,14 @@ def event_value(ev, s, p):
     return 0.0  # EV_REVERSAL handled by the caller (needs sx)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@_compiled_inline
 def oriented_value(ev, s, sx, p):
     if ev == EV_REVERSAL:
         return sx * s[3]
     return event_value(ev, s, p)
 
 
-@njit(cache=True, error_model="numpy")
+@_compiled
 def locate(ev, sx, h, s0, f0, s1, f1, p, tmp, b_end=1.0):
     """Fraction theta in (0, b_end] of the step where the oriented switching function turns <= 0.
 
@@ -591,7 +596,7 @@ def locate(ev, sx, h, s0, f0, s1, f1, p, tmp, b_end=1.0):
     return b
 
 
-@njit(cache=True, error_model="numpy")
+@_compiled
 def slide_direction(s, p):
     """Latch velocity sign after u = 0 in contact: +1, -1, or 0 (sticks; Coulomb/Filippov)."""
     n, ff = latch_forces(s[0], s[2], p)
@@ -604,7 +609,7 @@ def slide_direction(s, p):
     return 0
 
 
-@njit(cache=True, error_model="numpy")
+@_compiled
 def latch_sign(s, p):
     """Friction sign on (re)entering contact: the latch's direction of motion, or the
     Coulomb decision when it is momentarily at rest."""
@@ -616,7 +621,7 @@ def latch_sign(s, p):
 
 
 # ---- trajectory buffer --------------------------------------------------------------------
-@njit(cache=True, error_model="numpy")
+@_compiled
 def _record(buf, n, t, s, f_n, phase):
     if n >= buf.shape[0]:
         new = np.empty((buf.shape[0] * 2, buf.shape[1]))
@@ -632,7 +637,7 @@ def _record(buf, n, t, s, f_n, phase):
     return buf, n + 1
 
 
-@njit(cache=True, error_model="numpy")
+@_compiled
 def _normal_force(phase, contact, s, p):
     if phase != 1:
         return 0.0
@@ -662,19 +667,19 @@ def _pointer(typingctx, address, dtype):
     return sig, codegen
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@_compiled_inline
 def _unowned(a, start, n):
     """Flat view a[start:start + n] of a contiguous 1-D array, without an owner."""
     return carray(_pointer(a.ctypes.data + start * a.itemsize, a.dtype), (n,))
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@_compiled_inline
 def _unowned2(a, start, rows, cols):
     return carray(_pointer(a.ctypes.data + start * a.itemsize, a.dtype), (rows, cols))
 
 
 # ---- driver -------------------------------------------------------------------------------
-@njit(cache=True, error_model="numpy")
+@_compiled
 def simulate_event(p_in, kind, duration, ts_in, shape_in, breaks, record):
     """Integrate one shock event. Returns (result vector, trajectory rows [t y v x u F phase])."""
     p = _unowned(p_in, 0, p_in.shape[0])
