@@ -201,16 +201,26 @@ def penetration(y, x, p):
 
 
 @_compiled
-def contact_terms(y, x, p):
-    """(delta, sin th, cos th, kl_eff, F) with F = (kl_eff + kc) delta, unclamped."""
+def contact_geometry(y, x, p):
+    """(p, q, D, 1/D, sin th, cos th, delta) of the cylinder contact, lengths in m."""
     pp = p[P_YBAR] - y
     q = p[P_R] + p[P_DI] + x
     d = math.sqrt(pp * pp + q * q)
     inv_d = 1.0 / d
-    s = pp * inv_d
-    c = q * inv_d
-    delta = 2.0 * p[P_R] - d
-    kle = p[P_KLKAX] / (c * c * p[P_KAX] + s * s * p[P_KL])  # 1 / (cos^2/kl + sin^2/kaxial)
+    return pp, q, d, inv_d, pp * inv_d, q * inv_d, 2.0 * p[P_R] - d
+
+
+@_compiled
+def effective_latch_stiffness(sn, cs, p):
+    """kl_eff = 1 / (cos^2/kl + sin^2/kaxial) (N/m), written with one division."""
+    return p[P_KLKAX] / (cs * cs * p[P_KAX] + sn * sn * p[P_KL])
+
+
+@_compiled
+def contact_terms(y, x, p):
+    """(delta, sin th, cos th, kl_eff, F) with F = (kl_eff + kc) delta, unclamped."""
+    _, _, _, _, s, c, delta = contact_geometry(y, x, p)
+    kle = effective_latch_stiffness(s, c, p)
     return delta, s, c, kle, (kle + p[P_KC]) * delta
 
 
@@ -331,16 +341,8 @@ def jacobian(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, jac, ft
     if contact == 0:
         jac[3, 2] = -p[P_KL] * inv_ml
         return
-    y = s[0]
-    x = s[2]
-    pp = p[P_YBAR] - y
-    q = p[P_R] + p[P_DI] + x
-    d = math.sqrt(pp * pp + q * q)
-    inv_d = 1.0 / d
-    sn = pp * inv_d
-    cs = q * inv_d
+    pp, q, _, inv_d, sn, cs, delta = contact_geometry(s[0], s[2], p)
     inv_d3 = inv_d * inv_d * inv_d
-    delta = 2.0 * p[P_R] - d
     if delta < 0.0:  # clamped: no contact force; latch free (or held, when stuck)
         if sx == 0:
             jac[2, 3] = 0.0
@@ -351,7 +353,7 @@ def jacobian(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, jac, ft
     kax = p[P_KAX]
     kc = p[P_KC]
     mu = p[P_MU]
-    kle = p[P_KLKAX] / (cs * cs * kax + sn * sn * kl)  # 1 / (cos^2/kl + sin^2/kaxial)
+    kle = effective_latch_stiffness(sn, cs, p)
     f = (kle + kc) * delta
     ds_dy = -q * q * inv_d3
     ds_dx = -pp * q * inv_d3
