@@ -1,9 +1,13 @@
 import math
+from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from latchopt import SensorDesign, latch_threshold, simulate
 from latchopt.dynamics.simulate import DEFAULT_TOLERANCES
+from latchopt.specs import load_problem
 from latchopt.threshold import _one_dof_start
 
 
@@ -66,3 +70,22 @@ def test_the_1dof_slope_predicts_the_2dof_margin(name, mu):
     m1, m_lo = simulate(design, t1, mu=mu).latch_margin, simulate(design, lo, mu=mu).latch_margin
     assert t1 < lo and m1 < m_lo < 0
     assert (m_lo - m1) / (lo - t1) == pytest.approx(slope, rel=0.01)
+
+
+_SPEC = Path(__file__).resolve().parent.parent / "problems" / "friction-sensitivity.toml"
+
+
+@settings(max_examples=12, deadline=None)
+@given(u=st.lists(st.floats(0.0, 1.0), min_size=5, max_size=5), mu=st.sampled_from([0.3, 0.6]))
+def test_the_default_search_brackets_the_threshold_anywhere_in_table_4_3(u, mu):
+    """Whatever the slope hint says, the result is a true 0.01 g bracket (or an explicit no-latch)."""
+    spec = load_problem(_SPEC)
+    x = {name: lo + ui * (hi - lo) for name, lo, hi, ui in zip(spec.variables, spec.lower, spec.upper, u)}
+    design = SensorDesign.named("design2").replace(**x)
+    r = latch_threshold(design, mu)
+    if not r.latches:
+        assert not simulate(design, 1000.0, mu=mu).latched
+        return
+    lo, hi = r.bracket
+    assert 0 < hi - lo <= 0.01 and r.threshold_g == hi
+    assert simulate(design, hi, mu=mu).latched and not simulate(design, lo, mu=mu).latched
