@@ -655,9 +655,9 @@ def _normal_force(phase, contact, s, p):
 
 # ---- unowned views ------------------------------------------------------------------------
 # Every array passed to a compiled call gets an atomic reference-count increment on entry and a
-# decrement on exit; with a dozen scratch arrays per Rosenbrock step that was ~20 % of the run
-# time. The driver therefore hands its callees views without a memory owner (numba.carray on
-# a raw pointer: reference counting skips them), over buffers that stay alive to the end.
+# decrement on exit (a dozen scratch arrays per Rosenbrock step). The driver therefore hands
+# its callees views without a memory owner (numba.carray on a raw pointer: reference counting
+# skips them; -7 % per simulation), over buffers that stay alive to the end.
 @intrinsic
 def _pointer(typingctx, address, dtype):
     ptr_type = types.CPointer(dtype.dtype)
