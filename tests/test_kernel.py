@@ -187,3 +187,14 @@ def test_crossing_inside_the_stopping_step_latches():
         r = simulate(ga_best, a, 0.3)
         assert r.latched or r.end_travel < r.ybar  # a stopped mass never sits past ybar
         assert (r.latch_margin > 0) == r.latched
+
+
+def test_the_kernel_refuses_strided_arrays():
+    """It views its arrays by raw pointer, so a strided view must be an error, not garbage."""
+    p = _params(SensorDesign.named("design2"))
+    strided = np.repeat(p, 2)[::2]
+    assert np.array_equal(strided, p)
+    args = (K.PULSE_HALF_SINE, 5.9e-3, np.zeros(1), np.zeros(1), np.array([5.9e-3]), False)
+    assert K.simulate_event(p, *args)[0][K.R_OUTCOME] in (K.OUT_LATCHED, K.OUT_STOPPED)
+    with pytest.raises(ValueError, match="C-contiguous"):
+        K.simulate_event(strided, *args)

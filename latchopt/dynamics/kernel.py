@@ -672,11 +672,15 @@ def _pointer(typingctx, address, dtype):
 @_compiled_inline
 def _unowned(a, start, n):
     """Flat view a[start:start + n] of a contiguous 1-D array, without an owner."""
+    if not a.flags.c_contiguous:
+        raise ValueError("kernel arrays must be C-contiguous")
     return carray(_pointer(a.ctypes.data + start * a.itemsize, a.dtype), (n,))
 
 
 @_compiled_inline
 def _unowned2(a, start, rows, cols):
+    if not a.flags.c_contiguous:
+        raise ValueError("kernel arrays must be C-contiguous")
     return carray(_pointer(a.ctypes.data + start * a.itemsize, a.dtype), (rows, cols))
 
 

@@ -195,9 +195,8 @@ def simulate(design: SensorDesign | LumpedParameters, accel_g: float, mu: float 
     if trajectory:
         post = post_latch_time if post_latch_time is not None else pulse.duration + 1.0 / lp.natural_frequency
     p = parameter_vector(lp, accel_g * G, mu, pulse, model, tolerances, damping, post)
-    # the kernel views these arrays by raw pointer: they must be C-contiguous float64
-    ts, shape = (np.ascontiguousarray(a, dtype=np.float64) for a in (pulse.times, pulse.shape))
-    res, rows = K.simulate_event(np.ascontiguousarray(p, dtype=np.float64), pulse.code, pulse.duration, ts, shape,
+    # (Pulse keeps times/shape C-contiguous: the kernel views its arrays by raw pointer)
+    res, rows = K.simulate_event(p, pulse.code, pulse.duration, pulse.times, pulse.shape,
                                  pulse.breakpoints(), bool(trajectory))
     traj = None
     if trajectory:
