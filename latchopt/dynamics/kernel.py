@@ -679,6 +679,7 @@ def _unowned(a, start, n):
 
 @_compiled_inline
 def _unowned2(a, start, rows, cols):
+    """(rows, cols) C-order view of a contiguous 1-D array from a[start], without an owner."""
     if not a.flags.c_contiguous:
         raise ValueError("kernel arrays must be C-contiguous")
     return carray(_pointer(a.ctypes.data + start * a.itemsize, a.dtype), (rows, cols))
