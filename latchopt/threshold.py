@@ -229,10 +229,11 @@ def _search_margin(oracle, guess, max_g, xtol, first_step=0.02, slope=None):
                 return None
             est = secant(sorted(below)[-2:], True)
             x_next = x + step
-            if est is not None and x < est < x_next - pad:  # the secant lands nearer: probe just past it
+            # probe just past the estimate when it lands nearer than the march step, or (the
+            # predicted slope, trusted once) up to 5 % beyond it
+            reach = 1.05 * x if slope is not None and len(below) == 1 else x_next - pad
+            if est is not None and x < est < max(reach, x_next - pad):
                 x_next = est + pad
-            elif est is not None and slope is not None and len(below) == 1 and x < est < 1.05 * x:
-                x_next = est + pad  # the predicted slope: trust it once, a bit beyond the first step
             x = min(x_next, max_g)
             step *= 2
             continue
