@@ -1,11 +1,23 @@
-"""Plain scipy ``solve_ivp`` implementation of the printed A.2.5 equations (reference only).
+"""Plain scipy ``solve_ivp`` implementations of the printed A.2.5 equations (reference only).
 
-This is the MATLAB structure translated directly: one right-hand side per phase with
-sign() and max(delta, 0) inside, ode45-style terminal events (y = yc / y = ybar rising,
-v = 0 falling) and the same end time. It shares nothing with the compiled kernel but the
-lumped parameters, so agreement between the two is a real check. It is slow: the contact
-mode is 12-16 MHz and the switches are stepped across, so an explicit method must take
-nanosecond steps. Used by the tests (marked slow where it takes minutes) and benchmarks.
+``friction="sign"`` is the MATLAB structure translated directly: one right-hand side per
+phase with sign() and max(delta, 0) inside, ode45-style terminal events (y = yc / y = ybar
+rising, v = 0 falling) and the same end time. It is slow: the contact mode is 12-16 MHz
+and the switches are stepped across, so an explicit method must take nanosecond steps,
+and the latch's stick phases become sign(u) chatter. On stiffer latches (kl ~ 5 N/m and
+up) DOP853 at rtol 1e-8 takes over ten minutes per run and is not converged: the chatter
+lets the mass travel a little further than the Coulomb limit it tends to (see
+tests/test_reference.py).
+
+``friction="coulomb"`` integrates the same equations piecewise, each switch a terminal
+event located by scipy: contact lost/regained (delta = 0), latch velocity reversal (u = 0)
+followed by the Coulomb decision (slide either way, or stick while |N| <= mu F sin), and
+stick release. That is the limit of the chatter and the model the compiled kernel
+integrates, written independently (scipy DOP853 and its root finder, plain Python mode
+logic); 10-20 s per run at rtol 1e-8 on any Table 4.3 design.
+
+Both share nothing with the compiled kernel but the lumped parameters, so agreement between
+them is a real check. Used by the tests (marked slow where they take minutes) and benchmarks.
 """
 
 from __future__ import annotations
@@ -38,7 +50,21 @@ class ReferenceResult:
 
 def reference_simulate(design: SensorDesign | LumpedParameters, accel_g: float, mu: float, *,
                        pulse: Pulse | None = None, rtol: float = 1e-10, atol_position: float = 1e-14,
-                       atol_velocity: float = 1e-9, method: str = "DOP853") -> ReferenceResult:
+                       atol_velocity: float = 1e-9, method: str = "DOP853",
+                       friction: str = "sign") -> ReferenceResult:
+    """One shock event with scipy ``solve_ivp``.
+
+    friction : "sign" (default) steps across the printed sign(u) and max(delta, 0), as
+        ode45 did; the latch's stick phases become chatter that an explicit method resolves
+        only with tiny steps (minutes per run on stiff latches). "coulomb" integrates the
+        same equations piecewise: contact loss/regain and latch velocity reversal end a
+        solve_ivp segment (terminal events), a reversal is followed by the Coulomb
+        decision (slide either way, or stick while |N| <= mu F sin), and a stick ends when
+        the drive exceeds that bound. This is the limit the chatter converges to, and the
+        model the kernel integrates; here it is written with scipy's own event location.
+    """
+    if friction not in ("sign", "coulomb"):
+        raise ValueError(f"friction must be 'sign' or 'coulomb' (got {friction!r})")
     lp = design if isinstance(design, LumpedParameters) else design.lumped()
     pulse = pulse if pulse is not None else half_sine()
     amp = accel_g * G
@@ -102,6 +128,9 @@ def reference_simulate(design: SensorDesign | LumpedParameters, accel_g: float, 
         s0, t0 = sol.y[:, -1], seg_end
     else:
         return ReferenceResult("timed out", math.nan, t_end, s0[0], s0[1], nfev)
+    if friction == "coulomb":
+        return _coulomb_contact(lp, accel, mu, s0, t0, contact_time, T, t_end, nfev,
+                                dict(method=method, rtol=rtol, atol=atol))
     for seg_end in ((T, t_end) if t0 < T else (t_end,)):
         # t_eval at the end only: millions of nanosecond steps are not kept in memory
         sol = solve_ivp(latchfr, (t0, seg_end), s0, method=method, rtol=rtol, atol=atol,
@@ -113,3 +142,124 @@ def reference_simulate(design: SensorDesign | LumpedParameters, accel_g: float, 
             return ReferenceResult("stopped", contact_time, sol.t_events[1][0], sol.y_events[1][0][0], 0.0, nfev)
         s0, t0 = sol.y[:, -1], seg_end
     return ReferenceResult("timed out", contact_time, t_end, s0[0], s0[1], nfev)
+
+
+def _coulomb_contact(lp: LumpedParameters, accel, mu: float, s0, t0: float, contact_time: float,
+                     T: float, t_end: float, nfev: int, options: dict) -> ReferenceResult:
+    """Contact phase (A.2.5 ``latchfr``) with the friction and contact switches as events.
+
+    Mode: ``contact`` (delta > 0 side of the kink) and ``sx``, the latch friction sign
+    (+1/-1 sliding, 0 stuck: x frozen, u = 0). The mass friction sign is +1: v > 0 until
+    the terminal v = 0 event.
+    """
+    M, k, m, kl, kax, kc = lp.M, lp.k, lp.m, lp.kl, lp.kaxial, lp.kc
+    r, di, ybar = lp.r, lp.di, lp.ybar
+
+    def geometry(y, x):
+        yl = ybar - y
+        q = r + di + x
+        d = math.hypot(yl, q)
+        sn, cs = yl / d, q / d
+        kl_eff = 1.0 / (cs * cs / kl + sn * sn / kax)
+        return 2 * r - d, sn, cs, kl_eff
+
+    def drive_and_bound(y, x):
+        """(N, mu F sin): latch drive -kl x + kc delta cos and the friction bound (N)."""
+        delta, sn, cs, kl_eff = geometry(y, x)
+        delta = max(delta, 0.0)
+        return -kl * x + kc * delta * cs, mu * (kl_eff + kc) * delta * sn
+
+    def field(contact, sx):
+        def f(t, s):
+            y, v, x, u = s
+            delta, sn, cs, kl_eff = geometry(y, x)
+            delta = delta if contact and delta > 0 else 0.0  # max(int2, 0), and none once lost
+            fn = (kl_eff + kc) * delta
+            ydd = accel(t) - k * y / M - 2 * fn * (sn + mu * cs) / M
+            if contact and sx == 0:
+                return [v, ydd, 0.0, 0.0]
+            xdd = (-kl * x + kc * delta * cs - sx * mu * fn * sn) / m
+            return [v, ydd, u, xdd]
+        return f
+
+    seg_start = [t0]
+
+    def event(fun, direction):
+        # A switching function is zero where its segment starts (the switch just taken).
+        # scipy's root finder would return that zero again, so at the segment start the
+        # function reports the side it is leaving; a return to zero later is a real event.
+        def ev(t, s):
+            return fun(s) if t > seg_start[0] else -float(direction)
+        ev.terminal = True
+        ev.direction = direction
+        return ev
+
+    def penetration(s):
+        return geometry(s[0], s[2])[0]
+
+    def excess_forward(s):  # > 0: the drive beats static friction outward
+        n, bound = drive_and_bound(s[0], s[2])
+        return n - bound
+
+    def excess_backward(s):  # < 0: ... inward
+        n, bound = drive_and_bound(s[0], s[2])
+        return n + bound
+
+    latched = event(lambda s: s[0] - ybar, 1)
+    stopped = event(lambda s: s[1], -1)
+    lost, regained = event(penetration, -1), event(penetration, 1)
+    slip_up, slip_down = event(excess_forward, 1), event(excess_backward, -1)
+
+    def decide(s):
+        """Coulomb: slide the way the drive pushes if it beats the bound, else stick."""
+        n, bound = drive_and_bound(s[0], s[2])
+        return 1 if n - bound > 0 else (-1 if n + bound < 0 else 0)
+
+    # first contact: delta = 0 and the latch at rest, so decide on the push to come,
+    # N - mu F sin = delta (kc cos - mu (kl_eff + kc) sin) as delta grows from 0
+    _, sn, cs, kl_eff = geometry(s0[0], s0[2])
+    contact, sx = True, (1 if kc * cs - mu * (kl_eff + kc) * sn > 0 else 0)
+    s, t = np.array(s0, dtype=float), t0
+    short = 0
+    while t < t_end:
+        seg_end = T if t < T else t_end
+        events = [latched, stopped]
+        if contact:
+            events.append(lost)
+            if sx == 0:
+                events += [slip_up, slip_down]
+            else:
+                events.append(event(lambda s, sx=sx: sx * s[3], -1))
+        else:
+            events.append(regained)
+        seg_start[0] = t
+        sol = solve_ivp(field(contact, sx), (t, seg_end), s, events=events, t_eval=[seg_end],
+                        first_step=min(1e-10, seg_end - t), **options)
+        nfev += sol.nfev
+        if sol.status == -1:
+            raise RuntimeError(f"solve_ivp failed at t = {t:.6g} s: {sol.message}")
+        if sol.status == 0:
+            s, t = sol.y[:, -1], seg_end
+            continue
+        which = min((te[0], i) for i, te in enumerate(sol.t_events) if len(te))[1]
+        t_new, s = sol.t_events[which][0], np.array(sol.y_events[which][0])
+        # a switch right at the start of a segment, again and again, would be a zero-step loop
+        short = short + 1 if t_new - t < 1e-15 else 0
+        if short > 20:
+            raise RuntimeError(f"zero-length switching loop at t = {t:.9g} s (contact={contact}, "
+                               f"sx={sx}, event {which}, state {s.tolist()})")
+        t = t_new
+        if which == 0:
+            return ReferenceResult("latched", contact_time, t, ybar, s[1], nfev)
+        if which == 1:
+            return ReferenceResult("stopped", contact_time, t, s[0], 0.0, nfev)
+        if contact and which == 2:
+            contact = False
+        elif not contact:
+            contact, sx = True, (1 if s[3] > 0 else (-1 if s[3] < 0 else decide(s)))
+        elif sx == 0:
+            sx = 1 if which == 3 else -1
+        else:  # reversal u = 0
+            s[3] = 0.0
+            sx = decide(s)
+    return ReferenceResult("timed out", contact_time, t_end, s[0], s[1], nfev)
