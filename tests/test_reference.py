@@ -70,13 +70,15 @@ def test_kernel_agrees_with_coulomb_reference(i):
 @pytest.mark.parametrize("i", COULOMB_CASES)
 def test_remaining_travel_agrees_with_coulomb_reference(i):
     # A continuous check of the whole contact phase: where the mass stops 1 g below the
-    # threshold (a few um short of ybar), with the kernel's default tolerances.
+    # threshold (1-8 um short of ybar). Measured with the kernel's default tolerances:
+    # within 3e-6 on the soft latches, up to 1.1e-3 on the stiff ones (within 3e-4 with
+    # the kernel's tolerances 100x tighter, so the difference is the kernel's own error).
     design, threshold = _case(i)
     ybar = design.lumped().ybar
     ref = reference_simulate(design, threshold - 1.0, 0.3, rtol=1e-8, friction="coulomb")
     ours = simulate(design, threshold - 1.0, 0.3)
     assert ref.outcome == ours.outcome == "stopped"
-    assert ybar - ours.end_travel == pytest.approx(ybar - ref.end_travel, rel=1e-2)
+    assert ybar - ours.end_travel == pytest.approx(ybar - ref.end_travel, rel=3e-3)
 
 
 @pytest.mark.parametrize("i", [pytest.param(0, id="random0"), pytest.param(1, id="random1", marks=pytest.mark.slow),

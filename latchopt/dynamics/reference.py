@@ -130,7 +130,7 @@ def reference_simulate(design: SensorDesign | LumpedParameters, accel_g: float, 
         return ReferenceResult("timed out", math.nan, t_end, s0[0], s0[1], nfev)
     if friction == "coulomb":
         return _coulomb_contact(lp, accel, mu, s0, t0, contact_time, T, t_end, nfev,
-                                dict(method=method, rtol=rtol, atol=atol))
+                                {"method": method, "rtol": rtol, "atol": atol})
     for seg_end in ((T, t_end) if t0 < T else (t_end,)):
         # t_eval at the end only: millions of nanosecond steps are not kept in memory
         sol = solve_ivp(latchfr, (t0, seg_end), s0, method=method, rtol=rtol, atol=atol,
