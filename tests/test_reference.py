@@ -6,7 +6,8 @@ Two references (latchopt.dynamics.reference):
   ten random designs are checked (CI runs a representative four, -m slow the rest).
 - "sign": the MATLAB structure as printed, sign(u) and max(delta, 0) stepped across.
   Its stick phases are chatter; scipy needs ~10 s per run on the softest random latch,
-  2 min on the next and over 12 min from kl ~ 5 N/m, where rtol 1e-8 is not converged
+  2 min on the next and from half an hour to well over an hour per run at kl ~ 5 N/m
+  (random2), where rtol 1e-8 is not converged
   (test_printed_sign_reference_is_not_converged_on_a_stiff_latch). CI runs the softest
   random design and Table 4.4; -m slow adds the next.
 """
