@@ -5,7 +5,7 @@ phase with sign() and max(delta, 0) inside, ode45-style terminal events (y = yc 
 rising, v = 0 falling) and the same end time. It is slow: the contact mode is 12-16 MHz
 and the switches are stepped across, so an explicit method must take nanosecond steps,
 and the latch's stick phases become sign(u) chatter. On stiffer latches (kl ~ 5 N/m and
-up) DOP853 at rtol 1e-8 takes over ten minutes per run and is not converged: the chatter
+up) DOP853 at rtol 1e-8 takes half an hour to over an hour per run and is not converged: the chatter
 lets the mass travel a little further than the Coulomb limit it tends to (see
 tests/test_reference.py).
 
@@ -14,10 +14,10 @@ event located by scipy: contact lost/regained (delta = 0), latch velocity revers
 followed by the Coulomb decision (slide either way, or stick while |N| <= mu F sin), and
 stick release. That is the limit of the chatter and the model the compiled kernel
 integrates, written independently (scipy DOP853 and its root finder, plain Python mode
-logic); 10-20 s per run at rtol 1e-8 on any Table 4.3 design.
+logic); 10-30 s per run at rtol 1e-8 on any Table 4.3 design.
 
-Both share nothing with the compiled kernel but the lumped parameters, so agreement between
-them is a real check. Used by the tests (marked slow where they take minutes) and benchmarks.
+Neither shares anything with the compiled kernel but the lumped parameters, so agreement
+with either is a real check. Used by the tests (marked slow where they take minutes) and benchmarks.
 """
 
 from __future__ import annotations
@@ -56,7 +56,7 @@ def reference_simulate(design: SensorDesign | LumpedParameters, accel_g: float, 
 
     friction : "sign" (default) steps across the printed sign(u) and max(delta, 0), as
         ode45 did; the latch's stick phases become chatter that an explicit method resolves
-        only with tiny steps (minutes per run on stiff latches). "coulomb" integrates the
+        only with tiny steps (up to hours per run on stiff latches). "coulomb" integrates the
         same equations piecewise: contact loss/regain and latch velocity reversal end a
         solve_ivp segment (terminal events), a reversal is followed by the Coulomb
         decision (slide either way, or stick while |N| <= mu F sin), and a stick ends when
