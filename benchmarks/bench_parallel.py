@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from latchopt.evaluation import Evaluator
-from latchopt.specs import load_problem
+from latchopt.optimize.parallel import Evaluator
+from latchopt.optimize.specs import load_problem
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -74,7 +74,7 @@ def main() -> None:
     row("latch frequency (Table 4.1)", "44.7 kHz", f"{fig46_case().latch_frequency / 1e3:.1f} kHz", "0")
 
     for name, design, duration in (("Design 2", d2, 5.9e-3), ("Design 1", d1, 8e-3)):
-        from latchopt.pulses import half_sine
+        from latchopt.model.pulses import half_sine
 
         ratios = []
         for mu in (0.1, 0.3, 0.6):

@@ -2,12 +2,16 @@
 
 Model and numbers from Currano (2010), *Latching MEMS shock sensor systems*, Chapter 4 and
 Appendix A.2. SI units everywhere; accelerations in g only at the API/CLI boundary.
+
+Layers (each imports only from the ones before it): ``errors``/``units`` -> ``model`` ->
+``archive`` -> ``optimize`` -> ``report`` -> ``cli``.
 """
 
-from .design import DesignError, LumpedParameters, SensorDesign
-from .dynamics.simulate import SimulationResult, Tolerances, simulate
-from .pulses import Pulse, half_sine, sampled, step, triangle
-from .threshold import ThresholdResult, friction_sensitivity, latch_threshold
+from .errors import DesignError
+from .model.design import LumpedParameters, SensorDesign
+from .model.dynamics.simulate import SimulationResult, Tolerances, simulate
+from .model.pulses import Pulse, half_sine, sampled, step, triangle
+from .model.threshold import ThresholdResult, friction_sensitivity, latch_threshold
 
 __version__ = "0.1.0"
 

@@ -20,12 +20,9 @@ def parse_quantity(text: str) -> float:
     if not m:
         raise ValueError(f"cannot read {text!r} as a number with an optional unit (m, mm, um, nm, GPa)")
     number, unit = m.group(1), m.group(2).lower()
-    if not unit:
-        return float(number)
-    if unit in _EXPONENTS:
-        out = float(Decimal(number).scaleb(_EXPONENTS[unit]))
-    else:
+    if unit not in _EXPONENTS and unit:
         raise ValueError(f"unknown unit {m.group(2)!r} in {text!r}; use m, mm, um (or µm), nm, GPa, s, ms or us")
+    out = float(Decimal(number).scaleb(_EXPONENTS[unit])) if unit else float(number)
     if not math.isfinite(out):
         raise ValueError(f"{text!r} is not finite")
     return out

@@ -83,7 +83,7 @@ figures = [
     "md:# Chapter 4 figures regenerated from the model\nEach panel prints the thesis value beside ours.",
     SETUP,
     """
-from latchopt.design import LumpedParameters
+from latchopt.model.design import LumpedParameters
 base = SensorDesign.named("design2").lumped()
 fig46 = LumpedParameters(M=2.65e-7, k=1.324, m=5.64e-11, kl=4.44, kaxial=169e9 * 8e-6 * 20e-6 / 460e-6,
                          kc=base.kc, r=base.r, di=base.di, ybar=base.ybar, yc=base.yc)

@@ -7,10 +7,12 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from latchopt import SensorDesign, latch_threshold, simulate
-from latchopt.problems import NON_LATCHING_FACTOR, threshold_column
-from latchopt.pulses import half_sine
-from latchopt.specs import load_run
+from latchopt import SensorDesign, __version__, latch_threshold, simulate
+from latchopt.archive.checkpoint import load_checkpoint
+from latchopt.model.pulses import half_sine
+from latchopt.optimize.algorithms import POPULATION_STAGES
+from latchopt.optimize.objectives import NON_LATCHING_FACTOR, threshold_column
+from latchopt.optimize.specs import load_run
 
 ROOT = Path(__file__).parent.parent
 ARCHIVED = sorted(p.parent.name for p in (ROOT / "runs").glob("*/run.json"))
@@ -65,7 +67,7 @@ def _threshold_reproduced(design, t, mu, xtol, pulse, name="") -> bool:
     if simulate(design, t + xtol, mu, pulse=pulse).latched and not simulate(design, t - xtol, mu, pulse=pulse).latched:
         return True
     outcomes = [simulate(design, t + k * xtol / 4, mu, pulse=pulse).latched for k in range(-12, 13)]
-    non_monotone = any(a and not b for a, b in zip(outcomes, outcomes[1:]))
+    non_monotone = any(a and not b for a, b in zip(outcomes, outcomes[1:], strict=False))
     assert non_monotone, f"{name}: threshold {t:.4f} g at mu {mu} drifted by more than {xtol} g: {outcomes}"
     return False
 
@@ -89,3 +91,35 @@ def test_archived_objectives_follow_from_the_archived_thresholds():
         row = ev.iloc[0]
         design = SensorDesign.from_dict({v: row[v] for v in spec.problem.variables}, base=spec.problem.base_design())
         assert row["footprint_mm2"] == pytest.approx(design.footprint_area * 1e6, rel=1e-12), name
+
+
+CHECKPOINTED = [n for n in ARCHIVED if (ROOT / "runs" / n / "checkpoint.pkl").is_file()]
+
+
+@pytest.mark.parametrize("name", CHECKPOINTED)
+def test_archived_checkpoint_loads_into_todays_modules(name):
+    """Checkpoints written before the package was regrouped name latchopt.problems / latchopt.specs."""
+    spec = load_run(name, ROOT)
+    algorithm, generation = load_checkpoint(ROOT / "runs" / name / "checkpoint.pkl", fingerprint=spec.fingerprint(),
+                                            version=__version__)
+    assert type(algorithm.problem).__module__ == "latchopt.optimize.problem"
+    assert type(algorithm.problem.spec).__module__ == "latchopt.optimize.specs"
+    ev = pd.read_parquet(ROOT / "runs" / name / "evaluations.parquet")
+    assert generation == ev[ev.stage.isin(POPULATION_STAGES)].generation.max()
+
+
+def test_an_archived_run_resumes_and_keeps_its_table(tmp_path):
+    """Extend ga-friction by one generation from its archived checkpoint: the archived rows stay bit for bit."""
+    import shutil
+
+    from conftest import cli
+
+    out = tmp_path / "ga-friction"
+    shutil.copytree(ROOT / "runs" / "ga-friction", out)
+    archived = pd.read_parquet(out / "evaluations.parquet")
+    r = cli("run", "ga-friction", "--out", str(out), "--generations", "8")
+    assert r.returncode == 0, r.stderr
+    assert "resuming after generation 7" in r.stdout
+    ev = pd.read_parquet(out / "evaluations.parquet")
+    assert sorted(ev.generation.unique()) == list(range(1, 9))
+    pd.testing.assert_frame_equal(ev[ev.generation <= 7].reset_index(drop=True), archived)

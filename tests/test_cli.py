@@ -4,6 +4,8 @@ import sys
 
 import pytest
 
+from latchopt import SensorDesign, simulate
+
 
 def cli(*args):
     return subprocess.run([sys.executable, "-m", "latchopt", *args], capture_output=True, text=True, timeout=300)
@@ -19,10 +21,12 @@ def test_simulate_json_and_plot(tmp_path):
     assert png.stat().st_size > 10_000
 
 
-def test_set_with_units_changes_the_design():
-    a = json.loads(cli("simulate", "--accel", "120", "--json").stdout)
-    b = json.loads(cli("simulate", "--accel", "120", "--set", "Lf=1.6mm", "--set", "wl=7.5um", "--json").stdout)
-    assert a["contact_time_s"] != b["contact_time_s"]
+def test_set_with_units_simulates_the_changed_design():
+    """--set Lf=1.6mm --set wl=7.5um is the API's design2.replace(Lf=1.6e-3, wl=7.5e-6), to the bit."""
+    out = json.loads(cli("simulate", "--accel", "120", "--set", "Lf=1.6mm", "--set", "wl=7.5um", "--json").stdout)
+    r = simulate(SensorDesign.named("design2").replace(Lf=1.6e-3, wl=7.5e-6), 120, 0.3)
+    assert (out["contact_time_s"], out["end_time_s"], out["outcome"]) == (r.contact_time, r.end_time, r.outcome)
+    assert out["contact_time_s"] != simulate(SensorDesign.named("design2"), 120, 0.3).contact_time
 
 
 def test_threshold_json_with_friction_sensitivity():

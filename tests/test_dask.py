@@ -12,10 +12,10 @@ import pytest
 
 pytest.importorskip("distributed")
 
-from latchopt.evaluation import Evaluator  # noqa: E402
-from latchopt.specs import load_problem  # noqa: E402
-
 from conftest import cli, table  # noqa: E402
+
+from latchopt.optimize.parallel import Evaluator  # noqa: E402
+from latchopt.optimize.specs import load_problem  # noqa: E402
 
 DATA = Path(__file__).parent / "data"
 

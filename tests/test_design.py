@@ -3,7 +3,7 @@ import math
 import pytest
 
 from latchopt import DesignError, SensorDesign
-from latchopt.design import NAMED_DESIGNS
+from latchopt.model.design import NAMED_DESIGNS
 
 
 def test_design2_lumped_parameters_match_table_4_1(design2):
@@ -18,15 +18,22 @@ def test_table_4_4_optimum_lumped_parameters(optimum):
     lp = optimum.lumped()
     assert lp.M == pytest.approx(396e-9, rel=2e-3)  # 396 ug
     assert lp.k == pytest.approx(2.76, rel=2e-3)
-    assert lp.m == pytest.approx(80e-12, rel=1e-2)  # printed "80 ng"; it is 80 pg
+    assert lp.m == pytest.approx(80e-12, rel=1e-2)  # printed "80 ng": 8.0e-11 kg is 80 ng
     assert lp.kl == pytest.approx(0.1, rel=1e-3)
 
 
-def test_latch_formulas_of_a23_give_table_4_1_latch():
-    # A.2.3 uses E = 169 GPa and m = ll wl t rho / 3 with rho = 2300: kl = 4.44, m = 56.4 pg
+def test_latch_stiffness_of_a23_gives_table_4_1_latch():
+    # A.2.3 uses E = 169 GPa for the latch: Eq 4.30 then gives Table 4.1's kl = 4.44 N/m
     d = SensorDesign.named("design2").replace(youngs_modulus=169e9)
     assert d.lumped().kl == pytest.approx(4.44, rel=2e-3)
-    assert 460e-6 * 8e-6 * 20e-6 * 2300 / 3 == pytest.approx(56.4e-12, rel=1e-3)
+
+
+def test_latch_stiffness_is_a_cantilever_in_bending(design2):
+    """Eq 4.30: kl = 3 E I / ll^3 with I = t wl^3 / 12, so kl scales as wl^3 / ll^3 and with E and t."""
+    base = design2.lumped().kl
+    assert design2.replace(wl=2 * design2.wl).lumped().kl == pytest.approx(8 * base, rel=1e-12)
+    assert design2.replace(ll=2 * design2.ll).lumped().kl == pytest.approx(base / 8, rel=1e-12)
+    assert design2.replace(t=2 * design2.t).lumped().kl == pytest.approx(2 * base, rel=1e-12)
 
 
 def test_contact_onset_and_footprint(design2):

@@ -7,8 +7,8 @@ tabulates the same rows (regenerate with ``python docs/make_fidelity.py``).
 import pytest
 
 from latchopt import SensorDesign, friction_sensitivity, latch_threshold, simulate
-from latchopt.design import LumpedParameters
-from latchopt.pulses import half_sine
+from latchopt.model.design import LumpedParameters
+from latchopt.model.pulses import half_sine
 
 
 def fig46_case() -> LumpedParameters:

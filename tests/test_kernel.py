@@ -9,9 +9,9 @@ from hypothesis import strategies as st
 from scipy.optimize import brentq
 
 from latchopt import SensorDesign, Tolerances, latch_threshold, sampled, simulate, step, triangle
-from latchopt.dynamics import kernel as K
-from latchopt.dynamics.simulate import parameter_vector
-from latchopt.pulses import G, half_sine
+from latchopt.model.dynamics import kernel as K
+from latchopt.model.dynamics.simulate import parameter_vector
+from latchopt.model.pulses import PULSE_HALF_SINE, G, half_sine
 
 
 def _params(design, mu=0.3, accel_g=100.0):
@@ -35,7 +35,7 @@ def test_analytic_jacobian_matches_finite_differences(dy, dx, theta_frac, sx, mu
     q = math.sqrt((2 * lp.r) ** 2 - p_**2)
     s = np.array([lp.ybar - p_ + dy, 0.3, q - lp.r - lp.di + dx, 0.1])
     assume(abs(K.penetration(s[0], s[2], p)) > 1e-11)  # not straddling the delta = 0 kink
-    args = (K.PULSE_HALF_SINE, 5.9e-3, np.zeros(1), np.zeros(1))
+    args = (PULSE_HALF_SINE, 5.9e-3, np.zeros(1), np.zeros(1))
     jac = np.zeros((4, 4))
     ft = np.zeros(4)
     K.jacobian(1e-3, s, 1, 1, sx, 1, p, *args, jac, ft, np.zeros(4))
@@ -194,7 +194,7 @@ def test_the_kernel_refuses_strided_arrays():
     p = _params(SensorDesign.named("design2"))
     strided = np.repeat(p, 2)[::2]
     assert np.array_equal(strided, p)
-    args = (K.PULSE_HALF_SINE, 5.9e-3, np.zeros(1), np.zeros(1), np.array([5.9e-3]), False)
+    args = (PULSE_HALF_SINE, 5.9e-3, np.zeros(1), np.zeros(1), np.array([5.9e-3]), False)
     assert K.simulate_event(p, *args)[0][K.R_OUTCOME] in (K.OUT_LATCHED, K.OUT_STOPPED)
     with pytest.raises(ValueError, match="C-contiguous"):
         K.simulate_event(strided, *args)

@@ -1,6 +1,6 @@
 """Compiled kernel vs the plain scipy solve_ivp transcriptions of the printed equations.
 
-Two references (latchopt.dynamics.reference):
+Two references (latchopt.model.dynamics.reference):
 - "coulomb": scipy DOP853 with every contact and friction switch a located event and the
   Coulomb stick/slip decision at u = 0. 10-20 s per run on any Table 4.3 design, so all
   ten random designs are checked (CI runs a representative four, -m slow the rest).
@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from latchopt import SensorDesign, latch_threshold, simulate
-from latchopt.design import TABLE_4_3_BOUNDS
-from latchopt.dynamics.reference import reference_simulate
+from latchopt.model.design import TABLE_4_3_BOUNDS
+from latchopt.model.dynamics.reference import reference_simulate
 
 
 def random_designs(n=10, seed=20101):

@@ -7,7 +7,6 @@ import sys
 
 import pandas as pd
 import pytest
-
 from conftest import TIMING, cli, table  # noqa: E402
 
 

@@ -6,9 +6,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from latchopt import SensorDesign, latch_threshold, simulate
-from latchopt.dynamics.simulate import DEFAULT_TOLERANCES
-from latchopt.specs import load_problem
-from latchopt.threshold import _one_dof_start
+from latchopt.model.dynamics.simulate import DEFAULT_TOLERANCES
+from latchopt.model.threshold import _one_dof_start
+from latchopt.optimize.specs import load_problem
 
 
 def test_thesis_search_agrees_with_margin_search(optimum):
@@ -80,7 +80,7 @@ _SPEC = Path(__file__).resolve().parent.parent / "problems" / "friction-sensitiv
 def test_the_default_search_brackets_the_threshold_anywhere_in_table_4_3(u, mu):
     """Whatever the slope hint says, the result is a true 0.01 g bracket (or an explicit no-latch)."""
     spec = load_problem(_SPEC)
-    x = {name: lo + ui * (hi - lo) for name, lo, hi, ui in zip(spec.variables, spec.lower, spec.upper, u)}
+    x = {name: lo + ui * (hi - lo) for name, lo, hi, ui in zip(spec.variables, spec.lower, spec.upper, u, strict=True)}
     design = SensorDesign.named("design2").replace(**x)
     r = latch_threshold(design, mu)
     if not r.latches:

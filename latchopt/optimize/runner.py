@@ -9,7 +9,7 @@ generation in flight, and the journal's memo makes its re-run free of new simula
 
 from __future__ import annotations
 
-import datetime as _dt
+import itertools
 import math
 import os
 import signal
@@ -22,15 +22,19 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from . import __version__
-from .algorithms import local_search, make_algorithm
-from .archive import CHECKPOINT_FORMAT, RunDirectory, RunError, atomic_write_bytes, git_commit, package_versions
-from .design import SensorDesign
-from .evaluation import Evaluator, design_key
-from .problems import LatchProblem, constraint_vector, objective_vector
+from .. import __version__
+from ..archive.checkpoint import load_checkpoint, save_checkpoint
+from ..archive.rundir import RunDirectory, RunError
+from ..archive.tables import evaluations_table
+from ..model.design import SensorDesign
+from .algorithms import ALGORITHMS, POPULATION_STAGES, STAGES, local_search, population_algorithm
+from .front import hypervolume, pareto_front
+from .objectives import WINDOW_CONSTRAINT_COLUMN, objective_columns
+from .parallel import Evaluator, design_key
+from .problem import LatchProblem, constraint_vector, objective_vector
 from .specs import RunSpec, project_root
 
-__all__ = ["run", "RunSummary", "evaluations_frame", "pareto_front"]
+__all__ = ["run", "RunSummary", "evaluations_frame"]
 
 
 @dataclass
@@ -42,11 +46,14 @@ class RunSummary:
     result: pd.DataFrame | None
 
 
-def _fault_hook() -> Callable[[str, int | None], None]:
+def _fault_hook() -> Callable[..., None]:
     """Test hook: LATCHOPT_FAULT="point:generation" SIGKILLs this process at that point."""
     spec = os.environ.get("LATCHOPT_FAULT")
     if not spec:
-        return lambda point, gen=None: None
+        def noop(point: str, gen: int | None = None) -> None:
+            return None
+
+        return noop
     point, _, gen_s = spec.partition(":")
     target = int(gen_s) if gen_s else None
     state = {"gen": None}
@@ -68,40 +75,8 @@ def _fmt_time(s: float) -> str:
 
 
 def evaluations_frame(rows: list[dict]) -> pd.DataFrame:
-    """Journal rows -> one row per (stage, generation, index), last write wins."""
-    if not rows:
-        return pd.DataFrame()
-    latest = {}
-    for r in rows:
-        latest[(r["stage"], r["generation"], r["index"])] = r
-    df = pd.DataFrame(list(latest.values()))
-    order = {"ga": 0, "nsga2": 0, "sweep": 0, "local": 1}
-    df["_o"] = df["stage"].map(order).fillna(2)
-    df = df.sort_values(["_o", "generation", "index"]).drop(columns="_o").reset_index(drop=True)
-    return df
-
-
-def pareto_front(df: pd.DataFrame, columns: list[str]) -> pd.DataFrame:
-    """Non-dominated feasible designs (minimisation), one row per distinct design."""
-    from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
-
-    feas = df[df["feasible"]].copy()
-    if feas.empty:
-        return feas
-    feas = feas.drop_duplicates(subset=columns + ["friction_sensitivity"])
-    F = feas[columns].to_numpy(float)
-    idx = NonDominatedSorting().do(F, only_non_dominated_front=True)
-    return feas.iloc[np.sort(idx)].sort_values(columns[-1]).reset_index(drop=True)
-
-
-def hypervolume(front: pd.DataFrame, columns: list[str], ref: tuple[float, ...]) -> float:
-    if front.empty or not ref:
-        return 0.0
-    from pymoo.indicators.hv import HV
-
-    F = front[columns].to_numpy(float)
-    F = F[np.all(F < np.array(ref), axis=1)]
-    return float(HV(ref_point=np.array(ref))(F)) if len(F) else 0.0
+    """Journal rows -> the evaluations table (one row per stage, generation, index)."""
+    return evaluations_table(rows, STAGES)
 
 
 class _Run:
@@ -110,10 +85,9 @@ class _Run:
         self.rd = rd
         self.progress = progress
         self.fault = _fault_hook()
-        self.rows = rd.read_journal()
+        self.rows = rd.journal.read()
         self.written = {(r["stage"], r["generation"], r["index"]): r for r in self.rows}
-        self.obj_cols = [{"friction_sensitivity": "friction_sensitivity", "footprint": "footprint_mm2",
-                          "threshold_error": "threshold_error_g"}[o] for o in spec.problem.objectives]
+        self.obj_cols = objective_columns(spec.problem.objectives)
         self.t_start = time.time()
 
     # ---- journal ------------------------------------------------------------------------
@@ -137,7 +111,7 @@ class _Run:
             row = row | {"simulations": 0}
         self.rows.append(row)
         self.written[where] = row
-        self.rd.append(row)
+        self.rd.journal.append(row)
         self.fault("after-evaluation")
 
     def frame(self) -> pd.DataFrame:
@@ -145,33 +119,12 @@ class _Run:
 
     # ---- checkpoint ---------------------------------------------------------------------
     def load_checkpoint(self):
-        import dill
-
-        if not self.rd.checkpoint.is_file():
-            return None, 0
-        try:
-            payload = dill.loads(self.rd.checkpoint.read_bytes())
-            if not isinstance(payload, dict) or "algorithm" not in payload:
-                raise ValueError("not a latchopt checkpoint")
-        except Exception as exc:  # noqa: BLE001 - any unpickling failure means unusable
-            raise RunError(
-                f"{self.rd.checkpoint} is corrupt or was written by an incompatible version ({type(exc).__name__}: "
-                f"{exc}). Nothing was changed. Run with --fresh to start over (the old directory is moved aside, "
-                "not deleted), or --out DIR to run elsewhere.") from None
-        if payload.get("format") != CHECKPOINT_FORMAT:
-            raise RunError(f"{self.rd.checkpoint} has checkpoint format {payload.get('format')!r}, this latchopt "
-                           f"({__version__}) reads format {CHECKPOINT_FORMAT}: use --fresh or --out DIR")
-        if payload.get("fingerprint") != self.spec.fingerprint():
-            raise RunError(f"{self.rd.checkpoint} belongs to a different spec (fingerprint {payload.get('fingerprint')}"
-                           f" != {self.spec.fingerprint()}): use --fresh to start over or --out DIR")
-        return payload["algorithm"], int(payload["generation"])
+        loaded = load_checkpoint(self.rd.checkpoint, fingerprint=self.spec.fingerprint(), version=__version__)
+        return loaded if loaded is not None else (None, 0)
 
     def save_checkpoint(self, algorithm, generation):
-        import dill
-
-        payload = {"format": CHECKPOINT_FORMAT, "latchopt": __version__, "fingerprint": self.spec.fingerprint(),
-                   "generation": generation, "algorithm": algorithm}
-        atomic_write_bytes(self.rd.checkpoint, dill.dumps(payload), fault=lambda p: self.fault(p))
+        save_checkpoint(self.rd.checkpoint, fingerprint=self.spec.fingerprint(), generation=generation,
+                        algorithm=algorithm, version=__version__, fault=lambda p: self.fault(p))
 
     # ---- tables -------------------------------------------------------------------------
     def generation_row(self, stage, generation, df) -> dict:
@@ -193,8 +146,8 @@ class _Run:
 
     def write_tables(self, gens: list[dict]) -> pd.DataFrame:
         df = self.frame()
-        self.rd.write_table("evaluations", df)
-        self.rd.write_table("generations", pd.DataFrame(gens))
+        self.rd.tables.write("evaluations", df)
+        self.rd.tables.write("generations", pd.DataFrame(gens))
         return df
 
     def progress_line(self, row: dict, total: int | None) -> str:
@@ -214,15 +167,14 @@ class _Run:
         return " | ".join(parts)
 
     # ---- stages -------------------------------------------------------------------------
-    def population_stage(self, evaluator, gens):
+    def population_stage(self, stage, evaluator, gens):
         from pymoo.termination.max_gen import MaximumGenerationTermination
 
         spec = self.spec
-        stage = "ga" if spec.algorithm in ("ga", "hybrid") else "nsga2"
         problem = LatchProblem(spec.problem, evaluator)
         algorithm, completed = self.load_checkpoint()
         if algorithm is None:
-            algorithm = make_algorithm(spec)
+            algorithm = population_algorithm(stage, spec.pop_size)
             # pymoo's n_gen runs one ahead of completed generations: its own termination
             # is set one further and our loop counts generations (== algorithm.next() calls)
             algorithm.setup(problem, termination=MaximumGenerationTermination(spec.generations + 1), seed=spec.seed,
@@ -249,7 +201,7 @@ class _Run:
             self.progress(self.progress_line(gens[-1], spec.generations))
         return algorithm
 
-    def local_stage(self, evaluator, gens):
+    def local_stage(self, stage, evaluator, gens):
         spec = self.spec
         p = spec.problem
         col = self.obj_cols[0]
@@ -261,7 +213,7 @@ class _Run:
             df = self.frame()
             pop = df[df["stage"] == "ga"]
             feas = pop[pop["feasible"]]
-            best = feas.loc[feas[col].idxmin()] if len(feas) else pop.loc[pop["constraint_threshold_window"].idxmin()]
+            best = feas.loc[feas[col].idxmin()] if len(feas) else pop.loc[pop[WINDOW_CONSTRAINT_COLUMN].idxmin()]
             x0 = [float(best[v]) for v in p.variables]
             origin = f"best {'feasible ' if len(feas) else ''}GA design ({col} {best[col]:.4g})"
         self.progress(f"[{spec.name}] gradient stage (SLSQP, fd step {spec.fd_step:g}, xtol {spec.local_xtol_g:g} g) "
@@ -285,16 +237,14 @@ class _Run:
                      lambda r: (constraint_vector(p, r) or [-1.0])[0], x0, p.lower, p.upper, spec.fd_step,
                      spec.local_maxiter, on_iteration=done_iteration)
 
-    def sweep_stage(self, evaluator, gens):
+    def sweep_stage(self, stage, evaluator, gens):
         """Thresholds on a grid of one or two variables, the others at the base design (Section 4.5)."""
-        import itertools
-
         spec = self.spec
         p = spec.problem
         base = p.base_design()
         names = [k for k, _ in spec.sweep]
         grid = list(itertools.product(*[vals for _, vals in spec.sweep]))
-        X = np.array([[dict(zip(names, pt)).get(v, getattr(base, v)) for v in p.variables] for pt in grid])
+        X = np.array([[dict(zip(names, pt, strict=True)).get(v, getattr(base, v)) for v in p.variables] for pt in grid])
         self.first_gen = 1
         evaluator.context = {"stage": "sweep", "generation": 1, "xtol_g": p.xtol_g}
         self.progress(f"[{spec.name}] sweep of {' x '.join(names)}: {len(grid)} designs x {len(p.mu)} friction values")
@@ -312,8 +262,12 @@ class _Run:
             return pareto_front(df, self.obj_cols)
         feas = df[df["feasible"]]
         col = self.obj_cols[0]
-        pool = feas if len(feas) else df.sort_values("constraint_threshold_window").head(1)
+        pool = feas if len(feas) else df.sort_values(WINDOW_CONSTRAINT_COLUMN).head(1)
         return pool.sort_values(col).head(1).reset_index(drop=True)
+
+
+def _generations_done(gens: list[dict]) -> int:
+    return int(max((g["generation"] for g in gens if g["stage"] in POPULATION_STAGES + ("sweep",)), default=0))
 
 
 def run(spec: RunSpec, out: str | Path | None = None, *, fresh: bool = False, progress=print,
@@ -327,7 +281,6 @@ def run(spec: RunSpec, out: str | Path | None = None, *, fresh: bool = False, pr
         moved = rd.move_aside()
         progress(f"[{spec.name}] --fresh: previous results moved to {moved}")
     rd.acquire()
-    r = None
     try:
         meta = rd.read_meta()
         if meta and meta.get("fingerprint") != spec.fingerprint():
@@ -337,59 +290,31 @@ def run(spec: RunSpec, out: str | Path | None = None, *, fresh: bool = False, pr
         for stale in rd.path.glob("*.tmp"):  # half-written temp files of a killed process
             stale.unlink()
         r = _Run(spec, rd, progress)
-        intact = r.rows
-        if rd.journal.is_file() and len(intact) != sum(1 for _ in open(rd.journal)):
-            rd.repair_journal(intact)
-        now = _dt.datetime.now(_dt.timezone.utc).isoformat()
-        meta = meta or {"started": now, "resumed": []}
-        if meta.get("status") in ("running", "interrupted", "finished"):
-            meta.setdefault("resumed", []).append(now)
-        if "sessions" not in meta and meta.get("git_commit"):
-            # archives written before sessions were recorded: keep what run.json said last
-            meta["sessions"] = [{"started": meta.get("started"), "command": meta.get("command"),
-                                 "git_commit": meta.get("git_commit"), "from_generation": None,
-                                 "note": "last session before per-session records"}]
-        command = command or " ".join(["python -m latchopt"] + sys.argv[1:])
-        commit = git_commit(project_root())
-        # a run extended or resumed by newer code says which generations which commit made
-        meta.setdefault("sessions", []).append({"started": now, "command": command, "git_commit": commit})
-        meta.update(name=spec.name, fingerprint=spec.fingerprint(), spec=spec.to_dict(), seed=spec.seed,
-                    versions=package_versions(), git_commit=commit, status="running",
-                    command=command, pid=os.getpid())
-        gens = []
-        old = rd.read_table("generations")
-        if old is not None:
-            gens = old.to_dict("records")
-        meta["sessions"][-1]["from_generation"] = int(max((g["generation"] for g in gens if g["stage"] != "local"),
-                                                          default=0))
+        if rd.journal.is_file() and len(r.rows) != rd.journal.line_count():
+            rd.journal.repair(r.rows)
+        old = rd.tables.read("generations")
+        gens = old.to_dict("records") if old is not None else []
+        meta = rd.begin_session(meta, command=command or " ".join(["python -m latchopt"] + sys.argv[1:]),
+                                from_generation=_generations_done(gens), name=spec.name,
+                                fingerprint=spec.fingerprint(), spec=spec.to_dict(), seed=spec.seed)
         rd.write_meta(meta)
+        stages = {"ga": r.population_stage, "nsga2": r.population_stage, "local": r.local_stage,
+                  "sweep": r.sweep_stage}
         with Evaluator(spec.problem, spec.n_jobs, spec.backend, spec.scheduler, on_record=r.on_record,
                        memo=r.memo()) as evaluator:
-            if spec.algorithm in ("ga", "nsga2", "hybrid"):
-                r.population_stage(evaluator, gens)
-            if spec.algorithm in ("hybrid", "gradient"):
-                r.local_stage(evaluator, gens)
-            if spec.algorithm == "sweep":
-                r.sweep_stage(evaluator, gens)
+            for stage in ALGORITHMS[spec.algorithm].stages:
+                stages[stage](stage, evaluator, gens)
         res = r.result()
         r.write_tables(gens)
-        rd.write_table("result", res, csv=True)
-        meta.update(status="finished", finished=_dt.datetime.now(_dt.timezone.utc).isoformat(),
-                    generations_done=int(max((g["generation"] for g in gens if g["stage"] != "local"), default=0)),
-                    evaluations=len(r.frame()))
-        rd.write_meta(meta)
-        return RunSummary("finished", rd.path, meta["generations_done"], meta["evaluations"], res)
+        rd.tables.write("result", res, csv=True)
+        done, evaluations = _generations_done(gens), len(r.frame())
+        rd.end_session("finished", generations_done=done, evaluations=evaluations)
+        return RunSummary("finished", rd.path, done, evaluations, res)
     except KeyboardInterrupt:
-        meta = rd.read_meta()
-        if meta:
-            meta.update(status="interrupted", interrupted=_dt.datetime.now(_dt.timezone.utc).isoformat())
-            rd.write_meta(meta)
+        rd.end_session("interrupted")
         raise
     except BaseException:
-        meta = rd.read_meta() if rd.run_json.is_file() else {}
-        if meta and meta.get("status") == "running" and meta.get("pid") == os.getpid():
-            meta.update(status="failed")
-            rd.write_meta(meta)
+        rd.end_session("failed")
         raise
     finally:
         rd.release()

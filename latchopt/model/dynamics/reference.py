@@ -74,7 +74,9 @@ def reference_simulate(design: SensorDesign | LumpedParameters, accel_g: float, 
     r, di, ybar = lp.r, lp.di, lp.ybar
 
     def accel(t):
-        return amp * float(pulse(t)) if pulse.kind != "half-sine" else (amp * math.sin(math.pi * t / T) if t <= T else 0.0)
+        if pulse.kind != "half-sine":
+            return amp * float(pulse(t))
+        return amp * math.sin(math.pi * t / T) if t <= T else 0.0
 
     def shock_init(t, s):  # A.2.5 shock_init
         return [s[1], accel(t) - k * s[0] / M, 0.0, 0.0]
@@ -97,14 +99,14 @@ def reference_simulate(design: SensorDesign | LumpedParameters, accel_g: float, 
     def reach(level):
         def ev(t, s):
             return s[0] - level
-        ev.terminal = True
-        ev.direction = 1
+        ev.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads event attributes
+        ev.direction = 1  # type: ignore[attr-defined]
         return ev
 
     def stop(t, s):
         return s[1]
-    stop.terminal = True
-    stop.direction = -1
+    stop.terminal = True  # type: ignore[attr-defined]
+    stop.direction = -1  # type: ignore[attr-defined]
 
     atol = [atol_position, atol_velocity, atol_position, atol_velocity]
     # pre-contact: the pulse end is a kink, so integrate the two pieces separately
@@ -190,8 +192,8 @@ def _coulomb_contact(lp: LumpedParameters, accel, mu: float, s0, t0: float, cont
         # function reports the side it is leaving; a return to zero later is a real event.
         def ev(t, s):
             return fun(s) if t > seg_start[0] else -float(direction)
-        ev.terminal = True
-        ev.direction = direction
+        ev.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads event attributes
+        ev.direction = direction  # type: ignore[attr-defined]
         return ev
 
     def penetration(s):

@@ -14,6 +14,8 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Mapping
 
+from ..errors import DesignError
+
 __all__ = [
     "SensorDesign",
     "LumpedParameters",
@@ -44,10 +46,6 @@ _HOLE_SIZE = 20e-6  # square etch hole side
 _CUTOUT = 120e-6  # (120 um)^2 removed from the mass
 _SUSPENSION_BAND_EXTRA = 40.5e-6  # per series beam, added to Wf (Fig 2.1 footprint)
 _HOLE_COUNT_TOL = 1e-9  # relative tolerance before ceil(): Design 2 is exactly 51 holes wide
-
-
-class DesignError(ValueError):
-    """A design field is missing, unknown or outside its physical range."""
 
 
 def _positive(name: str, value: Any, upper: float | None = None) -> float:
@@ -298,7 +296,7 @@ class LumpedParameters:
 #: Thesis designs. Design 2 / Table 4.3 baseline (A.2.4); Design 1 differs in Lf only
 #: (MODEL.md; Wm = 4.0 mm); Table 4.4 optimum; ``ga-best`` is the fmincon start x0 of A.2.6.
 #: Table 4.4 prints ll = 500 um for Design 2, but every listing (A.2.3, A.2.4) uses 460 um.
-NAMED_DESIGNS: dict[str, dict[str, float]] = {
+NAMED_DESIGNS: dict[str, dict[str, Any]] = {
     "design2": dict(t=20e-6, Lf=1.495e-3, Wf=12e-6, Hm=2.025e-3, wl=8e-6, ll=460e-6),
     "design1": dict(t=20e-6, Lf=1.945e-3, Wf=12e-6, Hm=2.025e-3, wl=8e-6, ll=460e-6),
     "table4.4": dict(t=20e-6, Lf=2e-3, Wf=20.5e-6, Hm=2.25e-3, wl=3e-6, ll=600e-6),

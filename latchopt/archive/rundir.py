@@ -1,13 +1,17 @@
-"""Run directories: journal, Parquet tables, run.json, atomic checkpoints, lock.
+"""A run directory: its paths, its lock, ``run.json`` and its sessions, atomic writes.
 
 Layout of ``runs/<name>/``::
 
     evaluations.jsonl    append-only journal, one line per population member as it completes
-    evaluations.parquet  the journal as a table (rewritten atomically after each generation)
+                         (:mod:`latchopt.archive.journal`)
+    evaluations.parquet  the journal as a table, rebuilt from it after each generation
     generations.parquet  one row per generation
     result.parquet/.csv  optimum (one objective) or non-dominated feasible front
-    run.json             resolved spec, seed, versions, git commit, times, status, command
-    checkpoint.pkl       dill of the pymoo algorithm after the last completed generation
+                         (:mod:`latchopt.archive.tables`)
+    run.json             resolved spec, seed, versions, git commit, times, status, command,
+                         and one record per session
+    checkpoint.pkl       the pymoo algorithm after the last completed generation
+                         (:mod:`latchopt.archive.checkpoint`)
     .lock                pid of the process running this directory
 
 The journal is the source of truth: it alone rebuilds the memo on resume.
@@ -15,63 +19,19 @@ The journal is the source of truth: it alone rebuilds the memo on resume.
 
 from __future__ import annotations
 
-import contextlib
 import datetime as _dt
 import json
 import os
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
-import pandas as pd
+from ..errors import RunError
+from .atomic import atomic_write_bytes
+from .journal import Journal
+from .tables import Tables
 
-__all__ = ["RunDirectory", "RunError", "atomic_write_bytes", "CHECKPOINT_FORMAT"]
-
-CHECKPOINT_FORMAT = 1
-
-
-class RunError(RuntimeError):
-    """A run directory cannot be used as asked; the message says what to do."""
-
-
-def atomic_write_bytes(path: Path, data: bytes, fault=None) -> None:
-    """Write via a temp file in the same directory, fsync, rename (atomic on POSIX)."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            half = len(data) // 2
-            fh.write(data[:half])
-            if fault is not None:
-                fault("checkpoint-write")  # test hook: die with half a temp file on disk
-            fh.write(data[half:])
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o644)  # mkstemp makes 0600; results are meant to be shared
-        os.replace(tmp, path)
-        dfd = os.open(path.parent, os.O_RDONLY)
-        try:
-            os.fsync(dfd)
-        finally:
-            os.close(dfd)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-
-
-def _atomic_parquet(df: pd.DataFrame, path: Path) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-    os.close(fd)
-    try:
-        df.to_parquet(tmp, index=False)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+__all__ = ["RunDirectory", "RunError", "git_commit", "package_versions"]
 
 
 def _pid_alive(pid: int) -> bool:
@@ -82,6 +42,10 @@ def _pid_alive(pid: int) -> bool:
     except PermissionError:
         return True
     return True
+
+
+#: the checkout this latchopt runs from: sessions record its commit, wherever the run directory is
+_CHECKOUT = Path(__file__).resolve().parents[2]
 
 
 def git_commit(root: Path) -> str | None:
@@ -105,14 +69,14 @@ def package_versions() -> dict:
 
 
 class RunDirectory:
+    """One run's directory. ``journal`` and ``tables`` are its evaluation journal and tables."""
+
     def __init__(self, path: str | Path):
         self.path = Path(path)
+        self.journal = Journal(self.path / "evaluations.jsonl")
+        self.tables = Tables(self.path)
 
     # ---- paths --------------------------------------------------------------------------
-    @property
-    def journal(self) -> Path:
-        return self.path / "evaluations.jsonl"
-
     @property
     def checkpoint(self) -> Path:
         return self.path / "checkpoint.pkl"
@@ -126,7 +90,7 @@ class RunDirectory:
         return self.path / ".lock"
 
     def exists(self) -> bool:
-        return self.run_json.is_file() or self.journal.is_file() or self.checkpoint.is_file()
+        return self.run_json.is_file() or self.journal.path.is_file() or self.checkpoint.is_file()
 
     # ---- lock ---------------------------------------------------------------------------
     def acquire(self) -> None:
@@ -168,42 +132,43 @@ class RunDirectory:
     def write_meta(self, meta: dict) -> None:
         atomic_write_bytes(self.run_json, (json.dumps(meta, indent=2, default=str) + "\n").encode())
 
-    # ---- journal ------------------------------------------------------------------------
-    def append(self, row: dict) -> None:
-        line = json.dumps(row, default=float) + "\n"
-        with open(self.journal, "a") as fh:
-            fh.write(line)
-            fh.flush()
-            os.fsync(fh.fileno())
+    def begin_session(self, meta: dict, *, command: str, from_generation: int, **identity) -> dict:
+        """``meta`` updated for a new session of this run (not written).
 
-    def read_journal(self) -> list[dict]:
-        if not self.journal.is_file():
-            return []
-        rows = []
-        with open(self.journal) as fh:
-            for line in fh:
-                try:
-                    rows.append(json.loads(line))
-                except json.JSONDecodeError:
-                    break  # a line cut by a kill: everything before it is intact
-        return rows
+        Appends a session record (start time, command, git commit, first generation) so an
+        extended or resumed run says which code made which generations, and sets status
+        "running" with this pid. ``identity`` (name, fingerprint, spec, seed) is stored as is.
+        """
+        now = _dt.datetime.now(_dt.timezone.utc).isoformat()
+        meta = dict(meta) if meta else {"started": now, "resumed": []}
+        if meta.get("status") in ("running", "interrupted", "finished"):
+            meta.setdefault("resumed", []).append(now)
+        if "sessions" not in meta and meta.get("git_commit"):
+            # archives written before sessions were recorded: keep what run.json said last
+            meta["sessions"] = [{"started": meta.get("started"), "command": meta.get("command"),
+                                 "git_commit": meta.get("git_commit"), "from_generation": None,
+                                 "note": "last session before per-session records"}]
+        commit = git_commit(_CHECKOUT)
+        meta.setdefault("sessions", []).append({"started": now, "command": command, "git_commit": commit,
+                                                "from_generation": from_generation})
+        meta.update(identity, versions=package_versions(), git_commit=commit, status="running", command=command,
+                    pid=os.getpid())
+        return meta
 
-    def repair_journal(self, rows: list[dict]) -> None:
-        """Rewrite the journal with only intact lines (after a kill mid-line)."""
-        data = "".join(json.dumps(r, default=float) + "\n" for r in rows).encode()
-        atomic_write_bytes(self.journal, data)
+    def end_session(self, status: str, **fields) -> None:
+        """Record how this session ended ("finished", "interrupted", "failed") in run.json.
 
-    # ---- tables -------------------------------------------------------------------------
-    def write_table(self, name: str, df: pd.DataFrame, csv: bool = False) -> None:
-        _atomic_parquet(df, self.path / f"{name}.parquet")
-        if csv:
-            tmp = self.path / f".{name}.csv.tmp"
-            df.to_csv(tmp, index=False)
-            os.replace(tmp, self.path / f"{name}.csv")
-
-    def read_table(self, name: str) -> pd.DataFrame | None:
-        p = self.path / f"{name}.parquet"
-        return pd.read_parquet(p) if p.is_file() else None
+        "failed" is only recorded over this process's own "running" status.
+        """
+        meta = self.read_meta() if self.run_json.is_file() else {}
+        if not meta:
+            return
+        if status == "failed" and not (meta.get("status") == "running" and meta.get("pid") == os.getpid()):
+            return
+        meta.update(fields, status=status)
+        if status != "failed":
+            meta[status] = _dt.datetime.now(_dt.timezone.utc).isoformat()  # "finished": <time>
+        self.write_meta(meta)
 
     # ---- moving aside -------------------------------------------------------------------
     def move_aside(self) -> Path:

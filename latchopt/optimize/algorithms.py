@@ -18,22 +18,55 @@ creation, stochastic-uniform selection) and then fmincon from the GA's best poin
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Mapping
+
 import numpy as np
-from pymoo.algorithms.moo.nsga2 import NSGA2
-from pymoo.algorithms.soo.nonconvex.ga import GA
-from pymoo.operators.sampling.rnd import FloatRandomSampling
 
-from .specs import RunSpec
-
-__all__ = ["make_algorithm", "local_search"]
+__all__ = ["Algorithm", "ALGORITHMS", "STAGES", "POPULATION_STAGES", "population_algorithm", "local_search"]
 
 
-def make_algorithm(spec: RunSpec):
-    if spec.algorithm in ("ga", "hybrid"):
-        return GA(pop_size=spec.pop_size, sampling=FloatRandomSampling(), eliminate_duplicates=True)
-    if spec.algorithm == "nsga2":
-        return NSGA2(pop_size=spec.pop_size, sampling=FloatRandomSampling(), eliminate_duplicates=True)
-    raise ValueError(f"{spec.algorithm!r} has no population stage")
+@dataclass(frozen=True)
+class Algorithm:
+    """A run's search: the stages it runs in order and the problems it accepts."""
+
+    name: str
+    stages: tuple[str, ...]
+    objectives: str  # "single", "multi" or "any": how many objectives the problem may have
+    description: str
+
+    def accepts(self, n_obj: int) -> bool:
+        return {"single": n_obj == 1, "multi": n_obj >= 2}.get(self.objectives, True)
+
+
+#: Algorithm name (``algorithm.name`` in a run spec) -> its stages.
+ALGORITHMS: Mapping[str, Algorithm] = {
+    a.name: a
+    for a in (
+        Algorithm("ga", ("ga",), "single", "pymoo GA (Section 4.6)"),
+        Algorithm("nsga2", ("nsga2",), "multi", "pymoo NSGA-II (Section 6.3)"),
+        Algorithm("hybrid", ("ga", "local"), "single", "GA, then SLSQP from its best design (A.2.5-A.2.6)"),
+        Algorithm("gradient", ("local",), "single", "SLSQP from a named design (Fig 4.23)"),
+        Algorithm("sweep", ("sweep",), "any", "thresholds on a grid of one or two variables (Section 4.5)"),
+    )
+}
+
+#: Stage -> its position in the evaluations table (population or sweep rows before local ones).
+STAGES: Mapping[str, int] = {"ga": 0, "nsga2": 0, "sweep": 0, "local": 1}
+POPULATION_STAGES = ("ga", "nsga2")
+
+
+def population_algorithm(stage: str, pop_size: int):
+    """The pymoo algorithm of a population stage, with uniform random initial sampling."""
+    from pymoo.algorithms.moo.nsga2 import NSGA2
+    from pymoo.algorithms.soo.nonconvex.ga import GA
+    from pymoo.operators.sampling.rnd import FloatRandomSampling
+
+    if stage == "ga":
+        return GA(pop_size=pop_size, sampling=FloatRandomSampling(), eliminate_duplicates=True)
+    if stage == "nsga2":
+        return NSGA2(pop_size=pop_size, sampling=FloatRandomSampling(), eliminate_duplicates=True)
+    raise ValueError(f"{stage!r} is not a population stage; choose from {', '.join(POPULATION_STAGES)}")
 
 
 def local_search(evaluate_batch, objective, constraint, x0, lower, upper, fd_step, maxiter, on_iteration=None):
@@ -68,8 +101,8 @@ def local_search(evaluate_batch, objective, constraint, x0, lower, upper, fd_ste
             recs = evaluate_batch(np.array([to_x(v) for v in zs]))
             f = np.array([objective(r) for r in recs])
             g = np.array([constraint(r) for r in recs])
-            steps = np.array(steps)
-            cache[key] = (f[0], g[0], (f[1:] - f[0]) / steps, (g[1:] - g[0]) / steps)
+            dz = np.array(steps)
+            cache[key] = (f[0], g[0], (f[1:] - f[0]) / dz, (g[1:] - g[0]) / dz)
             if on_iteration is not None:
                 on_iteration()
         return cache[key]

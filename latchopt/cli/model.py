@@ -1,64 +1,22 @@
-"""Command line: ``python -m latchopt {simulate,threshold,run,list,show}``.
-
-Errors in user input exit with status 2 and one line on stderr, never a traceback.
-"""
+"""``simulate`` and ``threshold``: one shock event, and the latching threshold per friction value."""
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
-import sys
-from pathlib import Path
 
-from .design import DesignError, SensorDesign
-from .pulses import Pulse, half_sine, step, triangle
-from .units import parse_assignment
+from .common import UserError, add_design_args, read_design, read_pulse
 
-
-class UserError(Exception):
-    """Bad input: reported as one line, exit status 2."""
-
-
-def _design(args) -> SensorDesign:
-    name = args.design
-    try:
-        if name.endswith(".toml") or Path(name).is_file():
-            design = SensorDesign.from_toml(name)
-        else:
-            design = SensorDesign.named(name)
-        changes = dict(parse_assignment(s) for s in (args.set or []))
-        return design.replace(**changes) if changes else design
-    except (DesignError, ValueError, OSError) as exc:
-        raise UserError(str(exc)) from None
-
-
-def _pulse(args) -> Pulse:
-    duration = args.duration * 1e-3
-    try:
-        return {"half-sine": half_sine, "step": step, "triangle": triangle}[args.pulse](duration)
-    except ValueError as exc:
-        raise UserError(str(exc)) from None
-
-
-def _add_design_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--design", default="design2",
-                   help="named design (design1, design2, table4.4, ga-best) or a TOML file [design2]")
-    p.add_argument("--set", action="append", metavar="NAME=VALUE",
-                   help="override a design field, SI or with units: Lf=2mm, wl=3um (repeatable)")
-    p.add_argument("--pulse", choices=["half-sine", "step", "triangle"], default="half-sine")
-    p.add_argument("--duration", type=float, default=5.9, help="pulse duration in ms [5.9]")
-    p.add_argument("--model", choices=["2dof", "1dof", "1dof-single"], default="2dof")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+__all__ = ["add_commands"]
 
 
 def cmd_simulate(args) -> int:
-    from .dynamics.simulate import simulate
+    from ..model.dynamics.simulate import simulate
 
-    design = _design(args)
+    design = read_design(args)
     want_traj = bool(args.plot)
     try:
-        r = simulate(design, args.accel, args.mu, pulse=_pulse(args), model=args.model,
+        r = simulate(design, args.accel, args.mu, pulse=read_pulse(args), model=args.model,
                      damping=args.damping, trajectory=want_traj)
     except ValueError as exc:
         raise UserError(str(exc)) from None
@@ -70,7 +28,7 @@ def cmd_simulate(args) -> int:
         "contact_losses": r.contact_losses, "steps": r.steps,
     }
     if args.plot:
-        from .plots import plot_trajectory
+        from ..report.plots import plot_trajectory
 
         plot_trajectory(r, args.plot, title=f"{args.design}, {r.accel_g:g} g, mu = {r.mu:g}")
         out["plot"] = str(args.plot)
@@ -89,10 +47,10 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_threshold(args) -> int:
-    from .threshold import friction_sensitivity, latch_threshold
+    from ..model.threshold import friction_sensitivity, latch_threshold
 
-    design = _design(args)
-    pulse = _pulse(args)
+    design = read_design(args)
+    pulse = read_pulse(args)
     results = {}
     guess = args.guess  # None: each search starts from the single-factor 1DOF threshold
     for mu in args.mu:
@@ -122,12 +80,9 @@ def cmd_threshold(args) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m latchopt", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True)
-
+def add_commands(sub) -> None:
     p = sub.add_parser("simulate", help="simulate one shock event")
-    _add_design_args(p)
+    add_design_args(p)
     p.add_argument("--accel", type=float, required=True, help="pulse amplitude in g")
     p.add_argument("--mu", type=float, default=0.3, help="friction coefficient [0.3]")
     p.add_argument("--damping", type=float, default=0.0, help="viscous damping on the mass, N s/m (Eq 4.32)")
@@ -135,7 +90,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("threshold", help="smallest latching amplitude per friction coefficient")
-    _add_design_args(p)
+    add_design_args(p)
     p.add_argument("--mu", type=float, nargs="+", default=[0.3, 0.6], help="friction coefficients [0.3 0.6]")
     p.add_argument("--method", choices=["margin", "thesis"], default="margin")
     p.add_argument("--xtol", type=float, default=None, help="bracket width in g [0.01; thesis 0.1]")
@@ -144,27 +99,3 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-g", type=float, default=1000.0, help="largest amplitude tried [1000]")
     p.set_defaults(func=cmd_threshold)
 
-    try:
-        from . import runcli
-    except ImportError:  # pragma: no cover - optimisation layer not installed
-        runcli = None
-    if runcli is not None:
-        runcli.add_commands(sub)
-    return parser
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    try:
-        return args.func(args)
-    except UserError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

@@ -26,6 +26,7 @@ import math
 import time
 from dataclasses import dataclass, field
 
+from ..errors import IntegrationError
 from .design import LumpedParameters, SensorDesign
 from .dynamics.simulate import DEFAULT_TOLERANCES, SimulationResult, Tolerances, simulate
 from .pulses import Pulse
@@ -78,16 +79,17 @@ class _Oracle:
         if accel_g not in self._cache:
             r = simulate(self.design, accel_g, **self.kw)
             if r.outcome == "failed":
-                raise RuntimeError(
-                    f"integration failed at {accel_g:g} g (step budget exhausted); loosen the tolerances "
-                    "or raise Tolerances.max_steps"
+                raise IntegrationError(
+                    f"integration failed at {accel_g:g} g ({getattr(r, 'failure', '') or 'step budget exhausted'});"
+                    " loosen the tolerances or raise Tolerances.max_steps"
                 )
             self._cache[accel_g] = r
             self.history.append((accel_g, r.latch_margin, r.outcome))
         return self._cache[accel_g]
 
 
-def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *, pulse: Pulse | None = None, model: str = "2dof",
+def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *, pulse: Pulse | None = None,
+                    model: str = "2dof",
                     method: str = "margin", xtol_g: float | None = None, guess_g: float | None = None,
                     max_g: float = 1000.0, tolerances: Tolerances = DEFAULT_TOLERANCES,
                     damping: float = 0.0) -> ThresholdResult:

@@ -15,17 +15,17 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .design import DESIGN_VARIABLES, TABLE_4_3_BOUNDS, DesignError, SensorDesign
-from .units import parse_quantity
+from ..errors import DesignError, SpecError
+from ..model.design import DESIGN_VARIABLES, TABLE_4_3_BOUNDS, SensorDesign
+from ..model.dynamics.simulate import MAX_FRICTION
+from ..units import parse_quantity
+from .algorithms import ALGORITHMS
+from .objectives import OBJECTIVES
 
 __all__ = ["SpecError", "ProblemSpec", "RunSpec", "load_problem", "load_run", "project_root", "find_run_spec"]
 
-OBJECTIVES = ("friction_sensitivity", "footprint", "threshold_error")
-ALGORITHMS = ("ga", "nsga2", "hybrid", "gradient", "sweep")
-
-
-class SpecError(ValueError):
-    """A problem or run spec is invalid. The message names the file and the key."""
+#: the repository holding this package (problems/ and runs/ live beside latchopt/)
+_REPO = Path(__file__).resolve().parents[2]
 
 
 def project_root() -> Path:
@@ -33,7 +33,7 @@ def project_root() -> Path:
     here = Path.cwd()
     if (here / "problems").is_dir() and (here / "runs").is_dir():
         return here
-    return Path(__file__).resolve().parent.parent
+    return _REPO
 
 
 def _value(where: str, key: str, v: Any) -> float:
@@ -135,7 +135,8 @@ def load_problem(path: str | Path) -> ProblemSpec:
     names, lower, upper = [], [], []
     for key, bounds in variables.items():
         if key not in DESIGN_VARIABLES:
-            raise SpecError(f"{where}: variables.{key} is not a design variable; use one of {', '.join(DESIGN_VARIABLES)}")
+            raise SpecError(f"{where}: variables.{key} is not a design variable; "
+                            f"use one of {', '.join(DESIGN_VARIABLES)}")
         if isinstance(bounds, str) and bounds == "table4.3":
             lo, hi = TABLE_4_3_BOUNDS[key]
         elif isinstance(bounds, list) and len(bounds) == 2:
@@ -172,8 +173,8 @@ def load_problem(path: str | Path) -> ProblemSpec:
     friction = data.get("friction", {})
     _check_keys(f"{where} [friction]", friction, {"mu"})
     mu = tuple(float(m) for m in friction.get("mu", [0.3, 0.6]))
-    if not mu or any(not (0 <= m <= 5) for m in mu):
-        raise SpecError(f"{where}: friction.mu must be a non-empty list of coefficients in [0, 5]")
+    if not mu or any(not (0 <= m <= MAX_FRICTION) for m in mu):
+        raise SpecError(f"{where}: friction.mu must be a non-empty list of coefficients in [0, {MAX_FRICTION:g}]")
     objectives = tuple(data.get("objectives", ["friction_sensitivity"]))
     for o in objectives:
         if o not in OBJECTIVES:
@@ -242,7 +243,8 @@ def load_run(name_or_path: str, root: Path | None = None) -> RunSpec:
         raise SpecError(f"{where}: [algorithm] needs name = one of {', '.join(ALGORITHMS)}")
     _check_keys(f"{where} [algorithm]", alg, {"name", "pop_size", "elitism"})
     if alg["name"] not in ALGORITHMS:
-        raise SpecError(f"{where}: algorithm.name: unknown algorithm {alg['name']!r}; choose from {', '.join(ALGORITHMS)}")
+        raise SpecError(f"{where}: algorithm.name: unknown algorithm {alg['name']!r}; "
+                        f"choose from {', '.join(ALGORITHMS)}")
     term = data.get("termination", {})
     _check_keys(f"{where} [termination]", term, {"generations"})
     local = data.get("local", {})
@@ -253,12 +255,15 @@ def load_run(name_or_path: str, root: Path | None = None) -> RunSpec:
     hv_ref = tuple(float(v) for v in hv.get("ref", []))
     if hv_ref and len(hv_ref) != n_obj:
         raise SpecError(f"{where}: hypervolume.ref needs {n_obj} values (one per objective)")
-    if alg["name"] == "nsga2" and n_obj < 2:
-        raise SpecError(f"{where}: nsga2 needs a problem with two or more objectives ({problem.name} has {n_obj})")
+    algorithm = ALGORITHMS[alg["name"]]
+    if not algorithm.accepts(n_obj):
+        need = "a single-objective problem" if algorithm.objectives == "single" else "two or more objectives"
+        raise SpecError(f"{where}: {algorithm.name} needs {need} ({problem.name} has {n_obj})")
     sweep = []
     for key, val in data.get("sweep", {}).items():
         if key not in problem.variables:
-            raise SpecError(f"{where}: sweep.{key} must be one of the problem's variables ({', '.join(problem.variables)})")
+            raise SpecError(f"{where}: sweep.{key} must be one of the problem's variables "
+                            f"({', '.join(problem.variables)})")
         if isinstance(val, dict):
             _check_keys(f"{where} [sweep.{key}]", val, {"start", "stop", "num"})
             import numpy as np
@@ -276,8 +281,6 @@ def load_run(name_or_path: str, root: Path | None = None) -> RunSpec:
         raise SpecError(f"{where}: a sweep run needs a [sweep] table with one or two variables")
     if alg["name"] != "sweep" and sweep:
         raise SpecError(f"{where}: [sweep] is only for algorithm.name = \"sweep\"")
-    if alg["name"] in ("ga", "hybrid", "gradient") and n_obj != 1:
-        raise SpecError(f"{where}: {alg['name']} needs a single-objective problem ({problem.name} has {n_obj})")
     start = local.get("start")
     if start is not None:
         try:

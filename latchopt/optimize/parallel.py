@@ -1,20 +1,43 @@
 """How designs get evaluated: memoised, in parallel (joblib/loky or Dask), journaled as they finish.
 
 The Problem (what) stays ignorant of this; the runner injects an :class:`Evaluator`.
+
+Dask: latchopt does not schedule anything itself. Populations go to dask.distributed through
+joblib's dask backend, so memoisation, the journal and checkpoints work as with loky. A
+worker that dies mid-generation has its tasks rescheduled on the others by the Dask
+scheduler (``distributed.scheduler.allowed-failures``, 3 by default); if the whole cluster
+goes, the run stops with an error and resumes from its last checkpoint.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
-from typing import Callable, Iterable
+from typing import Callable, Iterable, Iterator
 
 import numpy as np
 
-from .problems import evaluate_design
+from .problem import evaluate_design
 from .specs import ProblemSpec
 
-__all__ = ["Evaluator", "design_key"]
+__all__ = ["Evaluator", "design_key", "dask_client"]
+
+
+@contextlib.contextmanager
+def dask_client(scheduler: str | None = None, n_workers: int | None = None) -> Iterator:
+    """A dask.distributed client: of an existing scheduler, or of a LocalCluster sized to the machine."""
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:  # pragma: no cover
+        raise RuntimeError("the dask backend needs dask.distributed: pip install 'latchopt[dask]'") from None
+    if scheduler:
+        with Client(scheduler, timeout="30s") as client:
+            yield client
+        return
+    n = n_workers or os.cpu_count() or 1
+    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        yield client
 
 
 def design_key(x: Iterable[float], xtol_g: float) -> tuple:
@@ -54,8 +77,6 @@ class Evaluator:
         from joblib import Parallel, parallel_config
 
         if self.backend == "dask":
-            from .cluster import dask_client
-
             self._client = self._stack.enter_context(dask_client(self.scheduler, self.n_jobs))
             self._stack.enter_context(parallel_config(backend="dask"))
             self._parallel = self._stack.enter_context(Parallel(n_jobs=-1, return_as="generator_unordered"))

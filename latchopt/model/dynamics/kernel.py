@@ -52,13 +52,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import carray, njit, types
-from numba.extending import intrinsic
 
-# numpy's error model: a zero divisor gives inf/nan rather than a checked branch per division
-_compiled = njit(cache=True, error_model="numpy")
-# inlined at numba-IR level into each caller (small helpers called at every step end)
-_compiled_inline = njit(cache=True, inline="always", error_model="numpy")
+from ..compiled import compiled, compiled_inline, keep_alive, unowned, unowned2
+from ..pulses import pulse_shape
 
 # ---- parameter vector layout ------------------------------------------------------------
 P_M = 0
@@ -90,12 +86,6 @@ P_INV_M = 25  # 1/M, 1/m: the field multiplies (a division is ~4x a multiplicati
 P_INV_ML = 26
 P_KLKAX = 27  # kl * kaxial
 N_PARAMS = 28
-
-# pulse kinds
-PULSE_HALF_SINE = 0
-PULSE_STEP = 1
-PULSE_TRIANGLE = 2
-PULSE_SAMPLED = 3
 
 # outcomes
 OUT_LATCHED = 1
@@ -157,42 +147,8 @@ _G3 = 0.1035
 _G4 = -0.3620000000000023e-01
 
 
-# ---- pulse --------------------------------------------------------------------------------
-@_compiled
-def pulse_shape(t, kind, duration, ts, shape):
-    """Normalised chip acceleration a(t)/A and its slope (1/s). Zero after the pulse."""
-    if t < 0.0 or t > duration:
-        return 0.0, 0.0
-    if kind == PULSE_HALF_SINE:
-        w = math.pi / duration
-        return math.sin(w * t), w * math.cos(w * t)
-    if kind == PULSE_STEP:
-        return 1.0, 0.0
-    if kind == PULSE_TRIANGLE:
-        half = 0.5 * duration
-        if t <= half:
-            return t / half, 1.0 / half
-        return (duration - t) / half, -1.0 / half
-    # sampled: linear interpolation between the samples
-    n = ts.shape[0]
-    if t <= ts[0]:
-        return shape[0], 0.0
-    if t >= ts[n - 1]:
-        return shape[n - 1], 0.0
-    lo = 0
-    hi = n - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if ts[mid] <= t:
-            lo = mid
-        else:
-            hi = mid
-    slope = (shape[hi] - shape[lo]) / (ts[hi] - ts[lo])
-    return shape[lo] + slope * (t - ts[lo]), slope
-
-
 # ---- contact geometry ---------------------------------------------------------------------
-@_compiled_inline
+@compiled_inline
 def penetration(y, x, p):
     """delta = 2r - D (m): positive when the cylinders overlap (A.2.5 ``int2``)."""
     pp = p[P_YBAR] - y
@@ -200,7 +156,7 @@ def penetration(y, x, p):
     return 2.0 * p[P_R] - math.sqrt(pp * pp + q * q)
 
 
-@_compiled
+@compiled
 def contact_geometry(y, x, p):
     """(p, q, D, 1/D, sin th, cos th, delta) of the cylinder contact, lengths in m."""
     pp = p[P_YBAR] - y
@@ -210,13 +166,13 @@ def contact_geometry(y, x, p):
     return pp, q, d, inv_d, pp * inv_d, q * inv_d, 2.0 * p[P_R] - d
 
 
-@_compiled
+@compiled
 def effective_latch_stiffness(sn, cs, p):
     """kl_eff = 1 / (cos^2/kl + sin^2/kaxial) (N/m), written with one division."""
     return p[P_KLKAX] / (cs * cs * p[P_KAX] + sn * sn * p[P_KL])
 
 
-@_compiled
+@compiled
 def contact_terms(y, x, p):
     """(delta, sin th, cos th, kl_eff, F) with F = (kl_eff + kc) delta, unclamped."""
     _, _, _, _, s, c, delta = contact_geometry(y, x, p)
@@ -224,14 +180,14 @@ def contact_terms(y, x, p):
     return delta, s, c, kle, (kle + p[P_KC]) * delta
 
 
-@_compiled
+@compiled
 def latch_forces(y, x, p):
     """(N, Ff): latch drive -kl x + kc delta cos, and the friction bound mu F sin (N)."""
     delta, s, c, kle, f = contact_terms(y, x, p)
     return -p[P_KL] * x + p[P_KC] * delta * c, p[P_MU] * f * s
 
 
-@_compiled
+@compiled
 def one_dof_force(y, p):
     """F1 of A.2.2 (N) per latch times the printed factor; inf when the latch self-locks."""
     r = p[P_R]
@@ -250,7 +206,7 @@ def one_dof_force(y, p):
 
 
 # ---- right-hand side and Jacobian -------------------------------------------------------
-@_compiled
+@compiled
 def rhs(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, out):
     """ds/dt in the given mode. ``contact``/``sx``/``sy`` are frozen over a step."""
     y = s[0]
@@ -303,7 +259,7 @@ def rhs(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, out):
     return f
 
 
-@_compiled
+@compiled
 def jacobian(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, jac, ft, work):
     """Analytic d(rhs)/ds into ``jac`` (4x4) and d(rhs)/dt into ``ft``."""
     for i in range(4):
@@ -375,7 +331,7 @@ def jacobian(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, jac, ft
 
 
 # ---- linear algebra -----------------------------------------------------------------------
-@_compiled
+@compiled
 def lu_factor4(a, piv):
     """In-place LU with partial pivoting of a 4x4 matrix. Returns False if singular."""
     n = 4
@@ -403,7 +359,7 @@ def lu_factor4(a, piv):
     return True
 
 
-@_compiled
+@compiled
 def lu_solve4(a, piv, kk, row):
     """Solve in place for row ``row`` of ``kk`` (no row view: a view costs a refcount pair)."""
     n = 4
@@ -425,7 +381,7 @@ def lu_solve4(a, piv, kk, row):
 
 
 # ---- one RODAS4 step ----------------------------------------------------------------------
-@_compiled
+@compiled
 def rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, kind, duration, ts, shape, s1, kk, g, piv, jac, ft, tmp, ftmp,
                reuse_jac=False):
     """Advance (t, s0) by h; new state in s1. Returns the scaled RMS error estimate.
@@ -495,7 +451,7 @@ def rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, kind, duration, ts, shap
 
 
 # ---- dense output (cubic Hermite) ---------------------------------------------------------
-@_compiled_inline
+@compiled_inline
 def hermite(theta, h, s0, f0, s1, f1, out):
     t2 = theta * theta
     t3 = t2 * theta
@@ -518,7 +474,7 @@ EV_SLIP = 6  # mu F sin - |N| (stuck)
 N_EVENTS = 7
 
 
-@_compiled_inline
+@compiled_inline
 def event_value(ev, s, p):
     y = s[0]
     if ev == EV_LATCH:
@@ -537,14 +493,14 @@ def event_value(ev, s, p):
     return 0.0  # EV_REVERSAL handled by the caller (needs sx)
 
 
-@_compiled_inline
+@compiled_inline
 def oriented_value(ev, s, sx, p):
     if ev == EV_REVERSAL:
         return sx * s[3]
     return event_value(ev, s, p)
 
 
-@_compiled
+@compiled
 def locate(ev, sx, h, s0, f0, s1, f1, p, tmp, b_end=1.0):
     """Fraction theta in (0, b_end] of the step where the oriented switching function turns <= 0.
 
@@ -598,7 +554,7 @@ def locate(ev, sx, h, s0, f0, s1, f1, p, tmp, b_end=1.0):
     return b
 
 
-@_compiled
+@compiled
 def slide_direction(s, p):
     """Latch velocity sign after u = 0 in contact: +1, -1, or 0 (sticks; Coulomb/Filippov)."""
     n, ff = latch_forces(s[0], s[2], p)
@@ -611,7 +567,7 @@ def slide_direction(s, p):
     return 0
 
 
-@_compiled
+@compiled
 def latch_sign(s, p):
     """Friction sign on (re)entering contact: the latch's direction of motion, or the
     Coulomb decision when it is momentarily at rest."""
@@ -623,7 +579,7 @@ def latch_sign(s, p):
 
 
 # ---- trajectory buffer --------------------------------------------------------------------
-@_compiled
+@compiled
 def _record(buf, n, t, s, f_n, phase):
     if n >= buf.shape[0]:
         new = np.empty((buf.shape[0] * 2, buf.shape[1]))
@@ -639,7 +595,7 @@ def _record(buf, n, t, s, f_n, phase):
     return buf, n + 1
 
 
-@_compiled
+@compiled
 def _normal_force(phase, contact, s, p):
     if phase != 1:
         return 0.0
@@ -653,45 +609,13 @@ def _normal_force(phase, contact, s, p):
     return contact_terms(s[0], s[2], p)[4]
 
 
-# ---- unowned views ------------------------------------------------------------------------
-# Every array passed to a compiled call gets an atomic reference-count increment on entry and a
-# decrement on exit (a dozen scratch arrays per Rosenbrock step). The driver therefore hands
-# its callees views without a memory owner (numba.carray on a raw pointer: reference counting
-# skips them; -7 % per simulation), over buffers that stay alive to the end.
-@intrinsic
-def _pointer(typingctx, address, dtype):
-    ptr_type = types.CPointer(dtype.dtype)
-    sig = ptr_type(address, dtype)
-
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], context.get_value_type(ptr_type))
-
-    return sig, codegen
-
-
-@_compiled_inline
-def _unowned(a, start, n):
-    """Flat view a[start:start + n] of a contiguous 1-D array, without an owner."""
-    if not a.flags.c_contiguous:
-        raise ValueError("kernel arrays must be C-contiguous")
-    return carray(_pointer(a.ctypes.data + start * a.itemsize, a.dtype), (n,))
-
-
-@_compiled_inline
-def _unowned2(a, start, rows, cols):
-    """(rows, cols) C-order view of a contiguous 1-D array from a[start], without an owner."""
-    if not a.flags.c_contiguous:
-        raise ValueError("kernel arrays must be C-contiguous")
-    return carray(_pointer(a.ctypes.data + start * a.itemsize, a.dtype), (rows, cols))
-
-
 # ---- driver -------------------------------------------------------------------------------
-@_compiled
+@compiled
 def simulate_event(p_in, kind, duration, ts_in, shape_in, breaks, record):
     """Integrate one shock event. Returns (result vector, trajectory rows [t y v x u F phase])."""
-    p = _unowned(p_in, 0, p_in.shape[0])
-    ts = _unowned(ts_in, 0, ts_in.shape[0])
-    shape = _unowned(shape_in, 0, shape_in.shape[0])
+    p = unowned(p_in, 0, p_in.shape[0])
+    ts = unowned(ts_in, 0, ts_in.shape[0])
+    shape = unowned(shape_in, 0, shape_in.shape[0])
     res = np.zeros(N_RESULT)
     res[R_T_CONTACT] = np.nan
     res[R_T_LOSS] = np.nan
@@ -699,19 +623,19 @@ def simulate_event(p_in, kind, duration, ts_in, shape_in, breaks, record):
     grazing = 0
     buf = np.empty((1024 if record else 1, 7))
     nrec = 0
-    work = np.zeros(7 * 4 + 14 * 4)  # scratch, owned here, kept alive to the end (see _unowned)
+    work = np.zeros(7 * 4 + 14 * 4)  # scratch, owned here, kept alive to the end (see latchopt.model.compiled)
     ipiv = np.zeros(4, dtype=np.int64)
-    s0 = _unowned(work, 0, 4)
-    s1 = _unowned(work, 4, 4)
-    f0 = _unowned(work, 8, 4)
-    f1 = _unowned(work, 12, 4)
-    tmp = _unowned(work, 16, 4)
-    ftmp = _unowned(work, 20, 4)
-    ft = _unowned(work, 24, 4)
-    kk = _unowned2(work, 28, 6, 4)
-    g = _unowned2(work, 52, 4, 4)
-    jac = _unowned2(work, 68, 4, 4)
-    piv = _unowned(ipiv, 0, 4)
+    s0 = unowned(work, 0, 4)
+    s1 = unowned(work, 4, 4)
+    f0 = unowned(work, 8, 4)
+    f1 = unowned(work, 12, 4)
+    tmp = unowned(work, 16, 4)
+    ftmp = unowned(work, 20, 4)
+    ft = unowned(work, 24, 4)
+    kk = unowned2(work, 28, 6, 4)
+    g = unowned2(work, 52, 4, 4)
+    jac = unowned2(work, 68, 4, 4)
+    piv = unowned(ipiv, 0, 4)
 
     t = 0.0
     phase = 0
@@ -962,6 +886,6 @@ def simulate_event(p_in, kind, duration, ts_in, shape_in, breaks, record):
     res[R_CONTACT_LOSSES] = losses
     res[R_STICKS] = sticks
     res[R_GRAZING] = grazing
-    if work.shape[0] == 0 or ipiv.shape[0] == 0:  # keeps the owners alive past the views' last use
+    if keep_alive(work, ipiv):  # the owners of the unowned views live to here
         res[R_OUTCOME] = OUT_FAILED
     return res, buf[:nrec]

@@ -24,6 +24,10 @@ POST_LATCH_ZM = 3e-7
 POST_LATCH_ZETA = 0.1
 FRAME_STOP = 170e-6
 
+#: Largest friction coefficient accepted anywhere (API, specs, CLI). Measured silicon values
+#: are 0.1-1 (the thesis fits 0.55-0.77 in Section 5.1); the bound only catches typos.
+MAX_FRICTION = 5.0
+
 
 @dataclass(frozen=True)
 class Tolerances:
@@ -187,7 +191,7 @@ def simulate(design: SensorDesign | LumpedParameters, accel_g: float, mu: float 
     post_latch_time : end of the recorded post-latch phase (s); default pulse end + 1/f_n.
     """
     accel_g = _check_number("accel_g", accel_g, 0.0)
-    mu = _check_number("mu", mu, 0.0, 10.0)
+    mu = _check_number("mu", mu, 0.0, MAX_FRICTION)
     damping = _check_number("damping", damping, 0.0)
     pulse = pulse if pulse is not None else half_sine()
     lp = design if isinstance(design, LumpedParameters) else design.lumped()

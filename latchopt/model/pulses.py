@@ -12,18 +12,58 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .dynamics import kernel
+from .compiled import compiled
 
-__all__ = ["Pulse", "half_sine", "step", "triangle", "sampled", "G"]
+__all__ = ["Pulse", "half_sine", "step", "triangle", "sampled", "G", "pulse_shape"]
 
 #: Standard gravity used by the thesis MATLAB (m/s^2 per g).
 G = 9.81
 
+# pulse kind codes, as the compiled kernel sees them
+PULSE_HALF_SINE = 0
+PULSE_STEP = 1
+PULSE_TRIANGLE = 2
+PULSE_SAMPLED = 3
+
+# ---- pulse --------------------------------------------------------------------------------
+@compiled
+def pulse_shape(t, kind, duration, ts, shape):
+    """Normalised chip acceleration a(t)/A and its slope (1/s). Zero after the pulse."""
+    if t < 0.0 or t > duration:
+        return 0.0, 0.0
+    if kind == PULSE_HALF_SINE:
+        w = math.pi / duration
+        return math.sin(w * t), w * math.cos(w * t)
+    if kind == PULSE_STEP:
+        return 1.0, 0.0
+    if kind == PULSE_TRIANGLE:
+        half = 0.5 * duration
+        if t <= half:
+            return t / half, 1.0 / half
+        return (duration - t) / half, -1.0 / half
+    # sampled: linear interpolation between the samples
+    n = ts.shape[0]
+    if t <= ts[0]:
+        return shape[0], 0.0
+    if t >= ts[n - 1]:
+        return shape[n - 1], 0.0
+    lo = 0
+    hi = n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if ts[mid] <= t:
+            lo = mid
+        else:
+            hi = mid
+    slope = (shape[hi] - shape[lo]) / (ts[hi] - ts[lo])
+    return shape[lo] + slope * (t - ts[lo]), slope
+
+
 _KINDS = {
-    "half-sine": kernel.PULSE_HALF_SINE,
-    "step": kernel.PULSE_STEP,
-    "triangle": kernel.PULSE_TRIANGLE,
-    "sampled": kernel.PULSE_SAMPLED,
+    "half-sine": PULSE_HALF_SINE,
+    "step": PULSE_STEP,
+    "triangle": PULSE_TRIANGLE,
+    "sampled": PULSE_SAMPLED,
 }
 
 
@@ -60,7 +100,7 @@ class Pulse:
     def __call__(self, t: np.ndarray | float) -> np.ndarray:
         """shape(t) (dimensionless), vectorised."""
         t = np.asarray(t, dtype=float)
-        out = np.array([kernel.pulse_shape(float(ti), self.code, self.duration, self.times, self.shape)[0]
+        out = np.array([pulse_shape(float(ti), self.code, self.duration, self.times, self.shape)[0]
                         for ti in t.ravel()])
         return out.reshape(t.shape)
 

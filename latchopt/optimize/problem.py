@@ -1,34 +1,26 @@
 """pymoo Problems built from problem specs: *what* is evaluated, nothing about how.
 
 One design evaluation = latching thresholds at each friction coefficient, then the
-objectives (friction sensitivity S = T(mu2)/T(mu1) - 1, Eq 4.34; footprint in mm^2;
-threshold error |T(mu1) - target|) and the constraint g = |T(mu1) - target| - window
-(Eq 4.33, pymoo's g <= 0 feasible).
-
-Designs that do not latch at ``max_g`` are scored as A.2.5 does: their threshold counts as
-NON_LATCHING_G = 10 x max_g (10000 g), which keeps F and G finite (never NaN) and far
-worse than any latching design.
+objectives and the window constraint g = |T(mu1) - target| - window (Eq 4.33, pymoo's
+g <= 0 feasible); the vocabulary (columns, the non-latching penalty) is in
+:mod:`latchopt.optimize.objectives`.
 """
 
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
 from pymoo.core.problem import Problem
 
-from .design import SensorDesign
-from .pulses import half_sine
+from ..model.design import SensorDesign
+from ..model.pulses import half_sine
+from ..model.threshold import friction_sensitivity, latch_threshold
+from .objectives import OBJECTIVES, WINDOW_CONSTRAINT_COLUMN, non_latching_threshold, threshold_column
 from .specs import ProblemSpec
-from .threshold import latch_threshold
 
-__all__ = ["evaluate_design", "LatchProblem", "threshold_column", "NON_LATCHING_FACTOR"]
-
-NON_LATCHING_FACTOR = 10.0
-
-
-def threshold_column(mu: float) -> str:
-    return f"threshold_g_mu{mu:g}"
+__all__ = ["evaluate_design", "LatchProblem", "objective_vector", "constraint_vector"]
 
 
 def evaluate_design(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | None = None) -> dict:
@@ -37,13 +29,11 @@ def evaluate_design(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | Non
     Returns a flat record: the variables, threshold per mu (g; NON_LATCHING for none),
     objectives, constraint value, feasibility, simulations, seconds, worker pid.
     """
-    import os
-
     start = time.perf_counter()
-    design = SensorDesign.from_dict(dict(zip(spec.variables, x)), base=spec.base_design())
+    design = SensorDesign.from_dict(dict(zip(spec.variables, x, strict=True)), base=spec.base_design())
     pulse = half_sine(spec.pulse_duration)
     xtol = xtol_g if xtol_g is not None else spec.xtol_g
-    rec: dict = {k: float(v) for k, v in zip(spec.variables, x)}
+    rec: dict = {k: float(v) for k, v in zip(spec.variables, x, strict=True)}
     sims = 0
     thresholds = []
     latches_all = True
@@ -54,18 +44,18 @@ def evaluate_design(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | Non
         if r.latches:
             t = r.threshold_g
         else:
-            t = NON_LATCHING_FACTOR * spec.max_g
+            t = non_latching_threshold(spec.max_g)
             latches_all = False
         thresholds.append(t)
         rec[threshold_column(mu)] = t
     t1 = thresholds[0]
     err = abs(t1 - spec.target_g)
     rec["threshold_error_g"] = err
-    rec["friction_sensitivity"] = (thresholds[1] / t1 - 1.0) if len(thresholds) > 1 else float("nan")
+    rec["friction_sensitivity"] = friction_sensitivity(t1, thresholds[1]) if len(thresholds) > 1 else float("nan")
     rec["footprint_mm2"] = design.footprint_area * 1e6
-    rec["constraint_threshold_window"] = err - spec.window_g if spec.window_g > 0 else -1.0
+    rec[WINDOW_CONSTRAINT_COLUMN] = err - spec.window_g if spec.window_g > 0 else -1.0
     rec["latches"] = latches_all
-    rec["feasible"] = bool(latches_all and rec["constraint_threshold_window"] <= 0)
+    rec["feasible"] = bool(latches_all and rec[WINDOW_CONSTRAINT_COLUMN] <= 0)
     rec["simulations"] = sims
     rec["seconds"] = time.perf_counter() - start
     rec["worker"] = os.getpid()
@@ -73,26 +63,20 @@ def evaluate_design(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | Non
 
 
 def objective_vector(spec: ProblemSpec, rec: dict) -> list[float]:
-    out = []
-    for o in spec.objectives:
-        if o == "friction_sensitivity":
-            out.append(rec["friction_sensitivity"])
-        elif o == "footprint":
-            out.append(rec["footprint_mm2"])
-        else:
-            out.append(rec["threshold_error_g"])
-    return out
+    """pymoo's F row of one record: the spec's objectives, in order."""
+    return [rec[OBJECTIVES[o].column] for o in spec.objectives]
 
 
 def constraint_vector(spec: ProblemSpec, rec: dict) -> list[float]:
-    return [rec["constraint_threshold_window"]] if spec.window_g > 0 else []
+    """pymoo's G row of one record (empty without a window)."""
+    return [rec[WINDOW_CONSTRAINT_COLUMN]] if spec.window_g > 0 else []
 
 
 class LatchProblem(Problem):
     """pymoo Problem over ``spec.variables``; the evaluation strategy is injected.
 
     ``evaluator(X) -> list[record]`` does the work (memoised, parallel, archived: see
-    :mod:`latchopt.evaluation`); this class only maps records to F and G.
+    :mod:`latchopt.optimize.parallel`); this class only maps records to F and G.
     """
 
     def __init__(self, spec: ProblemSpec, evaluator):

@@ -1,0 +1,1 @@
+"""One shock event: the compiled kernel, its Python driver and the scipy references."""

@@ -1,0 +1,1 @@
+"""Figures, comparison tables and text summaries of runs (read from their archives)."""

@@ -1,0 +1,128 @@
+"""The package layout: every module imports alone, and imports only from its own or lower layers."""
+
+import ast
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).parent.parent
+PACKAGE = ROOT / "latchopt"
+
+#: lowest first; a module may import from its own layer and the ones before it
+LAYERS = [("errors", "units"), ("model",), ("archive",), ("optimize",), ("report",), ("cli",)]
+
+
+def _modules() -> list[str]:
+    out = []
+    for p in sorted(PACKAGE.rglob("*.py")):
+        parts = list(p.relative_to(ROOT).with_suffix("").parts)
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        out.append(".".join(parts))
+    return out
+
+
+MODULES = _modules()
+
+
+#: the package root re-exports the model's public API, so it sits in the model's layer
+ROOT_LAYER = 1
+
+
+def _layer(module: str) -> int | None:
+    """Layer index of a latchopt module (None for __main__, which only calls the CLI)."""
+    parts = module.split(".")
+    if len(parts) < 2:
+        return ROOT_LAYER
+    for i, names in enumerate(LAYERS):
+        if parts[1] in names:
+            return i
+    return None
+
+
+def _source(module: str) -> tuple[str, bool]:
+    path = ROOT / Path(*module.split("."))
+    path = path / "__init__.py" if path.is_dir() else path.with_suffix(".py")
+    return path.read_text(), path.name == "__init__.py"
+
+
+def _imports(module: str, source: str | None = None, is_package: bool = False) -> set[str]:
+    """Absolute names of the latchopt modules ``module`` imports (relative imports resolved)."""
+    if source is None:
+        source, is_package = _source(module)
+    package = module if is_package else module.rsplit(".", 1)[0]
+    found = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[: len(base) - node.level + 1]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            names = [f"{target}.{a.name}" for a in node.names]
+            found |= {n if n in MODULES else target for n in names}
+        elif isinstance(node, ast.Import):
+            found |= {a.name for a in node.names}
+    return {m for m in found if m == "latchopt" or m.startswith("latchopt.")}
+
+
+def test_every_module_is_in_a_layer():
+    loose = [m for m in MODULES if _layer(m) is None and m != "latchopt.__main__"]
+    assert not loose, f"modules outside the layers {LAYERS}: {loose}"
+
+
+def _violations(module: str, source: str | None = None) -> set[str]:
+    mine = _layer(module)
+    imports = _imports(module, source)
+    bad = {m for m in imports if m != module and (_layer(m) or 0) > mine}
+    if mine <= ROOT_LAYER and module != "latchopt" and "latchopt" in imports:
+        bad.add("latchopt")  # the root imports the model: a model module importing it is a cycle
+    return bad
+
+
+@pytest.mark.parametrize("module", [m for m in MODULES if _layer(m) is not None])
+def test_no_module_imports_a_higher_layer(module):
+    bad = _violations(module)
+    assert not bad, f"{module} (layer {LAYERS[_layer(module)]}) imports higher layers: {sorted(bad)}"
+
+
+def test_the_layer_check_can_fail():
+    """The import scan sees relative imports, and an upward import is reported."""
+    assert "latchopt.archive.rundir" in _imports("latchopt.report.summary")
+    assert "latchopt.model.pulses" in _imports("latchopt.model.dynamics.kernel")
+    assert "latchopt" in _imports("latchopt.optimize.runner")  # from .. import __version__
+    assert _layer("latchopt.cli.runs") > _layer("latchopt.optimize.runner") > _layer("latchopt.model.threshold")
+    assert not _violations("latchopt.cli.runs")
+    assert _violations("latchopt.model.threshold", "from ..optimize.specs import RunSpec\n") == {
+        "latchopt.optimize.specs"}
+    assert _violations("latchopt.model.design", "from .. import __version__\n") == {"latchopt"}
+
+
+def test_every_module_imports_on_its_own():
+    """Each module in a fresh interpreter: an import cycle fails here whatever the import order."""
+    subprocess.run([sys.executable, "-c", "import latchopt"], check=True, timeout=600)  # warm the numba cache
+    failures = {}
+    for m in MODULES:
+        if m == "latchopt.__main__":
+            continue  # runs the CLI on import, by design
+        r = subprocess.run([sys.executable, "-c", f"import {m}"], capture_output=True, text=True, timeout=600)
+        if r.returncode:
+            failures[m] = r.stderr.strip().splitlines()[-1]
+    assert not failures, failures
+
+
+def test_readme_layout_matches_the_tree():
+    """The README's layout block names every package module, and only existing ones."""
+    text = (ROOT / "README.md").read_text()
+    block = re.search(r"## Layout\n.*?```\n(.*?)```", text, re.S)
+    assert block, "README.md has no '## Layout' section with a code block"
+    named = set(re.findall(r"([a-z_]+\.py)", block.group(1)))
+    files = {p.name for p in PACKAGE.rglob("*.py") if p.name not in ("__init__.py", "__main__.py")}
+    assert named == files, f"only in README: {sorted(named - files)}; only in the tree: {sorted(files - named)}"
+    dirs = {p.name for p in PACKAGE.rglob("*") if p.is_dir() and p.name != "__pycache__"}
+    for d in dirs:
+        assert re.search(rf"\b{d}/", block.group(1)), f"README layout does not show the folder {d}/"
