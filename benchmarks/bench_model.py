@@ -1,6 +1,7 @@
 """Speed of the compiled model against the scipy solve_ivp reference, in one run.
 
     python benchmarks/bench_model.py [--rtol 1e-5] [--switched-rtol 1e-6]   # Design 2, 120 g, mu = 0.3
+    python benchmarks/bench_model.py --baseline GITREF [--rounds 8]        # this tree against GITREF
 
 Prints the time per 2DOF simulation and per threshold (0.01 g; best and median of 11, as
 the machine's timings drift), and each as a ratio against scipy, with the latch-time error
@@ -12,19 +13,56 @@ simulation), and the same equations with every contact/friction switch a located
 errors to judge "equal accuracy". A scipy threshold is estimated as (scipy time
 per simulation at 120 g) x (the number of simulations our search needed): a lower bound,
 since near-threshold runs are longer.
+
+``--baseline GITREF`` instead compares this working tree with commit GITREF (no scipy): the
+commit's ``latchopt/`` package is extracted with ``git archive`` into a temporary directory,
+and the same cases (one 2DOF simulation of Design 2 at 120 g, mu 0.3; one Design 2
+threshold at mu 0.3) are timed in subprocesses that alternate between the two trees
+(PYTHONPATH), so that both see the same machine drift. Each subprocess loads (or compiles)
+its kernel before timing. Prints best and median of each and the ratio current/baseline.
+The timed code uses only the public API, so that it runs on both trees.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
+import statistics
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 from latchopt import SensorDesign, Tolerances, latch_threshold, simulate  # noqa: E402
-from latchopt.dynamics.reference import reference_simulate  # noqa: E402
+from latchopt.model.dynamics.reference import reference_simulate  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+
+# Run in a fresh interpreter against whichever latchopt PYTHONPATH points at: public API only.
+_AB_WORKER = """
+import json, sys, time
+from latchopt import SensorDesign, latch_threshold, simulate
+n_sim, n_thr = int(sys.argv[1]), int(sys.argv[2])
+d = SensorDesign.named("design2")
+r = simulate(d, 120, 0.3)  # load or compile the kernel: not timed
+thr = latch_threshold(d, 0.3)
+sim_times, thr_times = [], []
+for _ in range(n_sim):
+    t0 = time.perf_counter()
+    simulate(d, 120, 0.3)
+    sim_times.append(time.perf_counter() - t0)
+for _ in range(n_thr):
+    t0 = time.perf_counter()
+    latch_threshold(d, 0.3)
+    thr_times.append(time.perf_counter() - t0)
+print(json.dumps({"sim": sim_times, "thr": thr_times, "steps": r.steps, "end_time": r.end_time,
+                  "threshold_g": thr.threshold_g, "simulations": thr.simulations}))
+"""
 
 
 def timings(fn, repeat):
@@ -43,12 +81,62 @@ def best_of(fn, repeat):
     return times[0], out
 
 
+def _ab_run(pythonpath: Path, n_sim: int, n_thr: int) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(pythonpath), NUMBA_NUM_THREADS="1")
+    out = subprocess.run([sys.executable, "-c", _AB_WORKER, str(n_sim), str(n_thr)], env=env, cwd=pythonpath,
+                         check=True, capture_output=True, text=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def compare_with(ref: str, rounds: int, n_sim: int, n_thr: int) -> None:
+    """Time this tree against commit ``ref`` in alternating subprocesses (see the module docstring)."""
+    sha = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", ref], check=True, capture_output=True,
+                         text=True).stdout.strip()
+    with tempfile.TemporaryDirectory(prefix="bench-baseline-") as tmp:
+        archive = subprocess.run(["git", "-C", str(REPO), "archive", ref, "latchopt"], check=True,
+                                 capture_output=True).stdout
+        subprocess.run(["tar", "-x", "-C", tmp], input=archive, check=True)
+        trees = {"current": REPO, "baseline": Path(tmp)}
+        runs = {name: [] for name in trees}
+        for i in range(rounds):
+            order = ["current", "baseline"] if i % 2 == 0 else ["baseline", "current"]
+            for name in order:
+                runs[name].append(_ab_run(trees[name], n_sim, n_thr))
+    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}")
+    print(f"current tree vs baseline {ref} ({sha}): {rounds} alternating subprocess rounds, each {n_sim} "
+          f"simulations + {n_thr} thresholds per tree (kernel loaded before timing)")
+    stats = {}
+    for case, label, unit, scale in (("sim", "2DOF simulation, Design 2, 120 g, mu 0.3", "ms", 1e3),
+                                     ("thr", "threshold, Design 2, mu 0.3, 0.01 g", "ms", 1e3)):
+        print(label)
+        for name in trees:
+            times = sorted(t for r in runs[name] for t in r[case])
+            stats[name, case] = (times[0], statistics.median(times))
+            print(f"  {name:8s}: best {times[0] * scale:8.1f} {unit}, median {statistics.median(times) * scale:8.1f} "
+                  f"{unit}  ({len(times)} runs)")
+        (b_cur, m_cur), (b_base, m_base) = stats["current", case], stats["baseline", case]
+        print(f"  ratio current/baseline: best {b_cur / b_base:.3f}, median {m_cur / m_base:.3f}")
+    keys = ("steps", "end_time", "threshold_g", "simulations")
+    results = {name: {tuple(r[k] for k in keys) for r in runs[name]} for name in trees}
+    same = results["current"] == results["baseline"] and len(results["current"]) == 1
+    print(f"results (steps, latch time, threshold, simulations): current {sorted(results['current'])}; "
+          f"baseline {sorted(results['baseline'])} -> {'identical' if same else 'DIFFERENT'}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--rtol", type=float, default=1e-5, help="scipy DOP853 rtol, printed sign(u) [1e-5]")
     ap.add_argument("--switched-rtol", type=float, default=1e-6,
                     help="scipy DOP853 rtol, switches as events [1e-6]")
+    ap.add_argument("--baseline", metavar="GITREF", default=None,
+                    help="instead of scipy, time this tree against commit GITREF (e.g. 76d6311)")
+    ap.add_argument("--rounds", type=int, default=8, help="alternating subprocess rounds with --baseline [8]")
+    ap.add_argument("--sims", type=int, default=5, help="timed simulations per subprocess with --baseline [5]")
+    ap.add_argument("--thresholds", type=int, default=3, help="timed thresholds per subprocess with --baseline [3]")
     args = ap.parse_args()
+    if args.baseline is not None:
+        compare_with(args.baseline, args.rounds, args.sims, args.thresholds)
+        return
     d = SensorDesign.named("design2")
     simulate(d, 120, 0.3)  # load the compiled kernel
     t_sim, ours = best_of(lambda: simulate(d, 120, 0.3), 5)

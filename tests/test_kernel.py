@@ -1,5 +1,6 @@
 """Physics and numerics of the compiled kernel: Jacobian, closed forms, limits, convergence."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -38,7 +39,7 @@ def test_analytic_jacobian_matches_finite_differences(dy, dx, theta_frac, sx, mu
     args = (PULSE_HALF_SINE, 5.9e-3, np.zeros(1), np.zeros(1))
     jac = np.zeros((4, 4))
     ft = np.zeros(4)
-    K.jacobian(1e-3, s, 1, 1, sx, 1, p, *args, jac, ft, np.zeros(4))
+    K.jacobian(1e-3, s, 1, 1, sx, p, *args, jac, ft)
     f0 = np.zeros(4)
     fd = np.zeros((4, 4))
     for j in range(4):
@@ -47,16 +48,16 @@ def test_analytic_jacobian_matches_finite_differences(dy, dx, theta_frac, sx, mu
         sp[j] += h
         sm[j] -= h
         fp, fm = np.zeros(4), np.zeros(4)
-        K.rhs(1e-3, sp, 1, 1, sx, 1, p, *args, fp)
-        K.rhs(1e-3, sm, 1, 1, sx, 1, p, *args, fm)
+        K.rhs(1e-3, sp, 1, 1, sx, p, *args, fp)
+        K.rhs(1e-3, sm, 1, 1, sx, p, *args, fm)
         fd[:, j] = (fp - fm) / (2 * h)
-    K.rhs(1e-3, s, 1, 1, sx, 1, p, *args, f0)
+    K.rhs(1e-3, s, 1, 1, sx, p, *args, f0)
     scale = np.abs(fd).max(axis=1, keepdims=True) + 1e-30
     assert np.allclose(jac / scale, fd / scale, atol=1e-5)
     # time derivative of the forcing
     fp, fm = np.zeros(4), np.zeros(4)
-    K.rhs(1e-3 + 1e-8, s, 1, 1, sx, 1, p, *args, fp)
-    K.rhs(1e-3 - 1e-8, s, 1, 1, sx, 1, p, *args, fm)
+    K.rhs(1e-3 + 1e-8, s, 1, 1, sx, p, *args, fp)
+    K.rhs(1e-3 - 1e-8, s, 1, 1, sx, p, *args, fm)
     assert ft[1] == pytest.approx((fp[1] - fm[1]) / 2e-8, rel=1e-5)
 
 
@@ -198,3 +199,43 @@ def test_the_kernel_refuses_strided_arrays():
     assert K.simulate_event(p, *args)[0][K.R_OUTCOME] in (K.OUT_LATCHED, K.OUT_STOPPED)
     with pytest.raises(ValueError, match="C-contiguous"):
         K.simulate_event(strided, *args)
+
+
+def test_step_size_underflow_is_a_reported_failure(design2):
+    # A non-finite contact stiffness makes every trial step in contact fail, so the
+    # controller shrinks the step until t + h == t: that must end the run with a reason,
+    # not creep on with a substitute step until the step budget runs out.
+    lp = dataclasses.replace(design2.lumped(), kaxial=math.nan)
+    r = simulate(lp, 120, 0.3)
+    assert r.outcome == "failed"
+    assert r.failure.startswith("step size underflow at t = ")
+    assert r.contact_time < r.end_time < r.contact_time + 1e-8  # right after contact starts
+    assert r.end_travel == pytest.approx(lp.yc, rel=1e-6)  # end_* is the state it reached
+    assert r.rejected_steps < 100
+    # the kernel's own codes, with the field broken from the start (t = 0)
+    p = _params(design2)
+    p[K.P_AMP] = math.nan
+    res, _ = K.simulate_event(p, PULSE_HALF_SINE, 5.9e-3, np.zeros(1), np.zeros(1), np.array([5.9e-3]), False)
+    assert res[K.R_OUTCOME] == K.OUT_FAILED and res[K.R_FAILURE] == K.FAIL_STEP_UNDERFLOW
+    assert res[K.R_T_END] == 0.0 and res[K.R_STEPS] == 0
+
+
+def test_step_budget_failure_and_normal_runs_report_their_reason(design2):
+    r = simulate(design2, 120, 0.3, tolerances=Tolerances(max_steps=100))
+    assert r.outcome == "failed"
+    assert r.failure.startswith("step budget exhausted after 101 steps")
+    for accel_g in (0.0, 100.0, 120.0):  # timed out, stopped, latched
+        r = simulate(design2, accel_g, 0.3)
+        assert r.outcome != "failed" and r.failure == ""
+
+
+def test_post_latch_phase_ending_before_the_latch_adds_no_step(design2):
+    # The post-latch phase is already over when the mass latches: the trajectory ends at the
+    # latch instead of taking a step past the requested end time.
+    full = simulate(design2, 120, 0.3, trajectory=True)
+    r = simulate(design2, 120, 0.3, trajectory=True, post_latch_time=1.2e-3)
+    assert r.latched and r.end_time > 1.2e-3 and r.failure == ""
+    assert r.trajectory.t.iloc[-1] == r.end_time
+    assert r.steps == len(r.trajectory) - 1  # one row per accepted step after the start
+    assert (r.trajectory.phase != "post-latch").all()
+    assert r.end_time == full.end_time and r.steps < full.steps

@@ -10,8 +10,10 @@
 * ``unowned`` / ``unowned2``: views of a scratch buffer without a memory owner. numba
   increments and decrements an atomic reference count for every array passed to a compiled
   call; a view made by ``numba.carray`` on a raw pointer has no owner, so the count is
-  skipped. The caller must keep the owning buffer alive past the views' last use (the kernel
-  driver reads its buffers once after the loop for that reason: see ``keep_alive``).
+  skipped. IR inlining does not remove that count for an owned array argument, so the kernel
+  driver hands even its inlined helpers unowned views. The caller must keep the owning buffer
+  alive past the views' last use (the driver reads its buffers once after the loop for that
+  reason: see ``keep_alive``).
 """
 
 from __future__ import annotations

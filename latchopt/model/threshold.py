@@ -80,7 +80,7 @@ class _Oracle:
             r = simulate(self.design, accel_g, **self.kw)
             if r.outcome == "failed":
                 raise IntegrationError(
-                    f"integration failed at {accel_g:g} g ({getattr(r, 'failure', '') or 'step budget exhausted'});"
+                    f"integration failed at {accel_g:g} g ({r.failure});"
                     " loosen the tolerances or raise Tolerances.max_steps"
                 )
             self._cache[accel_g] = r

@@ -1,12 +1,12 @@
 """Compiled integrator for one shock event (numba, ``cache=True``).
 
-Everything here takes plain float arrays; the readable driver is :mod:`latchopt.dynamics.simulate`.
+Everything here takes plain float arrays; the readable driver is :mod:`latchopt.model.dynamics.simulate`.
 
 Model (thesis Appendix A.2.5, ``shock_init`` / ``latchfr`` / ``shock_final``; Eq 4.16-4.26):
 state s = (y, v, x, u): mass travel and velocity, latch deflection and velocity.
 
-* phase 0, pre-contact (``shock_init``): y'' = a(t) - k y/M - c v/M, latch at rest.
-* phase 1, contact (``latchfr``), from the first y = yc::
+* phase 0 (``PHASE_PRE_CONTACT``, ``shock_init``): y'' = a(t) - k y/M - c v/M, latch at rest.
+* phase 1 (``PHASE_CONTACT``, ``latchfr``), from the first y = yc::
 
       p = ybar - y, q = r + di + x, D = sqrt(p^2 + q^2), sin(th) = p/D, cos(th) = q/D
       delta = 2 r - D                                  (penetration, clamped at 0)
@@ -15,10 +15,10 @@ state s = (y, v, x, u): mass travel and velocity, latch deflection and velocity.
       x'' = (-kl x + kc delta+ cos - sgn(u) mu F sin) / m
 
   (A.2.5 divides the mass friction term by 2r - delta+, which equals D in contact.)
-* phase 2, post-latch (``shock_final``, trajectories only): mass against the latch's flat
+* phase 2 (``PHASE_POST_LATCH``, ``shock_final``, trajectories only): mass against the latch's flat
   back (kaxial below ybar, free to 170 um, kaxial beyond), damping zm = 3e-7 as printed;
   latch in free vibration with 10 % damping.
-* 1DOF contact (A.2.2 ``latchfr``): latch slaved to the mass, th = asin(p/2r),
+* 1DOF contact (``MODEL_1DOF_*``, A.2.2 ``latchfr``): latch slaved to the mass, th = asin(p/2r),
   F1 = f kl (2r cos - r - di)(sin + mu cos)/(cos - mu sin), y'' = a - k y/M - 2 F1/M,
   with f = 2 as printed ("thesis") or f = 1 (the single factor of Eq 4.13).
 
@@ -33,18 +33,28 @@ y = ybar rising (latched), v = 0 falling (stopped), t = T + 1/f_n (timed out).
 Each event is located on a cubic Hermite interpolant of the step (Illinois method),
 and the step is then re-taken to the event time, so every step integrates a smooth field.
 
-Speed notes (each measured on Design 2 near its threshold; 58 -> 27 ms per simulation in all).
-Bit-identical: the small switching-function helpers, called at every step end and in every
-event-location iteration, are inlined at numba-IR level, since a call cost more than their
-arithmetic (-17 %, +6 s cold compile; inlining the Rosenbrock step as well was slower and
-took 60-90 s to compile); numpy's error model drops the zero-divisor branch Python semantics
-put on every division (-20 %; a zero divisor gives inf/nan, which the callers treat as a
-failed trial or fall back to bisection on); the driver hands its callees scratch arrays
-without an owner, so no atomic reference counting per call (-7 %, see ``_unowned``); a
-rejected trial or an event re-take reuses the Jacobian. At rounding level (thresholds of 30
-archived design/mu pairs unchanged to 1e-4 g; the archive test checks the committed runs):
-the LU keeps its pivots inverted so the six solves per step multiply (-13 %), and the field
-multiplies by 1/M, 1/m, 1/D and forms kl_eff with one division (-8 %).
+Driver (``simulate_event``), per trial step: stop at the end time (timed out) or when the
+step budget is spent (failed, ``FAIL_STEP_BUDGET``); clip the step to the next pulse
+breakpoint or the end time (``clip_step``); take a RODAS4 step. A rejected step shrinks
+(``step_factor``); one that shrinks until t + h == t ends the run (failed,
+``FAIL_STEP_UNDERFLOW``). An accepted step: find the earliest switching function that turned
+(``earliest_event``); take a grazing switch with the whole step (``grazing_step``) or
+re-take the step to the event; keep the extremes (``track_extremes``); propose the next step
+(``propose_step``); apply the event (``finish`` for latched / stopped, ``switch_mode`` for
+the mode changes).
+
+Speed. The numba conventions (numpy's error model, IR inlining, views without an owner,
+the keep-alive) are described once in :mod:`latchopt.model.compiled`; here they are used so:
+the switching-function helpers, called at every step end and in every event-location
+iteration, and the driver's small phase helpers are inlined, because a call costs more than
+their arithmetic; the Rosenbrock step is not, because inlining it is slower and compiles for
+minutes. The driver hands its callees, inlined or not, views without an owner of its inputs,
+result vector and scratch arrays, so no reference count is touched per call. A rejected
+trial or an event re-take starts from the same (t, s, mode), so it reuses the Jacobian. Two
+choices change results at rounding level against the textbook formulation: the LU keeps its
+pivots inverted, so the six solves per step multiply instead of divide, and the field
+multiplies by 1/M, 1/m, 1/D and forms kl_eff with one division, since a division costs
+several multiplications.
 """
 
 from __future__ import annotations
@@ -75,7 +85,7 @@ P_RTOL = 14
 P_ATOL_POS = 15
 P_ATOL_VEL = 16
 P_HMAX = 17
-P_MODEL = 18  # 0: 2DOF, 1: 1DOF thesis (factor 2 twice), 2: 1DOF single factor
+P_MODEL = 18  # MODEL_2DOF, MODEL_1DOF_THESIS or MODEL_1DOF_SINGLE
 P_POST = 19  # 1: continue after latching (post-latch phase) until P_TPOST
 P_TPOST = 20
 P_POST_CMASS = 21  # post-latch mass damping coefficient, N s/m
@@ -87,16 +97,30 @@ P_INV_ML = 26
 P_KLKAX = 27  # kl * kaxial
 N_PARAMS = 28
 
+# models (P_MODEL)
+MODEL_2DOF = 0  # mass and latch, A.2.5
+MODEL_1DOF_THESIS = 1  # latch slaved to the mass, A.2.2 as printed (factor 2 in F1 and in 2 F1/M)
+MODEL_1DOF_SINGLE = 2  # the same with the single factor of Eq 4.13
+
+# phases of the shock event (A.2.5 integrates each with its own ode45 call)
+PHASE_PRE_CONTACT = 0  # shock_init: free spring-mass, latch at rest
+PHASE_CONTACT = 1  # latchfr: from the first y = yc
+PHASE_POST_LATCH = 2  # shock_final: after y = ybar, only when a trajectory is recorded
+
 # outcomes
 OUT_LATCHED = 1
 OUT_STOPPED = 2
 OUT_TIMEOUT = 3
-OUT_FAILED = 4  # step budget exhausted
+OUT_FAILED = 4  # the reason is in R_FAILURE
+
+# failure reasons (R_FAILURE; 0 unless the outcome is OUT_FAILED)
+FAIL_STEP_BUDGET = 1  # steps + rejected steps exceeded P_MAXSTEPS
+FAIL_STEP_UNDERFLOW = 2  # a rejected step shrank until t + h == t
 
 # result vector layout
 R_OUTCOME = 0
 R_T_CONTACT = 1
-R_T_END = 2  # time of the deciding event (latch, stop, timeout)
+R_T_END = 2  # time of the deciding event (latch, stop, timeout, failure)
 R_Y_END = 3
 R_V_END = 4
 R_MAX_BOUNCE = 5
@@ -106,10 +130,33 @@ R_REJECTED = 8
 R_EVENTS = 9
 R_CONTACT_LOSSES = 10
 R_STICKS = 11
-R_T_LOSS = 12  # time contact was lost on the final approach (nan if never)
-R_V_MIN = 13  # smallest mass velocity at a step end in the contact phase
-R_GRAZING = 14  # switches taken at zero step length (grazing contact, see below)
-N_RESULT = 15
+R_V_MIN = 12  # smallest mass velocity at a step end in the contact phase
+R_FAILURE = 13  # FAIL_* code, 0 unless failed
+N_RESULT = 14
+
+# ---- step-size control and event location -----------------------------------------------
+# Step-size controller: h_new = h fac, fac = SAFETY err^ERR_EXPONENT clipped to
+# [FAC_MIN, FAC_MAX], err the scaled RMS error estimate of the last trial (see step_factor).
+_SAFETY = 0.9  # aim a little below the tolerance, so the next trial is usually accepted
+_FAC_MIN = 0.2  # no collapse of the step on one pessimistic error estimate
+_FAC_MAX = 5.0  # no jump beyond where the error model can be trusted after one good step
+_ERR_EXPONENT = -0.25  # -1/4: the error estimate (the embedded 3rd-order solution) is O(h^4)
+_SHRINK_NONFINITE = 0.1  # a non-finite error (singular matrix, overflow) has no size to scale by
+_H_FIRST = 1e-6  # s, first trial step; the controller grows it within a few steps (hmax 20 us)
+_H_CONTACT = 1e-9  # s, step cap on entering or regaining contact: ~1 % of the contact-mode
+# period (sqrt(kc/m), 12-16 MHz), so the first step resolves the onset of the contact force
+_H_POST_LATCH = 1e-7  # s, step cap on latching: ~1 % of the period of the mass on the latch's
+# back (kaxial, ~100 kHz for Design 2)
+GRAZING_INTERVAL = 1e-14  # s: a switch located this close after the step start is the
+# residual of the switch just taken (~1e-7 of the contact-mode period, far above rounding of t)
+_CONTACT_PROBE = 1e-9  # x r (m): push of the mass that decides the latch's first motion;
+# below the penetration scale (pm to 0.2 nm, see Tolerances), far above the rounding of y
+_FD_STEP = 1e-9  # x r (m): central-difference step of the 1DOF Jacobian, which only has to
+# be good enough for the Rosenbrock matrix
+_LOCATE_XTOL = 1e-13  # event location stops when the bracket is this fraction of the step
+_LOCATE_BISECTIONS = 60  # 2^-60 < _LOCATE_XTOL: sign-only bisection always reaches the tolerance
+_LOCATE_ITERATIONS = 100  # a guard: the Illinois method converges superlinearly, and stops on
+# _LOCATE_XTOL (or an exact zero) long before
 
 # RODAS4 (Hairer & Wanner 1996), in the "K-form": G K_i = f(Y_i) + sum_j C_ij/h K_j + h g_i f_t
 _GAMMA = 0.25
@@ -199,7 +246,7 @@ def one_dof_force(y, p):
     cs = math.sqrt(1.0 - sn * sn)
     mu = p[P_MU]
     den = cs - mu * sn
-    factor = 2.0 if p[P_MODEL] == 1.0 else 1.0
+    factor = 2.0 if p[P_MODEL] == MODEL_1DOF_THESIS else 1.0
     if den <= 0.0:
         return math.inf
     return factor * p[P_KL] * (2.0 * r * cs - r - p[P_DI]) * (sn + mu * cs) / den
@@ -207,8 +254,12 @@ def one_dof_force(y, p):
 
 # ---- right-hand side and Jacobian -------------------------------------------------------
 @compiled
-def rhs(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, out):
-    """ds/dt in the given mode. ``contact``/``sx``/``sy`` are frozen over a step."""
+def rhs(t, s, phase, contact, sx, p, kind, duration, ts, shape, out):
+    """ds/dt in the given mode. ``contact``/``sx`` are frozen over a step; returns F_N.
+
+    The mass only moves forward in contact (the stop event v = 0 ends the phase), so the
+    friction on the mass, sgn(v) mu, is +mu.
+    """
     y = s[0]
     v = s[1]
     x = s[2]
@@ -218,12 +269,12 @@ def rhs(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, out):
     inv_m = p[P_INV_M]
     out[0] = v
     out[2] = u
-    if phase == 0:
+    if phase == PHASE_PRE_CONTACT:
         out[1] = a - (p[P_K] * y + p[P_CMASS] * v) * inv_m
         out[2] = 0.0
         out[3] = 0.0
         return 0.0
-    if phase == 2:
+    if phase == PHASE_POST_LATCH:
         fm = 0.0
         if y > p[P_YFRAME]:
             fm = p[P_KAX] * (y - p[P_YFRAME])
@@ -233,7 +284,7 @@ def rhs(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, out):
         cl = 2.0 * p[P_POST_ZETA] * math.sqrt(p[P_KL] * p[P_ML])
         out[3] = -(p[P_KL] * x + cl * u) * p[P_INV_ML]
         return 0.0
-    if p[P_MODEL] != 0.0:
+    if p[P_MODEL] != MODEL_2DOF:
         f1 = one_dof_force(y, p)
         out[1] = a - (p[P_K] * y + p[P_CMASS] * v + 2.0 * f1) * inv_m
         out[2] = 0.0
@@ -250,7 +301,7 @@ def rhs(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, out):
         delta = 0.0
         f = 0.0
     mu = p[P_MU]
-    out[1] = a - (p[P_K] * y + p[P_CMASS] * v + 2.0 * f * (sn + sy * mu * cs)) * inv_m
+    out[1] = a - (p[P_K] * y + p[P_CMASS] * v + 2.0 * f * (sn + mu * cs)) * inv_m
     if sx == 0:
         out[2] = 0.0
         out[3] = 0.0
@@ -260,7 +311,7 @@ def rhs(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, out):
 
 
 @compiled
-def jacobian(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, jac, ft, work):
+def jacobian(t, s, phase, contact, sx, p, kind, duration, ts, shape, jac, ft):
     """Analytic d(rhs)/ds into ``jac`` (4x4) and d(rhs)/dt into ``ft``."""
     for i in range(4):
         ft[i] = 0.0
@@ -273,9 +324,9 @@ def jacobian(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, jac, ft
     jac[0, 1] = 1.0
     jac[1, 0] = -p[P_K] * inv_m
     jac[1, 1] = -p[P_CMASS] * inv_m
-    if phase == 0:
+    if phase == PHASE_PRE_CONTACT:
         return
-    if phase == 2:
+    if phase == PHASE_POST_LATCH:
         y = s[0]
         if y > p[P_YFRAME] or y < p[P_YBAR]:
             jac[1, 0] -= 2.0 * p[P_KAX] * inv_m
@@ -284,10 +335,10 @@ def jacobian(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, jac, ft
         jac[3, 2] = -p[P_KL] * inv_ml
         jac[3, 3] = -2.0 * p[P_POST_ZETA] * math.sqrt(p[P_KL] * p[P_ML]) * inv_ml
         return
-    if p[P_MODEL] != 0.0:
+    if p[P_MODEL] != MODEL_2DOF:
         # 1DOF: not stiff; a central difference is ample for the Rosenbrock matrix.
         y = s[0]
-        h = 1e-9 * p[P_R]
+        h = _FD_STEP * p[P_R]
         fp = one_dof_force(y + h, p)
         fm = one_dof_force(y - h, p)
         if math.isfinite(fp) and math.isfinite(fm):
@@ -320,9 +371,9 @@ def jacobian(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, jac, ft
     dkle_dx = -kle * kle * 2.0 * (cs * dc_dx * kax + sn * ds_dx * kl) / p[P_KLKAX]
     df_dy = dkle_dy * delta + (kle + kc) * sn
     df_dx = dkle_dx * delta - (kle + kc) * cs
-    hh = sn + sy * mu * cs
-    jac[1, 0] -= 2.0 * (df_dy * hh + f * (ds_dy + sy * mu * dc_dy)) * inv_m
-    jac[1, 2] = -2.0 * (df_dx * hh + f * (ds_dx + sy * mu * dc_dx)) * inv_m
+    hh = sn + mu * cs
+    jac[1, 0] -= 2.0 * (df_dy * hh + f * (ds_dy + mu * dc_dy)) * inv_m
+    jac[1, 2] = -2.0 * (df_dx * hh + f * (ds_dx + mu * dc_dx)) * inv_m
     if sx == 0:
         jac[2, 3] = 0.0
         return
@@ -382,7 +433,7 @@ def lu_solve4(a, piv, kk, row):
 
 # ---- one RODAS4 step ----------------------------------------------------------------------
 @compiled
-def rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, kind, duration, ts, shape, s1, kk, g, piv, jac, ft, tmp, ftmp,
+def rodas_step(t, s0, f0, h, phase, contact, sx, p, kind, duration, ts, shape, s1, kk, g, piv, jac, ft, tmp, ftmp,
                reuse_jac=False):
     """Advance (t, s0) by h; new state in s1. Returns the scaled RMS error estimate.
 
@@ -390,7 +441,7 @@ def rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, kind, duration, ts, shap
     rejected trial or when re-taking a step to an event; skips recomputing it.
     """
     if not reuse_jac:
-        jacobian(t, s0, phase, contact, sx, sy, p, kind, duration, ts, shape, jac, ft, tmp)
+        jacobian(t, s0, phase, contact, sx, p, kind, duration, ts, shape, jac, ft)
     inv = 1.0 / (h * _GAMMA)
     for i in range(4):
         for j in range(4):
@@ -405,35 +456,35 @@ def rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, kind, duration, ts, shap
     # stage 2
     for i in range(4):
         tmp[i] = s0[i] + _A21 * kk[0, i]
-    rhs(t + _AL2 * h, tmp, phase, contact, sx, sy, p, kind, duration, ts, shape, ftmp)
+    rhs(t + _AL2 * h, tmp, phase, contact, sx, p, kind, duration, ts, shape, ftmp)
     for i in range(4):
         kk[1, i] = ftmp[i] + hinv * (_C21 * kk[0, i]) + h * _G2 * ft[i]
     lu_solve4(g, piv, kk, 1)
     # stage 3
     for i in range(4):
         tmp[i] = s0[i] + _A31 * kk[0, i] + _A32 * kk[1, i]
-    rhs(t + _AL3 * h, tmp, phase, contact, sx, sy, p, kind, duration, ts, shape, ftmp)
+    rhs(t + _AL3 * h, tmp, phase, contact, sx, p, kind, duration, ts, shape, ftmp)
     for i in range(4):
         kk[2, i] = ftmp[i] + hinv * (_C31 * kk[0, i] + _C32 * kk[1, i]) + h * _G3 * ft[i]
     lu_solve4(g, piv, kk, 2)
     # stage 4
     for i in range(4):
         tmp[i] = s0[i] + _A41 * kk[0, i] + _A42 * kk[1, i] + _A43 * kk[2, i]
-    rhs(t + _AL4 * h, tmp, phase, contact, sx, sy, p, kind, duration, ts, shape, ftmp)
+    rhs(t + _AL4 * h, tmp, phase, contact, sx, p, kind, duration, ts, shape, ftmp)
     for i in range(4):
         kk[3, i] = ftmp[i] + hinv * (_C41 * kk[0, i] + _C42 * kk[1, i] + _C43 * kk[2, i]) + h * _G4 * ft[i]
     lu_solve4(g, piv, kk, 3)
     # stage 5
     for i in range(4):
         tmp[i] = s0[i] + _A51 * kk[0, i] + _A52 * kk[1, i] + _A53 * kk[2, i] + _A54 * kk[3, i]
-    rhs(t + h, tmp, phase, contact, sx, sy, p, kind, duration, ts, shape, ftmp)
+    rhs(t + h, tmp, phase, contact, sx, p, kind, duration, ts, shape, ftmp)
     for i in range(4):
         kk[4, i] = ftmp[i] + hinv * (_C51 * kk[0, i] + _C52 * kk[1, i] + _C53 * kk[2, i] + _C54 * kk[3, i])
     lu_solve4(g, piv, kk, 4)
     # stage 6 (stiffly accurate: s1 = Y5 + K6, K6 is the error estimate)
     for i in range(4):
         tmp[i] += kk[4, i]
-    rhs(t + h, tmp, phase, contact, sx, sy, p, kind, duration, ts, shape, ftmp)
+    rhs(t + h, tmp, phase, contact, sx, p, kind, duration, ts, shape, ftmp)
     for i in range(4):
         kk[5, i] = ftmp[i] + hinv * (
             _C61 * kk[0, i] + _C62 * kk[1, i] + _C63 * kk[2, i] + _C64 * kk[3, i] + _C65 * kk[4, i]
@@ -518,19 +569,19 @@ def locate(ev, sx, h, s0, f0, s1, f1, p, tmp, b_end=1.0):
         gb = oriented_value(ev, s1, sx, p)
     if not ga > 0.0:
         # residual of a previous switch: bisect on sign only
-        for _ in range(60):
+        for _ in range(_LOCATE_BISECTIONS):
             mid = 0.5 * (a + b)
             hermite(mid, h, s0, f0, s1, f1, tmp)
             if oriented_value(ev, tmp, sx, p) > 0.0:
                 a = mid
             else:
                 b = mid
-            if b - a < 1e-13:
+            if b - a < _LOCATE_XTOL:
                 break
         return b
     side = 0
-    for _ in range(100):
-        if b - a < 1e-13:
+    for _ in range(_LOCATE_ITERATIONS):
+        if b - a < _LOCATE_XTOL:
             break
         c = b - gb * (b - a) / (gb - ga)
         if not (a < c < b):
@@ -597,9 +648,9 @@ def _record(buf, n, t, s, f_n, phase):
 
 @compiled
 def _normal_force(phase, contact, s, p):
-    if phase != 1:
+    if phase != PHASE_CONTACT:
         return 0.0
-    if p[P_MODEL] != 0.0:
+    if p[P_MODEL] != MODEL_2DOF:
         return one_dof_force(s[0], p)
     if contact == 0:
         return 0.0
@@ -609,18 +660,236 @@ def _normal_force(phase, contact, s, p):
     return contact_terms(s[0], s[2], p)[4]
 
 
+# ---- driver phases --------------------------------------------------------------------------
+@compiled_inline
+def clip_step(t, h, t_end, breaks, nb):
+    """(nb, h, hit_stop): the trial step cut so it never crosses a pulse breakpoint or t_end.
+
+    ``nb`` is the index of the next breakpoint after t; ``hit_stop`` says the step ends on it
+    (or on t_end).
+    """
+    while nb < breaks.shape[0] and breaks[nb] <= t:
+        nb += 1
+    t_stop = t_end
+    if nb < breaks.shape[0] and breaks[nb] < t_stop:
+        t_stop = breaks[nb]
+    if t + h >= t_stop:
+        return nb, t_stop - t, True
+    return nb, h, False
+
+
+@compiled_inline
+def step_factor(err):
+    """Step-size factor for the next trial from the scaled error ``err`` of the last one."""
+    if not math.isfinite(err):
+        return _SHRINK_NONFINITE
+    if err > 0.0:
+        return min(_FAC_MAX, max(_FAC_MIN, _SAFETY * err**_ERR_EXPONENT))
+    return _FAC_MAX
+
+
+@compiled_inline
+def propose_step(err, h_used, h, hmax, event):
+    """Next trial step after an accepted step of length ``h_used`` (trial step ``h``).
+
+    A step cut short at an event says nothing about the step size the solution allows, so
+    the trial step is kept; otherwise it is scaled from the error of the accepted step.
+    """
+    if event:
+        return min(hmax, h)
+    return min(hmax, max(h_used, h) * step_factor(err))
+
+
+@compiled_inline
+def event_active(ev, phase, contact, sx, moving, p):
+    """Whether switching function ``ev`` can switch in the mode (phase, contact, sx)."""
+    if ev == EV_STOP and not moving:
+        return False  # v = 0 only counts falling, once the mass has started to move
+    if phase == PHASE_PRE_CONTACT:
+        return ev == EV_STOP or ev == EV_CONTACT_START
+    if phase == PHASE_CONTACT:
+        if ev == EV_LATCH or ev == EV_STOP:
+            return True
+        if p[P_MODEL] != MODEL_2DOF:
+            return False
+        if contact == 1:
+            return ev == EV_LOSS or (ev == EV_REVERSAL and sx != 0) or (ev == EV_SLIP and sx == 0)
+        return ev == EV_REGAIN
+    return False
+
+
+@compiled_inline
+def earliest_event(phase, contact, sx, moving, h, s0, f0, s1, f1, p, tmp):
+    """Which switching functions turned in the accepted step (s0, f0) -> (s1, f1) of length h.
+
+    Returns (first, theta_first, first_term, theta_term): the earliest event and its
+    fraction of the step, and the earliest terminal one (latched or stopped); -1 and 2.0
+    where there is none. ``tmp`` is scratch.
+    """
+    first = -1
+    theta_first = 2.0
+    first_term = -1
+    theta_term = 2.0
+    for ev in range(N_EVENTS):
+        if not event_active(ev, phase, contact, sx, moving, p):
+            continue
+        if oriented_value(ev, s1, sx, p) > 0.0:
+            continue
+        theta = locate(ev, sx, h, s0, f0, s1, f1, p, tmp)
+        if theta < theta_first:
+            theta_first = theta
+            first = ev
+        if (ev == EV_LATCH or ev == EV_STOP) and theta < theta_term:
+            theta_term = theta
+            first_term = ev
+    if first_term == EV_STOP:
+        # The mass may have passed ybar (or yc, before contact) and turned back inside
+        # this step: a crossing invisible at the step ends, but not at the stop point.
+        cross = EV_LATCH if phase == PHASE_CONTACT else EV_CONTACT_START
+        hermite(theta_term, h, s0, f0, s1, f1, tmp)
+        if event_value(cross, tmp, p) <= 0.0:
+            theta = locate(cross, sx, h, s0, f0, s1, f1, p, tmp, theta_term)
+            if theta <= theta_first:
+                theta_first = theta
+                first = cross
+            if phase == PHASE_CONTACT:
+                theta_term = theta
+                first_term = EV_LATCH
+            else:
+                first_term = -1
+    return first, theta_first, first_term, theta_term
+
+
+@compiled_inline
+def is_contact_switch(ev):
+    """Contact lost/regained, latch reversal or stick release: the events that can graze."""
+    return ev == EV_LOSS or ev == EV_REGAIN or ev == EV_REVERSAL or ev == EV_SLIP
+
+
+@compiled_inline
+def grazing_step(t, s0, f0, s1, phase, sx, p, kind, duration, ts, shape):
+    """Accept the whole step across a grazing switch; the mode comes from its end state.
+
+    Grazing: a switch located within GRAZING_INTERVAL of the step start, a residual of the
+    previous one. Both sides of delta = 0 are the same continuous field and the friction
+    jump is ~mu F with F ~ 0 here, so the whole step is taken and the mode set from its end
+    state instead of chattering through zero-length steps. Copies s1 to s0, sets f0 = rhs at
+    (t, s0) in the new mode and returns (contact, sx).
+    """
+    for i in range(4):
+        s0[i] = s1[i]
+    d_end = penetration(s0[0], s0[2], p)
+    contact = 1 if d_end > 0.0 else 0
+    if contact == 1:
+        sx = latch_sign(s0, p)
+        if sx == 0:
+            s0[3] = 0.0
+    rhs(t, s0, phase, contact, sx, p, kind, duration, ts, shape, f0)
+    return contact, sx
+
+
+@compiled_inline
+def track_extremes(phase, contact, s, f_n, bounce, p, res):
+    """Bookkeeping of an accepted step ending at s with normal force f_n.
+
+    Keeps the slowest contact-phase velocity and the peak contact force in ``res``;
+    returns the depth of the current loss of contact (``bounce``, updated out of contact).
+    """
+    if phase == PHASE_CONTACT and s[1] < res[R_V_MIN]:
+        res[R_V_MIN] = s[1]
+    if phase == PHASE_CONTACT and p[P_MODEL] == MODEL_2DOF:
+        if contact == 1:
+            if f_n > res[R_PEAK_FORCE]:
+                res[R_PEAK_FORCE] = f_n
+        else:
+            dd = -penetration(s[0], s[2], p)
+            if dd > bounce:
+                bounce = dd
+    elif phase == PHASE_CONTACT:
+        fcur = one_dof_force(s[0], p)
+        if fcur > res[R_PEAK_FORCE]:
+            res[R_PEAK_FORCE] = fcur
+    return bounce
+
+
+@compiled_inline
+def finish(res, outcome, t, y, v):
+    """Record the deciding event: outcome and (t, y, v) there."""
+    res[R_OUTCOME] = outcome
+    res[R_T_END] = t
+    res[R_Y_END] = y
+    res[R_V_END] = v
+
+
+@compiled_inline
+def fail(res, reason, t, y, v):
+    """Record a failed integration: its FAIL_* reason and the state (t, y, v) it reached."""
+    finish(res, OUT_FAILED, t, y, v)
+    res[R_FAILURE] = reason
+
+
+@compiled_inline
+def switch_mode(ev, t, s, f, phase, contact, sx, bounce, p, kind, duration, ts, shape, res):
+    """The mode after non-terminal event ``ev`` at (t, s) (for EV_LATCH: into the post-latch phase).
+
+    Sets f = rhs at (t, s) in the new mode (and u = 0 at a reversal); counts losses of
+    contact and sticks, and records the contact time and the largest bounce in ``res``.
+    Returns (phase, contact, sx, bounce, h_cap): the new mode, the depth of the current
+    loss of contact, and a cap on the next trial step (inf if none).
+    """
+    h_cap = math.inf
+    if ev == EV_LATCH:
+        phase = PHASE_POST_LATCH
+        contact = 0
+        h_cap = _H_POST_LATCH
+    elif ev == EV_CONTACT_START:
+        phase = PHASE_CONTACT
+        res[R_T_CONTACT] = t
+        if p[P_MODEL] == MODEL_2DOF:
+            contact = 1
+            # the latch is at rest: decide its motion with a probe of the push to come
+            probe = s.copy()
+            probe[0] += _CONTACT_PROBE * p[P_R]
+            sx = slide_direction(probe, p)
+            if sx == 0:
+                res[R_STICKS] += 1.0
+        h_cap = _H_CONTACT
+    elif ev == EV_LOSS:
+        contact = 0
+        res[R_CONTACT_LOSSES] += 1.0
+        bounce = 0.0
+    elif ev == EV_REGAIN:
+        contact = 1
+        if bounce > res[R_MAX_BOUNCE]:
+            res[R_MAX_BOUNCE] = bounce
+        sx = latch_sign(s, p)
+        h_cap = _H_CONTACT
+    elif ev == EV_REVERSAL:
+        s[3] = 0.0
+        sx = slide_direction(s, p)
+        if sx == 0:
+            res[R_STICKS] += 1.0
+    elif ev == EV_SLIP:
+        n_drive, _ = latch_forces(s[0], s[2], p)
+        sx = 1 if n_drive > 0.0 else -1
+    rhs(t, s, phase, contact, sx, p, kind, duration, ts, shape, f)
+    return phase, contact, sx, bounce, h_cap
+
+
 # ---- driver -------------------------------------------------------------------------------
 @compiled
-def simulate_event(p_in, kind, duration, ts_in, shape_in, breaks, record):
+def simulate_event(p_in, kind, duration, ts_in, shape_in, breaks_in, record):
     """Integrate one shock event. Returns (result vector, trajectory rows [t y v x u F phase])."""
+    # Unowned views also for the arrays the inlined helpers take: IR inlining keeps the
+    # reference counting of an owned array argument at every inlined call.
     p = unowned(p_in, 0, p_in.shape[0])
     ts = unowned(ts_in, 0, ts_in.shape[0])
     shape = unowned(shape_in, 0, shape_in.shape[0])
-    res = np.zeros(N_RESULT)
+    breaks = unowned(breaks_in, 0, breaks_in.shape[0])
+    result = np.zeros(N_RESULT)  # returned at the end, which keeps it alive for its view
+    res = unowned(result, 0, N_RESULT)  # counters and extremes accumulate here
     res[R_T_CONTACT] = np.nan
-    res[R_T_LOSS] = np.nan
     res[R_V_MIN] = np.inf
-    grazing = 0
     buf = np.empty((1024 if record else 1, 7))
     nrec = 0
     work = np.zeros(7 * 4 + 14 * 4)  # scratch, owned here, kept alive to the end (see latchopt.model.compiled)
@@ -638,254 +907,103 @@ def simulate_event(p_in, kind, duration, ts_in, shape_in, breaks, record):
     piv = unowned(ipiv, 0, 4)
 
     t = 0.0
-    phase = 0
+    phase = PHASE_PRE_CONTACT
     contact = 0
     sx = 0
-    sy = 1
-    t_final = p[P_TEND]
     hmax = p[P_HMAX]
-    h = min(1e-6, hmax)
+    h = min(_H_FIRST, hmax)
     nb = 0  # next pulse breakpoint index
     steps = 0
     rejected = 0
     events = 0
-    losses = 0
-    sticks = 0
-    max_bounce = 0.0
-    peak = 0.0
-    bounce_depth = 0.0
-    rhs(t, s0, phase, contact, sx, sy, p, kind, duration, ts, shape, f0)
+    bounce = 0.0  # depth of the current loss of contact
+    rhs(t, s0, phase, contact, sx, p, kind, duration, ts, shape, f0)
     if record:
         buf, nrec = _record(buf, nrec, t, s0, 0.0, phase)
     max_steps = int(p[P_MAXSTEPS])
-    outcome = 0
     moving = False  # the mass has moved forward (v > 0) at a step end
     retry = False  # the next trial starts from the same point as the last (rejected) one
     while True:
-        if steps + rejected > max_steps:
-            outcome = OUT_FAILED
+        t_end = p[P_TPOST] if phase == PHASE_POST_LATCH else p[P_TEND]
+        if t >= t_end:
+            if phase != PHASE_POST_LATCH:
+                finish(res, OUT_TIMEOUT, t, s0[0], s0[1])
             break
-        # never step across a pulse breakpoint or the end time
-        while nb < breaks.shape[0] and breaks[nb] <= t:
-            nb += 1
-        t_stop = t_final
-        if nb < breaks.shape[0] and breaks[nb] < t_stop:
-            t_stop = breaks[nb]
-        hit_stop = False
-        if t + h >= t_stop:
-            h = t_stop - t
-            hit_stop = True
-        if h <= 0.0:
-            h = 1e-15
-        err = rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, kind, duration, ts, shape,
+        if steps + rejected > max_steps:
+            fail(res, FAIL_STEP_BUDGET, t, s0[0], s0[1])
+            break
+        nb, h, hit_stop = clip_step(t, h, t_end, breaks, nb)
+        err = rodas_step(t, s0, f0, h, phase, contact, sx, p, kind, duration, ts, shape,
                          s1, kk, g, piv, jac, ft, tmp, ftmp, retry)
         retry = False
         if not (err <= 1.0):
             rejected += 1
             retry = True  # same (t, s0, mode): the Jacobian is still valid
-            if math.isfinite(err):
-                h *= max(0.2, 0.9 * err ** -0.25)
-            else:
-                h *= 0.1
+            h *= step_factor(err)
+            if not (t + h > t):
+                fail(res, FAIL_STEP_UNDERFLOW, t, s0[0], s0[1])
+                break
             continue
         t1 = t + h
-        f_end = rhs(t1, s1, phase, contact, sx, sy, p, kind, duration, ts, shape, f1)  # F_N at s1
-        # which switching functions turned?
-        first = -1
-        theta_first = 2.0
-        first_term = -1  # earliest terminal event (latched / stopped) in this step
-        theta_term = 2.0
-        for ev in range(N_EVENTS):
-            active = False
-            if phase == 0:
-                active = ev == EV_STOP or ev == EV_CONTACT_START
-            elif phase == 1:
-                if ev == EV_LATCH or ev == EV_STOP:
-                    active = True
-                elif p[P_MODEL] == 0.0:
-                    if contact == 1:
-                        active = ev == EV_LOSS or (ev == EV_REVERSAL and sx != 0) or (ev == EV_SLIP and sx == 0)
-                    else:
-                        active = ev == EV_REGAIN
-            if not active:
+        f_end = rhs(t1, s1, phase, contact, sx, p, kind, duration, ts, shape, f1)  # F_N at s1
+        first, theta, first_term, theta_term = earliest_event(phase, contact, sx, moving, h, s0, f0, s1, f1, p, tmp)
+        if first >= 0 and theta * h < GRAZING_INTERVAL:
+            if first_term >= 0:
+                # a grazing switch at the step start never hides a terminal event in the step
+                first = first_term
+                theta = theta_term
+            elif is_contact_switch(first):
+                steps += 1
+                if s1[1] > 0.0:
+                    moving = True
+                t = t1
+                contact, sx = grazing_step(t, s0, f0, s1, phase, sx, p, kind, duration, ts, shape)
+                if record:
+                    buf, nrec = _record(buf, nrec, t, s0, _normal_force(phase, contact, s0, p), phase)
                 continue
-            if ev == EV_STOP and not moving:
-                continue  # v = 0 only counts falling, once the mass has started to move
-            if oriented_value(ev, s1, sx, p) > 0.0:
-                continue
-            theta = locate(ev, sx, h, s0, f0, s1, f1, p, tmp)
-            if theta < theta_first:
-                theta_first = theta
-                first = ev
-            if (ev == EV_LATCH or ev == EV_STOP) and theta < theta_term:
-                theta_term = theta
-                first_term = ev
-        if first_term == EV_STOP:
-            # The mass may have passed ybar (or yc, before contact) and turned back inside
-            # this step: a crossing invisible at the step ends, but not at the stop point.
-            cross = EV_LATCH if phase == 1 else EV_CONTACT_START
-            hermite(theta_term, h, s0, f0, s1, f1, tmp)
-            if event_value(cross, tmp, p) <= 0.0:
-                theta = locate(cross, sx, h, s0, f0, s1, f1, p, tmp, theta_term)
-                if theta <= theta_first:
-                    theta_first = theta
-                    first = cross
-                if phase == 1:
-                    theta_term = theta
-                    first_term = EV_LATCH
-                else:
-                    first_term = -1
-        if first >= 0 and theta_first * h < 1e-14 and first_term >= 0:
-            # a grazing switch at the step start never hides a terminal event in the step
-            first = first_term
-            theta_first = theta_term
-        if first >= 0 and theta_first * h < 1e-14 and (
-            first == EV_LOSS or first == EV_REGAIN or first == EV_REVERSAL or first == EV_SLIP
-        ):
-            # Grazing: a switch located at the very start of the step (a residual of the
-            # previous one). Both sides of delta = 0 are the same continuous field and the
-            # friction jump is ~mu F with F ~ 0 here, so take the whole step and set the
-            # mode from its end state instead of chattering through zero-length steps.
-            grazing += 1
-            steps += 1
-            if s1[1] > 0.0:
-                moving = True
-            t = t1
-            for i in range(4):
-                s0[i] = s1[i]
-            d_end = penetration(s0[0], s0[2], p)
-            contact = 1 if d_end > 0.0 else 0
-            if contact == 1:
-                sx = latch_sign(s0, p)
-                if sx == 0:
-                    s0[3] = 0.0
-            rhs(t, s0, phase, contact, sx, sy, p, kind, duration, ts, shape, f0)
-            if record:
-                buf, nrec = _record(buf, nrec, t, s0, _normal_force(phase, contact, s0, p), phase)
-            continue
-        if first >= 0 and theta_first < 1.0:
+        if first >= 0 and theta < 1.0:
             # re-take the step to the event so the next step starts on the switching surface
-            h_ev = theta_first * h
-            err = rodas_step(t, s0, f0, h_ev, phase, contact, sx, sy, p, kind, duration, ts, shape,
+            h_ev = theta * h
+            err = rodas_step(t, s0, f0, h_ev, phase, contact, sx, p, kind, duration, ts, shape,
                              s1, kk, g, piv, jac, ft, tmp, ftmp, True)
             t1 = t + h_ev
-            f_end = rhs(t1, s1, phase, contact, sx, sy, p, kind, duration, ts, shape, f1)
+            f_end = rhs(t1, s1, phase, contact, sx, p, kind, duration, ts, shape, f1)
             hit_stop = False
         steps += 1
         if s1[1] > 0.0:
             moving = True
         h_used = t1 - t
-        # bookkeeping of the accepted step
-        if phase == 1 and s1[1] < res[R_V_MIN]:
-            res[R_V_MIN] = s1[1]
-        if phase == 1 and p[P_MODEL] == 0.0:
-            if contact == 1:
-                if f_end > peak:
-                    peak = f_end
-            else:
-                dd = -penetration(s1[0], s1[2], p)
-                if dd > bounce_depth:
-                    bounce_depth = dd
-        elif phase == 1:
-            fcur = one_dof_force(s1[0], p)
-            if fcur > peak:
-                peak = fcur
+        bounce = track_extremes(phase, contact, s1, f_end, bounce, p, res)
         t = t1
         for i in range(4):
             s0[i] = s1[i]
             f0[i] = f1[i]
         if record:
             buf, nrec = _record(buf, nrec, t, s0, _normal_force(phase, contact, s0, p), phase)
-        # step-size proposal from the error of the (full) step
-        if err > 0.0:
-            fac = min(5.0, max(0.2, 0.9 * err ** -0.25))
-        else:
-            fac = 5.0
-        h = min(hmax, max(h_used, h) * fac) if first < 0 else min(hmax, h)
+        h = propose_step(err, h_used, h, hmax, first >= 0)
 
         if first >= 0:
             events += 1
-            if first == EV_LATCH:
-                if phase == 1:
-                    outcome = OUT_LATCHED
-                    res[R_T_END] = t
-                    res[R_Y_END] = s0[0]
-                    res[R_V_END] = s0[1]
-                    if p[P_POST] == 0.0:
-                        break
-                    phase = 2
-                    t_final = p[P_TPOST]
-                    contact = 0
-                    rhs(t, s0, phase, contact, sx, sy, p, kind, duration, ts, shape, f0)
-                    h = min(h, 1e-7)
-                    continue
-            elif first == EV_STOP:
-                outcome = OUT_STOPPED
-                res[R_T_END] = t
-                res[R_Y_END] = s0[0]
-                res[R_V_END] = 0.0
+            if first == EV_STOP:
+                finish(res, OUT_STOPPED, t, s0[0], 0.0)
                 break
-            elif first == EV_CONTACT_START:
-                phase = 1
-                res[R_T_CONTACT] = t
-                if p[P_MODEL] == 0.0:
-                    contact = 1
-                    sx = 0
-                    # the latch is at rest: decide its motion with a probe of the push to come
-                    probe = s0.copy()
-                    probe[0] += 1e-9 * p[P_R]
-                    sx = slide_direction(probe, p)
-                    if sx == 0:
-                        sticks += 1
-                rhs(t, s0, phase, contact, sx, sy, p, kind, duration, ts, shape, f0)
-                h = min(h, 1e-9)
-            elif first == EV_LOSS:
-                contact = 0
-                losses += 1
-                res[R_T_LOSS] = t
-                bounce_depth = 0.0
-                rhs(t, s0, phase, contact, sx, sy, p, kind, duration, ts, shape, f0)
-            elif first == EV_REGAIN:
-                contact = 1
-                if bounce_depth > max_bounce:
-                    max_bounce = bounce_depth
-                sx = latch_sign(s0, p)
-                res[R_T_LOSS] = np.nan
-                rhs(t, s0, phase, contact, sx, sy, p, kind, duration, ts, shape, f0)
-                h = min(h, 1e-9)
-            elif first == EV_REVERSAL:
-                s0[3] = 0.0
-                sx = slide_direction(s0, p)
-                if sx == 0:
-                    sticks += 1
-                rhs(t, s0, phase, contact, sx, sy, p, kind, duration, ts, shape, f0)
-            elif first == EV_SLIP:
-                n_drive, _ = latch_forces(s0[0], s0[2], p)
-                sx = 1 if n_drive > 0.0 else -1
-                rhs(t, s0, phase, contact, sx, sy, p, kind, duration, ts, shape, f0)
+            if first == EV_LATCH:  # only active in the contact phase
+                finish(res, OUT_LATCHED, t, s0[0], s0[1])
+                if p[P_POST] == 0.0:
+                    break
+            phase, contact, sx, bounce, h_cap = switch_mode(first, t, s0, f0, phase, contact, sx, bounce,
+                                                            p, kind, duration, ts, shape, res)
+            h = min(h, h_cap)
             continue
-        if hit_stop and t >= t_final:
-            if phase == 2:
-                break
-            outcome = OUT_TIMEOUT
-            res[R_T_END] = t
-            res[R_Y_END] = s0[0]
-            res[R_V_END] = s0[1]
-            break
         if hit_stop:
             # pulse breakpoint: the forcing changes smoothly-or-not here; restart the error history
-            rhs(t, s0, phase, contact, sx, sy, p, kind, duration, ts, shape, f0)
-    if contact == 0 and phase == 1 and bounce_depth > max_bounce:
-        max_bounce = bounce_depth
-    res[R_OUTCOME] = outcome
-    res[R_MAX_BOUNCE] = max_bounce
-    res[R_PEAK_FORCE] = peak
+            # (at the end time this is the last call, and harmless)
+            rhs(t, s0, phase, contact, sx, p, kind, duration, ts, shape, f0)
+    if contact == 0 and phase == PHASE_CONTACT and bounce > res[R_MAX_BOUNCE]:
+        res[R_MAX_BOUNCE] = bounce
     res[R_STEPS] = steps
     res[R_REJECTED] = rejected
     res[R_EVENTS] = events
-    res[R_CONTACT_LOSSES] = losses
-    res[R_STICKS] = sticks
-    res[R_GRAZING] = grazing
     if keep_alive(work, ipiv):  # the owners of the unowned views live to here
         res[R_OUTCOME] = OUT_FAILED
-    return res, buf[:nrec]
+    return result, buf[:nrec]

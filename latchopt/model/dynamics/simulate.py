@@ -15,9 +15,24 @@ __all__ = ["Tolerances", "SimulationResult", "simulate", "MODELS", "parameter_ve
 
 #: model name -> kernel code. "1dof" is the printed A.2.2 force (factor 2 in F and in 2F/M);
 #: "1dof-single" carries the single factor of Eq 4.13.
-MODELS = {"2dof": 0, "1dof": 1, "1dof-single": 2}
+MODELS = {"2dof": K.MODEL_2DOF, "1dof": K.MODEL_1DOF_THESIS, "1dof-single": K.MODEL_1DOF_SINGLE}
 
 _OUTCOMES = {K.OUT_LATCHED: "latched", K.OUT_STOPPED: "stopped", K.OUT_TIMEOUT: "timed out", K.OUT_FAILED: "failed"}
+
+_PHASES = {K.PHASE_PRE_CONTACT: "pre-contact", K.PHASE_CONTACT: "contact", K.PHASE_POST_LATCH: "post-latch"}
+
+
+def _failure(res: np.ndarray) -> str:
+    """Why the kernel gave up ("" unless the outcome is "failed")."""
+    if int(res[K.R_OUTCOME]) != K.OUT_FAILED:
+        return ""
+    reason, t = int(res[K.R_FAILURE]), res[K.R_T_END]
+    steps = int(res[K.R_STEPS]) + int(res[K.R_REJECTED])
+    if reason == K.FAIL_STEP_BUDGET:
+        return f"step budget exhausted after {steps} steps at t = {t:.9g} s"
+    if reason == K.FAIL_STEP_UNDERFLOW:
+        return f"step size underflow at t = {t:.9g} s (the step was rejected until t + h == t)"
+    return f"integration failed at t = {t:.9g} s"
 
 #: A.2.5 ``shock_final``: zm = 3e-7 -> cm = 2 zm sqrt(k/M) (N s/m as printed), latch zeta = 0.1.
 POST_LATCH_ZM = 3e-7
@@ -101,6 +116,7 @@ class SimulationResult:
     rejected_steps: int
     events: int
     ybar: float
+    failure: str = ""  # why the integration failed; "" unless outcome is "failed"
     trajectory: "object | None" = field(default=None, repr=False)  # pandas DataFrame
 
     @property
@@ -207,7 +223,7 @@ def simulate(design: SensorDesign | LumpedParameters, accel_g: float, mu: float 
         import pandas as pd
 
         traj = pd.DataFrame(rows, columns=["t", "y", "v", "x", "u", "F_N", "phase"])
-        traj["phase"] = traj["phase"].astype(int).map({0: "pre-contact", 1: "contact", 2: "post-latch"})
+        traj["phase"] = traj["phase"].astype(int).map(_PHASES)
     return SimulationResult(
         outcome=_OUTCOMES.get(int(res[K.R_OUTCOME]), "failed"),
         accel_g=accel_g,
@@ -226,5 +242,6 @@ def simulate(design: SensorDesign | LumpedParameters, accel_g: float, mu: float 
         rejected_steps=int(res[K.R_REJECTED]),
         events=int(res[K.R_EVENTS]),
         ybar=lp.ybar,
+        failure=_failure(res),
         trajectory=traj,
     )
