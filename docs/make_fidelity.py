@@ -32,7 +32,7 @@ def main() -> None:
     lo = opt.lumped()
     row("Table 4.4 M", "396 ug", f"{lo.M * 1e9:.1f} ug", f"{(lo.M / 396e-9 - 1) * 100:+.2f} %")
     row("Table 4.4 k", "2.76 N/m", f"{lo.k:.4g} N/m", f"{(lo.k / 2.76 - 1) * 100:+.2f} %")
-    row("Table 4.4 m (printed 'ng')", "80 pg", f"{lo.m * 1e12:.1f} pg", f"{(lo.m / 80e-12 - 1) * 100:+.2f} %")
+    row("Table 4.4 m", "80 ng", f"{lo.m * 1e12:.1f} ng", f"{(lo.m / 80e-12 - 1) * 100:+.2f} %")
     row("Table 4.4 kl", "0.1 N/m", f"{lo.kl:.4g} N/m", f"{(lo.kl / 0.1 - 1) * 100:+.2f} %")
     row("Design 2 footprint (Fig 2.1)", "3.1 x 2.55 mm", f"{d2.mass_width * 1e3:.3g} x "
         f"{(d2.Hm + 2 * d2.suspension_band_height) * 1e3:.3g} mm", "0")

@@ -55,7 +55,7 @@ design = SensorDesign.named("design2").replace(**{v: float(pick[v]) for v in ["L
 lp = design.lumped()
 pd.Series({"Lf (mm)": design.Lf * 1e3, "Wf (µm)": design.Wf * 1e6, "Hm (mm)": design.Hm * 1e3,
            "wl (µm)": design.wl * 1e6, "ll (µm)": design.ll * 1e6, "footprint (mm²)": design.footprint_area * 1e6,
-           "M (µg)": lp.M * 1e9, "k (N/m)": lp.k, "m (pg)": lp.m * 1e12, "kl (N/m)": lp.kl,
+           "M (µg)": lp.M * 1e9, "k (N/m)": lp.k, "m (ng)": lp.m * 1e12, "kl (N/m)": lp.kl,
            "f_n (Hz)": lp.natural_frequency, "S (archived)": pick.friction_sensitivity})
 """,
     """

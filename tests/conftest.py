@@ -30,6 +30,7 @@ def cli(*args, env=None, cwd=None):
     SIGKILL would hold pipes open and block the read."""
     e = dict(os.environ)
     e.pop("LATCHOPT_FAULT", None)
+    e.pop("LATCHOPT_WORKER_FAULT", None)
     e.update(env or {})
     with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
         p = subprocess.run([sys.executable, "-m", "latchopt", *args], stdout=out, stderr=err, env=e, cwd=cwd,

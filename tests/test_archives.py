@@ -8,9 +8,8 @@ import pandas as pd
 import pytest
 
 from latchopt import SensorDesign, __version__, latch_threshold, simulate
-from latchopt.archive.checkpoint import load_checkpoint
+from latchopt.archive.checkpoint import checkpoint_trust, load_checkpoint
 from latchopt.model.pulses import half_sine
-from latchopt.optimize.algorithms import POPULATION_STAGES
 from latchopt.optimize.objectives import NON_LATCHING_FACTOR, threshold_column
 from latchopt.optimize.specs import load_run
 
@@ -97,19 +96,17 @@ CHECKPOINTED = [n for n in ARCHIVED if (ROOT / "runs" / n / "checkpoint.pkl").is
 
 
 @pytest.mark.parametrize("name", CHECKPOINTED)
-def test_archived_checkpoint_loads_into_todays_modules(name):
-    """Checkpoints written before the package was regrouped name latchopt.problems / latchopt.specs."""
+def test_archived_checkpoints_are_never_unpickled_here(name, tmp_path, monkeypatch):
+    """The archives' checkpoints were not signed with this user's key: load_checkpoint refuses to trust them."""
+    monkeypatch.setenv("LATCHOPT_KEY_FILE", str(tmp_path / "key"))
+    path = ROOT / "runs" / name / "checkpoint.pkl"
+    assert not checkpoint_trust(path).trusted
     spec = load_run(name, ROOT)
-    algorithm, generation = load_checkpoint(ROOT / "runs" / name / "checkpoint.pkl", fingerprint=spec.fingerprint(),
-                                            version=__version__)
-    assert type(algorithm.problem).__module__ == "latchopt.optimize.problem"
-    assert type(algorithm.problem.spec).__module__ == "latchopt.optimize.specs"
-    ev = pd.read_parquet(ROOT / "runs" / name / "evaluations.parquet")
-    assert generation == ev[ev.stage.isin(POPULATION_STAGES)].generation.max()
+    assert load_checkpoint(path, fingerprint=spec.fingerprint(), version=__version__) is None
 
 
 def test_an_archived_run_resumes_and_keeps_its_table(tmp_path):
-    """Extend ga-friction by one generation from its archived checkpoint: the archived rows stay bit for bit."""
+    """Extend ga-friction by a generation: its state is rebuilt from the journal, the archived rows stay bit for bit."""
     import shutil
 
     from conftest import cli
@@ -119,7 +116,7 @@ def test_an_archived_run_resumes_and_keeps_its_table(tmp_path):
     archived = pd.read_parquet(out / "evaluations.parquet")
     r = cli("run", "ga-friction", "--out", str(out), "--generations", "8")
     assert r.returncode == 0, r.stderr
-    assert "resuming after generation 7" in r.stdout
+    assert "Rebuilding the search state from the journal (generations 1-7" in r.stdout
     ev = pd.read_parquet(out / "evaluations.parquet")
     assert sorted(ev.generation.unique()) == list(range(1, 9))
     pd.testing.assert_frame_equal(ev[ev.generation <= 7].reset_index(drop=True), archived)

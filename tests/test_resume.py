@@ -29,7 +29,8 @@ def test_archive_tables_and_columns(reference):
     assert sum("nsga2 " in line and "/3 |" in line for line in r.stdout.splitlines()) == 3
 
 
-@pytest.mark.parametrize("fault", ["after-evaluation:2", "checkpoint-write:2", "after-checkpoint:1",
+@pytest.mark.parametrize("fault", ["after-evaluation:1", "after-evaluation:2", "checkpoint-write:2",
+                                   "after-checkpoint:1",
                                    "generation-start:3"])
 def test_resume_after_kill_equals_uninterrupted(reference, specs, tmp_path, fault):
     out = tmp_path / "run"
@@ -58,19 +59,24 @@ def test_finished_run_is_shown_and_can_be_extended(reference, specs, tmp_path):
     assert all("git_commit" in s and "--generations" in sessions[1]["command"] for s in sessions)
 
 
-def test_foreign_or_corrupt_checkpoint_is_refused(reference, specs, tmp_path):
+def test_foreign_spec_is_refused_and_an_unsigned_checkpoint_never_loaded(reference, specs, tmp_path):
     out = tmp_path / "run"
     shutil.copytree(reference[0], out)
     other = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out), "--seed", "4")
     assert other.returncode == 2 and "different spec" in other.stderr and "--fresh" in other.stderr
     assert "Traceback" not in other.stderr
-    (out / "run.json").unlink()  # only the checkpoint is left to tell
+    (out / "run.json").unlink()  # only the journal and the checkpoint are left to tell
     ck = out / "checkpoint.pkl"
     ck.write_bytes(b"garbage")
-    before = ck.read_bytes()
-    bad = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out), "--generations", "5")
-    assert bad.returncode == 2 and "corrupt" in bad.stderr and "--fresh" in bad.stderr
-    assert ck.read_bytes() == before  # never silently overwritten
+    (out / "checkpoint.pkl.hmac").unlink()
+    r = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out), "--generations", "4")
+    assert r.returncode == 0, r.stderr
+    assert "not written by this installation" in r.stdout and "Rebuilding the search state from the journal" in r.stdout
+    aside = list(out.glob("checkpoint.pkl.untrusted-*"))
+    assert len(aside) == 1 and aside[0].read_bytes() == b"garbage"  # set aside, never deleted
+    ev = pd.read_parquet(out / "evaluations.parquet")
+    assert sorted(ev.generation.unique()) == [1, 2, 3, 4]
+    pd.testing.assert_frame_equal(ev[ev.generation <= 3].drop(columns=TIMING), table(reference[0]))
 
 
 def test_fresh_moves_old_results_aside(reference, specs, tmp_path):

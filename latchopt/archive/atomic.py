@@ -6,6 +6,7 @@ A reader (or a process killed half-way) sees the old file or the new one, never 
 from __future__ import annotations
 
 import contextlib
+import datetime as _dt
 import os
 import tempfile
 from pathlib import Path
@@ -13,7 +14,19 @@ from typing import Callable
 
 import pandas as pd
 
-__all__ = ["atomic_write_bytes", "atomic_write_parquet"]
+__all__ = ["atomic_write_bytes", "atomic_write_parquet", "dated_name"]
+
+
+def dated_name(path: Path, why: str) -> Path:
+    """``path`` with ``.<why>-<YYYYmmdd-HHMMSS>[-n]`` appended, not yet taken: where a file or
+    directory is set aside (nothing in a run directory is deleted)."""
+    stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    target = path.with_name(f"{path.name}.{why}-{stamp}")
+    n = 1
+    while target.exists():
+        target = path.with_name(f"{path.name}.{why}-{stamp}-{n}")
+        n += 1
+    return target
 
 
 def atomic_write_bytes(path: Path, data: bytes, fault: Callable[[str], None] | None = None) -> None:
@@ -48,7 +61,8 @@ def atomic_write_parquet(df: pd.DataFrame, path: Path) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
     os.close(fd)
     try:
-        df.to_parquet(tmp, index=False)
+        # page checksums: a flipped byte is found on read (``Tables.read`` verifies them)
+        df.to_parquet(tmp, index=False, write_page_checksum=True)
         os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except BaseException:

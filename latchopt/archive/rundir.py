@@ -12,7 +12,8 @@ Layout of ``runs/<name>/``::
                          and one record per session
     checkpoint.pkl       the pymoo algorithm after the last completed generation
                          (:mod:`latchopt.archive.checkpoint`)
-    .lock                pid of the process running this directory
+    .lock                who runs this directory: JSON {"pid", "start", "clock", "host", "since"}
+                         (:meth:`RunDirectory.owner`); older versions wrote a bare pid
 
 The journal is the source of truth: it alone rebuilds the memo on resume.
 """
@@ -22,12 +23,14 @@ from __future__ import annotations
 import datetime as _dt
 import json
 import os
+import re
+import socket
 import subprocess
 import sys
 from pathlib import Path
 
 from ..errors import RunError
-from .atomic import atomic_write_bytes
+from .atomic import atomic_write_bytes, dated_name
 from .journal import Journal
 from .tables import Tables
 
@@ -42,6 +45,64 @@ def _pid_alive(pid: int) -> bool:
     except PermissionError:
         return True
     return True
+
+
+def _probe(pid: int) -> tuple[bool, dict]:
+    """Whether process ``pid`` exists (a zombie counts as gone) and, where it can be read, when it
+    started: ``{"start": ..., "clock": ...}``, which differs for a later process given the same pid.
+
+    Linux: field 22 of /proc/<pid>/stat (clock ticks since boot); elsewhere psutil's create_time
+    if psutil is installed; else only whether the pid exists.
+    """
+    if os.path.isdir("/proc/self"):
+        try:
+            with open(f"/proc/{pid}/stat", "rb") as fh:
+                data = fh.read()
+            fields = data[data.rindex(b")") + 2:].split()  # after "(comm)", which may hold spaces
+            if fields[0] == b"Z":
+                return False, {}
+            return True, {"start": int(fields[19]), "clock": "proc-stat"}
+        except FileNotFoundError:
+            return False, {}
+        except (OSError, ValueError, IndexError):
+            pass
+    try:
+        import psutil
+    except ImportError:
+        return _pid_alive(pid), {}
+    try:
+        proc = psutil.Process(pid)
+        if proc.status() == psutil.STATUS_ZOMBIE:
+            return False, {}
+        return True, {"start": round(proc.create_time(), 3), "clock": "psutil"}
+    except psutil.NoSuchProcess:
+        return False, {}
+    except psutil.Error:
+        return _pid_alive(pid), {}
+
+
+def _parse_lock(text: str) -> dict:
+    """A lock file's content: the JSON of this version, or the bare pid of older ones ({} if neither)."""
+    text = text.strip()
+    try:
+        data = json.loads(text) if text.startswith("{") else {"pid": int(text)}
+    except ValueError:
+        return {}
+    return data if isinstance(data, dict) and isinstance(data.get("pid"), int) and data["pid"] > 0 else {}
+
+
+def _lock_state(lock: dict) -> str:
+    """"live", "gone", "reused" (the pid now belongs to a later process) or "elsewhere" (another host)."""
+    if not lock:
+        return "gone"  # empty or unreadable: a process that died while writing it (it is written whole)
+    if lock.get("host") not in (None, socket.gethostname()):
+        return "elsewhere"
+    alive, start = _probe(lock["pid"])
+    if not alive:
+        return "gone"
+    if "start" in lock and start and lock.get("clock") == start["clock"] and lock["start"] != start["start"]:
+        return "reused"
+    return "live"
 
 
 #: the checkout this latchopt runs from: sessions record its commit, wherever the run directory is
@@ -93,29 +154,97 @@ class RunDirectory:
         return self.run_json.is_file() or self.journal.path.is_file() or self.checkpoint.is_file()
 
     # ---- lock ---------------------------------------------------------------------------
+    def owner(self) -> dict | None:
+        """Who holds the lock, or None without a lock file.
+
+        ``{"pid", "state", ...}`` with what the lock file says (start time, host) and ``state``:
+        "live" (that process still runs, with the same start time where it was recorded),
+        "gone" (no such process), "reused" (the pid is now another, later process) or
+        "elsewhere" (another host: cannot be checked, so counted as live).
+        """
+        try:
+            lock = _parse_lock(self.lock_path.read_text())
+        except FileNotFoundError:
+            return None
+        except (OSError, UnicodeDecodeError):
+            lock = {}
+        return {"pid": None, **lock, "state": _lock_state(lock)}
+
+    def is_live(self) -> bool:
+        """True while a process (this one or another) runs this directory."""
+        owner = self.owner()
+        return owner is not None and owner["state"] in ("live", "elsewhere")
+
     def acquire(self) -> None:
+        """Take the lock, or raise RunError saying who holds it and what to do.
+
+        A lock of a process that is gone, or whose pid now belongs to another process, is
+        taken over. The lock file appears whole (linked from a complete temp file), so a
+        reader never sees it half-written.
+        """
         self.path.mkdir(parents=True, exist_ok=True)
-        for _ in range(2):
+        _, start = _probe(os.getpid())
+        since = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+        mine = json.dumps({"pid": os.getpid(), **start, "host": socket.gethostname(), "since": since}) + "\n"
+        for _ in range(5):
+            if self._link_lock(mine):
+                return
             try:
-                fd = os.open(self.lock_path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-            except FileExistsError:
-                try:
-                    pid = int(self.lock_path.read_text().strip() or 0)
-                except (OSError, ValueError):
-                    pid = 0
-                if pid and _pid_alive(pid) and pid != os.getpid():
-                    raise RunError(f"{self.path} is in use by process {pid} (lock file {self.lock_path}); "
-                                   "wait for it to finish or stop it, or use --out for another directory") from None
-                self.lock_path.unlink(missing_ok=True)  # stale lock of a dead process
+                seen = self.lock_path.read_bytes()
+            except FileNotFoundError:
                 continue
-            with os.fdopen(fd, "w") as fh:
-                fh.write(str(os.getpid()))
+            lock = _parse_lock(seen.decode(errors="replace"))
+            state = _lock_state(lock)
+            if lock.get("pid") == os.getpid() and state == "live":
+                state = "mine"  # taken again by this process (--fresh releases and re-takes it)
+            if state in ("live", "elsewhere"):
+                host = f" on {lock['host']}" if state == "elsewhere" else ""
+                since_s = f", running since {lock['since']}" if lock.get("since") else ""
+                raise RunError(
+                    f"{self.path} is in use by process {lock['pid']}{host}{since_s} (lock file {self.lock_path}): "
+                    "wait for it to finish or stop it (it saves what is done), or use --out DIR for another "
+                    f"directory. If you are sure that process is gone, remove {self.lock_path} and run again")
+            self._take_over(seen)
+        raise RunError(f"could not take the lock {self.lock_path}: other processes keep taking it")  # pragma: no cover
+
+    def _link_lock(self, content: str) -> bool:
+        """Create the lock file with ``content`` unless it exists (False then)."""
+        tmp = self.path / f".lock.{os.getpid()}.tmp"
+        try:
+            tmp.write_text(content)
+            try:
+                os.link(tmp, self.lock_path)
+            except FileExistsError:
+                return False
+            except OSError:  # no hard links on this file system: exclusive create instead
+                try:
+                    fd = os.open(self.lock_path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+                except FileExistsError:
+                    return False
+                with os.fdopen(fd, "w") as fh:
+                    fh.write(content)
+            return True
+        finally:
+            tmp.unlink(missing_ok=True)
+
+    def _take_over(self, stale: bytes) -> None:
+        """Remove the lock file if it still holds ``stale`` (not a lock another process just made)."""
+        grave = self.path / f".lock.stale-{os.getpid()}"
+        try:
+            os.rename(self.lock_path, grave)
+        except FileNotFoundError:
             return
-        raise RunError(f"could not take the lock {self.lock_path}")  # pragma: no cover
+        if grave.read_bytes() != stale:  # another process took it over first: give it back
+            try:
+                os.link(grave, self.lock_path)
+            except OSError:
+                pass
+        grave.unlink(missing_ok=True)
 
     def release(self) -> None:
+        """Remove the lock if this process holds it."""
         try:
-            if self.lock_path.read_text().strip() == str(os.getpid()):
+            if _parse_lock(self.lock_path.read_text()).get("pid") == os.getpid():
                 self.lock_path.unlink()
         except OSError:
             pass
@@ -172,11 +301,36 @@ class RunDirectory:
 
     # ---- moving aside -------------------------------------------------------------------
     def move_aside(self) -> Path:
-        stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-        target = self.path.with_name(f"{self.path.name}.old-{stamp}")
-        n = 1
-        while target.exists():
-            target = self.path.with_name(f"{self.path.name}.old-{stamp}-{n}")
-            n += 1
+        """Rename the whole directory to ``<name>.old-<time>`` (``--fresh``); returns the new path."""
+        target = dated_name(self.path, "old")
         self.path.rename(target)
         return target
+
+    def set_aside(self, path: Path, why: str) -> Path:
+        """Rename one file of the directory to ``<file>.<why>-<time>``; returns the new path."""
+        target = dated_name(Path(path), why)
+        os.replace(path, target)
+        return target
+
+    def is_empty(self) -> bool:
+        """Nothing in the directory but (perhaps) a lock: a run that is just starting."""
+        return not self.path.exists() or all(p == self.lock_path for p in self.path.iterdir())
+
+    def holds_run(self, name: str) -> bool:
+        """True when run.json says this directory holds the run ``name``."""
+        try:
+            meta = self.read_meta()
+        except RunError:
+            return False
+        return bool(meta) and meta.get("name") == name
+
+    def stale_temp_files(self) -> list[Path]:
+        """Half-written temp files of the atomic writes of a killed process (and only those)."""
+        return [p for p in self.path.glob("*.tmp") if _TEMP.match(p.name)]
+
+
+#: temp names of atomic_write_* (``<file>.<random>.tmp``) and Tables.write's CSV (``.<table>.csv.tmp``)
+_TEMP = re.compile(r"^((run\.json|checkpoint\.pkl(\.hmac)?|(evaluations|generations|result)\.parquet)\.[^.]+"
+                   r"|\.(evaluations|generations|result)\.csv)\.tmp$")
+
+

@@ -1,7 +1,8 @@
 """The Parquet tables of a run directory, and the evaluations table rebuilt from the journal.
 
 ``evaluations``, ``generations`` and ``result`` (the latter also as CSV). Tables are derived:
-each is rewritten atomically from the journal and the runner's state, never read back as truth.
+each is rebuilt from the journal and written atomically, with page checksums that are
+verified on every read. A table that fails the check is reported as damaged, never trusted.
 """
 
 from __future__ import annotations
@@ -12,12 +13,17 @@ from typing import Mapping
 
 import pandas as pd
 
-from .atomic import atomic_write_parquet
+from ..errors import RunError
+from .atomic import atomic_write_parquet, dated_name
 from .journal import row_key
 
-__all__ = ["Tables", "TABLE_NAMES", "evaluations_table"]
+__all__ = ["Tables", "TableError", "TABLE_NAMES", "evaluations_table"]
 
 TABLE_NAMES = ("evaluations", "generations", "result")
+
+
+class TableError(RunError):
+    """A table file exists but cannot be read or fails its checksums."""
 
 
 def evaluations_table(rows: list[dict], stage_order: Mapping[str, int]) -> pd.DataFrame:
@@ -53,5 +59,24 @@ class Tables:
             os.replace(tmp, self.directory / f"{name}.csv")
 
     def read(self, name: str) -> pd.DataFrame | None:
+        """The table, or None if it does not exist; TableError if it is damaged."""
         p = self.path(name)
-        return pd.read_parquet(p) if p.is_file() else None
+        if not p.is_file():
+            return None
+        try:
+            return pd.read_parquet(p, page_checksum_verification=True)
+        except (OSError, ValueError) as exc:  # pyarrow raises ArrowInvalid (a ValueError) or OSError
+            raise TableError(f"{p} is damaged ({type(exc).__name__}: {str(exc).splitlines()[0]})") from None
+
+    def read_or_none(self, name: str) -> pd.DataFrame | None:
+        """The table, or None if it is missing or damaged (for display only)."""
+        try:
+            return self.read(name)
+        except TableError:
+            return None
+
+    def set_aside(self, name: str) -> Path:
+        """Move a (damaged) table to a dated name beside it; returns the new path."""
+        target = dated_name(self.path(name), "damaged")
+        os.replace(self.path(name), target)
+        return target

@@ -1,26 +1,30 @@
-"""Command line: ``python -m latchopt {simulate,threshold,run,report,list,show}``.
+"""Command line: ``python -m latchopt {simulate,threshold,run,report,list,show,verify}``.
 
-One module per command group: ``model`` (simulate, threshold) and ``runs`` (run, report, list,
-show); ``common`` holds what they share. Errors in user input exit with status 2 and one line
+One module per command group: ``model`` (simulate, threshold), ``runs`` (run, report, list,
+show) and ``verify``; ``common`` holds what they share. Errors in user input exit with status 2 and one line
 on stderr, never a traceback.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from ..errors import LatchoptError
-from . import model, runs
+from ..units import one_line
+from . import model, runs, verify
+from .common import OneLineArgumentParser
 
 __all__ = ["build_parser", "main"]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m latchopt", description=__doc__.splitlines()[0])
+    parser = OneLineArgumentParser(prog="python -m latchopt", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     model.add_commands(sub)
     runs.add_commands(sub)
+    verify.add_commands(sub)
     return parser
 
 
@@ -30,8 +34,11 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except LatchoptError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {one_line(str(exc))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # ``... | head`` closed stdout: stop quietly, as cat does
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141

@@ -1,46 +1,151 @@
-"""What every command shares: reading a design, a pulse and the common design options."""
+"""What every command shares: reading a design, a pulse and the common design options, checking
+command-line values, and printing.
+
+Option values are read as text and checked here (through :mod:`latchopt.units`), before any
+simulation: a bad one is a :class:`UserError`, which the command line prints as one line
+``error: ...`` with exit status 2. :class:`OneLineArgumentParser` does the same for argparse's
+own errors (an unknown option, a missing value, an invalid choice).
+"""
 
 from __future__ import annotations
 
 import argparse
-import math
+import os
+import sys
 from pathlib import Path
+from typing import Any, NoReturn
 
-from ..errors import InputError
-from ..model.design import SensorDesign
-from ..model.dynamics.simulate import MODELS
+from ..errors import DesignError, InputError
+from ..model.design import FIELD_DIMENSIONS, SensorDesign, check_field
+from ..model.dynamics.simulate import MAX_FRICTION, MODELS
 from ..model.pulses import Pulse, half_sine, step, triangle
-from ..units import parse_assignment, parse_quantity
+from ..optimize.specs import MAX_G, MAX_PULSE_DURATION
+from ..units import check_number, one_line, read_quantity, show, split_assignment
 
-__all__ = ["UserError", "read_design", "read_pulse", "add_design_args"]
+__all__ = ["UserError", "OneLineArgumentParser", "read_design", "read_pulse", "add_design_args", "number",
+           "check_plot_path", "check_run_dir", "emit", "PLOT_FORMATS"]
+
+#: file formats a trajectory plot can be written in (matplotlib's, by file extension)
+PLOT_FORMATS = ("png", "pdf", "svg", "svgz", "eps", "ps", "jpg", "jpeg", "tif", "tiff", "webp")
+#: limits of the amplitude (g) and friction options (shared by simulate and threshold)
+ACCEL_LIMITS: dict[str, float] = dict(lo=0.0, hi=MAX_G)
+MU_LIMITS: dict[str, float] = dict(lo=0.0, hi=MAX_FRICTION)
 
 
 class UserError(InputError):
     """Bad command-line input: reported as one line, exit status 2."""
 
 
+class OneLineArgumentParser(argparse.ArgumentParser):
+    """argparse's own errors (unknown option, missing value, bad choice) as one line, status 2.
+
+    Subparsers made by ``add_subparsers`` are of the parser's class, so using this for the
+    top-level parser covers every command.
+    """
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"error: {one_line(message)} (see {self.prog} --help)\n")
+
+
+def _fail(option: str, message: str) -> NoReturn:
+    raise UserError(one_line(f"{option} = {message}"))
+
+
+def number(option: str, value: Any, **limits: Any) -> Any:
+    """A command-line number (text, or an argparse default) checked: see ``units.check_number``."""
+    return check_number(option, value, error=UserError, **limits)
+
+
 def read_design(args) -> SensorDesign:
+    """The design of ``--design`` (a named design or a TOML file) with the ``--set`` changes."""
     name = args.design
     try:
         if name.endswith(".toml") or Path(name).is_file():
-            design = SensorDesign.from_toml(name)
+            design = SensorDesign.from_toml(name)  # a DesignError naming the file
         else:
             design = SensorDesign.named(name)
-        changes = dict(parse_assignment(s) for s in (args.set or []))
-        return design.replace(**changes) if changes else design
-    except (ValueError, OSError) as exc:
-        raise UserError(str(exc)) from None
+    except DesignError as exc:
+        raise UserError(f"--design: {exc}") from None
+    changes: dict[str, str] = {}
+    for text in args.set or []:
+        try:
+            field, value = split_assignment(text)
+            if field not in FIELD_DIMENSIONS:
+                raise UserError(f"unknown design field {show(field)}; known fields: {', '.join(FIELD_DIMENSIONS)}")
+            check_field(field, value)  # type, unit dimension and range of this one value
+        except InputError as exc:
+            raise UserError(one_line(f"--set {text}: {exc}")) from None
+        changes[field] = value
+    if not changes:
+        return design
+    try:
+        return design.replace(**changes)  # relations between fields (wl < ll, ...)
+    except DesignError as exc:
+        raise UserError(one_line(f"--set {' '.join(args.set)}: {exc}")) from None
 
 
 def read_pulse(args) -> Pulse:
-    if not (math.isfinite(args.duration) and args.duration > 0):
-        raise UserError(f"--duration = {args.duration!r} ms: the pulse duration must be a positive, finite number")
+    """The pulse of ``--pulse`` and ``--duration`` (ms when it has no unit; at most 10 s)."""
+    text = args.duration if isinstance(args.duration, str) else repr(args.duration)
     try:
-        # scaled in decimal, so 5.9 ms is the API's 5.9e-3 s to the bit (5.9 * 1e-3 is one ulp off)
-        duration = parse_quantity(f"{args.duration!r}ms")
-        return {"half-sine": half_sine, "step": step, "triangle": triangle}[args.pulse](duration)
-    except ValueError as exc:
-        raise UserError(f"--duration: {exc}") from None
+        bare = read_quantity(text).dimension is None
+    except InputError:
+        bare = False  # check_number says what is wrong with it
+    # scaled in decimal, so 5.9 ms is the API's 5.9e-3 s to the bit (5.9 * 1e-3 is one ulp off)
+    duration = number("--duration", f"{text.strip()}ms" if bare else text, lo=0.0, lo_open=True,
+                      hi=MAX_PULSE_DURATION, dimension="time")
+    return {"half-sine": half_sine, "step": step, "triangle": triangle}[args.pulse](duration)
+
+
+def check_plot_path(option: str, value: str) -> Path:
+    """A file a plot can be written to: a known format, in an existing, writable directory."""
+    if not value or "\x00" in value:
+        _fail(option, f"{show(value)} is not a file name")
+    p = Path(value)
+    fmt = p.suffix.lower().lstrip(".")
+    if fmt not in PLOT_FORMATS:
+        _fail(option, f"{show(value)}: the file name must end in one of .{', .'.join(PLOT_FORMATS)}")
+    if p.is_dir():
+        _fail(option, f"{show(value)} is a directory, not a file")
+    parent = p.absolute().parent
+    if not parent.is_dir():
+        _fail(option, f"{show(value)}: the directory {one_line(str(parent))} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK) or (p.exists() and not os.access(p, os.W_OK)):
+        _fail(option, f"{show(value)} cannot be written (permission denied)")
+    return p
+
+
+def check_run_dir(option: str, value: str) -> Path:
+    """A run directory that is one or can be made: not a file, under a writable directory."""
+    if not value or "\x00" in value:
+        _fail(option, f"{show(value)} is not a directory name")
+    p = Path(value)
+    if os.path.lexists(p) and not p.is_dir():
+        _fail(option, f"{show(value)} is a file, not a directory")
+    q = p.absolute()
+    while not os.path.lexists(q) and q != q.parent:
+        q = q.parent
+    if not q.is_dir():
+        _fail(option, f"{show(value)}: {one_line(str(q))} is a file, so the directory cannot be made")
+    if not os.access(q, os.W_OK | os.X_OK):
+        _fail(option, f"{show(value)}: {one_line(str(q))} is not writable")
+    return p
+
+
+def emit(*lines: str) -> None:
+    """Print lines to stdout. A reader that went away (``| head``) ends the command quietly,
+    with the status of a command stopped by SIGPIPE (141), instead of a traceback."""
+    try:
+        for line in lines:
+            print(line)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        try:  # Python would report the failed flush at exit: point stdout at /dev/null first
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        except (OSError, ValueError):  # stdout is not a file (captured): nothing to flush at exit
+            pass
+        raise SystemExit(141) from None
 
 
 def add_design_args(p: argparse.ArgumentParser) -> None:
@@ -49,8 +154,7 @@ def add_design_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="override a design field, SI or with units: Lf=2mm, wl=3um (repeatable)")
     p.add_argument("--pulse", choices=["half-sine", "step", "triangle"], default="half-sine")
-    p.add_argument("--duration", type=float, default=5.9, help="pulse duration in ms [5.9]")
+    p.add_argument("--duration", default="5.9",
+                   help=f"pulse duration, ms or with a unit (0.1s) [5.9]; at most {MAX_PULSE_DURATION:g} s")
     p.add_argument("--model", choices=list(MODELS), default="2dof")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-
-

@@ -5,19 +5,39 @@ from __future__ import annotations
 import json
 import math
 
-from .common import UserError, add_design_args, read_design, read_pulse
+from ..model.dynamics.simulate import MAX_FRICTION
+from ..optimize.specs import MAX_G
+from ..units import show
+from .common import (
+    ACCEL_LIMITS,
+    MU_LIMITS,
+    UserError,
+    add_design_args,
+    check_plot_path,
+    emit,
+    number,
+    read_design,
+    read_pulse,
+)
 
 __all__ = ["add_commands"]
+
+#: largest viscous damping the command line takes (N s/m): far above any MEMS device's
+MAX_DAMPING = 1e3
 
 
 def cmd_simulate(args) -> int:
     from ..model.dynamics.simulate import simulate
 
+    # every value checked before the simulation: a bad one is one line, nothing written
+    accel = number("--accel", args.accel, **ACCEL_LIMITS)
+    mu = number("--mu", args.mu, **MU_LIMITS)
+    damping = number("--damping", args.damping, lo=0.0, hi=MAX_DAMPING)
+    plot = check_plot_path("--plot", args.plot) if args.plot is not None else None
     design = read_design(args)
-    want_traj = bool(args.plot)
+    pulse = read_pulse(args)
     try:
-        r = simulate(design, args.accel, args.mu, pulse=read_pulse(args), model=args.model,
-                     damping=args.damping, trajectory=want_traj)
+        r = simulate(design, accel, mu, pulse=pulse, model=args.model, damping=damping, trajectory=plot is not None)
     except ValueError as exc:
         raise UserError(str(exc)) from None
     out = {
@@ -27,45 +47,51 @@ def cmd_simulate(args) -> int:
         "max_bounce_m": r.max_bounce, "peak_contact_force_N": r.peak_contact_force,
         "contact_losses": r.contact_losses, "steps": r.steps,
     }
-    if args.plot:
+    if plot is not None:
         from ..report.plots import plot_trajectory
 
-        plot_trajectory(r, args.plot, title=f"{args.design}, {r.accel_g:g} g, mu = {r.mu:g}")
-        out["plot"] = str(args.plot)
+        try:
+            plot_trajectory(r, plot, title=f"{args.design}, {r.accel_g:g} g, mu = {r.mu:g}")
+        except OSError as exc:  # checked above, but the disk may still be full
+            raise UserError(f"--plot = {show(args.plot)}: cannot write it ({exc.strerror or exc})") from None
+        out["plot"] = str(plot)
     if args.json:
-        print(json.dumps({k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in out.items()}))
+        emit(json.dumps({k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in out.items()}))
     else:
-        print(f"{args.design}: {r.accel_g:g} g, mu = {r.mu:g}, {r.model}: {r.outcome}")
-        print(f"  first contact {r.contact_time * 1e3:.4f} ms, "
-              + (f"latched at {r.latch_time * 1e3:.4f} ms ({r.end_velocity:.4g} m/s through ybar)"
-                 if r.latched else f"stopped at {r.end_travel * 1e6:.3f} um of {design.ybar * 1e6:g} um"))
-        print(f"  largest bounce {r.max_bounce * 1e6:.3f} um, peak contact force {r.peak_contact_force * 1e3:.3f} mN,"
-              f" {r.contact_losses} losses of contact")
-        if args.plot:
-            print(f"  trajectory plot: {args.plot}")
+        emit(f"{args.design}: {r.accel_g:g} g, mu = {r.mu:g}, {r.model}: {r.outcome}",
+             f"  first contact {r.contact_time * 1e3:.4f} ms, "
+             + (f"latched at {r.latch_time * 1e3:.4f} ms ({r.end_velocity:.4g} m/s through ybar)"
+                if r.latched else f"stopped at {r.end_travel * 1e6:.3f} um of {design.ybar * 1e6:g} um"),
+             f"  largest bounce {r.max_bounce * 1e6:.3f} um, peak contact force {r.peak_contact_force * 1e3:.3f} mN,"
+             f" {r.contact_losses} losses of contact",
+             *([f"  trajectory plot: {plot}"] if plot is not None else []))
     return 0
 
 
 def cmd_threshold(args) -> int:
     from ..model.threshold import friction_sensitivity, latch_threshold
 
+    mus = [number("--mu", m, **MU_LIMITS) for m in args.mu]
+    max_g = number("--max-g", args.max_g, lo=0.0, lo_open=True, hi=MAX_G)
+    xtol = None if args.xtol is None else number("--xtol", args.xtol, lo=0.0, lo_open=True, hi=max_g, hi_open=True)
+    # None: each search starts from the single-factor 1DOF threshold
+    guess = None if args.guess is None else number("--guess", args.guess, lo=0.0, lo_open=True, hi=MAX_G)
     design = read_design(args)
     pulse = read_pulse(args)
     results = {}
-    guess = args.guess  # None: each search starts from the single-factor 1DOF threshold
-    for mu in args.mu:
+    for mu in mus:
         try:
             r = latch_threshold(design, mu, pulse=pulse, model=args.model, method=args.method,
-                                xtol_g=args.xtol, guess_g=guess, max_g=args.max_g)
+                                xtol_g=xtol, guess_g=guess, max_g=max_g)
         except ValueError as exc:
             raise UserError(str(exc)) from None
         results[mu] = r
         if not args.json:
             if r.latches:
-                print(f"mu = {mu:g}: threshold {r.threshold_g:.3f} g (bracket {r.bracket[0]:.3f}-{r.bracket[1]:.3f} g,"
-                      f" {r.simulations} simulations, {r.seconds:.2f} s)")
+                emit(f"mu = {mu:g}: threshold {r.threshold_g:.3f} g (bracket {r.bracket[0]:.3f}-{r.bracket[1]:.3f} g,"
+                     f" {r.simulations} simulations, {r.seconds:.2f} s)")
             else:
-                print(f"mu = {mu:g}: does not latch at {args.max_g:g} g ({r.simulations} simulation)")
+                emit(f"mu = {mu:g}: does not latch at {max_g:g} g ({r.simulations} simulation)")
     s = None
     if 0.3 in results and 0.6 in results and results[0.3].latches and results[0.6].latches:
         s = friction_sensitivity(results[0.3].threshold_g, results[0.6].threshold_g)
@@ -74,28 +100,30 @@ def cmd_threshold(args) -> int:
                "thresholds": {f"{mu:g}": r.to_dict() for mu, r in results.items()}}
         if s is not None:
             obj["friction_sensitivity"] = s
-        print(json.dumps(obj))
+        emit(json.dumps(obj))
     elif s is not None:
-        print(f"friction sensitivity S = T(0.6)/T(0.3) - 1 = {s:.4f}")
+        emit(f"friction sensitivity S = T(0.6)/T(0.3) - 1 = {s:.4f}")
     return 0
 
 
 def add_commands(sub) -> None:
     p = sub.add_parser("simulate", help="simulate one shock event")
     add_design_args(p)
-    p.add_argument("--accel", type=float, required=True, help="pulse amplitude in g")
-    p.add_argument("--mu", type=float, default=0.3, help="friction coefficient [0.3]")
-    p.add_argument("--damping", type=float, default=0.0, help="viscous damping on the mass, N s/m (Eq 4.32)")
-    p.add_argument("--plot", metavar="PNG", help="write a trajectory plot (mass, latch, contact force)")
+    # numbers are read as text and checked in the command (one line per bad value, see common)
+    p.add_argument("--accel", required=True, help=f"pulse amplitude in g (0-{MAX_G:g})")
+    p.add_argument("--mu", default="0.3", help=f"friction coefficient (0-{MAX_FRICTION:g}) [0.3]")
+    p.add_argument("--damping", default="0", help="viscous damping on the mass, N s/m (Eq 4.32) [0]")
+    p.add_argument("--plot", metavar="PNG",
+                   help="write a trajectory plot (mass, latch, contact force) to a .png, .pdf or .svg file")
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("threshold", help="smallest latching amplitude per friction coefficient")
     add_design_args(p)
-    p.add_argument("--mu", type=float, nargs="+", default=[0.3, 0.6], help="friction coefficients [0.3 0.6]")
+    p.add_argument("--mu", nargs="+", default=["0.3", "0.6"], help="friction coefficients [0.3 0.6]")
     p.add_argument("--method", choices=["margin", "thesis"], default="margin")
-    p.add_argument("--xtol", type=float, default=None, help="bracket width in g [0.01; thesis 0.1]")
-    p.add_argument("--guess", type=float, default=None,
+    p.add_argument("--xtol", default=None, help="bracket width in g [0.01; thesis 0.1]")
+    p.add_argument("--guess", default=None,
                    help="starting guess in g [the 1DOF single-factor threshold; 100 for --method thesis]")
-    p.add_argument("--max-g", type=float, default=1000.0, help="largest amplitude tried [1000]")
+    p.add_argument("--max-g", default="1000", help=f"largest amplitude tried, at most {MAX_G:g} [1000]")
     p.set_defaults(func=cmd_threshold)
 

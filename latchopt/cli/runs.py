@@ -3,14 +3,18 @@
 from __future__ import annotations
 
 import dataclasses
+import errno
 import math
+import signal
+import sys
 from pathlib import Path
 
 from ..archive.rundir import RunDirectory
 from ..errors import LatchoptError
-from ..optimize.specs import load_problem, load_run, project_root
+from ..optimize.specs import BACKENDS, check_run_setting, find_run_spec, load_problem, load_run, project_root
 from ..report.summary import generations_done, run_summary
-from .common import UserError
+from ..units import show
+from .common import UserError, check_run_dir
 
 __all__ = ["add_commands"]
 
@@ -18,13 +22,14 @@ __all__ = ["add_commands"]
 def add_commands(sub) -> None:
     p = sub.add_parser("run", help="run, resume or extend an optimisation (runs/NAME.toml or a spec path)")
     p.add_argument("name", help="run name (runs/NAME.toml) or path to a run spec")
-    p.add_argument("--generations", type=int, help="total generations (extends a finished run)")
-    p.add_argument("--pop-size", type=int)
-    p.add_argument("--seed", type=int)
-    p.add_argument("--n-jobs", type=int)
-    p.add_argument("--backend", choices=["loky", "dask", "sequential"])
+    # numbers are read as text and checked by _spec_with_overrides (one line per bad value)
+    p.add_argument("--generations", metavar="N", help="total generations (extends a finished run)")
+    p.add_argument("--pop-size", metavar="N")
+    p.add_argument("--seed", metavar="N")
+    p.add_argument("--n-jobs", metavar="N")
+    p.add_argument("--backend", choices=list(BACKENDS))
     p.add_argument("--scheduler", help="dask scheduler address, tcp://HOST:PORT (with --backend dask)")
-    p.add_argument("--out", help="run directory [runs/NAME/]")
+    p.add_argument("--out", metavar="DIR", help="run directory [runs/NAME/]")
     p.add_argument("--fresh", action="store_true", help="start over; the old directory is moved aside, never deleted")
     p.set_defaults(func=cmd_run)
 
@@ -42,21 +47,49 @@ def add_commands(sub) -> None:
 
 
 def _spec_with_overrides(args):
+    """The run spec with the command line's overrides, every value checked before anything runs."""
     spec = load_run(args.name)
+    if args.out is not None:
+        check_run_dir("--out", args.out)
     changes = {}
-    for field, value in (("generations", args.generations), ("pop_size", args.pop_size), ("seed", args.seed),
-                         ("n_jobs", args.n_jobs), ("backend", args.backend), ("scheduler", args.scheduler)):
+    for field, option in (("generations", "--generations"), ("pop_size", "--pop-size"), ("seed", "--seed"),
+                          ("n_jobs", "--n-jobs"), ("backend", "--backend"), ("scheduler", "--scheduler")):
+        value = getattr(args, field)
         if value is not None:
-            changes[field] = value
-    if args.scheduler and not args.backend:
+            changes[field] = check_run_setting(field, value, name=option, error=UserError)
+    if args.scheduler is not None:
+        if args.backend not in (None, "dask"):
+            raise UserError(f"--scheduler = {show(args.scheduler)} needs --backend dask (got --backend {args.backend})")
         changes["backend"] = "dask"
-    if changes.get("generations", 1) < 0 or changes.get("pop_size", 2) < 2 or changes.get("n_jobs", 1) < 1:
-        raise UserError("need --generations >= 0, --pop-size >= 2 and --n-jobs >= 1")
     return dataclasses.replace(spec, **changes)
 
 
-def _run_dir(spec, out) -> Path:
-    return Path(out) if out else project_root() / "runs" / spec.name
+def _run_dir(spec, out, name: str) -> Path:
+    """``--out``, or the directory ``spec.name`` beside the run spec (runs/NAME.toml -> runs/NAME/).
+
+    A default directory must stay inside the spec's folder: a symlink there that leads
+    elsewhere is refused.
+    """
+    if out:
+        return Path(out)
+    folder = find_run_spec(name).parent
+    path = folder / spec.name
+    if path.is_symlink() or path.resolve().parent != folder.resolve():
+        raise UserError(f"{path} leads outside {folder} (a symlink or a name with a path in it); "
+                        "give the run directory explicitly with --out DIR")
+    return path
+
+
+def _command_line(args, **changes) -> str:
+    """The ``run`` command the user gave (with ``changes``), for hints that can be pasted."""
+    parts = ["python -m latchopt run", args.name]
+    for flag, attr in (("--generations", "generations"), ("--pop-size", "pop_size"), ("--seed", "seed"),
+                       ("--n-jobs", "n_jobs"), ("--backend", "backend"), ("--scheduler", "scheduler"),
+                       ("--out", "out")):
+        value = changes.get(attr, getattr(args, attr, None))
+        if value is not None:
+            parts += [flag, str(value)]
+    return " ".join(parts + (["--fresh"] if changes.get("fresh") else []))
 
 
 def _print_summary(rd: RunDirectory, meta: dict) -> None:
@@ -67,15 +100,18 @@ def cmd_run(args) -> int:
     from ..optimize.runner import run
 
     spec = _spec_with_overrides(args)
-    path = _run_dir(spec, args.out)
+    path = _run_dir(spec, args.out, args.name)
     rd = RunDirectory(path)
     meta = rd.read_meta()
     if (not args.fresh and meta.get("status") == "finished" and meta.get("fingerprint") == spec.fingerprint()
             and (spec.algorithm == "gradient" or spec.generations <= meta.get("generations_done", 0))):
         _print_summary(rd, meta)
-        print(f"\nThis run is finished. To extend it: python -m latchopt run {args.name} --generations "
-              f"{meta.get('generations_done', 0) + 10}\nTo redo it from scratch (old results moved aside): "
-              f"python -m latchopt run {args.name} --fresh   or into another directory: --out DIR")
+        done = meta.get("generations_done", 0)
+        extend = ("" if spec.algorithm in ("gradient", "sweep") else
+                  f"To extend it to {done + 10} generations: {_command_line(args, generations=done + 10)}\n")
+        print(f"\nThis run is finished ({done} generations; --generations N only adds generations beyond {done})."
+              f"\n{extend}To redo it from scratch (old results moved aside): {_command_line(args, fresh=True)}"
+              "   or into another directory: --out DIR")
         return 0
     budget = {"sweep": f"{math.prod(len(v) for _, v in spec.sweep)} designs",
               "gradient": f"SLSQP from {spec.local_start}, <= {spec.local_maxiter} iterations"}.get(
@@ -83,22 +119,70 @@ def cmd_run(args) -> int:
     print(f"[{spec.name}] {spec.algorithm} on {spec.problem.name}: {budget}, {spec.n_jobs} jobs ({spec.backend})"
           f" -> {path}")
     print(f"[{spec.name}] Ctrl-C stops after saving what is done; run the same command again to resume.")
+    got: dict[str, int] = {}
+    restore = _stop_on_sigterm(got)
     try:
         summary = run(spec, path, fresh=args.fresh, progress=lambda s: print(s, flush=True))
     except KeyboardInterrupt:
-        print(f"\n[{spec.name}] interrupted: completed generations are saved in {path}; "
-              f"run the same command to resume.")
-        return 130
+        print(f"\n[{spec.name}] interrupted{' by SIGTERM' if got else ''}: completed generations are saved in "
+              f"{path}; run the same command to resume.", flush=True)
+        return 128 + got.get("signal", signal.SIGINT)
+    except OSError as exc:  # a full disk, a read-only or vanished directory, ...
+        print(f"error: {_io_error(exc, path)}", file=sys.stderr)
+        return 2
+    finally:
+        restore()
     print(f"[{spec.name}] finished: {summary.evaluations} evaluations in {path}")
     _print_summary(rd, rd.read_meta())
     return 0
+
+
+def _stop_on_sigterm(got: dict):
+    """Make SIGTERM stop the run as Ctrl-C does (status "interrupted", workers ended); a second
+    SIGTERM ends the process at once. Returns the function that puts the old handler back."""
+
+    def handler(signum, frame):
+        got["signal"] = signum
+        signal.signal(signum, signal.SIG_DFL)
+        raise KeyboardInterrupt
+
+    try:
+        old = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread: leave signals alone
+        return lambda: None
+    return lambda: signal.signal(signal.SIGTERM, old)
+
+
+def _io_error(exc: OSError, path: Path) -> str:
+    """One line for an OSError that stopped a run in ``path``."""
+    where = exc.filename or path
+    if exc.errno in (errno.ENOSPC, errno.EDQUOT) or "no space left on device" in str(exc).lower():
+        what, fix = "no space left on device", "free space"
+    else:
+        what = (exc.strerror or str(exc) or type(exc).__name__).rstrip(".")
+        what, fix = what[:1].lower() + what[1:], "fix that"
+    return (f"{where}: {what}; the run stopped and nothing already journaled is lost; {fix} and run the same "
+            "command to resume")
+
+
+def _status(rd: RunDirectory, meta: dict) -> str:
+    """run.json's status, except that a "running" run whose process is gone is "interrupted"."""
+    status = meta.get("status", "not started")
+    if status != "running":
+        return status
+    owner = rd.owner()
+    if rd.is_live():
+        pid = owner.get("pid") if owner else None
+        return f"running (process {pid})" if pid else status
+    pid = meta.get("pid") or (owner or {}).get("pid")
+    return f"interrupted (the process {pid} is gone)" if pid else "interrupted (its process is gone)"
 
 
 def cmd_report(args) -> int:
     from ..report.run_report import write_report
 
     spec = load_run(args.name)
-    rd = RunDirectory(_run_dir(spec, args.out))
+    rd = RunDirectory(_run_dir(spec, args.out, args.name))
     meta = rd.read_meta()
     if meta.get("status") != "finished":
         raise UserError(f"{rd.path}: the run is not finished (status {meta.get('status', 'not started')!r}); "
@@ -122,9 +206,7 @@ def cmd_list(args) -> int:
         rd = RunDirectory(root / "runs" / p.stem)
         try:
             meta = rd.read_meta()
-            status = meta.get("status", "not started")
-            if status == "running" and not rd.lock_path.exists():
-                status = "interrupted"
+            status = _status(rd, meta)
             done = meta.get("generations_done")
             run_spec = load_run(str(p))
             print(f"  {p.stem:24s} {run_spec.algorithm:9s} {status:12s} "
@@ -143,5 +225,5 @@ def cmd_show(args) -> int:
     if not meta and not rd.exists():
         print(f"{args.name}: not started ({p} has no results); start it with python -m latchopt run {args.name}")
         return 0
-    _print_summary(rd, meta)
+    _print_summary(rd, {**meta, "status": _status(rd, meta)} if meta else meta)
     return 0

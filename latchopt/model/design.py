@@ -9,12 +9,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Mapping
 
-from ..errors import DesignError
+from ..errors import DesignError, InputError
+from ..units import check_number, one_line, read_toml, show, show_key
 
 __all__ = [
     "SensorDesign",
@@ -22,6 +22,9 @@ __all__ = [
     "DesignError",
     "NAMED_DESIGNS",
     "DESIGN_VARIABLES",
+    "FIELD_DIMENSIONS",
+    "check_field",
+    "TABLE_4_3_BOUNDS",
     "contact_stiffness",
 ]
 
@@ -48,19 +51,44 @@ _SUSPENSION_BAND_EXTRA = 40.5e-6  # per series beam, added to Wf (Fig 2.1 footpr
 _HOLE_COUNT_TOL = 1e-9  # relative tolerance before ceil(): Design 2 is exactly 51 holes wide
 
 
-def _positive(name: str, value: Any, upper: float | None = None) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        try:
-            value = float(value)
-        except (TypeError, ValueError):
-            raise DesignError(f"{name} must be a number (got {value!r})") from None
-    value = float(value)
-    rng = f"0 < {name}" + (f" <= {upper:g}" if upper is not None else "")
-    if not math.isfinite(value):
-        raise DesignError(f"{name} must be finite (got {value!r}); allowed range {rng}")
-    if value <= 0 or (upper is not None and value > upper):
-        raise DesignError(f"{name} = {value:g} is outside the allowed range {rng}")
-    return value
+
+#: The dimension of every design field: a design file or ``--set`` may give it with a unit of
+#: that dimension ("2mm", "160GPa"); a unit of another dimension is refused.
+FIELD_DIMENSIONS: dict[str, str] = {
+    "t": "length", "Lf": "length", "Wf": "length", "Hm": "length", "wl": "length", "ll": "length",
+    "r": "length", "di": "length", "ybar": "length", "n_parallel": "dimensionless", "n_series": "dimensionless",
+    "youngs_modulus": "pressure", "density": "density", "contact_modulus": "pressure",
+    "contact_poisson": "dimensionless", "contact_length": "length", "contact_load": "force",
+}
+_INTEGER_FIELDS = ("n_parallel", "n_series")
+
+# Allowed ranges: (0, upper] for every real field, and a floor below which the model is not
+# meant to go (and float arithmetic would underflow). Far outside any MEMS device on both sides.
+_UPPER = {"length": 1.0, "pressure": 1e13, "density": 1e5, "force": 1e3}
+_UPPER_FIELD = {"contact_poisson": 0.5}
+_FLOOR = {"length": (1e-9, "1 nm"), "pressure": (1.0, "1 Pa"), "density": (1e-3, "1e-3 kg/m3"),
+          "force": (1e-12, "1e-12 N")}
+_MAX_COUNT = 1000  # flexures in parallel / beams in series
+
+
+def check_field(name: str, value: Any, *, label: str | None = None, where: str | None = None,
+                error: type[InputError] = DesignError) -> Any:
+    """One design field checked and converted to SI: a number or a unit string of its dimension.
+
+    ``label`` is how the message names it (``"variables.Lf[0]"``; default ``name``), ``where``
+    the file. The allowed range is the field's (e.g. 0 < Lf <= 1 m, at least 1 nm); relations
+    between fields (wl < ll, ...) are checked when a design is built.
+    """
+    label = label or name
+    dim = FIELD_DIMENSIONS[name]
+    if name in _INTEGER_FIELDS:
+        return check_number(label, value, lo=1, hi=_MAX_COUNT, integer=True, where=where, error=error)
+    hi = _UPPER_FIELD.get(name, _UPPER.get(dim))
+    x = check_number(label, value, lo=0.0, lo_open=True, hi=hi, dimension=dim, where=where, error=error)
+    if dim in _FLOOR and x < _FLOOR[dim][0]:
+        message = f"{label} = {show(value)} is below the smallest {dim} the model takes ({_FLOOR[dim][1]})"
+        raise error(f"{where}: {message}" if where else message)
+    return x
 
 
 @dataclass(frozen=True)
@@ -108,15 +136,8 @@ class SensorDesign:
     contact_load: float = 5e-3
 
     def __post_init__(self) -> None:
-        upper = {"contact_poisson": 0.5}
         for f in fields(self):
-            value = getattr(self, f.name)
-            if f.name in ("n_parallel", "n_series"):
-                if isinstance(value, bool) or not isinstance(value, (int, float)) or value != int(value) or value < 1:
-                    raise DesignError(f"{f.name} must be a whole number >= 1 (got {value!r})")
-                object.__setattr__(self, f.name, int(value))
-            else:
-                object.__setattr__(self, f.name, _positive(f.name, value, upper.get(f.name)))
+            object.__setattr__(self, f.name, check_field(f.name, getattr(self, f.name)))
         if not self.di < self.r:
             raise DesignError(
                 f"di = {self.di:g} m must be smaller than r = {self.r:g} m: the latch would miss the mass"
@@ -126,6 +147,29 @@ class SensorDesign:
                 f"geometry gives a non-positive proof mass (Hm = {self.Hm:g} m, Lf = {self.Lf:g} m): "
                 "the mass must be larger than its 120 um cut-out and etch holes"
             )
+        offset = math.sqrt((2 * self.r) ** 2 - (self.r + self.di) ** 2)
+        if not self.ybar > offset:
+            raise DesignError(
+                f"ybar = {self.ybar:g} m must exceed the contact-onset offset sqrt((2r)^2 - (r+di)^2) = {offset:g} m"
+                f" (r = {self.r:g} m, di = {self.di:g} m): first contact would be at negative travel"
+            )
+        if not self.wl < self.ll:
+            raise DesignError(f"wl = {self.wl:g} m must be smaller than ll = {self.ll:g} m: "
+                              "the latch is a cantilever, longer than it is wide")
+        if not self.Wf < self.Lf:
+            raise DesignError(f"Wf = {self.Wf:g} m must be smaller than Lf = {self.Lf:g} m: "
+                              "the flexures are beams, longer than they are wide")
+        try:
+            kc = contact_stiffness(self.contact_modulus, self.contact_poisson, self.contact_length, self.r,
+                                   self.contact_load)
+        except ArithmeticError:
+            kc = math.nan
+        if not (math.isfinite(kc) and kc > 0):
+            raise DesignError(
+                f"contact_modulus = {self.contact_modulus:g} Pa, contact_poisson = {self.contact_poisson:g}, "
+                f"contact_length = {self.contact_length:g} m, contact_load = {self.contact_load:g} N and "
+                f"r = {self.r:g} m give no positive Hertz contact stiffness (Eq 4.28: kc = {kc:g} N/m)"
+            )
 
     # ---- construction -------------------------------------------------------------------
     @classmethod
@@ -133,17 +177,19 @@ class SensorDesign:
         """A design from the thesis: ``design1``, ``design2``, ``table4.4`` or ``ga-best``."""
         try:
             values = NAMED_DESIGNS[name.lower()]
-        except KeyError:
+        except (KeyError, AttributeError):
             raise DesignError(
-                f"unknown design {name!r}; known designs: {', '.join(NAMED_DESIGNS)}"
+                f"unknown design {show(name)}; known designs: {', '.join(NAMED_DESIGNS)}"
             ) from None
         return cls(**values)
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], base: "SensorDesign | None" = None) -> "SensorDesign":
         """Build from a mapping of SI values; unknown keys are an error. ``base`` gives defaults."""
+        if not isinstance(data, Mapping):
+            raise DesignError(f"a design is a table of fields (got {show(data)})")
         known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
+        unknown = sorted(show_key(k) for k in set(data) - known)
         if unknown:
             raise DesignError(
                 f"unknown design field(s) {', '.join(unknown)}; known fields: {', '.join(sorted(known))}"
@@ -153,13 +199,32 @@ class SensorDesign:
 
     @classmethod
     def from_toml(cls, path: str | Path) -> "SensorDesign":
-        """Load a design from a TOML file (flat table of SI values, or a ``[design]`` table)."""
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-        data = data.get("design", data)
+        """Load a design from a TOML file: a flat table or a ``[design]`` table of fields.
+
+        Values are SI numbers or unit strings of the field's dimension (``Lf = "2mm"``);
+        ``base = "design2"`` takes the other fields from a named design. Any problem is a
+        :class:`DesignError` naming the file.
+        """
+        where = one_line(str(path))
+        data = read_toml(path, what="design file", error=DesignError)
+        if "design" in data:
+            if not isinstance(data["design"], dict):
+                raise DesignError(f"{where}: design must be a table ([design]) of design fields "
+                                  f"(got {show(data['design'])})")
+            if len(data) > 1:
+                others = ", ".join(sorted(show_key(k) for k in data if k != "design"))
+                raise DesignError(f"{where}: unknown key(s) {others} beside the [design] table")
+            data = data["design"]
+        data = dict(data)
         named = data.pop("base", None)
-        base = cls.named(named) if named else None
-        return cls.from_dict(data, base=base)
+        try:
+            if named is not None and not isinstance(named, str):
+                raise DesignError(f"base must be the name of a design (got {show(named)}); "
+                                  f"known designs: {', '.join(NAMED_DESIGNS)}")
+            base = cls.named(named) if named else None
+            return cls.from_dict(data, base=base)
+        except DesignError as exc:
+            raise DesignError(f"{where}: {exc}") from None
 
     def to_dict(self) -> dict[str, float]:
         return dataclasses.asdict(self)

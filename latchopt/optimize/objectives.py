@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Iterable, Mapping
+from typing import Any, Callable, Iterable, Mapping
 
 __all__ = [
     "Objective",
@@ -36,24 +36,53 @@ __all__ = [
 
 @dataclass(frozen=True)
 class Objective:
-    """One objective: its spec name, its table column, a plot label and unit; always minimised."""
+    """One objective: its spec name, its table column, a plot label and unit; always minimised.
+
+    ``penalty(problem)`` is the value given to a design that does not latch when the problem
+    has no window: larger than the objective of any latching design within its bounds.
+    """
 
     name: str
     column: str
     label: str
     unit: str  # "" for dimensionless
+    penalty: Callable[[Any], float]
 
     @property
     def axis_label(self) -> str:
         return f"{self.label} ({self.unit})" if self.unit else self.label
 
 
+def _sensitivity_penalty(problem) -> float:
+    # latching thresholds lie in [xtol_g, max_g], so S = T2/T1 - 1 < max_g / xtol_g
+    return problem.max_g / problem.xtol_g
+
+
+def _footprint_penalty(problem) -> float:
+    # the footprint grows with Lf, Wf and Hm: twice the upper corner of the bounds exceeds any design
+    from ..model.design import SensorDesign
+
+    corner = dict(zip(problem.variables, problem.upper, strict=True))
+    try:
+        area = SensorDesign.from_dict(corner, base=problem.base_design()).footprint_area * 1e6
+    except ValueError:  # the corner itself is not a valid design
+        area = 0.0
+    return max(2.0 * area, 1e6)  # and at least a square metre
+
+
+def _threshold_error_penalty(problem) -> float:
+    # a latching design's error is below max(max_g - target, target) < 10 max_g - target
+    return non_latching_threshold(problem.max_g) - problem.target_g
+
+
 OBJECTIVES: Mapping[str, Objective] = {
     o.name: o
     for o in (
-        Objective("friction_sensitivity", "friction_sensitivity", "friction sensitivity S = T(µ2)/T(µ1) − 1", ""),
-        Objective("footprint", "footprint_mm2", "sensor footprint", "mm²"),
-        Objective("threshold_error", "threshold_error_g", "threshold error |T(µ1) − target|", "g"),
+        Objective("friction_sensitivity", "friction_sensitivity", "friction sensitivity S = T(µ2)/T(µ1) − 1", "",
+                  _sensitivity_penalty),
+        Objective("footprint", "footprint_mm2", "sensor footprint", "mm²", _footprint_penalty),
+        Objective("threshold_error", "threshold_error_g", "threshold error |T(µ1) − target|", "g",
+                  _threshold_error_penalty),
     )
 }
 

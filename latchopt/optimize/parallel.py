@@ -7,20 +7,46 @@ joblib's dask backend, so memoisation, the journal and checkpoints work as with 
 worker that dies mid-generation has its tasks rescheduled on the others by the Dask
 scheduler (``distributed.scheduler.allowed-failures``, 3 by default); if the whole cluster
 goes, the run stops with an error and resumes from its last checkpoint.
+
+loky: a worker that dies (SIGKILL, out of memory, a crash in compiled code) breaks the whole
+pool, and joblib raises ``TerminatedWorkerError`` for every design in flight. The Evaluator
+then does what Dask does: joblib has already replaced the pool, so the designs not yet
+returned are submitted again (designs that returned were memoised and journaled as they
+came, and every design's record depends only on the design, so the results are those of an
+undisturbed run). After :attr:`Evaluator.max_restarts` broken pools in one batch the run stops
+with one line (:class:`WorkersLostError`); the same command resumes it.
+
+loky workers outlive a main process that is killed (they wait for work that never comes, and
+keep loky's resource trackers alive). Each worker therefore watches its parent and exits
+within a second of its death; a main process that ends normally or by an exception
+(Ctrl-C, SIGTERM) shuts its pool down on leaving the Evaluator.
 """
 
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
+import re
+import signal
+import threading
+import time
+import warnings
 from typing import Callable, Iterable, Iterator
 
 import numpy as np
 
+from ..errors import RunError
 from .problem import evaluate_design
 from .specs import ProblemSpec
 
-__all__ = ["Evaluator", "design_key", "dask_client"]
+__all__ = ["Evaluator", "WorkersLostError", "design_key", "dask_client"]
+
+_log = logging.getLogger("latchopt")
+
+
+class WorkersLostError(RunError):
+    """Worker processes kept dying in one batch; what returned before is journaled."""
 
 
 @contextlib.contextmanager
@@ -48,7 +74,66 @@ def design_key(x: Iterable[float], xtol_g: float) -> tuple:
 def _evaluate_task(spec: ProblemSpec, x: tuple, xtol_g: float) -> dict:
     # a plain module-level function: workers import it (and the cached numba kernel) once
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+    _worker_fault()
     return evaluate_design(spec, x, xtol_g)
+
+
+# ---- loky workers: exit with the parent -----------------------------------------------------
+def _worker_init(parent: int) -> None:
+    """loky initializer: start a thread that ends this worker when ``parent`` is gone."""
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+    threading.Thread(target=_exit_with_parent, args=(parent,), name="latchopt-parent-watch", daemon=True).start()
+
+
+def _exit_with_parent(parent: int, interval: float = 0.5) -> None:
+    if os.getppid() != parent:
+        # not a child of the Evaluator's process (a foreign start method): only act if it is gone
+        try:
+            os.kill(parent, 0)
+            return
+        except ProcessLookupError:
+            os._exit(1)
+        except OSError:
+            return
+    while True:
+        time.sleep(interval)
+        if os.getppid() != parent:  # re-parented: the main process died without shutting the pool down
+            os._exit(1)
+
+
+def _worker_fault() -> None:
+    """Test hook: LATCHOPT_WORKER_FAULT="FIRST[:COUNT]@PATH" SIGKILLs the process that starts task
+    number FIRST (0-based, counted over the run and its resubmissions with marker files PATH.N)
+    and the COUNT - 1 tasks after it (COUNT 1 by default)."""
+    hook = os.environ.get("LATCHOPT_WORKER_FAULT")
+    if not hook:
+        return
+    which, _, path = hook.partition("@")
+    first_s, _, count_s = which.partition(":")
+    first, count = int(first_s), int(count_s or 1)
+    n = 0
+    while True:  # take the next ticket
+        try:
+            os.close(os.open(f"{path}.{n}", os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+            break
+        except FileExistsError:
+            n += 1
+    if first <= n < first + count:
+        os.kill(os.getpid(), signal.SIGKILL)
+
+
+def _lost_worker_errors() -> tuple[type[BaseException], ...]:
+    """What a dead loky worker raises in the main process (its pool is then broken)."""
+    try:
+        from joblib.externals.loky.process_executor import BrokenProcessPool
+    except ImportError:  # pragma: no cover
+        from concurrent.futures.process import BrokenProcessPool
+    return (BrokenProcessPool,)
+
+
+def _exit_codes(exc: BaseException) -> str:
+    m = re.search(r"exit codes of the workers are (\{[^}]*\})", str(exc))
+    return m.group(1) if m else type(exc).__name__
 
 
 class Evaluator:
@@ -57,7 +142,13 @@ class Evaluator:
     ``on_record(context, index, record, cached)`` is called in completion order for each
     population member (the runner appends it to the journal). ``context`` is whatever the
     runner set in :attr:`context` (stage, generation) before the batch.
+
+    With loky, a dead worker's designs are submitted again on a new pool, at most
+    :attr:`max_restarts` times per batch, then :class:`WorkersLostError` is raised.
     """
+
+    #: broken loky pools tolerated per batch before the run stops
+    max_restarts = 3
 
     def __init__(self, spec: ProblemSpec, n_jobs: int = 2, backend: str = "loky", scheduler: str | None = None,
                  on_record: Callable | None = None, memo: dict | None = None):
@@ -71,6 +162,7 @@ class Evaluator:
         self._parallel = None
         self._stack = contextlib.ExitStack()
         self._client = None
+        self._failed = False
 
     # ---- lifecycle: one worker pool for the whole run ---------------------------------------
     def __enter__(self):
@@ -83,14 +175,35 @@ class Evaluator:
         elif self.backend == "sequential" or self.n_jobs == 1:
             self._parallel = None
         else:
-            self._parallel = self._stack.enter_context(
-                Parallel(n_jobs=self.n_jobs, backend="loky", return_as="generator_unordered", batch_size=1))
+            self._parallel = self._open_loky()
+            self._stack.callback(self._close_loky)
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, exc_type, exc, tb):
+        self._failed = exc_type is not None
         self._stack.close()
         self._parallel = None
         return False
+
+    def _open_loky(self):
+        from joblib import Parallel
+
+        parallel = Parallel(n_jobs=self.n_jobs, backend="loky", return_as="generator_unordered", batch_size=1,
+                            initializer=_worker_init, initargs=(os.getpid(),))
+        parallel.__enter__()
+        return parallel
+
+    def _close_loky(self, shutdown: bool = True) -> None:
+        parallel, self._parallel = self._parallel, None
+        if parallel is None:
+            return
+        pool = getattr(getattr(parallel, "_backend", None), "_workers", None)
+        parallel.__exit__(None, None, None)
+        if shutdown and pool is not None:
+            # joblib keeps loky's pool alive for reuse after the Parallel context; end it here
+            # (killed after an exception such as Ctrl-C or SIGTERM, else once its workers finish)
+            with contextlib.suppress(Exception):
+                pool.shutdown(wait=True, kill_workers=self._failed)
 
     # ---- evaluation -------------------------------------------------------------------------
     def __call__(self, X: np.ndarray, xtol_g: float | None = None) -> list[dict]:
@@ -105,10 +218,14 @@ class Evaluator:
                 self._emit(offset + i, self.memo[k], cached=True)
             else:
                 todo.setdefault(k, []).append(i)
-        for idx, rec in self._run([(xs[ids[0]], ids) for ids in todo.values()], xtol):
-            self.memo[keys[idx[0]]] = rec
-            for n, i in enumerate(idx):
-                self._emit(offset + i, rec, cached=n > 0)
+        results = self._run([(xs[ids[0]], ids) for ids in todo.values()], xtol)
+        try:
+            for idx, rec in results:
+                self.memo[keys[idx[0]]] = rec
+                for n, i in enumerate(idx):
+                    self._emit(offset + i, rec, cached=n > 0)
+        finally:
+            results.close()  # on an error in on_record (a full disk): stop the pool's work now
         return [self.memo[k] for k in keys]
 
     def _run(self, jobs, xtol):
@@ -120,7 +237,40 @@ class Evaluator:
             return
         from joblib import delayed
 
-        yield from self._parallel(delayed(_tagged_task)(self.spec, x, xtol, ids) for x, ids in jobs)
+        pending = dict(enumerate(jobs))  # job number -> (x, ids), until its result is back
+        restarts = 0
+        while True:
+            out = self._parallel([delayed(_tagged_task)(self.spec, x, xtol, n) for n, (x, _) in pending.items()])
+            lost: BaseException | None = None
+            try:
+                for n, rec in out:
+                    job = pending.pop(n, None)
+                    if job is not None:  # (never twice, whatever the pool hands back)
+                        yield job[1], rec
+            except _lost_worker_errors() as exc:
+                lost = exc
+            finally:
+                with warnings.catch_warnings():  # joblib warns about the tasks a closed generator cancels
+                    warnings.simplefilter("ignore")
+                    out.close()
+            if not pending:
+                return
+            # a worker died and broke the pool: joblib has replaced it (what returned is memoised);
+            # the rest goes to a new Parallel on it, so that nothing of the broken call leaks in
+            restarts += 1
+            ctx = self.context
+            where = f" in {ctx['stage']} generation {ctx['generation']}" if "stage" in ctx else ""
+            codes = _exit_codes(lost) if lost is not None else "unknown"
+            if restarts > self.max_restarts:
+                raise WorkersLostError(
+                    f"worker processes died {restarts} times{where} (exit codes {codes}), so the run stopped; every "
+                    "design that finished is journaled: run the same command to resume")
+            _log.warning("latchopt: a worker process died%s (exit codes %s); submitting the %d designs not yet "
+                         "returned again, on a new pool (%d/%d)", where, codes, len(pending), restarts,
+                         self.max_restarts)
+            if self.backend == "loky":
+                self._close_loky(shutdown=False)
+                self._parallel = self._open_loky()
 
     def _emit(self, index, rec, cached):
         if self.on_record is not None:
@@ -128,5 +278,5 @@ class Evaluator:
             self.on_record(ctx, index, rec, cached)
 
 
-def _tagged_task(spec, x, xtol, ids):
-    return ids, _evaluate_task(spec, x, xtol)
+def _tagged_task(spec, x, xtol, tag):
+    return tag, _evaluate_task(spec, x, xtol)

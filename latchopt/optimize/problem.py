@@ -1,9 +1,12 @@
 """pymoo Problems built from problem specs: *what* is evaluated, nothing about how.
 
 One design evaluation = latching thresholds at each friction coefficient, then the
-objectives and the window constraint g = |T(mu1) - target| - window (Eq 4.33, pymoo's
-g <= 0 feasible); the vocabulary (columns, the non-latching penalty) is in
-:mod:`latchopt.optimize.objectives`.
+objectives and one constraint (pymoo's g <= 0 feasible): the threshold window
+g = |T(mu1) - target| - window (Eq 4.33), or, without a window, g = -1. A design that does not
+latch at every friction coefficient is infeasible whatever the window: its g is at least 1.
+Without a window, its objectives are also the registry's penalties (worse than any latching
+design in each objective); with one, they keep A.2.5's 10 000 g values, as the thesis
+scored them. The vocabulary (columns, penalties) is in :mod:`latchopt.optimize.objectives`.
 """
 
 from __future__ import annotations
@@ -53,7 +56,7 @@ def evaluate_design(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | Non
     rec["threshold_error_g"] = err
     rec["friction_sensitivity"] = friction_sensitivity(t1, thresholds[1]) if len(thresholds) > 1 else float("nan")
     rec["footprint_mm2"] = design.footprint_area * 1e6
-    rec[WINDOW_CONSTRAINT_COLUMN] = err - spec.window_g if spec.window_g > 0 else -1.0
+    rec[WINDOW_CONSTRAINT_COLUMN] = _constraint(spec, err, latches_all)
     rec["latches"] = latches_all
     rec["feasible"] = bool(latches_all and rec[WINDOW_CONSTRAINT_COLUMN] <= 0)
     rec["simulations"] = sims
@@ -62,14 +65,25 @@ def evaluate_design(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | Non
     return rec
 
 
+#: g of a design that does not latch: infeasible, whatever the window
+NON_LATCHING_VIOLATION = 1.0
+
+
+def _constraint(spec: ProblemSpec, threshold_error_g: float, latches: bool) -> float:
+    g = threshold_error_g - spec.window_g if spec.window_g > 0 else -1.0
+    return g if latches else max(g, NON_LATCHING_VIOLATION)
+
+
 def objective_vector(spec: ProblemSpec, rec: dict) -> list[float]:
-    """pymoo's F row of one record: the spec's objectives, in order."""
+    """pymoo's F row of one record: the spec's objectives, in order (penalties: module docstring)."""
+    if spec.window_g == 0 and not rec["latches"]:
+        return [OBJECTIVES[o].penalty(spec) for o in spec.objectives]
     return [rec[OBJECTIVES[o].column] for o in spec.objectives]
 
 
 def constraint_vector(spec: ProblemSpec, rec: dict) -> list[float]:
-    """pymoo's G row of one record (empty without a window)."""
-    return [rec[WINDOW_CONSTRAINT_COLUMN]] if spec.window_g > 0 else []
+    """pymoo's G row of one record."""
+    return [_constraint(spec, rec["threshold_error_g"], rec["latches"])]
 
 
 class LatchProblem(Problem):
@@ -82,15 +96,13 @@ class LatchProblem(Problem):
     def __init__(self, spec: ProblemSpec, evaluator):
         self.spec = spec
         self.evaluator = evaluator
-        n_constr = 1 if spec.window_g > 0 else 0
-        super().__init__(n_var=len(spec.variables), n_obj=len(spec.objectives), n_ieq_constr=n_constr,
+        super().__init__(n_var=len(spec.variables), n_obj=len(spec.objectives), n_ieq_constr=1,
                          xl=np.array(spec.lower), xu=np.array(spec.upper))
 
     def _evaluate(self, X, out, *args, **kwargs):
         records = self.evaluator(np.atleast_2d(X))
         out["F"] = np.array([objective_vector(self.spec, r) for r in records], dtype=float)
-        if self.n_ieq_constr:
-            out["G"] = np.array([constraint_vector(self.spec, r) for r in records], dtype=float)
+        out["G"] = np.array([constraint_vector(self.spec, r) for r in records], dtype=float)
 
     def __getstate__(self):
         # the evaluator holds pools and files: never pickle it into a checkpoint

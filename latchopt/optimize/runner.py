@@ -1,14 +1,21 @@
 """Run a spec to completion in a run directory, resumably.
 
-Order of work per generation: ``algorithm.next()`` (evaluations journaled as they
-complete) -> tables rewritten -> checkpoint written atomically. The checkpoint is taken
-only after ``next()`` returns (pymoo >= 0.6.2 keeps its Generator on the algorithm, so a
-dill of it resumes the identical sequence); a kill at any point loses at most the
-generation in flight, and the journal's memo makes its re-run free of new simulations.
+Order of work per generation: ``algorithm.next()`` (evaluations journaled as they complete)
+-> a completion event journaled -> tables rebuilt from the journal -> checkpoint written
+atomically and signed. The checkpoint is taken only after ``next()`` returns (pymoo >= 0.6.2
+keeps its Generator on the algorithm, so a dill of it resumes the identical sequence); a kill
+at any point loses at most the generation in flight, and the journal's memo makes its re-run
+free of new simulations.
+
+The checkpoint is only a cache. Without a trusted one (see :mod:`latchopt.archive.checkpoint`)
+the search state is rebuilt by replaying the journal: the seeded algorithm is set up afresh
+and each completed generation is run again with every design answered from the journal, so
+no simulation runs; each replayed design must be the journal's, else the run stops.
 """
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import math
 import os
@@ -23,12 +30,14 @@ import numpy as np
 import pandas as pd
 
 from .. import __version__
-from ..archive.checkpoint import load_checkpoint, save_checkpoint
+from ..archive.checkpoint import checkpoint_trust, load_checkpoint, save_checkpoint
+from ..archive.journal import row_key
 from ..archive.rundir import RunDirectory, RunError
-from ..archive.tables import evaluations_table
+from ..archive.tables import TableError, evaluations_table
 from ..model.design import SensorDesign
 from .algorithms import ALGORITHMS, POPULATION_STAGES, STAGES, local_search, population_algorithm
-from .front import hypervolume, pareto_front
+from .front import pareto_front
+from .history import GENERATION_EVENT, apply_generation, generation_row, rebuild_generations
 from .objectives import WINDOW_CONSTRAINT_COLUMN, objective_columns
 from .parallel import Evaluator, design_key
 from .problem import LatchProblem, constraint_vector, objective_vector
@@ -85,10 +94,13 @@ class _Run:
         self.rd = rd
         self.progress = progress
         self.fault = _fault_hook()
-        self.rows = rd.journal.read()
-        self.written = {(r["stage"], r["generation"], r["index"]): r for r in self.rows}
+        self.contents = rd.journal.read(warn=False)  # a torn tail is reported by run()
+        self.rows = self.contents.rows
+        self.written = {row_key(r): r for r in self.rows}
         self.obj_cols = objective_columns(spec.problem.objectives)
         self.t_start = time.time()
+        self.first_gen = 1
+        self.checkpoint_state: tuple = (None, 0)  # (algorithm, generation) of a trusted checkpoint
 
     # ---- journal ------------------------------------------------------------------------
     def memo(self) -> dict:
@@ -118,8 +130,10 @@ class _Run:
         return evaluations_frame(self.rows)
 
     # ---- checkpoint ---------------------------------------------------------------------
-    def load_checkpoint(self):
-        loaded = load_checkpoint(self.rd.checkpoint, fingerprint=self.spec.fingerprint(), version=__version__)
+    def load_checkpoint(self, completed: int):
+        """(algorithm, generation) of a trusted checkpoint that agrees with the journal, or (None, 0)."""
+        loaded = load_checkpoint(self.rd.checkpoint, fingerprint=self.spec.fingerprint(), version=__version__,
+                                 journal_generation=completed)
         return loaded if loaded is not None else (None, 0)
 
     def save_checkpoint(self, algorithm, generation):
@@ -127,21 +141,13 @@ class _Run:
                         algorithm=algorithm, version=__version__, fault=lambda p: self.fault(p))
 
     # ---- tables -------------------------------------------------------------------------
-    def generation_row(self, stage, generation, df) -> dict:
-        cur = df[(df["stage"] == stage) & (df["generation"] == generation)]
-        upto = df[df["feasible"]]
-        row = {"stage": stage, "generation": generation, "evaluations": len(cur),
-               "new_simulations": int(cur["simulations"].sum()), "feasible": int(cur["feasible"].sum()),
-               "feasible_total": int(len(upto)), "elapsed_s": time.time() - self.t_start}
-        if len(self.obj_cols) == 1:
-            col = self.obj_cols[0]
-            row[f"best_{col}"] = float(upto[col].min()) if len(upto) else math.nan
-        else:
-            front = pareto_front(df, self.obj_cols)
-            row["front_size"] = len(front)
-            row["hypervolume"] = hypervolume(front, self.obj_cols, self.spec.hv_ref)
-            for c in self.obj_cols:
-                row[f"best_{c}"] = float(upto[c].min()) if len(upto) else math.nan
+    def finish_generation(self, gens: list[dict], stage: str, generation: int) -> dict:
+        """Journal the completion of (stage, generation), then rebuild the tables from the journal."""
+        elapsed = time.time() - self.t_start
+        self.rd.journal.append_event(GENERATION_EVENT, stage=stage, generation=generation, elapsed_s=elapsed)
+        row = generation_row(stage, generation, self.frame(), self.obj_cols, self.spec.hv_ref, elapsed)
+        apply_generation(gens, row)
+        self.write_tables(gens)
         return row
 
     def write_tables(self, gens: list[dict]) -> pd.DataFrame:
@@ -172,18 +178,26 @@ class _Run:
 
         spec = self.spec
         problem = LatchProblem(spec.problem, evaluator)
-        algorithm, completed = self.load_checkpoint()
+        done = max((g["generation"] for g in gens if g["stage"] == stage), default=0)
+        algorithm, completed = self.checkpoint_state
         if algorithm is None:
             algorithm = population_algorithm(stage, spec.pop_size)
             # pymoo's n_gen runs one ahead of completed generations: its own termination
             # is set one further and our loop counts generations (== algorithm.next() calls)
-            algorithm.setup(problem, termination=MaximumGenerationTermination(spec.generations + 1), seed=spec.seed,
-                            verbose=False)
+            algorithm.setup(problem, termination=MaximumGenerationTermination(max(spec.generations, done) + 1),
+                            seed=spec.seed, verbose=False)
+            if done:
+                self.replay(algorithm, problem, stage, 0, done)
+                completed = done
         else:
             algorithm.problem = problem  # the evaluator (pool, journal) is never pickled
-            # absolute, not "N more" (minimize() would ignore it on a loaded algorithm)
-            algorithm.termination = MaximumGenerationTermination(spec.generations + 1)
             self.progress(f"[{spec.name}] resuming after generation {completed} from {self.rd.checkpoint}")
+            if completed < done:  # killed while writing the checkpoint of a journaled generation
+                algorithm.termination = MaximumGenerationTermination(max(spec.generations, done) + 1)
+                self.replay(algorithm, problem, stage, completed, done)
+                completed = done
+        # absolute, not "N more" (minimize() would ignore it on a loaded algorithm)
+        algorithm.termination = MaximumGenerationTermination(spec.generations + 1)
         self.first_gen = completed + 1
         while completed < spec.generations:
             gen = completed + 1
@@ -191,15 +205,57 @@ class _Run:
             self.fault("generation-start", gen)
             algorithm.next()
             self.fault("after-generation", gen)
-            df = self.frame()
-            gens[:] = [g for g in gens if not (g["stage"] == stage and g["generation"] >= gen)]
-            gens.append(self.generation_row(stage, gen, df))
-            self.write_tables(gens)
+            row = self.finish_generation(gens, stage, gen)
             self.save_checkpoint(algorithm, gen)
             completed = gen
             self.fault("after-checkpoint", gen)
-            self.progress(self.progress_line(gens[-1], spec.generations))
+            self.progress(self.progress_line(row, spec.generations))
         return algorithm
+
+    def replay(self, algorithm, problem, stage: str, start: int, generations: int) -> None:
+        """Bring the search state from after ``start`` to after ``generations`` by running those
+        generations again on the journal's answers."""
+        trust = checkpoint_trust(self.rd.checkpoint) if self.rd.checkpoint.is_file() else None
+        if start:
+            why = f"the checkpoint is of generation {start}"
+        else:
+            why = f"{trust.reason}; it was not loaded" if trust is not None else "there is no checkpoint"
+        self.progress(f"[{self.spec.name}] {why}. Rebuilding the search state from the journal "
+                      f"(generations {start + 1}-{generations}, no new simulations)")
+        memo = self.memo()
+        p = self.spec.problem
+        context = {"generation": 0, "offset": 0}
+
+        def answer(X):
+            recs = []
+            for i, row in enumerate(np.atleast_2d(X)):
+                x = [float(v) for v in row]
+                where = (stage, context["generation"], context["offset"] + i)
+                journaled = self.written.get(where)
+                rec = memo.get(design_key(x, p.xtol_g))
+                if rec is None or journaled is None or any(journaled[v] != xv for v, xv in zip(p.variables, x,
+                                                                                               strict=True)):
+                    raise RunError(
+                        f"{self.rd.journal.path}: replaying generation {where[1]} with seed {self.spec.seed} does not "
+                        f"give the journal's design {where[2]}, so the search state cannot be rebuilt without a "
+                        "trusted checkpoint. Nothing was changed. The evaluations are intact: start a new search "
+                        "with --out DIR (or --fresh; the old directory is moved aside)")
+                recs.append(rec)
+            context["offset"] += len(recs)
+            return recs
+
+        real = problem.evaluator
+        problem.evaluator = answer
+        try:
+            for gen in range(start + 1, generations + 1):
+                context.update(generation=gen, offset=0)
+                algorithm.next()
+        finally:
+            problem.evaluator = real
+        if self.rd.checkpoint.is_file() and not start:
+            aside = self.rd.set_aside(self.rd.checkpoint, "untrusted")
+            self.progress(f"[{self.spec.name}] the untrusted checkpoint was moved to {aside}")
+        self.save_checkpoint(algorithm, generations)
 
     def local_stage(self, stage, evaluator, gens):
         spec = self.spec
@@ -223,15 +279,11 @@ class _Run:
 
         def batch(X):
             step["n"] += 1
-            evaluator.context = {"stage": "local", "generation": step["n"], "xtol_g": spec.local_xtol_g}
+            evaluator.context = {"stage": stage, "generation": step["n"], "xtol_g": spec.local_xtol_g}
             return evaluator(X, xtol_g=spec.local_xtol_g)
 
         def done_iteration():
-            df = self.frame()
-            gens[:] = [g for g in gens if not (g["stage"] == "local" and g["generation"] >= step["n"])]
-            gens.append(self.generation_row("local", step["n"], df))
-            self.write_tables(gens)
-            self.progress(self.progress_line(gens[-1], None))
+            self.progress(self.progress_line(self.finish_generation(gens, stage, step["n"]), None))
 
         local_search(batch, lambda r: objective_vector(p, r)[0],
                      lambda r: (constraint_vector(p, r) or [-1.0])[0], x0, p.lower, p.upper, spec.fd_step,
@@ -246,11 +298,10 @@ class _Run:
         grid = list(itertools.product(*[vals for _, vals in spec.sweep]))
         X = np.array([[dict(zip(names, pt, strict=True)).get(v, getattr(base, v)) for v in p.variables] for pt in grid])
         self.first_gen = 1
-        evaluator.context = {"stage": "sweep", "generation": 1, "xtol_g": p.xtol_g}
+        evaluator.context = {"stage": stage, "generation": 1, "xtol_g": p.xtol_g}
         self.progress(f"[{spec.name}] sweep of {' x '.join(names)}: {len(grid)} designs x {len(p.mu)} friction values")
         evaluator(X)
-        gens[:] = [self.generation_row("sweep", 1, self.frame())]
-        self.progress(self.progress_line(gens[-1], 1))
+        self.progress(self.progress_line(self.finish_generation(gens, stage, 1), 1))
 
     def result(self) -> pd.DataFrame:
         df = self.frame()
@@ -270,12 +321,65 @@ def _generations_done(gens: list[dict]) -> int:
     return int(max((g["generation"] for g in gens if g["stage"] in POPULATION_STAGES + ("sweep",)), default=0))
 
 
+def _check_tables_against_journal(r: "_Run") -> tuple[list[str], pd.DataFrame | None]:
+    """Refuse to go on when a table holds evaluations the journal lacks. Changes nothing.
+
+    Returns the names of damaged tables (to be set aside) and the old generations table (for
+    the elapsed times of journals without completion events), or None.
+    """
+    rd = r.rd
+    tables: dict[str, pd.DataFrame | None] = {}
+    damaged = []
+    for name in ("evaluations", "generations", "result"):
+        try:
+            tables[name] = rd.tables.read(name)
+        except TableError:
+            damaged.append(name)
+            tables[name] = None
+    old = tables["evaluations"]
+    if old is not None and len(old):
+        have = {row_key(x) for x in r.rows}
+        missing = [k for k in zip(old["stage"], old["generation"], old["index"], strict=True) if k not in have]
+        if missing:
+            raise RunError(
+                f"{rd.tables.path('evaluations')} holds {len(missing)} evaluations that the journal "
+                f"{rd.journal.path} does not (first: stage {missing[0][0]}, generation {missing[0][1]}, index "
+                f"{missing[0][2]}): the journal lost lines. Nothing was changed; restore the journal from a copy")
+    return damaged, tables["generations"]
+
+
+@contextlib.contextmanager
+def _start(evaluator: Evaluator):
+    """Enter ``evaluator``, turning a scheduler that cannot be reached into one RunError line."""
+    try:
+        entered = evaluator.__enter__()
+    except (OSError, TimeoutError) as exc:
+        raise RunError(f"--scheduler {evaluator.scheduler}: cannot reach the Dask scheduler ({type(exc).__name__}: "
+                       f"{str(exc).splitlines()[0] if str(exc) else 'no answer'}); start it or check the address"
+                       ) from None
+    try:
+        yield entered
+    except BaseException:
+        if not evaluator.__exit__(*sys.exc_info()):
+            raise
+    else:
+        evaluator.__exit__(None, None, None)
+
+
 def run(spec: RunSpec, out: str | Path | None = None, *, fresh: bool = False, progress=print,
         command: str | None = None) -> RunSummary:
     """Run (or resume, or extend) ``spec`` in ``out`` (default ``runs/<name>/``)."""
     out = Path(out) if out is not None else project_root() / "runs" / spec.name
     rd = RunDirectory(out)
-    if fresh and rd.path.exists() and any(rd.path.iterdir()):
+    if out.exists() and not out.is_dir():
+        raise RunError(f"{out} is a file, not a run directory; choose another --out")
+    if not rd.is_empty() and not rd.exists():
+        raise RunError(f"{out} is not empty and holds no run (no run.json, journal or checkpoint); nothing was "
+                       "changed. Choose a new or empty directory with --out")
+    if fresh and not rd.is_empty():
+        if not rd.holds_run(spec.name):
+            raise RunError(f"--fresh: {out} does not hold a run named {spec.name!r} (its run.json says otherwise, "
+                           "or is missing), so it is not moved; nothing was changed. Use --out DIR")
         rd.acquire()  # refuse to move a directory another process is using
         rd.release()
         moved = rd.move_aside()
@@ -287,21 +391,30 @@ def run(spec: RunSpec, out: str | Path | None = None, *, fresh: bool = False, pr
             raise RunError(f"{rd.path} holds a run of a different spec (fingerprint {meta.get('fingerprint')} != "
                            f"{spec.fingerprint()}); nothing was changed. Use --fresh to start over (old results are "
                            "moved aside) or --out DIR")
-        for stale in rd.path.glob("*.tmp"):  # half-written temp files of a killed process
-            stale.unlink()
+        # every refusal comes before anything on disk changes
         r = _Run(spec, rd, progress)
-        if rd.journal.is_file() and len(r.rows) != rd.journal.line_count():
-            rd.journal.repair(r.rows)
-        old = rd.tables.read("generations")
-        gens = old.to_dict("records") if old is not None else []
-        meta = rd.begin_session(meta, command=command or " ".join(["python -m latchopt"] + sys.argv[1:]),
-                                from_generation=_generations_done(gens), name=spec.name,
-                                fingerprint=spec.fingerprint(), spec=spec.to_dict(), seed=spec.seed)
-        rd.write_meta(meta)
+        damaged, legacy = _check_tables_against_journal(r)
+        gens = rebuild_generations(r.contents, r.obj_cols, spec.hv_ref, legacy)
+        r.checkpoint_state = r.load_checkpoint(_generations_done(gens))
+        for name in damaged:
+            aside = rd.set_aside(rd.tables.path(name), "damaged")
+            progress(f"[{spec.name}] {rd.tables.path(name)} is damaged (it fails its checksums); moved to {aside}, "
+                     "rebuilding it from the journal")
+        for stale in rd.stale_temp_files():  # half-written temp copies of derived files
+            stale.unlink()
+        torn_copy = rd.journal.prepare_append(r.contents)
+        if torn_copy is not None:
+            progress(f"[{spec.name}] {rd.journal.path} line {r.contents.torn_line} was cut short by a crash and "
+                     f"holds no record; the journal was copied to {torn_copy} and the line is skipped")
         stages = {"ga": r.population_stage, "nsga2": r.population_stage, "local": r.local_stage,
                   "sweep": r.sweep_stage}
-        with Evaluator(spec.problem, spec.n_jobs, spec.backend, spec.scheduler, on_record=r.on_record,
-                       memo=r.memo()) as evaluator:
+        # the workers (or the cluster) first: an unreachable scheduler is refused before run.json changes
+        with _start(Evaluator(spec.problem, spec.n_jobs, spec.backend, spec.scheduler, on_record=r.on_record,
+                              memo=r.memo())) as evaluator:
+            meta = rd.begin_session(meta, command=command or " ".join(["python -m latchopt"] + sys.argv[1:]),
+                                    from_generation=_generations_done(gens), name=spec.name,
+                                    fingerprint=spec.fingerprint(), spec=spec.to_dict(), seed=spec.seed)
+            rd.write_meta(meta)
             for stage in ALGORITHMS[spec.algorithm].stages:
                 stages[stage](stage, evaluator, gens)
         res = r.result()

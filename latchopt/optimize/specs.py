@@ -1,31 +1,54 @@
 """Declarative specs: ``problems/*.toml`` (what is evaluated) and ``runs/*.toml`` (how, how long).
 
-Every key is checked before any simulation: unknown keys, reversed bounds, unknown
-algorithms or a missing problem fail with a message naming the file, the key and the fix.
-Units: variable bounds are SI in the file unless a unit string is given ("2mm", "20um").
+Every key is checked before any simulation, and every failure is one line naming the file,
+the key and the value: unknown keys, values of the wrong type (a string for a count, a bool
+for a number), NaN and infinities, non-integral counts, units of the wrong dimension,
+reversed bounds, a search box holding impossible designs, unknown algorithms or a missing
+problem. Sizes are bounded (population, generations, sweep grid, jobs) so that a typo cannot
+ask for gigabytes. Units: lengths and times are SI in the file unless a unit string is given
+("2mm", "20um", "5.9ms"); the parsing and the number checks are :mod:`latchopt.units`'.
 """
 
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
-import math
-import tomllib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..errors import DesignError, SpecError
-from ..model.design import DESIGN_VARIABLES, TABLE_4_3_BOUNDS, SensorDesign
+from ..errors import DesignError, InputError, SpecError
+from ..model.design import DESIGN_VARIABLES, TABLE_4_3_BOUNDS, SensorDesign, check_field
 from ..model.dynamics.simulate import MAX_FRICTION
-from ..units import parse_quantity
+from ..units import check_address, check_number, one_line, read_toml, show, show_key
 from .algorithms import ALGORITHMS
 from .objectives import OBJECTIVES
 
-__all__ = ["SpecError", "ProblemSpec", "RunSpec", "load_problem", "load_run", "project_root", "find_run_spec"]
+__all__ = ["SpecError", "ProblemSpec", "RunSpec", "load_problem", "load_run", "project_root", "find_run_spec",
+           "check_run_setting", "check_run_name", "BACKENDS", "MAX_G", "MAX_PULSE_DURATION"]
 
 #: the repository holding this package (problems/ and runs/ live beside latchopt/)
 _REPO = Path(__file__).resolve().parents[2]
+
+# ---- limits: far beyond any real run, they keep a typo from asking for gigabytes or years ----
+#: largest amplitude (g) of a threshold search, a target or a simulation
+MAX_G = 1e6
+#: longest pulse (s); a simulation runs to the pulse end + 1/f_n
+MAX_PULSE_DURATION = 10.0
+MAX_FRICTION_VALUES = 64
+MAX_SWEEP_POINTS = 100_000
+BACKENDS = ("loky", "dask", "sequential")
+
+#: run settings the command line can override too: field -> (lo, hi) of a whole number
+_RUN_SETTINGS: dict[str, tuple[int, int]] = {
+    "pop_size": (2, 100_000),
+    "generations": (0, 100_000),
+    "seed": (0, 2**32 - 1),
+    "n_jobs": (1, 256),
+    "elitism": (0, 100_000),
+    "local_maxiter": (1, 100_000),
+}
 
 
 def project_root() -> Path:
@@ -36,22 +59,80 @@ def project_root() -> Path:
     return _REPO
 
 
-def _value(where: str, key: str, v: Any) -> float:
-    try:
-        x = parse_quantity(v) if isinstance(v, str) else float(v)
-    except (TypeError, ValueError) as exc:
-        raise SpecError(f"{where}: {key}: {exc}") from None
-    if not math.isfinite(x):
-        raise SpecError(f"{where}: {key} must be finite")
-    return x
+def check_run_setting(setting: str, value: Any, *, name: str | None = None, where: str | None = None,
+                      error: type[InputError] = SpecError) -> Any:
+    """A run setting (pop_size, generations, seed, n_jobs, elitism, local_maxiter, backend,
+    scheduler) checked against the one set of limits the specs and the command line share."""
+    name = name or setting
+    if setting == "backend":
+        if not (isinstance(value, str) and value in BACKENDS):
+            message = f"{name} = {show(value)} is not a backend; choose one of {', '.join(BACKENDS)}"
+            raise error(f"{where}: {message}" if where else message)
+        return value
+    if setting == "scheduler":
+        return check_address(name, value, where=where, error=error)
+    lo, hi = _RUN_SETTINGS[setting]
+    return check_number(name, value, lo=lo, hi=hi, integer=True, where=where, error=error)
+
+
 
 
 def _check_keys(where: str, table: dict, allowed: set[str]) -> None:
-    unknown = sorted(set(table) - allowed)
+    unknown = sorted(show_key(k) for k in set(table) - allowed)
     if unknown:
         raise SpecError(f"{where}: unknown key(s) {', '.join(unknown)}; allowed: {', '.join(sorted(allowed))}")
 
 
+def _table(where: str, data: dict, key: str, default: dict | None = None) -> dict:
+    value = data.get(key, {} if default is None else default)
+    if not isinstance(value, dict):
+        raise SpecError(f"{where}: {key} must be a table ([{key}]), got {show(value)}")
+    return value
+
+
+def _text(where: str, key: str, value: Any, *, choices: tuple[str, ...] | None = None) -> str:
+    if not isinstance(value, str):
+        raise SpecError(f"{where}: {key} must be a string (got {show(value)})")
+    if choices is not None and value not in choices:
+        raise SpecError(f"{where}: {key} = {show(value)}: choose one of {', '.join(choices)}")
+    return value
+
+
+def _list(where: str, key: str, value: Any, *, max_len: int, what: str) -> list:
+    if not isinstance(value, list) or not value:
+        raise SpecError(f"{where}: {key} must be a non-empty list of {what} (got {show(value)})")
+    if len(value) > max_len:
+        raise SpecError(f"{where}: {key} has {len(value)} entries; at most {max_len}")
+    return value
+
+
+def check_run_name(name: Any, *, where: str | None = None, key: str = "name") -> str:
+    """A run name: it names the directory ``runs/<name>/``, so one plain path component."""
+    ok = (isinstance(name, str) and 0 < len(name) <= 255 and name.isprintable() and name not in (".", "..")
+          and not any(c in name for c in "/\\"))
+    if not ok:
+        message = (f"{key} = {show(name)} cannot name a run directory: use up to 255 printable characters "
+                   "without / or \\")
+        raise SpecError(f"{where}: {message}" if where else message)
+    return name
+
+
+def _problem_name(where: str, name: Any) -> str:
+    if not (isinstance(name, str) and 0 < len(name) <= 100 and name.isprintable()):
+        raise SpecError(f"{where}: name = {show(name)} must be a one-line string of up to 100 characters")
+    return name
+
+
+def _check_box(where: str, what: str, base: SensorDesign, axes: list[tuple[str, tuple[float, ...]]]) -> None:
+    """Every corner of a box of designs is a valid design (the geometry relations are linear in
+    each variable, so the corners bound them): no search may meet an impossible design."""
+    names = [n for n, _ in axes]
+    for corner in itertools.product(*[sorted({min(v), max(v)}) for _, v in axes]):
+        try:
+            SensorDesign.from_dict(dict(zip(names, corner, strict=True)), base=base)
+        except DesignError as exc:
+            at = ", ".join(f"{n} = {x:g}" for n, x in zip(names, corner, strict=True))
+            raise SpecError(f"{where}: {what} holds impossible designs: {exc} (at the corner {at})") from None
 @dataclass(frozen=True)
 class ProblemSpec:
     """What is evaluated: variables and bounds (SI), fixed design, pulse, friction, objectives."""
@@ -121,80 +202,102 @@ _PROBLEM_KEYS = {"name", "description", "variables", "fixed", "pulse", "friction
 
 def load_problem(path: str | Path) -> ProblemSpec:
     path = Path(path)
-    where = str(path)
-    if not path.is_file():
-        raise SpecError(f"{where}: problem spec not found")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise SpecError(f"{where}: not valid TOML ({exc})") from None
+    where = one_line(str(path))
+    data = read_toml(path, what="problem spec", error=SpecError)
     _check_keys(where, data, _PROBLEM_KEYS)
+    name = _problem_name(where, data.get("name", path.stem))
+    description = _text(where, "description", data.get("description", ""))
+
+    # fixed design first: the search box is checked against it
+    fixed = _table(where, data, "fixed")
+    base_name = _text(where, "fixed.base", fixed.get("base", "design2"))
+    try:
+        base = SensorDesign.named(base_name).to_dict()
+    except DesignError as exc:
+        raise SpecError(f"{where}: fixed.base: {exc}") from None
+    for k, v in fixed.items():
+        if k == "base":
+            continue
+        if k not in base:
+            raise SpecError(f"{where}: fixed.{show_key(k)} is not a design field; known fields: {', '.join(base)}")
+        base[k] = check_field(k, v, label=f"fixed.{k}", where=where, error=SpecError)
+    try:
+        base_design = SensorDesign.from_dict(base)
+    except DesignError as exc:
+        raise SpecError(f"{where}: [fixed]: {exc}") from None
+
     variables = data.get("variables")
     if not isinstance(variables, dict) or not variables:
         raise SpecError(f"{where}: [variables] must list at least one design variable with bounds")
     names, lower, upper = [], [], []
     for key, bounds in variables.items():
         if key not in DESIGN_VARIABLES:
-            raise SpecError(f"{where}: variables.{key} is not a design variable; "
+            raise SpecError(f"{where}: variables.{show_key(key)} is not a design variable; "
                             f"use one of {', '.join(DESIGN_VARIABLES)}")
         if isinstance(bounds, str) and bounds == "table4.3":
             lo, hi = TABLE_4_3_BOUNDS[key]
         elif isinstance(bounds, list) and len(bounds) == 2:
-            lo, hi = (_value(where, f"variables.{key}", b) for b in bounds)
+            lo, hi = (check_field(key, b, label=f"variables.{key}[{i}]", where=where, error=SpecError)
+                      for i, b in enumerate(bounds))
         else:
-            raise SpecError(f"{where}: variables.{key} must be [lower, upper] or \"table4.3\"")
+            raise SpecError(f"{where}: variables.{key} must be [lower, upper] or \"table4.3\" (got {show(bounds)})")
         if not 0 < lo < hi:
             raise SpecError(f"{where}: variables.{key} bounds must satisfy 0 < lower < upper (got {lo:g}, {hi:g})")
         names.append(key)
         lower.append(lo)
         upper.append(hi)
-    fixed = data.get("fixed", {})
-    if not isinstance(fixed, dict):
-        raise SpecError(f"{where}: [fixed] must be a table of design fields")
-    base_name = fixed.get("base", "design2")
-    try:
-        base = SensorDesign.named(base_name).to_dict()
-        for k, v in fixed.items():
-            if k == "base":
-                continue
-            if k not in base:
-                raise SpecError(f"{where}: fixed.{k} is not a design field")
-            base[k] = _value(where, f"fixed.{k}", v)
-        SensorDesign.from_dict(base)
-    except DesignError as exc:
-        raise SpecError(f"{where}: [fixed]: {exc}") from None
-    pulse = data.get("pulse", {})
+    _check_box(where, "[variables]", base_design,
+               [(n, (lo, hi)) for n, lo, hi in zip(names, lower, upper, strict=True)])
+
+    pulse = _table(where, data, "pulse")
     _check_keys(f"{where} [pulse]", pulse, {"kind", "duration"})
-    if pulse.get("kind", "half-sine") != "half-sine":
-        raise SpecError(f"{where}: pulse.kind: only \"half-sine\" is supported in problem specs")
-    duration = _value(where, "pulse.duration", pulse.get("duration", 5.9e-3))
-    if duration <= 0:
-        raise SpecError(f"{where}: pulse.duration must be positive")
-    friction = data.get("friction", {})
+    if _text(where, "pulse.kind", pulse.get("kind", "half-sine")) != "half-sine":
+        raise SpecError(f"{where}: pulse.kind = {show(pulse['kind'])}: only \"half-sine\" is supported "
+                        "in problem specs")
+    duration = check_number("pulse.duration", pulse.get("duration", 5.9e-3), lo=0.0, lo_open=True,
+                            hi=MAX_PULSE_DURATION, dimension="time", where=where, error=SpecError)
+
+    friction = _table(where, data, "friction")
     _check_keys(f"{where} [friction]", friction, {"mu"})
-    mu = tuple(float(m) for m in friction.get("mu", [0.3, 0.6]))
-    if not mu or any(not (0 <= m <= MAX_FRICTION) for m in mu):
-        raise SpecError(f"{where}: friction.mu must be a non-empty list of coefficients in [0, {MAX_FRICTION:g}]")
-    objectives = tuple(data.get("objectives", ["friction_sensitivity"]))
-    for o in objectives:
-        if o not in OBJECTIVES:
-            raise SpecError(f"{where}: objectives: unknown objective {o!r}; choose from {', '.join(OBJECTIVES)}")
+    mu_list = _list(where, "friction.mu", friction.get("mu", [0.3, 0.6]), max_len=MAX_FRICTION_VALUES,
+                    what=f"friction coefficients in [0, {MAX_FRICTION:g}]")
+    mu = tuple(check_number(f"friction.mu[{i}]", m, lo=0.0, hi=MAX_FRICTION, where=where, error=SpecError)
+               for i, m in enumerate(mu_list))
+    if len(set(mu)) != len(mu):
+        raise SpecError(f"{where}: friction.mu = {show(mu_list)} lists a coefficient twice")
+
+    objectives = tuple(_list(where, "objectives", data.get("objectives", ["friction_sensitivity"]),
+                             max_len=len(OBJECTIVES), what=f"objectives ({', '.join(OBJECTIVES)})"))
+    for i, o in enumerate(objectives):
+        if not isinstance(o, str) or o not in OBJECTIVES:
+            raise SpecError(f"{where}: objectives[{i}]: unknown objective {show(o)}; "
+                            f"choose from {', '.join(OBJECTIVES)}")
+    if len(set(objectives)) != len(objectives):
+        raise SpecError(f"{where}: objectives = {show(list(objectives))} lists an objective twice")
     if "friction_sensitivity" in objectives and len(mu) < 2:
         raise SpecError(f"{where}: friction_sensitivity needs two friction coefficients in friction.mu")
-    constraint = data.get("constraint", {})
+
+    constraint = _table(where, data, "constraint")
     _check_keys(f"{where} [constraint]", constraint, {"target_g", "window_g"})
-    search = data.get("search", {})
+    search = _table(where, data, "search")
     _check_keys(f"{where} [search]", search, {"max_g", "xtol_g"})
-    spec = ProblemSpec(
-        name=data.get("name", path.stem), variables=tuple(names), lower=tuple(lower), upper=tuple(upper),
+
+    def g_value(key: str, value: Any, *, positive: bool = True) -> float:
+        return check_number(key, value, lo=0.0, lo_open=positive, hi=MAX_G, where=where, error=SpecError)
+
+    target_g = g_value("constraint.target_g", constraint.get("target_g", 100.0))
+    window_g = g_value("constraint.window_g", constraint.get("window_g", 3.0), positive=False)
+    max_g = g_value("search.max_g", search.get("max_g", 1000.0))
+    xtol_g = g_value("search.xtol_g", search.get("xtol_g", 0.01))
+    if not max_g > target_g:
+        raise SpecError(f"{where}: search.max_g = {max_g:g} must exceed constraint.target_g = {target_g:g}")
+    if not xtol_g < max_g:
+        raise SpecError(f"{where}: search.xtol_g = {xtol_g:g} must be smaller than search.max_g = {max_g:g}")
+    return ProblemSpec(
+        name=name, variables=tuple(names), lower=tuple(lower), upper=tuple(upper),
         base=base, pulse_duration=duration, mu=mu, objectives=objectives,
-        target_g=float(constraint.get("target_g", 100.0)), window_g=float(constraint.get("window_g", 3.0)),
-        max_g=float(search.get("max_g", 1000.0)), xtol_g=float(search.get("xtol_g", 0.01)),
-        description=data.get("description", ""),
+        target_g=target_g, window_g=window_g, max_g=max_g, xtol_g=xtol_g, description=description,
     )
-    if spec.window_g < 0 or spec.target_g <= 0 or spec.max_g <= spec.target_g or spec.xtol_g <= 0:
-        raise SpecError(f"{where}: need target_g > 0, window_g >= 0, max_g > target_g and xtol_g > 0")
-    return spec
 
 
 _RUN_KEYS = {"name", "description", "problem", "algorithm", "termination", "seed", "n_jobs", "backend",
@@ -202,81 +305,116 @@ _RUN_KEYS = {"name", "description", "problem", "algorithm", "termination", "seed
 
 
 def find_run_spec(name_or_path: str, root: Path | None = None) -> Path:
+    if not isinstance(name_or_path, str) or not name_or_path:
+        raise SpecError(f"a run is named by a runs/NAME.toml name or a spec path (got {show(name_or_path)})")
     p = Path(name_or_path)
     if p.suffix == ".toml":
         if not p.is_file():
-            raise SpecError(f"{p}: run spec not found")
+            what = "is a directory, not a run spec" if p.is_dir() else "run spec not found"
+            raise SpecError(f"{one_line(str(p))}: {what}")
         return p
     root = root or project_root()
     candidate = root / "runs" / f"{name_or_path}.toml"
     if not candidate.is_file():
         known = sorted(q.stem for q in (root / "runs").glob("*.toml"))
-        raise SpecError(f"no run named {name_or_path!r} ({candidate} not found); known runs: {', '.join(known)}")
+        raise SpecError(f"no run named {show(name_or_path)} ({one_line(str(candidate))} not found); "
+                        f"known runs: {', '.join(known)}")
     return candidate
 
 
-def load_run(name_or_path: str, root: Path | None = None) -> RunSpec:
-    path = find_run_spec(name_or_path, root)
-    where = str(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise SpecError(f"{where}: not valid TOML ({exc})") from None
-    _check_keys(where, data, _RUN_KEYS)
-    if "problem" not in data:
-        raise SpecError(f"{where}: missing key 'problem' (name of a problems/*.toml file)")
-    prob_path = Path(data["problem"])
+def _find_problem(where: str, path: Path, ref: str, root: Path | None) -> Path:
+    prob_path = Path(ref)
     if prob_path.suffix != ".toml":
-        name = f"{data['problem']}.toml"
+        name = f"{ref}.toml"
         candidates = [path.parent.parent / "problems" / name, path.parent / name,
                       (root or project_root()) / "problems" / name]
     else:
         candidates = [prob_path if prob_path.is_absolute() else path.parent / prob_path]
     found = [c for c in candidates if c.is_file()]
     if not found:
-        raise SpecError(f"{where}: problem: {data['problem']!r} not found (looked for "
-                        f"{', '.join(str(c) for c in candidates)})")
-    prob_path = found[0]
-    problem = load_problem(prob_path)
+        raise SpecError(f"{where}: problem: {show(ref)} not found (looked for "
+                        f"{', '.join(one_line(str(c)) for c in candidates)})")
+    return found[0]
+
+
+def _sweep(where: str, table: dict, problem: ProblemSpec) -> tuple:
+    sweep = []
+    for key, val in table.items():
+        if key not in problem.variables:
+            raise SpecError(f"{where}: sweep.{show_key(key)} must be one of the problem's variables "
+                            f"({', '.join(problem.variables)})")
+        if isinstance(val, dict):
+            _check_keys(f"{where} [sweep.{key}]", val, {"start", "stop", "num"})
+            if "start" not in val or "stop" not in val:
+                raise SpecError(f"{where}: sweep.{key} needs start and stop (and num, 11 by default)")
+            lo, hi = (check_field(key, val[b], label=f"sweep.{key}.{b}", where=where, error=SpecError)
+                      for b in ("start", "stop"))
+            num = check_number(f"sweep.{key}.num", val.get("num", 11), lo=1, hi=MAX_SWEEP_POINTS, integer=True,
+                               where=where, error=SpecError)
+            import numpy as np
+
+            values = tuple(float(v) for v in np.linspace(lo, hi, num))
+        elif isinstance(val, list) and val:
+            if len(val) > MAX_SWEEP_POINTS:
+                raise SpecError(f"{where}: sweep.{key} has {len(val)} values; at most {MAX_SWEEP_POINTS}")
+            values = tuple(check_field(key, v, label=f"sweep.{key}[{i}]", where=where, error=SpecError)
+                           for i, v in enumerate(val))
+        else:
+            raise SpecError(f"{where}: sweep.{key} must be a list of values or {{start, stop, num}} "
+                            f"(got {show(val)})")
+        sweep.append((key, values))
+    points = 1
+    for _, values in sweep:
+        points *= len(values)
+    if points > MAX_SWEEP_POINTS:
+        raise SpecError(f"{where}: [sweep] is a grid of {points} designs; at most {MAX_SWEEP_POINTS}")
+    if sweep:
+        _check_box(where, "[sweep]", problem.base_design(), sweep)
+    return tuple(sweep)
+
+
+def load_run(name_or_path: str, root: Path | None = None) -> RunSpec:
+    path = find_run_spec(name_or_path, root)
+    where = one_line(str(path))
+    data = read_toml(path, what="run spec", error=SpecError)
+    if "variables" in data and "problem" not in data:
+        raise SpecError(f"{where}: this is a problem spec ([variables]), not a run spec; run a runs/*.toml that "
+                        f"names it (problem = \"{one_line(path.stem)}\")")
+    _check_keys(where, data, _RUN_KEYS)
+    if "problem" not in data:
+        raise SpecError(f"{where}: missing key 'problem' (name of a problems/*.toml file)")
+    ref = data["problem"]
+    if not isinstance(ref, str) or not ref:
+        raise SpecError(f"{where}: problem must be the name of a problems/*.toml file or a path to one "
+                        f"(got {show(ref)})")
+    problem = load_problem(_find_problem(where, path, ref, root))
     alg = data.get("algorithm", {})
     if not isinstance(alg, dict) or "name" not in alg:
         raise SpecError(f"{where}: [algorithm] needs name = one of {', '.join(ALGORITHMS)}")
     _check_keys(f"{where} [algorithm]", alg, {"name", "pop_size", "elitism"})
-    if alg["name"] not in ALGORITHMS:
-        raise SpecError(f"{where}: algorithm.name: unknown algorithm {alg['name']!r}; "
+    if not isinstance(alg["name"], str) or alg["name"] not in ALGORITHMS:
+        raise SpecError(f"{where}: algorithm.name: unknown algorithm {show(alg['name'])}; "
                         f"choose from {', '.join(ALGORITHMS)}")
-    term = data.get("termination", {})
+    term = _table(where, data, "termination")
     _check_keys(f"{where} [termination]", term, {"generations"})
-    local = data.get("local", {})
+    local = _table(where, data, "local")
     _check_keys(f"{where} [local]", local, {"maxiter", "start", "fd_step", "xtol_g"})
-    hv = data.get("hypervolume", {})
+    hv = _table(where, data, "hypervolume")
     _check_keys(f"{where} [hypervolume]", hv, {"ref"})
     n_obj = len(problem.objectives)
-    hv_ref = tuple(float(v) for v in hv.get("ref", []))
-    if hv_ref and len(hv_ref) != n_obj:
-        raise SpecError(f"{where}: hypervolume.ref needs {n_obj} values (one per objective)")
+    hv_ref: tuple[float, ...] = ()
+    if "ref" in hv:
+        ref_list = _list(where, "hypervolume.ref", hv["ref"], max_len=16, what="numbers (one per objective)")
+        hv_ref = tuple(check_number(f"hypervolume.ref[{i}]", v, where=where, error=SpecError)
+                       for i, v in enumerate(ref_list))
+        if len(hv_ref) != n_obj:
+            raise SpecError(f"{where}: hypervolume.ref needs {n_obj} values (one per objective)")
     algorithm = ALGORITHMS[alg["name"]]
     if not algorithm.accepts(n_obj):
         need = "a single-objective problem" if algorithm.objectives == "single" else "two or more objectives"
         raise SpecError(f"{where}: {algorithm.name} needs {need} ({problem.name} has {n_obj})")
-    sweep = []
-    for key, val in data.get("sweep", {}).items():
-        if key not in problem.variables:
-            raise SpecError(f"{where}: sweep.{key} must be one of the problem's variables "
-                            f"({', '.join(problem.variables)})")
-        if isinstance(val, dict):
-            _check_keys(f"{where} [sweep.{key}]", val, {"start", "stop", "num"})
-            import numpy as np
-
-            lo, hi = (_value(where, f"sweep.{key}.{b}", val[b]) for b in ("start", "stop"))
-            values = tuple(float(v) for v in np.linspace(lo, hi, int(val.get("num", 11))))
-        elif isinstance(val, list) and val:
-            values = tuple(_value(where, f"sweep.{key}", v) for v in val)
-        else:
-            raise SpecError(f"{where}: sweep.{key} must be a list of values or {{start, stop, num}}")
-        if any(v <= 0 for v in values):
-            raise SpecError(f"{where}: sweep.{key} values must be positive")
-        sweep.append((key, values))
+    sweep_table = _table(where, data, "sweep")
+    sweep = _sweep(where, sweep_table, problem)
     if alg["name"] == "sweep" and not 1 <= len(sweep) <= 2:
         raise SpecError(f"{where}: a sweep run needs a [sweep] table with one or two variables")
     if alg["name"] != "sweep" and sweep:
@@ -284,22 +422,35 @@ def load_run(name_or_path: str, root: Path | None = None) -> RunSpec:
     start = local.get("start")
     if start is not None:
         try:
-            SensorDesign.named(start)
+            SensorDesign.named(_text(where, "local.start", start))
         except DesignError as exc:
             raise SpecError(f"{where}: local.start: {exc}") from None
     if alg["name"] == "gradient" and start is None:
         raise SpecError(f"{where}: a gradient run needs local.start (a named design)")
-    spec = RunSpec(
-        name=data.get("name", path.stem), problem=problem, algorithm=alg["name"],
-        pop_size=int(alg.get("pop_size", 100)), generations=int(term.get("generations", 10)),
-        seed=int(data.get("seed", 1)), n_jobs=int(data.get("n_jobs", 2)), backend=data.get("backend", "loky"),
-        scheduler=data.get("scheduler"), elitism=int(alg.get("elitism", 2)),
-        local_maxiter=int(local.get("maxiter", 50)), local_start=start,
-        fd_step=float(local.get("fd_step", 1e-3)), local_xtol_g=float(local.get("xtol_g", 0.002)),
-        hv_ref=hv_ref, description=data.get("description", ""), sweep=tuple(sweep),
+
+    def setting(key: str, value: Any, label: str) -> Any:
+        return check_run_setting(key, value, name=label, where=where)
+
+    backend = setting("backend", data.get("backend", "loky"), "backend")
+    scheduler = data.get("scheduler")
+    if scheduler is not None:
+        scheduler = setting("scheduler", scheduler, "scheduler")
+        if backend != "dask":
+            raise SpecError(f"{where}: scheduler = {show(scheduler)} is only used with backend = \"dask\" "
+                            f"(backend is {show(backend)})")
+    return RunSpec(
+        name=check_run_name(data.get("name", path.stem), where=where), problem=problem, algorithm=alg["name"],
+        pop_size=setting("pop_size", alg.get("pop_size", 100), "algorithm.pop_size"),
+        generations=setting("generations", term.get("generations", 10), "termination.generations"),
+        seed=setting("seed", data.get("seed", 1), "seed"),
+        n_jobs=setting("n_jobs", data.get("n_jobs", 2), "n_jobs"),
+        backend=backend, scheduler=scheduler,
+        elitism=setting("elitism", alg.get("elitism", 2), "algorithm.elitism"),
+        local_maxiter=setting("local_maxiter", local.get("maxiter", 50), "local.maxiter"),
+        local_start=start,
+        fd_step=check_number("local.fd_step", local.get("fd_step", 1e-3), lo=0.0, lo_open=True, hi=0.5,
+                             where=where, error=SpecError),
+        local_xtol_g=check_number("local.xtol_g", local.get("xtol_g", 0.002), lo=0.0, lo_open=True,
+                                  hi=problem.max_g, hi_open=True, where=where, error=SpecError),
+        hv_ref=hv_ref, description=_text(where, "description", data.get("description", "")), sweep=sweep,
     )
-    if spec.pop_size < 2 or spec.generations < 0 or spec.n_jobs < 1:
-        raise SpecError(f"{where}: need pop_size >= 2, generations >= 0 and n_jobs >= 1")
-    if spec.backend not in ("loky", "dask", "sequential"):
-        raise SpecError(f"{where}: backend must be loky, dask or sequential")
-    return spec

@@ -30,7 +30,7 @@ def _row(label: str, design: SensorDesign, t3: float, t6: float) -> dict:
     lp = design.lumped()
     return {"design": label, "t_um": design.t * 1e6, "Lf_mm": design.Lf * 1e3, "Wf_um": design.Wf * 1e6,
             "Hm_mm": design.Hm * 1e3, "wl_um": design.wl * 1e6, "ll_um": design.ll * 1e6, "M_ug": lp.M * 1e9,
-            "k_N_per_m": lp.k, "m_pg": lp.m * 1e12, "kl_N_per_m": lp.kl, "T_mu0.3_g": t3, "T_mu0.6_g": t6,
+            "k_N_per_m": lp.k, "m_ng": lp.m * 1e12, "kl_N_per_m": lp.kl, "T_mu0.3_g": t3, "T_mu0.6_g": t6,
             "friction_sensitivity": friction_sensitivity(t3, t6), "footprint_mm2": design.footprint_area * 1e6}
 
 
@@ -45,7 +45,7 @@ def table_4_4(problem: ProblemSpec, best: pd.Series) -> pd.DataFrame:
     ours = _design_from_row(problem, best)
     rows.append(_row("latchopt optimum", ours, float(best[threshold_column(0.3)]), float(best[threshold_column(0.6)])))
     thesis = {"design": "thesis Table 4.4 printed optimum", "t_um": 20, "Lf_mm": 2, "Wf_um": 20.5, "Hm_mm": 2.25,
-              "wl_um": 3, "ll_um": 600, "M_ug": 396, "k_N_per_m": 2.76, "m_pg": 80, "kl_N_per_m": 0.1,
+              "wl_um": 3, "ll_um": 600, "M_ug": 396, "k_N_per_m": 2.76, "m_ng": 80, "kl_N_per_m": 0.1,
               "T_mu0.3_g": 98.0, "T_mu0.6_g": 98.6, "friction_sensitivity": 0.006}
     return pd.DataFrame([thesis] + rows)
 

@@ -17,8 +17,8 @@ def run_summary(rd: RunDirectory, meta: dict) -> list[str]:
              f"status: {meta.get('status', 'not started')}"
              + (f", started {meta.get('started')}" if meta.get("started") else "")
              + (f", finished {meta.get('finished')}" if meta.get("finished") else "")]
-    gens = rd.tables.read("generations")
-    ev = rd.tables.read("evaluations")
+    gens = rd.tables.read_or_none("generations")
+    ev = rd.tables.read_or_none("evaluations")
     if gens is not None and len(gens):
         pop = gens[gens["stage"] != "local"]
         loc = gens[gens["stage"] == "local"]
@@ -27,8 +27,11 @@ def run_summary(rd: RunDirectory, meta: dict) -> list[str]:
                      + (f", evaluations: {len(ev)}" if ev is not None else ""))
         last = gens.iloc[-1]
         if "hypervolume" in gens:
-            lines.append(f"hypervolume: {last['hypervolume']:.5g}, front size {int(last['front_size'])}")
-    res = rd.tables.read("result")
+            ref = meta.get("spec", {}).get("hv_ref", [])
+            lines.append(f"hypervolume: {last['hypervolume']:.5g}, front size {int(last['front_size'])} (the area"
+                         f" of objective space the front dominates up to the reference point {list(ref)}; it only"
+                         " grows as the front improves)")
+    res = rd.tables.read_or_none("result")
     if res is not None and len(res):
         spec = meta.get("spec", {})
         problem = spec.get("problem", {})
@@ -50,6 +53,11 @@ def run_summary(rd: RunDirectory, meta: dict) -> list[str]:
             lines.append(f"front: {len(res)} non-dominated feasible designs, S {res[s_col].min():.4g}"
                          f"-{res[s_col].max():.4g}, footprint {res[area_col].min():.3f}"
                          f"-{res[area_col].max():.3f} mm^2")
+    if res is not None and len(res) and any(o == "friction_sensitivity"
+                                            for o in meta.get("spec", {}).get("problem", {}).get("objectives", [])):
+        mus = meta["spec"]["problem"].get("mu", [0.3, 0.6])
+        lines.append(f"  (S = T({mus[-1]:g})/T({mus[0]:g}) - 1, the friction sensitivity of Eq 4.34: how much the "
+                     "threshold moves between the two friction coefficients; 0 is insensitive)")
     tables = [p.name for p in sorted(rd.path.glob("*.parquet"))] + [p.name for p in sorted(rd.path.glob("*.csv"))]
     if tables:
         lines.append(f"tables: {', '.join(tables)} (pandas.read_parquet)")
@@ -58,7 +66,7 @@ def run_summary(rd: RunDirectory, meta: dict) -> list[str]:
 
 def generations_done(rd: RunDirectory) -> int:
     """The last completed population generation recorded in the generations table (0 if none)."""
-    gens = rd.tables.read("generations")
+    gens = rd.tables.read_or_none("generations")
     if gens is None or not len(gens):
         return 0
     pop = gens[gens["stage"].isin(POPULATION_STAGES + ("sweep",))]

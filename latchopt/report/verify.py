@@ -1,0 +1,139 @@
+"""``python -m latchopt verify DIR``: check a run directory end to end without changing it.
+
+The journal is replayed (checksums, line order, a torn tail), every table is read with its
+page checksums and compared with what the journal rebuilds, the checkpoint is checked
+against its digest (never unpickled unless this installation signed it) and against the
+journal, and run.json's counts against the tables.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+from .. import __version__
+from ..archive.checkpoint import checkpoint_trust, load_checkpoint
+from ..archive.journal import row_key
+from ..archive.rundir import RunDirectory
+from ..archive.tables import TableError, evaluations_table
+from ..errors import RunError
+from ..optimize.algorithms import POPULATION_STAGES, STAGES
+from ..optimize.history import rebuild_generations
+from ..optimize.objectives import objective_columns
+
+__all__ = ["Finding", "verify_run"]
+
+
+@dataclass
+class Finding:
+    """What ``verify`` found: lines that are fine, and problems."""
+
+    ok: list[str] = field(default_factory=list)
+    problems: list[str] = field(default_factory=list)
+
+    def lines(self) -> list[str]:
+        return [f"ok       {m}" for m in self.ok] + [f"PROBLEM  {m}" for m in self.problems]
+
+
+def _same(a: pd.DataFrame, b: pd.DataFrame, ignore: tuple[str, ...] = ()) -> str | None:
+    a = a.drop(columns=[c for c in ignore if c in a], errors="ignore").reset_index(drop=True)
+    b = b.drop(columns=[c for c in ignore if c in b], errors="ignore").reset_index(drop=True)
+    try:
+        pd.testing.assert_frame_equal(a, b, check_exact=True, check_dtype=False)
+    except AssertionError as exc:
+        return " ".join(str(exc).split())[:200]
+    return None
+
+
+def verify_run(path: str | Path) -> Finding:
+    """Check the run directory ``path``; raises RunError only when it is not a run directory."""
+    rd = RunDirectory(path)
+    if not rd.path.is_dir():
+        raise RunError(f"{rd.path} is not a directory")
+    if not rd.exists():
+        raise RunError(f"{rd.path} holds no run (no run.json, evaluations.jsonl or checkpoint.pkl)")
+    f = Finding()
+    try:
+        meta = rd.read_meta()
+    except RunError as exc:
+        f.problems.append(str(exc))
+        meta = {}
+    spec = meta.get("spec", {})
+    problem = spec.get("problem", {})
+    if meta:
+        f.ok.append(f"run.json: run {meta.get('name')!r}, status {meta.get('status')}, "
+                    f"fingerprint {meta.get('fingerprint')}")
+    else:
+        f.problems.append(f"{rd.run_json} is missing: objectives and fingerprint unknown, tables not compared")
+    try:
+        contents = rd.journal.read(warn=False)
+    except RunError as exc:
+        f.problems.append(str(exc))
+        return f
+    events = [e for e in contents.events if e.get("_event") == "generation"]
+    f.ok.append(f"journal: {contents.lines} lines, {len(contents.rows)} evaluation records, "
+                f"{len(events)} generation events" + ("" if contents.lines == 0 or not events
+                                                     else ", every line numbered and checksummed where written so"))
+    if contents.torn_line is not None:
+        f.problems.append(f"{rd.journal.path}: line {contents.torn_line} was cut short by a crash (it holds no "
+                          "record); the next run skips it")
+    table = evaluations_table(contents.rows, STAGES)
+    tables: dict[str, pd.DataFrame | None] = {}
+    for name in ("evaluations", "generations", "result"):
+        try:
+            tables[name] = rd.tables.read(name)
+        except TableError as exc:
+            f.problems.append(f"{exc}; the next run rebuilds it from the journal")
+            tables[name] = None
+            continue
+        if tables[name] is None:
+            f.problems.append(f"{rd.tables.path(name)} is missing; the next run rebuilds it from the journal")
+    rebuilt = {"evaluations": table}
+    if problem:
+        rebuilt["generations"] = pd.DataFrame(rebuild_generations(
+            contents, objective_columns(problem.get("objectives", [])), spec.get("hv_ref", ()), tables["generations"]))
+    for name, expected in rebuilt.items():
+        have = tables[name]
+        if have is None:
+            continue
+        diff = _same(have, expected)
+        if diff is None:
+            f.ok.append(f"{name}.parquet: {len(have)} rows, identical to the journal's")
+        else:
+            f.problems.append(f"{name}.parquet differs from the table the journal rebuilds: {diff}")
+    res = tables["result"]
+    if res is not None and len(res) and "stage" in res:
+        have = {row_key(r) for r in contents.rows}
+        stray = [k for k in zip(res["stage"], res["generation"], res["index"], strict=True) if k not in have]
+        if stray:
+            f.problems.append(f"result.parquet holds {len(stray)} designs the journal does not")
+        else:
+            f.ok.append(f"result.parquet: {len(res)} designs, all in the journal")
+    done = max((e["generation"] for e in events if e["stage"] in POPULATION_STAGES), default=0)
+    if not events:
+        done = max((r["generation"] for r in contents.rows if r["stage"] in POPULATION_STAGES), default=0)
+    if rd.checkpoint.is_file():
+        trust = checkpoint_trust(rd.checkpoint)
+        if not trust.trusted:
+            f.ok.append(f"checkpoint: {trust.reason}; not loaded (a run rebuilds the state from the journal)")
+        else:
+            try:
+                loaded = load_checkpoint(rd.checkpoint, fingerprint=meta.get("fingerprint", ""), version=__version__,
+                                         journal_generation=done)
+                assert loaded is not None
+                f.ok.append(f"checkpoint: signed by this installation, generation {loaded[1]} of the journal's "
+                            f"{done}, same spec")
+            except RunError as exc:
+                f.problems.append(str(exc))
+    if meta.get("status") == "finished":
+        for key, have_n in (("evaluations", len(table)), ("generations_done", _generations_done(contents))):
+            if meta.get(key) is not None and meta.get(key) != have_n:
+                f.problems.append(f"run.json says {key} = {meta.get(key)}, the journal holds {have_n}")
+    return f
+
+
+def _generations_done(contents) -> int:
+    return int(max((r["generation"] for r in contents.rows if r["stage"] in POPULATION_STAGES + ("sweep",)),
+                   default=0))

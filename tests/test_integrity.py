@@ -1,0 +1,255 @@
+"""The archive never loses or executes anything: journal damage, tables, checkpoints, scoring, paths."""
+
+import json
+import os
+import pickle
+import shutil
+
+import numpy as np
+import pandas as pd
+import pytest
+from conftest import TIMING, cli, table
+
+from latchopt.archive.checkpoint import checkpoint_trust
+from latchopt.archive.journal import Journal
+from latchopt.cli import main
+from latchopt.optimize.objectives import OBJECTIVES
+from latchopt.optimize.problem import constraint_vector, evaluate_design, objective_vector
+from latchopt.optimize.specs import load_problem
+from latchopt.report.verify import verify_run
+
+
+def _snapshot(path):
+    return {p.relative_to(path): p.read_bytes() for p in sorted(path.rglob("*")) if p.is_file()}
+
+
+def _flip_a_data_byte(path):
+    """Flip one byte in the middle of the largest column chunk (page data, not footer statistics)."""
+    import pyarrow.parquet as pq
+
+    md = pq.ParquetFile(path).metadata
+    chunks = [md.row_group(g).column(c) for g in range(md.num_row_groups) for c in range(md.num_columns)]
+    big = max(chunks, key=lambda c: c.total_compressed_size)
+    start = big.dictionary_page_offset if big.has_dictionary_page else big.data_page_offset
+    data = bytearray(path.read_bytes())
+    data[start + big.total_compressed_size // 2] ^= 0xFF
+    path.write_bytes(bytes(data))
+
+
+def _interrupted_copy(reference, tmp_path, name="run"):
+    """A copy of the finished tiny run that looks interrupted, so the next run replays it."""
+    out = tmp_path / name
+    shutil.copytree(reference[0], out)
+    meta = json.loads((out / "run.json").read_text())
+    meta["status"] = "interrupted"
+    (out / "run.json").write_text(json.dumps(meta))
+    return out
+
+
+def _run(specs, out, *extra):
+    code = main(["run", str(specs / "tiny-nsga2.toml"), "--out", str(out), *extra])
+    return code
+
+
+# ---- the journal ---------------------------------------------------------------------------------
+def test_new_journal_lines_are_numbered_and_checksummed(reference):
+    lines = (reference[0] / "evaluations.jsonl").read_text().splitlines()
+    objs = [json.loads(x) for x in lines]
+    assert [o["_seq"] for o in objs] == list(range(1, len(lines) + 1))
+    assert all(len(o["_crc32"]) == 8 for o in objs)
+    assert [o["generation"] for o in objs if o.get("_event") == "generation"] == [1, 2, 3]
+
+
+def test_torn_last_line_is_skipped_and_kept(reference, specs, tmp_path, capsys):
+    out = _interrupted_copy(reference, tmp_path)
+    journal = out / "evaluations.jsonl"
+    original = journal.read_bytes()
+    journal.write_bytes(original + b'{"stage": "nsga2", "generation": 4, "ind')  # a crash mid-write
+    assert _run(specs, out) == 0
+    said = capsys.readouterr().out
+    assert "cut short by a crash" in said
+    aside = list(out.glob("evaluations.jsonl.torn-*"))
+    assert len(aside) == 1 and aside[0].read_bytes().startswith(original)  # the whole file, kept
+    assert journal.read_bytes().startswith(original + b'{"stage": "nsga2", "generation": 4, "ind\n')  # appended only
+    pd.testing.assert_frame_equal(table(out), table(reference[0]))
+    assert Journal(journal).read(warn=False).torn_line is None  # closed by its "torn" event: no warning again
+
+
+@pytest.mark.parametrize("damage", ["garbage", "flip", "delete", "duplicate", "swap", "empty"])
+@pytest.mark.parametrize("line", [1, 5, 10, 19, 21])
+def test_damaged_journal_line_stops_the_run_and_changes_nothing(reference, specs, tmp_path, damage, line, capsys):
+    """Any single damaged line (but a torn last one) stops the run with one line; nothing on disk changes."""
+    out = _interrupted_copy(reference, tmp_path)
+    journal = out / "evaluations.jsonl"
+    lines = journal.read_bytes().split(b"\n")[:-1]
+    n = len(lines)
+    k = min(line, n) - 1
+    if damage == "garbage":
+        lines[k] = b"this is not json"
+    elif damage == "flip":
+        lines[k] = lines[k].replace(b'"generation": ', b'"generation": 9', 1) if b"generation" in lines[k] else b"{}"
+    elif damage == "delete":
+        del lines[k]
+    elif damage == "duplicate":
+        lines.insert(k, lines[k])
+    elif damage == "swap":
+        j = k + 1 if k + 1 < n else k - 1
+        lines[k], lines[j] = lines[j], lines[k]
+    else:
+        lines[k] = b""
+    journal.write_bytes(b"\n".join(lines) + b"\n")
+    before = _snapshot(out)
+    code = _run(specs, out)
+    err = capsys.readouterr().err
+    if code == 0:  # the damage did not touch a record: everything must still be there
+        assert len(table(out)) >= len(table(reference[0]))
+    else:
+        assert code == 2 and len(err.strip().splitlines()) == 1 and "journal" in err, err
+        # it names the damaged line, or (the last line removed: no gap to see) the disagreement it left
+        assert f"{journal}: line" in err or "journal's last completed generation" in err, err
+        assert _snapshot(out) == before
+
+
+def test_deleted_journal_with_tables_present_is_refused(reference, specs, tmp_path, capsys):
+    out = _interrupted_copy(reference, tmp_path)
+    (out / "evaluations.jsonl").unlink()
+    before = _snapshot(out)
+    assert _run(specs, out) == 2
+    err = capsys.readouterr().err
+    assert "the journal lost lines" in err and len(err.strip().splitlines()) == 1
+    assert _snapshot(out) == before
+
+
+@pytest.mark.parametrize("name", ["evaluations", "generations", "result"])
+@pytest.mark.parametrize("how", ["delete", "flip", "truncate"])
+def test_damaged_or_missing_table_is_rebuilt_from_the_journal(reference, specs, tmp_path, name, how, capsys):
+    out = _interrupted_copy(reference, tmp_path)
+    p = out / f"{name}.parquet"
+    if how == "delete":
+        p.unlink()
+    elif how == "flip":
+        _flip_a_data_byte(p)
+    else:
+        p.write_bytes(p.read_bytes()[:100])
+    assert _run(specs, out) == 0
+    for t in ("evaluations", "generations", "result"):
+        a = pd.read_parquet(out / f"{t}.parquet", page_checksum_verification=True)
+        b = pd.read_parquet(reference[0] / f"{t}.parquet")
+        pd.testing.assert_frame_equal(a.drop(columns=TIMING + ["elapsed_s"], errors="ignore"),
+                                      b.drop(columns=TIMING + ["elapsed_s"], errors="ignore"))
+    if how != "delete":
+        assert list(out.glob(f"{name}.parquet.damaged-*")), "a damaged table is set aside, not overwritten"
+
+
+def test_generations_table_follows_from_the_journal_alone(reference, specs, tmp_path):
+    out = _interrupted_copy(reference, tmp_path)
+    (out / "generations.parquet").unlink()
+    assert _run(specs, out) == 0
+    pd.testing.assert_frame_equal(pd.read_parquet(out / "generations.parquet"),
+                                  pd.read_parquet(reference[0] / "generations.parquet"))  # elapsed_s included
+
+
+# ---- checkpoints ---------------------------------------------------------------------------------
+class _Payload:
+    """Unpickling this writes a marker file: what a crafted checkpoint would do."""
+
+    def __init__(self, marker):
+        self.marker = str(marker)
+
+    def __reduce__(self):
+        return (os.system, (f"touch {self.marker}",))
+
+
+@pytest.mark.parametrize("path", ["extend", "interrupted", "no-run-json", "not-a-dict", "forged-digest", "verify"])
+def test_a_crafted_checkpoint_never_executes(reference, specs, tmp_path, path, capsys):
+    out = _interrupted_copy(reference, tmp_path)
+    marker = tmp_path / "executed"
+    payload = _Payload(marker) if path == "not-a-dict" else {"format": 1, "algorithm": _Payload(marker)}
+    (out / "checkpoint.pkl").write_bytes(pickle.dumps(payload))
+    sig = out / "checkpoint.pkl.hmac"
+    if path == "forged-digest":
+        sig.write_text("0" * 64 + "\n")
+    else:
+        sig.unlink()
+    if path == "no-run-json":
+        (out / "run.json").unlink()
+    if path == "verify":
+        found = verify_run(out)
+        assert any("not loaded" in m for m in found.ok)
+    elif path == "extend":
+        assert _run(specs, out, "--generations", "4") == 0
+    else:
+        assert _run(specs, out) == 0
+    assert not marker.exists()
+    if path != "verify":
+        assert "Rebuilding the search state from the journal" in capsys.readouterr().out
+        assert checkpoint_trust(out / "checkpoint.pkl").trusted  # replaced by a signed one; the crafted one set aside
+        assert list(out.glob("checkpoint.pkl.untrusted-*"))
+
+
+def test_a_signed_checkpoint_from_a_longer_run_is_refused(reference, specs, tmp_path, capsys):
+    longer = tmp_path / "longer"
+    shutil.copytree(reference[0], longer)
+    assert _run(specs, longer, "--generations", "4") == 0
+    out = _interrupted_copy(reference, tmp_path)
+    for name in ("checkpoint.pkl", "checkpoint.pkl.hmac"):
+        shutil.copy(longer / name, out / name)
+    before = _snapshot(out)
+    capsys.readouterr()
+    assert _run(specs, out, "--generations", "5") == 2
+    err = capsys.readouterr().err
+    assert "generation 4" in err and "last completed generation is 3" in err
+    assert _snapshot(out) == before
+
+
+# ---- paths ---------------------------------------------------------------------------------------
+def test_fresh_never_moves_a_directory_that_is_not_this_run(specs, tmp_path, capsys):
+    other = tmp_path / "problems"
+    other.mkdir()
+    (other / "keep.toml").write_text("x = 1\n")
+    assert _run(specs, other, "--fresh") == 2
+    assert "nothing was changed" in capsys.readouterr().err
+    assert (other / "keep.toml").read_text() == "x = 1\n" and not list(tmp_path.glob("problems.old-*"))
+    assert _run(specs, other) == 2  # nor is a run written into it
+    assert sorted(p.name for p in other.iterdir()) == ["keep.toml"]
+
+
+def test_out_pointing_at_a_file_is_one_line(specs, tmp_path, capsys):
+    f = tmp_path / "afile"
+    f.write_text("")
+    assert _run(specs, f) == 2
+    assert "is a file" in capsys.readouterr().err
+
+
+# ---- scoring -------------------------------------------------------------------------------------
+def test_non_latching_designs_are_infeasible_and_worst_without_a_window(tmp_path):
+    """With window_g = 0 a design that does not latch must lose to every latching one, objective by objective."""
+    p = tmp_path / "p.toml"
+    p.write_text('objectives = ["friction_sensitivity", "footprint", "threshold_error"]\n'
+                 '[variables]\nwl = ["3um", "18um"]\nll = ["200um", "600um"]\nLf = ["1mm", "2mm"]\n'
+                 '[constraint]\nwindow_g = 0.0\n[search]\nmax_g = 150.0\n')
+    spec = load_problem(p)
+    latching = evaluate_design(spec, (3e-6, 600e-6, 2e-3))  # soft latch: ~100 g
+    stiff = evaluate_design(spec, (18e-6, 200e-6, 1e-3))  # does not latch at 150 g
+    assert latching["latches"] and not stiff["latches"]
+    assert constraint_vector(spec, latching)[0] <= 0 < constraint_vector(spec, stiff)[0]
+    f_ok, f_bad = objective_vector(spec, latching), objective_vector(spec, stiff)
+    for name, good, bad in zip(spec.objectives, f_ok, f_bad, strict=True):
+        assert bad > good and np.isfinite(bad), name
+        assert bad == OBJECTIVES[name].penalty(spec)
+    # and the penalties bound every latching design in the box, not just this one
+    assert OBJECTIVES["friction_sensitivity"].penalty(spec) > spec.max_g / spec.xtol_g - 1
+    assert OBJECTIVES["threshold_error"].penalty(spec) > max(spec.max_g - spec.target_g, spec.target_g)
+
+
+# ---- verify --------------------------------------------------------------------------------------
+def test_verify_a_good_run_and_a_damaged_one(reference, tmp_path):
+    r = cli("verify", str(reference[0]))
+    assert r.returncode == 0 and "everything agrees" in r.stdout, r.stdout + r.stderr
+    out = tmp_path / "run"
+    shutil.copytree(reference[0], out)
+    _flip_a_data_byte(out / "evaluations.parquet")
+    before = _snapshot(out)
+    r = cli("verify", str(out))
+    assert r.returncode == 1 and "evaluations.parquet is damaged" in r.stdout
+    assert _snapshot(out) == before  # verify changes nothing

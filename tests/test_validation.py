@@ -1,0 +1,627 @@
+"""Every bad input is one line (issue 12).
+
+A bad command-line value, spec field or design-file field exits with status 2 and exactly one
+line on stderr naming the field, the value and the file (where there is one), before any
+simulation, with nothing on disk changed. Generated bad inputs: wrong types, NaN/inf,
+negative, huge, wrong-dimension units, non-integral integers, bools, binary files, TOML
+syntax errors, unknown keys. Most run in-process (``latchopt.cli.main`` or the loaders); a
+representative subset runs the real CLI in subprocesses, concurrently. Valid inputs of the
+same kinds must still be accepted, so every check here can fail.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import json
+import math
+import shutil
+import subprocess
+import sys
+import tomllib
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+from conftest import DATA, cli
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from latchopt import SensorDesign
+from latchopt.cli import build_parser, main, model, runs
+from latchopt.cli.common import OneLineArgumentParser
+from latchopt.errors import DesignError, InputError, SpecError
+from latchopt.model.design import NAMED_DESIGNS, TABLE_4_3_BOUNDS
+from latchopt.optimize.algorithms import ALGORITHMS
+from latchopt.optimize.specs import load_problem, load_run
+from latchopt.units import check_number, parse_quantity
+
+ROOT = Path(__file__).parent.parent
+RUN = "sweep-fig4.26-mu"  # the smallest archive: the run directory every bad `run` must leave alone
+
+def _doc(name: str) -> dict:
+    return tomllib.loads((DATA / name).read_text())
+
+
+PROBLEM = _doc("tiny-problem.toml")
+PROBLEM["pulse"] = {"kind": "half-sine", "duration": "5.9ms"}
+PROBLEM["search"] = {"max_g": 1000.0, "xtol_g": 0.01}
+PROBLEM["fixed"] = {"base": "design2", "t": "20um"}
+RUNDOC = _doc("tiny-nsga2.toml")
+RUNDOC["local"] = {"maxiter": 5, "fd_step": 1e-3, "xtol_g": 0.002}
+RUNDOC["algorithm"]["elitism"] = 2
+
+FUZZ = settings(deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+
+
+# ---- helpers --------------------------------------------------------------------------------
+def snapshot(path: Path) -> dict:
+    """Names, sizes and mtimes of everything under ``path``."""
+    return {str(p.relative_to(path)): (p.stat().st_size, p.stat().st_mtime_ns) for p in sorted(path.rglob("*"))}
+
+
+def toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf") if math.isinf(v) else repr(v)
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, list):
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {toml_value(x)}" for k, x in v.items()) + " }"
+    raise TypeError(v)
+
+
+def to_toml(doc: dict) -> str:
+    """A small TOML writer: top-level scalars, then one [table] per dict."""
+    lines = [f"{k} = {toml_value(v)}" for k, v in doc.items() if not isinstance(v, dict)]
+    for k, v in doc.items():
+        if isinstance(v, dict):
+            lines.append(f"[{k}]")
+            lines += [f"{kk} = {toml_value(vv)}" for kk, vv in v.items()]
+    return "\n".join(lines) + "\n"
+
+
+def tokens(value) -> set[str]:
+    """Ways a message may quote ``value``."""
+    out = {repr(value), str(value)}
+    if isinstance(value, float):
+        out.add(f"{value:g}")
+    if isinstance(value, str) and value:
+        out.add(value)
+    return out
+
+
+def assert_one_line(text: str, *must: str, value=None) -> str:
+    lines = text.strip().splitlines()
+    assert len(lines) == 1, f"expected one line, got {len(lines)}: {text!r}"
+    line = lines[0]
+    assert "Traceback" not in line
+    for m in must:
+        assert m in line, f"{m!r} not in {line!r}"
+    if value is not None:
+        assert any(t in line for t in tokens(value)), f"the value {value!r} is not named in {line!r}"
+    return line
+
+
+def run_main(capsys, argv: list[str]) -> tuple[int, str, str]:
+    try:
+        code = main(argv)
+    except SystemExit as exc:
+        code = exc.code
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+# ---- fixtures -------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def work(tmp_path_factory, specs):
+    """A scratch area: a copied archive (the run directory), files of every bad kind."""
+    w = tmp_path_factory.mktemp("validation")
+    shutil.copytree(ROOT / "runs" / RUN, w / "rundir")
+    (w / "binary.toml").write_bytes(b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR\xff\xfe")
+    (w / "syntax.toml").write_text('problem = "tiny-problem.toml"\n[algorithm\nname = "nsga2"\n')
+    (w / "afile").write_text("not a directory\n")
+    (w / "adir.toml").mkdir()
+    (w / "huge.toml").write_text("# " + "x" * 1_100_000 + "\n")
+    for i, (which, path, value, _, _) in enumerate(SPEC_FILE_CASES):
+        if which == "run":
+            _write_spec(w, _set(RUNDOC, path, value), PROBLEM, name=f"bad{i}")
+        else:
+            _write_spec(w, RUNDOC, _set(PROBLEM, path, value), name=f"bad{i}")
+    return w
+
+
+@pytest.fixture
+def unchanged(work):
+    """The copied run directory (and its parent: no `--fresh` move-aside) is untouched."""
+    before = snapshot(work)
+    yield work
+    assert snapshot(work) == before, "a bad input changed files on disk"
+
+
+def fill(argv: list[str], work: Path, specs: Path) -> list[str]:
+    return [a.format(w=work, out=work / "rundir", specs=specs) for a in argv]
+
+
+# ---- bad command-line values ----------------------------------------------------------------
+SIM = ["simulate", "--accel", "100"]
+THR = ["threshold", "--mu", "0.3"]
+RUNA = ["run", RUN, "--out", "{out}", "--fresh"]
+
+CLI_CASES: list[tuple[list[str], str, str]] = []  # (argv, field named, value named)
+
+
+def _add(prefix, option, values, field=None):
+    for v in values:
+        CLI_CASES.append((prefix + [option, v], field or option, v))
+
+
+_add(["simulate"], "--accel", ["abc", "nan", "inf", "-1", "1e9", "true", "1.5mm", "1e999", "", "0x10"])
+_add(SIM, "--mu", ["-0.1", "nan", "6", "x", "0.3um"])
+_add(SIM, "--damping", ["-1", "inf", "1e9", "abc", "2ms"])
+_add(SIM, "--duration", ["0", "-5", "1e9", "nan", "abc", "5mm", "20s", "1e999", "10001"])
+_add(THR, "--duration", ["1e9", "0", "2GPa"])
+_add(THR, "--xtol", ["0", "nan", "-1", "2000", "abc"])
+_add(THR, "--guess", ["0", "inf", "x", "-3", "1e9"])
+_add(THR, "--max-g", ["0", "inf", "1e9", "-5", "abc"])
+_add(["threshold"], "--mu", ["nan", "-1", "abc", "9"])
+_add(SIM, "--plot", ["/nonexistent-dir/x.png", "{w}/x.xyz", "{w}", "{w}/noext", "{w}/afile/x.png"])
+for text, field, value in [
+    ("Lf=1.6ms", "Lf", "1.6ms"), ("Lf=-2mm", "Lf", "-2mm"), ("Lf=abc", "Lf", "abc"), ("Lf=2parsecs", "Lf", "2parsecs"),
+    ("youngs_modulus=160um", "youngs_modulus", "160um"), ("ybar=1nm", "ybar", "1e-09"), ("wl=500um", "wl", "0.0005"),
+    ("Wf=2mm", "Wf", "0.002"), ("n_series=2.5", "n_series", "2.5"), ("n_series=true", "n_series", "true"),
+    ("bogus=1", "bogus", "bogus"), ("Lf", "--set", "Lf"), ("=2mm", "--set", "=2mm"), ("Lf=", "Lf", "''"),
+    ("Lf=nan", "Lf", "nan"), ("Lf=1e300", "Lf", "1e300"), ("density=5mm", "density", "5mm"),
+    ("contact_poisson=0.7", "contact_poisson", "0.7"), ("t=1e-12", "t", "1e-12"), ("di=50um", "di", "5e-05"),
+    ("Hm=2ms", "Hm", "2ms"), ("contact_load=3GPa", "contact_load", "3GPa"), ("n_parallel=0", "n_parallel", "0"),
+    ("Lf=1e-300", "Lf", "1e-300"), ("Lf=2 mm mm", "Lf", "2 mm mm"),
+]:
+    CLI_CASES.append((SIM + ["--set", text], field, value))
+_add(SIM, "--design", ["design9", "{w}/binary.toml", "{w}/syntax.toml", "{w}/missing.toml", "{w}/adir.toml",
+                       "{w}/huge.toml"])
+_add(RUNA, "--seed", ["-1", "1.5", "abc", "1e20", "true", "4294967296"])
+_add(RUNA, "--generations", ["1.7", "-1", "1e9", "x", "nan"])
+_add(RUNA, "--pop-size", ["1", "1e9", "2.5", "abc", "-3"])
+_add(RUNA, "--n-jobs", ["0", "1000", "1.5", "inf"])
+_add(RUNA, "--scheduler", ["foo", "tcp://host", "tcp://host:0", "tcp://host:99999", "http://h:1", "tcp://h:1/path",
+                           "tcp://:8786", "tcp://h:port"])
+_add(["run", RUN, "--fresh"], "--out", ["{w}/afile", "{w}/afile/sub", ""])
+for name in ["no-such-run", "{w}/binary.toml", "{w}/syntax.toml", "{w}/adir.toml", "{w}/missing.toml",
+             "{w}/huge.toml"]:
+    CLI_CASES.append((["run", name, "--out", "{out}", "--fresh"], name.replace("{w}/", ""), name.replace("{w}/", "")))
+CLI_CASES.append((["run", RUN, "--out", "{out}", "--fresh", "--backend", "loky", "--scheduler", "tcp://h:1"],
+                  "--scheduler", "tcp://h:1"))
+
+# bad fields in spec files, through `run`: (document, field path, bad value, field named, value named)
+SPEC_FILE_CASES = [
+    ("run", ("algorithm", "pop_size"), "abc", "algorithm.pop_size", "abc"),
+    ("run", ("algorithm", "pop_size"), 1e9, "algorithm.pop_size", "1e+09"),
+    ("run", ("termination", "generations"), 1.7, "termination.generations", "1.7"),
+    ("run", ("termination", "generations"), True, "termination.generations", "True"),
+    ("run", ("seed",), -1, "seed", "-1"),
+    ("run", ("problem",), 5, "problem", "5"),
+    ("run", ("n_jobs",), 0, "n_jobs", "0"),
+    ("run", ("hypervolume", "ref", 0), math.nan, "hypervolume.ref", "nan"),
+    ("run", ("backend",), "mpi", "backend", "mpi"),
+    ("problem", ("friction", "mu"), ["x"], "friction.mu", "'x'"),
+    ("problem", ("friction", "mu", 0), math.nan, "friction.mu", "nan"),
+    ("problem", ("constraint", "window_g"), math.nan, "window_g", "nan"),
+    ("problem", ("search", "xtol_g"), math.nan, "xtol_g", "nan"),
+    ("problem", ("search", "max_g"), math.inf, "max_g", "inf"),
+    ("problem", ("variables", "Lf"), [True, 2], "variables.Lf", "True"),
+    ("problem", ("variables", "Lf", 0), "1.9ms", "variables.Lf", "1.9ms"),
+    ("problem", ("fixed", "base"), 5, "fixed.base", "5"),
+    ("problem", ("fixed", "youngs_modulus"), "160um", "fixed.youngs_modulus", "160um"),
+    ("problem", ("fixed", "ybar"), "1nm", "ybar", "1e-09"),
+    ("problem", ("pulse", "duration"), "1e9s", "pulse.duration", "1e9s"),
+]
+SPEC_FILE_CLI = [(["run", f"{{w}}/rbad{i}.toml", "--out", "{out}", "--fresh"], c[3], c[4])
+                 for i, c in enumerate(SPEC_FILE_CASES)]
+CLI_CASES += SPEC_FILE_CLI
+
+
+@pytest.mark.parametrize("argv, field, value", CLI_CASES, ids=[" ".join(c[0][:1] + c[0][-2:]) for c in CLI_CASES])
+def test_bad_cli_value_is_one_line(capsys, unchanged, specs, argv, field, value):
+    code, out, err = run_main(capsys, fill(argv, unchanged, specs))
+    assert code == 2, (code, out, err)
+    assert_one_line(err, "error:", field.format(w=unchanged), value=value.format(w=unchanged))
+
+
+# ---- argparse's own errors ------------------------------------------------------------------
+ARGPARSE_CASES = [
+    ["simulate", "--accel", "100", "--bogus"],
+    ["simulate"],  # --accel missing
+    ["simulate", "--accel", "100", "--model", "nope"],
+    ["simulate", "--accel", "100", "--pulse", "square"],
+    ["threshold", "--method", "bisect"],
+    ["run", RUN, "--backend", "mpi"],
+    ["run"],
+    ["nosuchcommand"],
+    ["simulate", "--accel"],
+]
+
+
+def _real_parser_tree() -> OneLineArgumentParser:
+    parser = OneLineArgumentParser(prog="python -m latchopt")
+    sub = parser.add_subparsers(dest="command", required=True)
+    model.add_commands(sub)
+    runs.add_commands(sub)
+    return parser
+
+
+@pytest.mark.parametrize("argv", ARGPARSE_CASES, ids=" ".join)
+def test_one_line_parser_reports_argparse_errors_in_one_line(capsys, argv):
+    with pytest.raises(SystemExit) as exc:
+        _real_parser_tree().parse_args(argv)
+    assert exc.value.code == 2
+    assert_one_line(capsys.readouterr().err, "error:")
+
+
+@pytest.mark.xfail(not isinstance(build_parser(), OneLineArgumentParser), strict=True,
+                   reason="latchopt/cli/__init__.py still builds a plain argparse.ArgumentParser "
+                          "(switch it to latchopt.cli.common.OneLineArgumentParser)")
+@pytest.mark.parametrize("argv", ARGPARSE_CASES[:4], ids=" ".join)
+def test_cli_argparse_errors_are_one_line(capsys, argv):
+    code, _, err = run_main(capsys, argv)
+    assert code == 2
+    assert_one_line(err, "error:")
+
+
+# ---- bad spec fields, generated -------------------------------------------------------------
+nan, inf = math.nan, math.inf
+letters = st.text(alphabet="abcdefghijklmnopqrstuvwxyz", min_size=1, max_size=8)
+not_numbers = st.one_of(st.booleans(), letters, st.lists(st.integers(0, 9), max_size=2),
+                        st.sampled_from(["", "nan", "inf", "1.5.5", "2 mm mm", "0x1f", "1e999"]))
+non_finite = st.sampled_from([nan, inf, -inf])
+
+
+def bad_int(lo: int, hi: int):
+    non_integral = st.floats(-1e6, 1e6, allow_nan=False).filter(lambda x: x % 1 != 0)
+    return st.one_of(not_numbers, non_finite, non_integral, st.integers(-2**63, lo - 1),
+                     st.integers(hi + 1, 2**63 - 1), st.sampled_from([float(hi) * 10, 1e9, 1e300]))
+
+
+def bad_real(lo: float, hi: float, *, lo_open: bool = True, hi_open: bool = False, wrong_units=("3mm", "2ms", "5GPa")):
+    """Values outside (lo, hi] (the bounds themselves bad when open), and values of no number at all."""
+    below = st.floats(max_value=lo, allow_nan=False, allow_infinity=False, exclude_max=not lo_open)
+    above = st.floats(min_value=hi, allow_nan=False, allow_infinity=False, exclude_min=not hi_open)
+    return st.one_of(not_numbers, non_finite, below, above, st.sampled_from(list(wrong_units)))
+
+
+def bad_length(lo=1e-9, hi=1.0, *, lo_open=False, hi_open=False):
+    return bad_real(lo, hi, lo_open=lo_open, hi_open=hi_open,
+                    wrong_units=("1.9ms", "2s", "160GPa", "5kPa", "3us", "4mN", "2kg/m3"))
+
+
+# (document, path of the field, how the message names it, bad values)
+SPEC_FIELDS = [
+    ("run", ("algorithm", "pop_size"), "algorithm.pop_size", bad_int(2, 100_000)),
+    ("run", ("algorithm", "elitism"), "algorithm.elitism", bad_int(0, 100_000)),
+    ("run", ("termination", "generations"), "termination.generations", bad_int(0, 100_000)),
+    ("run", ("seed",), "seed", bad_int(0, 2**32 - 1)),
+    ("run", ("n_jobs",), "n_jobs", bad_int(1, 256)),
+    ("run", ("local", "maxiter"), "local.maxiter", bad_int(1, 100_000)),
+    ("run", ("local", "fd_step"), "local.fd_step", bad_real(0.0, 0.5, wrong_units=("1mm",))),
+    ("run", ("local", "xtol_g"), "local.xtol_g", bad_real(0.0, 1000.0, hi_open=True, wrong_units=("1mm",))),
+    ("run", ("hypervolume", "ref", 1), "hypervolume.ref", st.one_of(not_numbers, non_finite)),
+    ("run", ("problem",), "problem", st.one_of(st.integers(), st.floats(allow_nan=False), st.booleans(),
+                                              st.lists(letters, min_size=1, max_size=2))),
+    ("run", ("backend",), "backend", st.one_of(letters.filter(lambda s: s not in ("loky", "dask", "sequential")),
+                                              st.integers(), st.booleans())),
+    ("run", ("algorithm", "name"), "algorithm.name",
+     st.one_of(letters.filter(lambda s: s not in ALGORITHMS), st.integers(), st.lists(letters, max_size=1))),
+    ("problem", ("variables", "Lf", 0), "variables.Lf", bad_length()),
+    ("problem", ("variables", "wl", 1), "wl", bad_real(1e-9, 0.00055, lo_open=False, hi_open=True,  # wl < ll
+                                                       wrong_units=("3ms", "2GPa"))),
+    ("problem", ("fixed", "t"), "fixed.t", bad_length()),
+    ("problem", ("fixed", "youngs_modulus"), "fixed.youngs_modulus",
+     bad_real(1.0, 1e13, lo_open=False, wrong_units=("160um", "3ms", "2mN"))),
+    ("problem", ("fixed", "n_series"), "fixed.n_series", bad_int(1, 1000)),
+    ("problem", ("fixed", "contact_poisson"), "fixed.contact_poisson", bad_real(0.0, 0.5, wrong_units=("1mm",))),
+    ("problem", ("pulse", "duration"), "pulse.duration", bad_real(0.0, 10.0, wrong_units=("5mm", "5GPa"))),
+    ("problem", ("friction", "mu", 0), "friction.mu", bad_real(0.0, 5.0, lo_open=False, wrong_units=("0.3mm",))),
+    ("problem", ("constraint", "target_g"), "target_g", bad_real(0.0, 1000.0, hi_open=True, wrong_units=("1mm",))),
+    ("problem", ("constraint", "window_g"), "constraint.window_g",
+     bad_real(0.0, 1e6, lo_open=False, wrong_units=("1mm",))),
+    ("problem", ("search", "max_g"), "max_g", bad_real(100.0, 1e6, wrong_units=("1mm",))),
+    ("problem", ("search", "xtol_g"), "xtol_g", bad_real(0.0, 1000.0, hi_open=True, wrong_units=("1mm",))),
+]
+
+
+def _set(doc: dict, path: tuple, value) -> dict:
+    doc = copy.deepcopy(doc)
+    node = doc
+    for k in path[:-1]:
+        node = node[k]
+    node[path[-1]] = value
+    return doc
+
+
+_counter = itertools.count()
+
+
+def _write_spec(d: Path, run_doc: dict, problem_doc: dict, *, name: str | None = None) -> tuple[Path, Path]:
+    """Write a problem and a run spec using it (unless the run's own problem key is the bad field)."""
+    name = name or str(next(_counter))
+    prob, run = d / f"p{name}.toml", d / f"r{name}.toml"
+    prob.write_text(to_toml(problem_doc))
+    keep = run_doc.get("problem") != RUNDOC["problem"]
+    run.write_text(to_toml(run_doc if keep else {**run_doc, "problem": prob.name}))
+    return prob, run
+
+
+@pytest.fixture(scope="module")
+def specdir(tmp_path_factory):
+    return tmp_path_factory.mktemp("specs-fuzz")
+
+
+def test_the_fuzzed_base_specs_are_valid(specdir):
+    _, run = _write_spec(specdir, RUNDOC, PROBLEM)
+    spec = load_run(str(run))
+    assert spec.pop_size == 6 and spec.problem.base["t"] == 20e-6 and spec.problem.pulse_duration == 5.9e-3
+
+
+@settings(FUZZ, max_examples=160)
+@given(case=st.sampled_from(SPEC_FIELDS).flatmap(lambda c: st.tuples(st.just(c), c[3])))
+def test_bad_spec_field_is_one_line_naming_file_field_and_value(specdir, case):
+    (which, path, label, _), value = case
+    if which == "run":
+        prob, run = _write_spec(specdir, _set(RUNDOC, path, value), PROBLEM)
+    else:
+        prob, run = _write_spec(specdir, RUNDOC, _set(PROBLEM, path, value))
+    with pytest.raises(SpecError) as err:
+        load_run(str(run))
+    where = str(run if which == "run" else prob)
+    assert_one_line(str(err.value), where, label, value=value)
+
+
+SWEEP = {"problem": "tiny-single.toml", "n_jobs": 1, "algorithm": {"name": "sweep"}, "sweep": {"wl": ["3um", "4um"]}}
+STRUCTURE_CASES = [  # (run doc changes or raw text, fragments the line must hold)
+    ({"sweep": {"wl": {"start": "3um", "stop": "4um", "num": 1e9}}}, ["sweep.wl.num", "1e+09"]),
+    ({"sweep": {"wl": {"start": "3um", "stop": "4um", "num": 2.5}}}, ["sweep.wl.num", "2.5"]),
+    ({"sweep": {"wl": {"start": "3ms", "stop": "4um"}}}, ["sweep.wl.start", "'3ms'", "is a time"]),
+    ({"sweep": {"wl": {"stop": "4um"}}}, ["sweep.wl", "start"]),
+    ({"sweep": {"wl": ["3um", True]}}, ["sweep.wl[1]", "True"]),
+    ({"sweep": {"wl": ["3um", "700um"]}}, ["[sweep]", "wl = 0.0007"]),
+    ({"sweep": {"wl": {"start": "3um", "stop": "4um", "num": 10_000}, "ll": {"start": "500um", "stop": "600um",
+                                                                         "num": 10_000}}}, ["[sweep]", "100000000"]),
+    ({"sweep": {"zz": [1]}}, ["sweep.zz"]),
+    ({"sweep": 5}, ["sweep", "5"]),
+    ({"termination": 7}, ["termination", "7"]),
+    ({"bogus": 1}, ["unknown key(s) bogus"]),
+    ({"name": "../escape"}, ["name", "'../escape'"]),
+    ({"scheduler": "tcp://h:1"}, ["scheduler", "tcp://h:1", "backend"]),
+    ({"backend": "dask", "scheduler": "nowhere"}, ["scheduler", "'nowhere'"]),
+    ({"description": 5}, ["description", "5"]),
+]
+
+
+@pytest.mark.parametrize("changes, fragments", STRUCTURE_CASES, ids=[str(i) for i in range(len(STRUCTURE_CASES))])
+def test_bad_run_structure_is_one_line(tmp_path, changes, fragments):
+    shutil.copy(DATA / "tiny-single.toml", tmp_path / "tiny-single.toml")
+    p = tmp_path / "bad.toml"
+    p.write_text(to_toml({**SWEEP, **changes}))
+    with pytest.raises(SpecError) as err:
+        load_run(str(p))
+    assert_one_line(str(err.value), str(p), *fragments)
+
+
+PROBLEM_TEXT_CASES = [
+    ('name = "x"\n[variables\nLf = "table4.3"\n', ["not valid TOML", "line 2"]),
+    ('[variables]\nLf = "table4.3"\nLf = "table4.3"\n', ["not valid TOML"]),
+    ('[variables]\nLf = ["1mm", "2mm"\n', ["not valid TOML"]),
+    ('= 5\n', ["not valid TOML"]),
+    ('objectives = ["footprint"]\n[variables]\nLf = "table4.3"\n[pulse]\nkind = "square"\n', ["pulse.kind", "square"]),
+    ('objectives = "footprint"\n[variables]\nLf = "table4.3"\n', ["objectives", "'footprint'"]),
+    ('objectives = ["footprint", "footprint"]\n[variables]\nLf = "table4.3"\n', ["objectives", "twice"]),
+    ('objectives = [5]\n[variables]\nLf = "table4.3"\n', ["objectives[0]", "5"]),
+    ('[variables]\nLf = "table4.4"\n', ["variables.Lf", "'table4.4'"]),
+    ('[variables]\nLf = [1, 2, 3]\n', ["variables.Lf", "[1, 2, 3]"]),
+    ('[variables]\nLf = "table4.3"\n[friction]\nmu = [0.3, 0.3]\n', ["friction.mu", "twice"]),
+    ('[variables]\nLf = "table4.3"\n[friction]\nmu = 0.3\n', ["friction.mu", "0.3"]),
+    ('[variables]\nLf = "table4.3"\n[friction]\nmu = []\n', ["friction.mu", "[]"]),
+    ('[variables]\nLf = "table4.3"\n[fixed]\nbase = 5\n', ["fixed.base", "5"]),
+    ('[variables]\nLf = "table4.3"\n[fixed]\nbase = "design9"\n', ["fixed.base", "'design9'"]),
+    ('[variables]\nLf = "table4.3"\n[fixed]\nybar = "1nm"\n', ["ybar = 1e-09", "contact-onset"]),
+    ('[variables]\nLf = "table4.3"\n[fixed]\nbogus = 1\n', ["fixed.bogus"]),
+    ('[variables]\nWf = ["3um", "1.5mm"]\n', ["[variables]", "Wf = 0.0015"]),
+    ('[variables]\nLf = "table4.3"\n"a\\nb" = 1\n', ["'a\\nb'"]),
+    ('pulse = 5\n[variables]\nLf = "table4.3"\n', ["pulse", "5"]),
+    ('name = 5\n[variables]\nLf = "table4.3"\n', ["name", "5"]),
+    ('[variables]\nLf = "table4.3"\n[constraint]\ntarget_g = 5000.0\n', ["target_g = 5000", "max_g"]),
+]
+
+
+@pytest.mark.parametrize("text, fragments", PROBLEM_TEXT_CASES, ids=[str(i) for i in range(len(PROBLEM_TEXT_CASES))])
+def test_bad_problem_text_is_one_line(tmp_path, text, fragments):
+    p = tmp_path / "bad.toml"
+    p.write_text(text)
+    with pytest.raises(SpecError) as err:
+        load_problem(p)
+    assert_one_line(str(err.value), str(p), *fragments)
+
+
+@pytest.mark.parametrize("name", ["binary.toml", "syntax.toml", "adir.toml", "huge.toml", "missing.toml"])
+def test_unreadable_spec_files_name_the_file(work, name):
+    for load in (load_problem, load_run):
+        with pytest.raises(SpecError) as err:
+            load(str(work / name))
+        assert_one_line(str(err.value), str(work / name))
+
+
+# ---- bad design files -----------------------------------------------------------------------
+DESIGN_FIELDS = [
+    ("Lf", bad_length()), ("wl", bad_length(hi=0.00046, hi_open=True)), ("ybar", bad_length(lo=5.8e-5, lo_open=True)),
+    ("youngs_modulus", bad_real(1.0, 1e13, lo_open=False, wrong_units=("160um", "1s"))),
+    ("density", bad_real(1e-3, 1e5, lo_open=False, wrong_units=("2mm", "3GPa"))),
+    ("contact_load", bad_real(1e-12, 1e3, lo_open=False, wrong_units=("5mm", "5GPa"))),
+    ("n_parallel", bad_int(1, 1000)),
+]
+
+
+@settings(FUZZ, max_examples=60)
+@given(case=st.sampled_from(DESIGN_FIELDS).flatmap(lambda c: st.tuples(st.just(c[0]), c[1])))
+def test_bad_design_file_field_is_one_line(specdir, case):
+    field, value = case
+    p = specdir / f"design{next(_counter)}.toml"
+    p.write_text(to_toml({"design": {"base": "design2", field: value}}))
+    with pytest.raises(DesignError) as err:
+        SensorDesign.from_toml(p)
+    assert_one_line(str(err.value), str(p), field, value=value)
+
+
+@pytest.mark.parametrize("text, fragments", [
+    ('[design]\nLf = "1.6ms"\n', ["Lf = '1.6ms' is a time, Lf needs a length"]),
+    ('[design]\nbase = 5\n', ["base", "5"]),
+    ('[design]\nbase = "design9"\n', ["'design9'"]),
+    ('design = 5\n', ["design", "5"]),
+    ('[design]\nLf = "2mm"\n[other]\nx = 1\n', ["other"]),
+    ('[design]\nbogus = 1\n', ["bogus"]),
+    ('[design\nLf = 1\n', ["not valid TOML"]),
+])
+def test_bad_design_file_structure(tmp_path, text, fragments):
+    p = tmp_path / "d.toml"
+    p.write_text(text)
+    with pytest.raises(DesignError) as err:
+        SensorDesign.from_toml(p)
+    assert_one_line(str(err.value), str(p), *fragments)
+
+
+# ---- quantities -----------------------------------------------------------------------------
+@settings(FUZZ, max_examples=60)
+@given(number=st.decimals(min_value=-1e6, max_value=1e6, allow_nan=False, places=3),
+       unit=st.sampled_from(["mm", "um", "nm", "m", "ms", "s", "us", "GPa", "kPa", "MPa", "Pa"]),
+       dimension=st.sampled_from(["length", "time", "pressure", "dimensionless"]))
+def test_quantities_of_the_wrong_dimension_are_refused(number, unit, dimension):
+    text = f"{number}{unit}"
+    unit_dim = {"m": "length", "s": "time", "a": "pressure"}[unit[-1]]
+    if unit_dim == dimension:
+        assert parse_quantity(text, dimension) == parse_quantity(text)
+        assert check_number("x", text, dimension=dimension) == parse_quantity(text)
+    else:
+        with pytest.raises(InputError, match="is a"):
+            parse_quantity(text, dimension)
+        with pytest.raises(InputError) as err:
+            check_number("field", text, dimension=dimension, where="f.toml")
+        assert_one_line(str(err.value), "f.toml: field", text, f"is a {unit_dim}")
+
+
+@pytest.mark.parametrize("value, limits, fragment", [
+    (True, {}, "must be a number (got True)"), (1.7, {"integer": True}, "whole number (got 1.7)"),
+    (math.nan, {}, "must be finite (got nan)"), (-math.inf, {}, "must be finite"),
+    ("1e400", {}, "must be finite"), (10**400, {"hi": 5}, "outside"), (10**400, {}, "must be finite"),
+    ([1], {}, "must be a number (got [1])"), (None, {}, "got None"), (5, {"lo": 5, "lo_open": True}, "5 < x"),
+    ("3", {"integer": True, "hi": 2}, "'3' is outside"),
+])
+def test_check_number_refusals(value, limits, fragment):
+    with pytest.raises(InputError) as err:
+        check_number("x", value, **limits)
+    assert_one_line(str(err.value), fragment)
+
+
+@pytest.mark.parametrize("value, limits, expected", [
+    ("7", {"integer": True}, 7), (7.0, {"integer": True}, 7), ("1e3", {"integer": True}, 1000),
+    (2**40, {"integer": True}, 2**40), ("0.3", {}, 0.3), (0, {"lo": 0}, 0.0), ("10s", {"dimension": "time"}, 10.0),
+    ("5.9ms", {"dimension": "time"}, 5.9e-3), ("160GPa", {"dimension": "pressure"}, 160e9),
+    ("9007199254740993", {"integer": True}, 9007199254740993),
+])
+def test_check_number_accepts(value, limits, expected):
+    got = check_number("x", value, **limits)
+    assert got == expected and type(got) is type(expected)
+
+
+# ---- valid inputs stay valid ----------------------------------------------------------------
+def test_named_designs_and_the_table_4_3_box_are_valid():
+    for name in NAMED_DESIGNS:
+        SensorDesign.named(name)
+    base = SensorDesign.named("design2")
+    for corner in itertools.product(*TABLE_4_3_BOUNDS.values()):
+        base.replace(**dict(zip(TABLE_4_3_BOUNDS, corner, strict=True)))
+
+
+def test_design_files_take_units_like_set(tmp_path):
+    assert SensorDesign.from_toml(DATA / "table4.4-units.toml") == SensorDesign.named("table4.4")
+    p = tmp_path / "flat.toml"
+    p.write_text('Lf = "1.6mm"\nwl = 7.5e-6\nn_series = 5.0\n')
+    assert SensorDesign.from_toml(p) == SensorDesign.named("design2").replace(Lf=1.6e-3, wl=7.5e-6)
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "runs").glob("*/run.json")), ids=lambda p: p.parent.name)
+def test_shipped_runs_keep_their_archived_fingerprints(path):
+    assert load_run(path.parent.name, ROOT).fingerprint() == json.loads(path.read_text())["fingerprint"]
+
+
+def test_all_shipped_specs_load():
+    for p in sorted((ROOT / "problems").glob("*.toml")):
+        load_problem(p)
+    for p in sorted((ROOT / "runs").glob("*.toml")) + [DATA / f"tiny-{k}.toml" for k in ("gradient", "hybrid",
+                                                                                          "nsga2", "sweep")]:
+        load_run(str(p), ROOT)
+
+
+def test_valid_values_at_the_limits_are_accepted(capsys, specs):
+    from latchopt.cli.runs import _spec_with_overrides
+
+    class Args:
+        name = str(specs / "tiny-nsga2.toml")
+        generations, pop_size, seed, n_jobs, backend, scheduler, out = "100000", "100000", "4294967295", "256", \
+            None, "tcp://[::1]:8786", str(specs / "new" / "dir")
+
+    spec = _spec_with_overrides(Args)
+    assert (spec.generations, spec.pop_size, spec.seed, spec.n_jobs, spec.backend) == (100_000, 100_000, 2**32 - 1,
+                                                                                         256, "dask")
+    assert not (specs / "new").exists()
+
+
+def test_a_valid_simulation_is_accepted(capsys):
+    code, out, err = run_main(capsys, ["simulate", "--accel", "120", "--set", "Lf=1.6mm", "--duration", "0.0059s",
+                                       "--json"])
+    assert code == 0 and err == ""
+    ref = json.loads(out)
+    code, out, _ = run_main(capsys, ["simulate", "--accel", "120", "--set", "Lf=1.6e-3", "--json"])
+    assert json.loads(out) == ref  # 0.0059 s is the default 5.9 ms, to the bit
+
+
+# ---- the real command line, in subprocesses -------------------------------------------------
+SUBPROCESS_CASES = CLI_CASES[: -len(SPEC_FILE_CLI)][::3] + SPEC_FILE_CLI + [
+    (["simulate", "--accel", "100", "--bogus"], "--bogus", "--bogus"),
+]
+
+
+@pytest.fixture(scope="module")
+def subprocess_results(work, specs):
+    """Every subprocess case, run concurrently (each pays the ~1 s interpreter start)."""
+    before = snapshot(work)
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        results = list(pool.map(lambda c: cli(*fill(c[0], work, specs), cwd=ROOT), SUBPROCESS_CASES))
+    return results, before, snapshot(work)
+
+
+@pytest.mark.parametrize("i", range(len(SUBPROCESS_CASES)),
+                         ids=[" ".join(c[0][:1] + c[0][-2:]) for c in SUBPROCESS_CASES])
+def test_cli_subprocess(subprocess_results, work, i):
+    results, before, after = subprocess_results
+    argv, field, value = SUBPROCESS_CASES[i]
+    r = results[i]
+    assert r.returncode == 2, (r.returncode, r.stdout, r.stderr)
+    if field == "--bogus" and not isinstance(build_parser(), OneLineArgumentParser):
+        pytest.xfail("argparse errors are one line once cli/__init__.py uses OneLineArgumentParser")
+    assert_one_line(r.stderr, "error:", field.format(w=work), value=value.format(w=work))
+    assert after == before
+
+
+def test_broken_pipe_is_quiet(tmp_path):
+    """`simulate ... | head`: the reader has gone; no traceback, nothing on stderr."""
+    with open(tmp_path / "err", "w+") as err:
+        p = subprocess.Popen([sys.executable, "-m", "latchopt", "simulate", "--accel", "120"],
+                             stdout=subprocess.PIPE, stderr=err, cwd=ROOT)
+        p.stdout.close()  # the reader is gone before anything is written
+        code = p.wait(timeout=300)
+        err.seek(0)
+        text = err.read()
+    assert code == 141 and text == "", (code, text)
