@@ -253,3 +253,32 @@ def test_verify_a_good_run_and_a_damaged_one(reference, tmp_path):
     r = cli("verify", str(out))
     assert r.returncode == 1 and "evaluations.parquet is damaged" in r.stdout
     assert _snapshot(out) == before  # verify changes nothing
+
+
+@pytest.mark.parametrize("name", ["/tmp/latchopt-escape", "../../escape", "..", "a/b", ".hidden", "x y"])
+def test_a_spec_name_cannot_leave_its_runs_directory(specs, tmp_path, name, capsys):
+    runs = tmp_path / "runs"
+    runs.mkdir()
+    spec = runs / "escape.toml"
+    spec.write_text(f"name = {json.dumps(name)}\n" + (specs / "tiny-nsga2.toml").read_text().replace(
+        'problem = "tiny-problem.toml"', f'problem = "{specs / "tiny-problem.toml"}"'))
+    before = {p for p in tmp_path.parent.rglob("*")}
+    assert main(["run", str(spec)]) == 2
+    err = capsys.readouterr().err
+    assert "cannot name a run directory" in err and len(err.strip().splitlines()) == 1
+    assert {p for p in tmp_path.parent.rglob("*")} == before
+    assert not os.path.exists("/tmp/latchopt-escape")
+
+
+def test_a_symlinked_run_directory_is_refused(specs, tmp_path, capsys):
+    runs = tmp_path / "runs"
+    runs.mkdir()
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    spec = runs / "linked.toml"
+    spec.write_text((specs / "tiny-nsga2.toml").read_text().replace('problem = "tiny-problem.toml"',
+                                                                    f'problem = "{specs / "tiny-problem.toml"}"'))
+    (runs / "linked").symlink_to(elsewhere)
+    assert main(["run", str(spec)]) == 2
+    assert "leads outside" in capsys.readouterr().err
+    assert not any(elsewhere.iterdir())

@@ -97,14 +97,15 @@ def read_pulse(args) -> Pulse:
     return {"half-sine": half_sine, "step": step, "triangle": triangle}[args.pulse](duration)
 
 
-def check_plot_path(option: str, value: str) -> Path:
-    """A file a plot can be written to: a known format, in an existing, writable directory."""
+def check_plot_path(option: str, value: str, formats: tuple[str, ...] = PLOT_FORMATS) -> Path:
+    """A file a plot (or another output of ``formats``) can be written to: a known format, in an
+    existing, writable directory."""
     if not value or "\x00" in value:
         _fail(option, f"{show(value)} is not a file name")
     p = Path(value)
     fmt = p.suffix.lower().lstrip(".")
-    if fmt not in PLOT_FORMATS:
-        _fail(option, f"{show(value)}: the file name must end in one of .{', .'.join(PLOT_FORMATS)}")
+    if fmt not in formats:
+        _fail(option, f"{show(value)}: the file name must end in one of .{', .'.join(formats)}")
     if p.is_dir():
         _fail(option, f"{show(value)} is a directory, not a file")
     parent = p.absolute().parent

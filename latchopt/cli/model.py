@@ -34,10 +34,12 @@ def cmd_simulate(args) -> int:
     mu = number("--mu", args.mu, **MU_LIMITS)
     damping = number("--damping", args.damping, lo=0.0, hi=MAX_DAMPING)
     plot = check_plot_path("--plot", args.plot) if args.plot is not None else None
+    csv = check_plot_path("--csv", args.csv, ("csv",)) if args.csv is not None else None
     design = read_design(args)
     pulse = read_pulse(args)
+    want = plot is not None or csv is not None or args.trajectory
     try:
-        r = simulate(design, accel, mu, pulse=pulse, model=args.model, damping=damping, trajectory=plot is not None)
+        r = simulate(design, accel, mu, pulse=pulse, model=args.model, damping=damping, trajectory=want)
     except ValueError as exc:
         raise UserError(str(exc)) from None
     out = {
@@ -55,6 +57,15 @@ def cmd_simulate(args) -> int:
         except OSError as exc:  # checked above, but the disk may still be full
             raise UserError(f"--plot = {show(args.plot)}: cannot write it ({exc.strerror or exc})") from None
         out["plot"] = str(plot)
+    if csv is not None:
+        try:
+            r.trajectory.to_csv(csv, index=False)
+        except OSError as exc:
+            raise UserError(f"--csv = {show(args.csv)}: cannot write it ({exc.strerror or exc})") from None
+        out["csv"] = str(csv)
+    if args.trajectory:
+        # SI columns: t s, y m, v m/s, x m, u m/s, F_N N, phase
+        out["trajectory"] = r.trajectory.to_dict("list")
     if args.json:
         emit(json.dumps({k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in out.items()}))
     else:
@@ -64,7 +75,8 @@ def cmd_simulate(args) -> int:
                 if r.latched else f"stopped at {r.end_travel * 1e6:.3f} um of {design.ybar * 1e6:g} um"),
              f"  largest bounce {r.max_bounce * 1e6:.3f} um, peak contact force {r.peak_contact_force * 1e3:.3f} mN,"
              f" {r.contact_losses} losses of contact",
-             *([f"  trajectory plot: {plot}"] if plot is not None else []))
+             *([f"  trajectory plot: {plot}"] if plot is not None else []),
+             *([f"  trajectory table (t s, y m, v m/s, x m, u m/s, F_N N, phase): {csv}"] if csv is not None else []))
     return 0
 
 
@@ -115,6 +127,8 @@ def add_commands(sub) -> None:
     p.add_argument("--damping", default="0", help="viscous damping on the mass, N s/m (Eq 4.32) [0]")
     p.add_argument("--plot", metavar="PNG",
                    help="write a trajectory plot (mass, latch, contact force) to a .png, .pdf or .svg file")
+    p.add_argument("--csv", metavar="CSV", help="write the trajectory (t, y, v, x, u, F_N, phase; SI) to a .csv file")
+    p.add_argument("--trajectory", action="store_true", help="with --json: include the trajectory columns (SI)")
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("threshold", help="smallest latching amplitude per friction coefficient")

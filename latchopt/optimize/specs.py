@@ -14,6 +14,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import re
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -106,13 +107,16 @@ def _list(where: str, key: str, value: Any, *, max_len: int, what: str) -> list:
     return value
 
 
+#: a run name is a slug: it names the directory ``runs/<name>/``. Upper case is allowed because
+#: run names carry design-variable names (``sweep-fig4.14-Hm``).
+_RUN_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,99}$")
+
+
 def check_run_name(name: Any, *, where: str | None = None, key: str = "name") -> str:
-    """A run name: it names the directory ``runs/<name>/``, so one plain path component."""
-    ok = (isinstance(name, str) and 0 < len(name) <= 255 and name.isprintable() and name not in (".", "..")
-          and not any(c in name for c in "/\\"))
-    if not ok:
-        message = (f"{key} = {show(name)} cannot name a run directory: use up to 255 printable characters "
-                   "without / or \\")
+    """A run name: a slug of letters, digits, '.', '_' and '-', starting with a letter or digit."""
+    if not (isinstance(name, str) and _RUN_NAME.match(name) and ".." not in name):
+        message = (f"{key} = {show(name)} cannot name a run directory: use up to 100 letters, digits, '.', '_' "
+                   "or '-', starting with a letter or digit (no path separators)")
         raise SpecError(f"{where}: {message}" if where else message)
     return name
 
