@@ -57,13 +57,14 @@ def cmd_simulate(args) -> int:
         except OSError as exc:  # checked above, but the disk may still be full
             raise UserError(f"--plot = {show(args.plot)}: cannot write it ({exc.strerror or exc})") from None
         out["plot"] = str(plot)
-    if csv is not None:
+    assert r.trajectory is not None or not want
+    if csv is not None and r.trajectory is not None:
         try:
             r.trajectory.to_csv(csv, index=False)
         except OSError as exc:
             raise UserError(f"--csv = {show(args.csv)}: cannot write it ({exc.strerror or exc})") from None
         out["csv"] = str(csv)
-    if args.trajectory:
+    if args.trajectory and r.trajectory is not None:
         # SI columns: t s, y m, v m/s, x m, u m/s, F_N N, phase
         out["trajectory"] = r.trajectory.to_dict("list")
     if args.json:

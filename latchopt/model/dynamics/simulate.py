@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:  # pandas is imported only when a trajectory is asked for
+    import pandas as pd
 
 from ..design import LumpedParameters, SensorDesign
 from ..pulses import G, Pulse, half_sine
@@ -117,7 +121,7 @@ class SimulationResult:
     events: int
     ybar: float
     failure: str = ""  # why the integration failed; "" unless outcome is "failed"
-    trajectory: "object | None" = field(default=None, repr=False)  # pandas DataFrame
+    trajectory: pd.DataFrame | None = field(default=None, repr=False)
 
     @property
     def latched(self) -> bool:
