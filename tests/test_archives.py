@@ -120,3 +120,31 @@ def test_an_archived_run_resumes_and_keeps_its_table(tmp_path):
     ev = pd.read_parquet(out / "evaluations.parquet")
     assert sorted(ev.generation.unique()) == list(range(1, 9))
     pd.testing.assert_frame_equal(ev[ev.generation <= 7].reset_index(drop=True), archived)
+
+
+@pytest.mark.parametrize("name", CHECKPOINTED)
+def test_every_archived_run_resumes_from_its_journal(name, tmp_path):
+    """Interrupted copies of the archived runs resume: the state is replayed from the journal (each design
+    checked against it, no simulation), and the rebuilt tables equal the archived ones bit for bit."""
+    import shutil
+
+    from conftest import cli
+
+    out = tmp_path / name
+    shutil.copytree(ROOT / "runs" / name, out)
+    meta = json.loads((out / "run.json").read_text())
+    meta["status"] = "interrupted"
+    (out / "run.json").write_text(json.dumps(meta))
+    r = cli("run", name, "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "Rebuilding the search state from the journal" in r.stdout
+    for t in ("evaluations", "result"):
+        pd.testing.assert_frame_equal(pd.read_parquet(out / f"{t}.parquet"),
+                                      pd.read_parquet(ROOT / "runs" / name / f"{t}.parquet"))
+    # a gradient stage is not checkpointed: it runs again (from the journal's answers), in this session's time
+    gens, old = (pd.read_parquet(d / "generations.parquet") for d in (out, ROOT / "runs" / name))
+    pd.testing.assert_frame_equal(gens.drop(columns="elapsed_s"), old.drop(columns="elapsed_s"))
+    pop = gens.stage != "local"
+    assert gens.elapsed_s[pop].equals(old.elapsed_s[pop])
+    new = pd.read_parquet(out / "evaluations.parquet")
+    assert new.simulations.sum() == pd.read_parquet(ROOT / "runs" / name / "evaluations.parquet").simulations.sum()

@@ -3,7 +3,8 @@
 One row per completed generation (or gradient step, or sweep): evaluations, new simulations,
 feasible designs, the best value of each objective so far and, for several objectives, the
 front size and hypervolume. Each row is computed from the evaluation rows journaled before
-that generation's completion event, so the table follows from the journal alone.
+that generation's completion event, of that generation and the ones before it, so the table
+follows from the journal alone.
 
 Journals written before completion events were recorded hold only evaluation rows (in
 unnumbered lines). For those generations the rows up to (stage, generation) are used, and the
@@ -23,7 +24,7 @@ from ..archive.tables import evaluations_table
 from .algorithms import STAGES
 from .front import hypervolume, pareto_front
 
-__all__ = ["generation_row", "apply_generation", "rebuild_generations", "GENERATION_EVENT"]
+__all__ = ["generation_row", "apply_generation", "rebuild_generations", "rows_upto", "GENERATION_EVENT"]
 
 GENERATION_EVENT = "generation"
 
@@ -61,7 +62,12 @@ def apply_generation(gens: list[dict], row: dict) -> None:
     gens.append(row)
 
 
-def _upto(rows: list[dict], stage: str, generation: int) -> list[dict]:
+def rows_upto(rows: list[dict], stage: str, generation: int) -> list[dict]:
+    """The rows of (stage, generation) and of every generation before it (stages in STAGES order).
+
+    A resumed gradient stage runs again over rows the journal already holds from its later
+    steps: those are not part of an earlier step's row.
+    """
     order = STAGES.get(stage, len(STAGES))
     return [r for r in rows if (STAGES.get(r["stage"], len(STAGES)), r["generation"]) <= (order, generation)]
 
@@ -85,13 +91,13 @@ def rebuild_generations(contents: JournalContents, obj_cols: Sequence[str], hv_r
     for stage, generation in done:
         if (stage, generation) in with_events:
             continue
-        df = evaluations_table(_upto(before, stage, generation), STAGES)
+        df = evaluations_table(rows_upto(before, stage, generation), STAGES)
         if df.empty:
             continue
         apply_generation(gens, generation_row(stage, generation, df, obj_cols, hv_ref,
                                               float(elapsed.get((stage, generation), math.nan))))
     for e in events:
-        df = evaluations_table(contents.rows[: e["_rows"]], STAGES)
+        df = evaluations_table(rows_upto(contents.rows[: e["_rows"]], e["stage"], e["generation"]), STAGES)
         apply_generation(gens, generation_row(e["stage"], e["generation"], df, obj_cols, hv_ref,
                                               float(e.get("elapsed_s", math.nan))))
     return gens

@@ -37,7 +37,7 @@ from ..archive.tables import TableError, evaluations_table
 from ..model.design import SensorDesign
 from .algorithms import ALGORITHMS, POPULATION_STAGES, STAGES, local_search, population_algorithm
 from .front import pareto_front
-from .history import GENERATION_EVENT, apply_generation, generation_row, rebuild_generations
+from .history import GENERATION_EVENT, apply_generation, generation_row, rebuild_generations, rows_upto
 from .objectives import WINDOW_CONSTRAINT_COLUMN, objective_columns
 from .parallel import Evaluator, design_key
 from .problem import LatchProblem, constraint_vector, objective_vector
@@ -145,7 +145,8 @@ class _Run:
         """Journal the completion of (stage, generation), then rebuild the tables from the journal."""
         elapsed = time.time() - self.t_start
         self.rd.journal.append_event(GENERATION_EVENT, stage=stage, generation=generation, elapsed_s=elapsed)
-        row = generation_row(stage, generation, self.frame(), self.obj_cols, self.spec.hv_ref, elapsed)
+        df = evaluations_frame(rows_upto(self.rows, stage, generation))
+        row = generation_row(stage, generation, df, self.obj_cols, self.spec.hv_ref, elapsed)
         apply_generation(gens, row)
         self.write_tables(gens)
         return row
