@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import datetime as dt
+import math
 import platform
 import sys
 from pathlib import Path
@@ -137,8 +138,135 @@ def main() -> None:
         "   contact is not resolved. Our tolerances are set on the penetration scale; the ladder above",
         "   shows the threshold fixed to < 0.001 g once the factor is <= 1.",
     ]
+    lines += fabricated_section()
     Path(__file__).with_name("fidelity.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
+
+
+def fabricated_section() -> list[str]:
+    """Tables 3.2 and 3.3 (harmonic tests) through latchopt.fab.identify, and Table 5.1's 1 um bias."""
+    from latchopt.fab import identify_latch, identify_sensor
+
+    def u(x, digits=3):  # metres as um
+        return f"{x * 1e6:.{digits}f} um"
+
+    out = [
+        "",
+        "## Fabricated devices: Tables 3.2 and 3.3",
+        "",
+        "Section 3.1.5 measured the first resonance of each sensor (latches broken off) and of a latch,",
+        "and varied the spring (latch) width in the model until it gave the measured frequency.",
+        "`latchopt.fab.identify_sensor` / `identify_latch` (CLI `python -m latchopt identify`) do the same",
+        "on the lumped model of `SensorDesign.lumped()`, with brentq; Q and zeta = 1/(2Q) are Eq 3.1-3.2.",
+        "Tolerance (asserted in `tests/test_fab.py`): every latchopt value rounds to the printed one,",
+        "i.e. lies within half a unit of its last printed digit; rows marked *differs* are explained below.",
+        "",
+        "| quantity | thesis design | latchopt design | thesis measured | latchopt from measurement |",
+        "|---|---|---|---|---|",
+    ]
+    sensors = {}
+    for name, label, f, q in (("design1", "Design 1", 174.8, 4.9), ("design2", "Design 2", 294.8, 11.2)):
+        s = identify_sensor(SensorDesign.named(name), f, q=q)
+        sensors[name] = s
+        printed = {"design1": ("211", "342", "0.601", "0.412", "0.102"),
+                   "design2": ("356", "265", "1.324", "0.907", "0.045")}[name]
+        out += [
+            f"| {label} resonance (Table 3.2) | {printed[0]} Hz | {s.design_frequency:.2f} Hz | {f:g} Hz | (input) |",
+            f"| {label} mass M | {printed[1]} ug | {s.design_mass * 1e9:.2f} ug | -- | {s.mass * 1e9:.2f} ug |",
+            f"| {label} spring k | {printed[2]} N/m | {s.design_stiffness:.4f} N/m | {printed[3]} N/m | "
+            f"{s.stiffness:.4f} N/m |",
+            f"| {label} spring width Wf | 12 um | {u(s.drawn_width, 0)} | 10.6 um | {u(s.effective_width)} "
+            f"(bias {u(s.etch_bias)}) |",
+            f"| {label} Q, zeta (Eq 3.2) | -- | -- | {q:g}, {printed[4]} | {q:g}, {s.damping_ratio:.4f} |",
+        ]
+    d2 = SensorDesign.named("design2")
+    latch_runs = (
+        ("A.2.5 latch, E 160 GPa (default)", {}),
+        ("A.2.5 latch, E 169 GPa", {"youngs_modulus": 169e9}),
+        ("E 169 GPa, calibrated to 30.97 kHz", {"youngs_modulus": 169e9, "reference_frequency": 30.97e3}),
+    )
+    latches = {}
+    for label, kw in latch_runs:
+        lt = identify_latch(d2, 18.79e3, q=332, **kw)
+        latches[label] = lt
+        differs = "" if "reference_frequency" in kw else " *differs*"
+        out += [
+            f"| latch resonance (Table 3.3), {label} | 30.97 kHz | {lt.design_frequency / 1e3:.2f} kHz{differs} | "
+            f"18.79 kHz | (input) |",
+            f"| latch effective mass m, {label} | 0.117 ug | {lt.design_mass * 1e9:.4f} ug{differs} | 0.104 ug | "
+            f"{lt.mass * 1e9:.4f} ug{differs} |",
+            f"| latch stiffness kl, {label} | 4.44 N/m | {lt.design_stiffness:.3f} N/m"
+            f"{' *differs*' if 'youngs_modulus' not in kw else ''} | 1.44 N/m | {lt.stiffness:.4f} N/m{differs} |",
+            f"| latch width wl, {label} | 8 um | 8 um | 5.5 um | {u(lt.effective_width)} (bias {u(lt.etch_bias)})"
+            f"{differs} |",
+        ]
+    out.append(f"| latch Q, zeta (Eq 3.2) | -- | -- | 332, 0.0015 | 332, {lt.damping_ratio:.5f} |")
+
+    # Table 5.1: the shock-test fit with lines 1 um narrower than drawn (Section 5.1)
+    built = {n: SensorDesign.named(n).replace(etch_bias=1e-6) for n in ("design1", "design2")}
+    kl169 = built["design2"].replace(youngs_modulus=169e9).lumped().kl
+    k1 = built["design1"].lumped().k
+    k1_169 = built["design1"].replace(youngs_modulus=169e9).lumped().k
+    out += [
+        f"| Table 5.1 (etch_bias = 1 um): kl at 7 um, E 169 GPa | -- | -- | 2.98 N/m | {kl169:.3f} N/m |",
+        f"| Table 5.1: latch m at 7 um | -- | -- | 97 ng | {built['design2'].lumped().m * 1e12:.1f} ng |",
+        f"| Table 5.1: Design 1 k at 11 um | -- | -- | 0.529 N/m | {k1:.3f} N/m (E 160), {k1_169:.3f} (E 169) "
+        "*differs* |",
+    ]
+    drawn_t = latch_threshold(d2, 0.3).threshold_g
+    biased_t = latch_threshold(built["design2"], 0.3).threshold_g
+    ident = d2.replace(Wf=sensors["design2"].effective_width, wl=latches[latch_runs[0][0]].effective_width)
+    ident_t = latch_threshold(ident, 0.3).threshold_g
+    out += [
+        f"| Design 2 threshold, mu 0.3, drawn / etch_bias 1 um / identified widths | -- | {drawn_t:.2f} g | -- | "
+        f"{biased_t:.2f} g / {ident_t:.2f} g |",
+    ]
+
+    # what a bias would do to the proof mass, left out of the model (etch_bias thins Wf and wl only)
+    area = d2.proof_mass_area
+    loss = d2.Hm + d2.mass_width + d2.etch_holes * 2 * 20e-6 + 2 * 120e-6  # m^2 of mass lost per m of bias
+    per_um = loss * 1e-6 / area
+    b = sensors["design2"].etch_bias
+    s2 = sensors["design2"]  # Wf with M held at the drawn value: k(W) = (2 pi f)^2 M_drawn, k ~ W^3
+    fixed_m = s2.drawn_width * ((2 * math.pi * s2.measured_frequency) ** 2 * s2.design_mass
+                                / s2.design_stiffness) ** (1 / 3)
+    shift = per_um * b * 1e6 / 3 * sensors["design2"].effective_width  # f ~ W^1.5 / sqrt(M): dW/W = dM/M / 3
+    out += [
+        "",
+        "Differences, and why:",
+        "",
+        "* **Sensor (Table 3.2): reproduced.** The thesis' sensor calculation is A.2.5's: E = 160 GPa, density",
+        "  2330 kg/m3, and M *with* one third of the flexure mass (the printed 342 / 265 ug include it; without it",
+        "  Design 2 would be 260 ug). latchopt solves Wf with the flexure mass at the width being solved for; holding",
+        f"  M at the drawn value instead gives {u(fixed_m)} on Design 2 ({(fixed_m - s2.effective_width) * 1e9:+.0f}"
+        " nm)."
+        " Both designs give the same effective width",
+        f"  ({u(sensors['design1'].effective_width)} and {u(sensors['design2'].effective_width)}), as the thesis says"
+        " (10.6 um for both).",
+        "* **Latch (Table 3.3): the thesis' latch model is not A.2.5's.** Table 3.3's kl = 4.44 N/m is Eq 4.30 at",
+        "  E = 169 GPa (the value in A.2.3 and the A.2.5 comments), not A.2.5's 160 GPa (4.21 N/m). Its design",
+        "  effective mass 0.117 ug (= kl / (2 pi 30.97 kHz)^2) is not A.2.5's m = 33/140 (ll + 40 um) wl t rho +",
+        "  pi r^2/4 t rho = 0.1025 ug, nor Table 4.1's ll wl t rho / 3 = 56.4 ng. The difference between its two",
+        "  columns (0.117 - 0.104 ug over 8 - 5.5 um) is A.2.5's width term to within the rounding, so its latch",
+        "  carries a larger width-independent (tip) mass: 0.0734 ug against A.2.5's 0.0586 ug quarter disc. The",
+        "  formula is not printed. With A.2.5's latch (what the 2DOF model simulates) the measured 18.79 kHz gives",
+        f"  {u(latches[latch_runs[0][0]].effective_width)} (E 160 GPa) or"
+        f" {u(latches[latch_runs[1][0]].effective_width)}"
+        " (E 169 GPa); adding the constant",
+        f"  mass that puts the drawn latch at 30.97 kHz ({latches[latch_runs[2][0]].added_mass * 1e12:.1f} ng,"
+        " `reference_frequency=30.97e3`, `--latch-reference-frequency`)",
+        f"  reproduces the whole Table 3.3 column: {u(latches[latch_runs[2][0]].effective_width)},"
+        f" {latches[latch_runs[2][0]].stiffness:.3f} N/m, {latches[latch_runs[2][0]].mass * 1e9:.4f} ug.",
+        "* **Etch bias.** The harmonic tests imply different biases for the spring (1.42 um) and the latch",
+        "  (2.5-2.8 um); Section 5.1's shock-test fit used about 1 um for both (Table 5.1, reproduced above with",
+        "  `etch_bias=1e-6`: kl 2.98 N/m at E 169 GPa, m 97 ng). Table 5.1's Design 1 k = 0.529 N/m is not Eq 4.29 at",
+        "  11 um for either modulus (it is 11.5 um at 160 GPa); Table 5.1's Design 2 k is missing from the text.",
+        "* **Proof mass left as drawn.** `etch_bias` thins Wf and wl only. Etching the mass would shrink its outline",
+        f"  and grow its 20 um holes ({d2.etch_holes} on Design 2): -{per_um * 100:.2f} % of Mm per um of bias; at"
+        f" the identified {u(b, 2)} that would",
+        f"  lower the identified Wf by {shift * 1e9:.0f} nm. Not modelled: a SensorDesign has no field for hole size.",
+    ]
+    return out
 
 
 if __name__ == "__main__":

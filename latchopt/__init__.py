@@ -4,7 +4,7 @@ Model and numbers from Currano (2010), *Latching MEMS shock sensor systems*, Cha
 Appendix A.2. SI units everywhere; accelerations in g only at the API/CLI boundary.
 
 Layers (each imports only from the ones before it): ``errors``/``units`` -> ``model`` ->
-``archive`` -> ``optimize`` -> ``report`` -> ``cli``.
+``fab`` -> ``archive`` -> ``optimize`` -> ``report`` -> ``cli``.
 """
 
 from .errors import DesignError

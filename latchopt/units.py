@@ -58,6 +58,7 @@ DIMENSIONS: dict[str, tuple[str, tuple[str, ...]]] = {
     "pressure": ("Pa", ("Pa", "kPa", "MPa", "GPa")),
     "density": ("kg/m3", ("kg/m3", "g/cm3")),
     "force": ("N", ("N", "mN", "uN")),
+    "frequency": ("Hz", ("Hz", "kHz")),
     "dimensionless": ("", ()),
 }
 
@@ -69,11 +70,12 @@ UNITS: dict[str, tuple[str, int]] = {
     "pa": ("pressure", 0), "kpa": ("pressure", 3), "mpa": ("pressure", 6), "gpa": ("pressure", 9),
     "kg/m3": ("density", 0), "g/cm3": ("density", 3),
     "n": ("force", 0), "mn": ("force", -3), "un": ("force", -6), "µn": ("force", -6), "μn": ("force", -6),
+    "hz": ("frequency", 0), "khz": ("frequency", 3),  # no MHz: unit case is ignored, and mHz is not MHz
 }
 
 _RE = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([a-zA-Zµμ/0-9]*)\s*$")
 _INT_RE = re.compile(r"^\s*[-+]?\d{1,30}\s*$")
-_ALL_UNITS = "m, mm, um (or µm), nm, s, ms, us, Pa, kPa, MPa, GPa, kg/m3, g/cm3, N, mN or uN"
+_ALL_UNITS = "m, mm, um (or µm), nm, s, ms, us, Pa, kPa, MPa, GPa, kg/m3, g/cm3, N, mN, uN, Hz or kHz"
 _MAX_SHOWN = 60  # characters of a value quoted in a message
 
 
@@ -153,7 +155,8 @@ def _article(dimension: str) -> str:
 def parse_quantity(text: str, dimension: str | None = None) -> float:
     """'2mm' -> 0.002, '20.5um' -> 2.05e-05, '1.5e-3' -> 0.0015 (SI when no unit).
 
-    With ``dimension`` ('length', 'time', 'pressure', 'density', 'force' or 'dimensionless'),
+    With ``dimension`` ('length', 'time', 'pressure', 'density', 'force', 'frequency' or
+    'dimensionless'),
     a unit of another dimension is refused: ``parse_quantity('1.6ms', 'length')`` raises.
     """
     if dimension is not None and dimension not in DIMENSIONS:

@@ -1,8 +1,8 @@
-"""Command line: ``python -m latchopt {simulate,threshold,run,report,list,show,verify}``.
+"""Command line: ``python -m latchopt {simulate,threshold,identify,run,report,list,show,verify}``.
 
-One module per command group: ``model`` (simulate, threshold), ``runs`` (run, report, list,
-show) and ``verify``; ``common`` holds what they share. Errors in user input exit with status 2 and one line
-on stderr, never a traceback.
+One module per command group: ``model`` (simulate, threshold), ``fab`` (identify), ``runs``
+(run, report, list, show) and ``verify``; ``common`` holds what they share. Errors in user
+input exit with status 2 and one line on stderr, never a traceback.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import sys
 
 from ..errors import LatchoptError
 from ..units import one_line
-from . import model, runs, verify
+from . import fab, model, runs, verify
 from .common import OneLineArgumentParser
 
 __all__ = ["build_parser", "main"]
@@ -25,6 +25,7 @@ def build_parser() -> argparse.ArgumentParser:
     model.add_commands(sub)
     runs.add_commands(sub)
     verify.add_commands(sub)
+    fab.add_commands(sub)
     return parser
 
 

@@ -3,6 +3,11 @@
 All quantities are SI (metres, kilograms, newtons, pascals). The formulas follow the
 optimisation code of the thesis, Appendix A.2.5 (``ssc3_optim``), which is also what
 Eq. 4.29 (suspension stiffness) and Eq. 4.30 (latch stiffness) describe.
+
+A design is what is drawn. ``etch_bias`` says how much narrower the etched lines come out
+(Section 5.1 fits the shock tests with springs and latches ~1 um narrower than drawn);
+:meth:`SensorDesign.fabricated` is the as-built design, and :meth:`SensorDesign.lumped`
+of a biased design is that of the as-built one.
 """
 
 from __future__ import annotations
@@ -10,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, fields
+from decimal import Decimal
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -59,6 +65,7 @@ FIELD_DIMENSIONS: dict[str, str] = {
     "r": "length", "di": "length", "ybar": "length", "n_parallel": "dimensionless", "n_series": "dimensionless",
     "youngs_modulus": "pressure", "density": "density", "contact_modulus": "pressure",
     "contact_poisson": "dimensionless", "contact_length": "length", "contact_load": "force",
+    "etch_bias": "length",
 }
 _INTEGER_FIELDS = ("n_parallel", "n_series")
 
@@ -81,6 +88,8 @@ def check_field(name: str, value: Any, *, label: str | None = None, where: str |
     """
     label = label or name
     dim = FIELD_DIMENSIONS[name]
+    if name == "etch_bias":  # zero (as drawn) allowed; its bound by the widths is a relation
+        return check_number(label, value, lo=0.0, hi=_UPPER[dim], dimension=dim, where=where, error=error)
     if name in _INTEGER_FIELDS:
         return check_number(label, value, lo=1, hi=_MAX_COUNT, integer=True, where=where, error=error)
     hi = _UPPER_FIELD.get(name, _UPPER.get(dim))
@@ -115,6 +124,12 @@ class SensorDesign:
     density : silicon density (kg/m^3), 2330 in A.2.5
     contact_modulus, contact_poisson, contact_length, contact_load : Hertz line-contact
         constants of Eq 4.28 (Pa, -, m, N): 169 GPa, 0.28, 20 um, 5 mN in A.2.5
+    etch_bias : total width lost by an etched line, both sidewalls together (m; 0 = as drawn).
+        It thins the suspension flexures and the latches: as built Wf - etch_bias and
+        wl - etch_bias (each sidewall recedes etch_bias / 2), as Section 5.1 does. The proof
+        mass outline, its etch holes and the latch tip are left as drawn (a bias would change
+        M by ~1.3 %/um, mostly through the 20 um holes; see docs/fidelity.md). Must satisfy
+        0 <= etch_bias <= min(Wf, wl) - 1 nm. Not one of the optimisation variables.
     """
 
     t: float = 20e-6
@@ -134,6 +149,7 @@ class SensorDesign:
     contact_poisson: float = 0.28
     contact_length: float = 20e-6
     contact_load: float = 5e-3
+    etch_bias: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -170,6 +186,13 @@ class SensorDesign:
                 f"contact_length = {self.contact_length:g} m, contact_load = {self.contact_load:g} N and "
                 f"r = {self.r:g} m give no positive Hertz contact stiffness (Eq 4.28: kc = {kc:g} N/m)"
             )
+        if self.etch_bias:
+            name, width = min((("Wf", self.Wf), ("wl", self.wl)), key=lambda nw: nw[1])
+            if not self.etch_bias <= width - _FLOOR["length"][0]:
+                raise DesignError(
+                    f"etch_bias = {show(self.etch_bias)} m must be smaller than the narrowest line it thins, "
+                    f"{name} = {show(width)} m (as built Wf - etch_bias and wl - etch_bias, at least 1 nm)"
+                )
 
     # ---- construction -------------------------------------------------------------------
     @classmethod
@@ -227,7 +250,16 @@ class SensorDesign:
             raise DesignError(f"{where}: {exc}") from None
 
     def to_dict(self) -> dict[str, float]:
-        return dataclasses.asdict(self)
+        """The fields as a dict of SI values; ``etch_bias`` only when it is not zero.
+
+        Problem specs store a design's ``to_dict()`` and run fingerprints hash it: leaving out
+        the zero bias keeps every design, spec and fingerprint from before the field existed
+        as it was, and ``from_dict`` restores the default 0.
+        """
+        d = dataclasses.asdict(self)
+        if not self.etch_bias:
+            del d["etch_bias"]
+        return d
 
     def to_toml(self) -> str:
         lines = ["[design]"]
@@ -238,6 +270,20 @@ class SensorDesign:
     def replace(self, **changes: Any) -> "SensorDesign":
         """A copy with some fields changed (validated like the constructor)."""
         return self.from_dict(changes, base=self)
+
+    def fabricated(self) -> "SensorDesign":
+        """The as-built design: Wf and wl less ``etch_bias``, which is then 0.
+
+        The differences are taken in decimal on the shortest reprs, so Design 2 with a 1 um
+        bias is exactly the design drawn with Wf = 11 um and wl = 7 um. Without a bias, ``self``.
+        """
+        if not self.etch_bias:
+            return self
+
+        def thinned(width: float) -> float:
+            return float(Decimal(repr(width)) - Decimal(repr(self.etch_bias)))
+
+        return dataclasses.replace(self, Wf=thinned(self.Wf), wl=thinned(self.wl), etch_bias=0.0)
 
     # ---- geometry -----------------------------------------------------------------------
     @property
@@ -280,7 +326,13 @@ class SensorDesign:
         return self.mass_width * (self.Hm + 2 * self.suspension_band_height)
 
     def lumped(self) -> "LumpedParameters":
-        """The lumped parameters of the 2DOF model (A.2.5, Eq 4.28-4.30)."""
+        """The lumped parameters of the 2DOF model (A.2.5, Eq 4.28-4.30), of the as-built device.
+
+        With an ``etch_bias`` they are those of :meth:`fabricated`, so thresholds and
+        simulations see the as-built widths.
+        """
+        if self.etch_bias:
+            return self.fabricated().lumped()
         E, rho, t = self.youngs_modulus, self.density, self.t
         k = self.n_parallel * E * t * self.Wf**3 / (self.n_series * self.Lf**3)  # Eq 4.29
         mass_proof = rho * t * self.proof_mass_area

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import DesignError, InputError, SpecError
-from ..model.design import DESIGN_VARIABLES, TABLE_4_3_BOUNDS, SensorDesign, check_field
+from ..model.design import DESIGN_VARIABLES, FIELD_DIMENSIONS, TABLE_4_3_BOUNDS, SensorDesign, check_field
 from ..model.dynamics.simulate import MAX_FRICTION
 from ..units import check_address, check_number, one_line, read_toml, show, show_key
 from .algorithms import ALGORITHMS
@@ -222,8 +222,9 @@ def load_problem(path: str | Path) -> ProblemSpec:
     for k, v in fixed.items():
         if k == "base":
             continue
-        if k not in base:
-            raise SpecError(f"{where}: fixed.{show_key(k)} is not a design field; known fields: {', '.join(base)}")
+        if k not in FIELD_DIMENSIONS:  # not base: to_dict() leaves out a zero etch_bias
+            raise SpecError(f"{where}: fixed.{show_key(k)} is not a design field; "
+                            f"known fields: {', '.join(FIELD_DIMENSIONS)}")
         base[k] = check_field(k, v, label=f"fixed.{k}", where=where, error=SpecError)
     try:
         base_design = SensorDesign.from_dict(base)
