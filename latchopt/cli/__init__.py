@@ -20,7 +20,7 @@ __all__ = ["build_parser", "main"]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = OneLineArgumentParser(prog="python -m latchopt", description=__doc__.splitlines()[0])
+    parser = OneLineArgumentParser(prog="python -m latchopt", description=__doc__.splitlines()[0].replace("``", ""))
     sub = parser.add_subparsers(dest="command", required=True)
     model.add_commands(sub)
     runs.add_commands(sub)

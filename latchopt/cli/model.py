@@ -71,7 +71,8 @@ def cmd_simulate(args) -> int:
         emit(json.dumps({k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in out.items()}))
     else:
         emit(f"{args.design}: {r.accel_g:g} g, mu = {r.mu:g}, {r.model}: {r.outcome}",
-             f"  first contact {r.contact_time * 1e3:.4f} ms, "
+             (f"  first contact {r.contact_time * 1e3:.4f} ms, " if r.contact_time == r.contact_time
+              else "  no contact with the latch, ")
              + (f"latched at {r.latch_time * 1e3:.4f} ms ({r.end_velocity:.4g} m/s through ybar)"
                 if r.latched else f"stopped at {r.end_travel * 1e6:.3f} um of {design.ybar * 1e6:g} um"),
              f"  largest bounce {r.max_bounce * 1e6:.3f} um, peak contact force {r.peak_contact_force * 1e3:.3f} mN,"

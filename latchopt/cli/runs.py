@@ -92,6 +92,10 @@ def _command_line(args, **changes) -> str:
     return " ".join(parts + (["--fresh"] if changes.get("fresh") else []))
 
 
+def _count(n: int, what: str) -> str:
+    return f"{n} {what}{'' if n == 1 else 's'}"
+
+
 def _print_summary(rd: RunDirectory, meta: dict) -> None:
     print("\n".join(run_summary(rd, meta)))
 
@@ -116,8 +120,8 @@ def cmd_run(args) -> int:
     budget = {"sweep": f"{math.prod(len(v) for _, v in spec.sweep)} designs",
               "gradient": f"SLSQP from {spec.local_start}, <= {spec.local_maxiter} iterations"}.get(
         spec.algorithm, f"pop {spec.pop_size}, {spec.generations} generations, seed {spec.seed}")
-    print(f"[{spec.name}] {spec.algorithm} on {spec.problem.name}: {budget}, {spec.n_jobs} jobs ({spec.backend})"
-          f" -> {path}")
+    print(f"[{spec.name}] {spec.algorithm} on {spec.problem.name}: {budget}, {_count(spec.n_jobs, 'job')} "
+          f"({spec.backend}) -> {path}")
     print(f"[{spec.name}] Ctrl-C stops after saving what is done; run the same command again to resume.")
     got: dict[str, int] = {}
     restore = _stop_on_sigterm(got)
@@ -210,7 +214,8 @@ def cmd_list(args) -> int:
             done = meta.get("generations_done")
             run_spec = load_run(str(p))
             print(f"  {p.stem:24s} {run_spec.algorithm:9s} {status:12s} "
-                  f"{done if done is not None else generations_done(rd)} generations  ({run_spec.problem.name})")
+                  f"{_count(done if done is not None else generations_done(rd), 'generation')}  "
+                  f"({run_spec.problem.name})")
         except LatchoptError as exc:
             print(f"  {p.stem:24s} INVALID: {exc}")
     return 0

@@ -303,7 +303,8 @@ class SensorDesign:
 
     @property
     def etch_holes(self) -> int:
-        """Number of 20 um etch holes, counted robustly (see MODEL.md on Design 2's 51)."""
+        """Number of 20 um etch holes. For Design 2 (Wm - 40 um)/60 um is exactly 51, which a plain
+        ceil() of its float can make 52: the count allows a relative 1e-9 before rounding up."""
 
         def count(extent: float) -> int:
             n = (extent - _HOLE_EDGE) / _HOLE_PITCH
@@ -411,7 +412,7 @@ class LumpedParameters:
 
 
 #: Thesis designs. Design 2 / Table 4.3 baseline (A.2.4); Design 1 differs in Lf only
-#: (MODEL.md; Wm = 4.0 mm); Table 4.4 optimum; ``ga-best`` is the fmincon start x0 of A.2.6.
+#: (Wm = 4.0 mm in the thesis); Table 4.4 optimum; ``ga-best`` is the fmincon start x0 of A.2.6.
 #: Table 4.4 prints ll = 500 um for Design 2, but every listing (A.2.3, A.2.4) uses 460 um.
 NAMED_DESIGNS: dict[str, dict[str, Any]] = {
     "design2": dict(t=20e-6, Lf=1.495e-3, Wf=12e-6, Hm=2.025e-3, wl=8e-6, ll=460e-6),

@@ -166,7 +166,8 @@ class _Run:
             v = row.get(f"best_{c}", math.nan)
             parts.append(f"best {c} {v:.4g}")
         if "hypervolume" in row:
-            parts.append(f"HV {row['hypervolume']:.4g} (front {row['front_size']})")
+            hv = f"HV {row['hypervolume']:.4g}" if self.spec.hv_ref else "HV n/a (no [hypervolume] ref)"
+            parts.append(f"{hv} (front {row['front_size']})")
         parts.append(f"elapsed {_fmt_time(el)}")
         if total:
             rate = el / max(done - self.first_gen + 1, 1)
@@ -427,8 +428,24 @@ def run(spec: RunSpec, out: str | Path | None = None, *, fresh: bool = False, pr
     except KeyboardInterrupt:
         rd.end_session("interrupted")
         raise
-    except BaseException:
+    except BaseException as exc:
+        if _interrupted(exc):
+            # Ctrl-C or SIGTERM while compiled code ran in this process (n_jobs 1): numba reports
+            # the KeyboardInterrupt raised by the signal handler as a SystemError around it
+            rd.end_session("interrupted")
+            raise KeyboardInterrupt from None
         rd.end_session("failed")
         raise
     finally:
         rd.release()
+
+
+def _interrupted(exc: BaseException) -> bool:
+    """True when ``exc`` is, or was raised while handling, a KeyboardInterrupt."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__  # type: ignore[assignment]
+    return False

@@ -23,14 +23,19 @@ def run_summary(rd: RunDirectory, meta: dict) -> list[str]:
         pop = gens[gens["stage"] != "local"]
         loc = gens[gens["stage"] == "local"]
         lines.append(f"generations done: {int(pop['generation'].max()) if len(pop) else 0}"
-                     + (f", gradient steps: {int(loc['generation'].max())}" if len(loc) else "")
+                     + (f", gradient batches: {int(loc['generation'].max())} (an SLSQP point and its "
+                        "finite differences each)" if len(loc) else "")
                      + (f", evaluations: {len(ev)}" if ev is not None else ""))
         last = gens.iloc[-1]
         if "hypervolume" in gens:
             ref = meta.get("spec", {}).get("hv_ref", [])
-            lines.append(f"hypervolume: {last['hypervolume']:.5g}, front size {int(last['front_size'])} (the area"
-                         f" of objective space the front dominates up to the reference point {list(ref)}; it only"
-                         " grows as the front improves)")
+            if ref:
+                lines.append(f"hypervolume: {last['hypervolume']:.5g}, front size {int(last['front_size'])} (the "
+                             f"area of objective space the front dominates up to the reference point {list(ref)};"
+                             " it only grows as the front improves)")
+            else:
+                lines.append(f"hypervolume: not computed (the run spec has no [hypervolume] ref), front size "
+                             f"{int(last['front_size'])}")
     res = rd.tables.read_or_none("result")
     if res is not None and len(res):
         spec = meta.get("spec", {})
@@ -58,9 +63,10 @@ def run_summary(rd: RunDirectory, meta: dict) -> list[str]:
         mus = meta["spec"]["problem"].get("mu", [0.3, 0.6])
         lines.append(f"  (S = T({mus[-1]:g})/T({mus[0]:g}) - 1, the friction sensitivity of Eq 4.34: how much the "
                      "threshold moves between the two friction coefficients; 0 is insensitive)")
-    tables = [p.name for p in sorted(rd.path.glob("*.parquet"))] + [p.name for p in sorted(rd.path.glob("*.csv"))]
-    if tables:
-        lines.append(f"tables: {', '.join(tables)} (pandas.read_parquet)")
+    parquet = [p.name for p in sorted(rd.path.glob("*.parquet"))]
+    csv = [p.name for p in sorted(rd.path.glob("*.csv"))]
+    if parquet or csv:
+        lines.append("tables: " + ", ".join(parquet + csv) + (" (Parquet: pandas.read_parquet)" if parquet else ""))
     return lines
 
 

@@ -40,6 +40,8 @@ class Finding:
 def _same(a: pd.DataFrame, b: pd.DataFrame, ignore: tuple[str, ...] = ()) -> str | None:
     a = a.drop(columns=[c for c in ignore if c in a], errors="ignore").reset_index(drop=True)
     b = b.drop(columns=[c for c in ignore if c in b], errors="ignore").reset_index(drop=True)
+    if len(a) != len(b):
+        return f"it has {len(a)} rows, the journal's has {len(b)}"
     try:
         pd.testing.assert_frame_equal(a, b, check_exact=True, check_dtype=False)
     except AssertionError as exc:
@@ -73,13 +75,20 @@ def verify_run(path: str | Path) -> Finding:
         f.problems.append(str(exc))
         return f
     events = [e for e in contents.events if e.get("_event") == "generation"]
+    legacy = (f"; the first {contents.legacy_rows} records are in the older format, without line numbers or "
+              "checksums" if contents.legacy_rows else "")
     f.ok.append(f"journal: {contents.lines} lines, {len(contents.rows)} evaluation records, "
-                f"{len(events)} generation events" + ("" if contents.lines == 0 or not events
-                                                     else ", every line numbered and checksummed where written so"))
+                f"{len(events)} generation events{legacy}")
+    # the tables are written when a generation completes: rows after the last completion are in flight
+    settled = events[-1]["_rows"] if events else len(contents.rows)
+    if settled < len(contents.rows):
+        f.ok.append(f"journal: {len(contents.rows) - settled} records after the last completed generation "
+                    "(a generation in flight: the next run finishes it)")
     if contents.torn_line is not None:
         f.problems.append(f"{rd.journal.path}: line {contents.torn_line} was cut short by a crash (it holds no "
                           "record); the next run skips it")
-    table = evaluations_table(contents.rows, STAGES)
+    table = evaluations_table(contents.rows[:settled], STAGES)
+    finished = meta.get("status") == "finished"
     tables: dict[str, pd.DataFrame | None] = {}
     for name in ("evaluations", "generations", "result"):
         try:
@@ -89,7 +98,10 @@ def verify_run(path: str | Path) -> Finding:
             tables[name] = None
             continue
         if tables[name] is None:
-            f.problems.append(f"{rd.tables.path(name)} is missing; the next run rebuilds it from the journal")
+            if name == "result" and not finished:
+                f.ok.append("result.parquet: not written yet (the run has not finished)")
+            else:
+                f.problems.append(f"{rd.tables.path(name)} is missing; the next run rebuilds it from the journal")
     rebuilt = {"evaluations": table}
     if problem:
         rebuilt["generations"] = pd.DataFrame(rebuild_generations(
@@ -127,7 +139,7 @@ def verify_run(path: str | Path) -> Finding:
                             f"{done}, same spec")
             except RunError as exc:
                 f.problems.append(str(exc))
-    if meta.get("status") == "finished":
+    if finished:
         for key, have_n in (("evaluations", len(table)), ("generations_done", _generations_done(contents))):
             if meta.get(key) is not None and meta.get(key) != have_n:
                 f.problems.append(f"run.json says {key} = {meta.get(key)}, the journal holds {have_n}")
