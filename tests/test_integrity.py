@@ -110,6 +110,33 @@ def test_damaged_journal_line_stops_the_run_and_changes_nothing(reference, specs
         assert _snapshot(out) == before
 
 
+@pytest.mark.parametrize("line", [
+    b'{"_seq": 5, "x": 1}',  # parses, but is not a record
+    b"[" * 100000 + b"]" * 100000,  # nested past the parser's recursion limit
+    b'{"_event": "surprise", "_seq": 5}',  # an event of no known kind
+    b'{"stage": "nsga2", "generation": 1, "index": 4, "_seq": 5}',  # a record without its fields
+])
+def test_crafted_journal_lines_stop_the_run_with_one_line(reference, specs, tmp_path, line, capsys):
+    """A CRC proves a line unchanged, not well formed (anyone can compute one): the content is checked too."""
+    from latchopt.archive.journal import _crc
+
+    out = _interrupted_copy(reference, tmp_path)
+    journal = out / "evaluations.jsonl"
+    lines = journal.read_bytes().split(b"\n")[:-1]
+    if line.startswith(b"{"):
+        obj = json.loads(line)
+        obj["_crc32"] = _crc(obj)
+        line = json.dumps(obj).encode()
+    lines[4] = line
+    journal.write_bytes(b"\n".join(lines) + b"\n")
+    before = _snapshot(out)
+    assert _run(specs, out) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "journal" in err and "Traceback" not in err, err
+    assert _snapshot(out) == before
+    assert verify_run(out).problems
+
+
 def test_deleted_journal_with_tables_present_is_refused(reference, specs, tmp_path, capsys):
     out = _interrupted_copy(reference, tmp_path)
     (out / "evaluations.jsonl").unlink()

@@ -62,6 +62,27 @@ class JournalContents:
     ends_with_newline: bool = True
 
 
+def _is_int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool) and v >= 0
+
+
+def _malformed(obj: dict) -> str:
+    """Why a parsed line is not a journal record or event ("" when it is one). A CRC proves a
+    line unchanged, not well-formed: anyone can compute one."""
+    event = obj.get("_event")
+    if event is None:
+        if not (isinstance(obj.get("stage"), str) and _is_int(obj.get("generation")) and _is_int(obj.get("index"))):
+            return "is not an evaluation record (it needs a stage, a generation and an index)"
+        return ""
+    if event == "generation":
+        if not (isinstance(obj.get("stage"), str) and _is_int(obj.get("generation"))):
+            return "is a generation event without a stage and a generation"
+        return ""
+    if event == "torn":
+        return "" if _is_int(obj.get("line")) else "is a torn-line event without a line number"
+    return f"is an event of unknown kind {str(event)[:40]!r}"
+
+
 def _closes_torn_line(raw: bytes, line: int) -> bool:
     try:
         obj = json.loads(raw)
@@ -98,7 +119,7 @@ class Journal:
                 obj = json.loads(raw)
                 if not isinstance(obj, dict):
                     raise ValueError("not a JSON object")
-            except (ValueError, UnicodeDecodeError) as exc:
+            except (ValueError, UnicodeDecodeError, RecursionError) as exc:
                 if last and not out.ends_with_newline:
                     out.torn_line = n
                     if warn:
@@ -112,6 +133,9 @@ class Journal:
                 raise self._damage(n, "fails its checksum (its content was changed)")
             if "_seq" in obj and obj["_seq"] != n:
                 raise self._damage(n, f"is numbered {obj['_seq']}: a line before it was removed or duplicated")
+            problem = _malformed(obj)
+            if problem:
+                raise self._damage(n, problem)
             out.lines = n
             event = obj.get("_event")
             if event is not None:

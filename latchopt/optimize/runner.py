@@ -38,7 +38,7 @@ from ..model.design import SensorDesign
 from .algorithms import ALGORITHMS, POPULATION_STAGES, STAGES, local_search, population_algorithm
 from .front import pareto_front
 from .history import GENERATION_EVENT, apply_generation, generation_row, rebuild_generations, rows_upto
-from .objectives import WINDOW_CONSTRAINT_COLUMN, objective_columns
+from .objectives import WINDOW_CONSTRAINT_COLUMN, objective_columns, threshold_column
 from .parallel import Evaluator, design_key
 from .problem import LatchProblem, constraint_vector, objective_vector
 from .specs import RunSpec, project_root
@@ -103,6 +103,19 @@ class _Run:
         self.checkpoint_state: tuple = (None, 0)  # (algorithm, generation) of a trusted checkpoint
 
     # ---- journal ------------------------------------------------------------------------
+    def check_records(self) -> None:
+        """Every journal record holds what this run's tables and memo read (RunError otherwise)."""
+        p = self.spec.problem
+        numbers = [*p.variables, "xtol_g", "simulations", WINDOW_CONSTRAINT_COLUMN, *self.obj_cols,
+                   *(threshold_column(mu) for mu in p.mu)]
+        for r in self.rows:
+            bad = [k for k in numbers if isinstance(r.get(k), bool) or not isinstance(r.get(k), (int, float))]
+            bad += [k for k in ("feasible", "latches") if not isinstance(r.get(k), bool)]
+            if bad:
+                raise RunError(f"{self.rd.journal.path}: the record of stage {r['stage']}, generation "
+                               f"{r['generation']}, index {r['index']} lacks a valid {bad[0]!r}: it is not a record "
+                               "of this run. Nothing was changed; restore the journal from a copy")
+
     def memo(self) -> dict:
         memo = {}
         p = self.spec.problem
@@ -395,6 +408,7 @@ def run(spec: RunSpec, out: str | Path | None = None, *, fresh: bool = False, pr
                            "moved aside) or --out DIR")
         # every refusal comes before anything on disk changes
         r = _Run(spec, rd, progress)
+        r.check_records()
         damaged, legacy = _check_tables_against_journal(r)
         gens = rebuild_generations(r.contents, r.obj_cols, spec.hv_ref, legacy)
         r.checkpoint_state = r.load_checkpoint(_generations_done(gens))

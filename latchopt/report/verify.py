@@ -104,8 +104,13 @@ def verify_run(path: str | Path) -> Finding:
                 f.problems.append(f"{rd.tables.path(name)} is missing; the next run rebuilds it from the journal")
     rebuilt = {"evaluations": table}
     if problem:
-        rebuilt["generations"] = pd.DataFrame(rebuild_generations(
-            contents, objective_columns(problem.get("objectives", [])), spec.get("hv_ref", ()), tables["generations"]))
+        try:
+            rebuilt["generations"] = pd.DataFrame(rebuild_generations(
+                contents, objective_columns(problem.get("objectives", [])), spec.get("hv_ref", ()),
+                tables["generations"]))
+        except (KeyError, TypeError, ValueError) as exc:  # a record without the fields a table needs
+            f.problems.append(f"{rd.journal.path}: its records cannot make the generations table "
+                              f"({type(exc).__name__}: {exc}); a run refuses them")
     for name, expected in rebuilt.items():
         have = tables[name]
         if have is None:
