@@ -65,8 +65,9 @@ class Tables:
             return None
         try:
             return pd.read_parquet(p, page_checksum_verification=True)
-        except (OSError, ValueError) as exc:  # pyarrow raises ArrowInvalid (a ValueError) or OSError
-            raise TableError(f"{p} is damaged ({type(exc).__name__}: {str(exc).splitlines()[0]})") from None
+        except Exception as exc:  # noqa: BLE001 - a damaged file makes pyarrow raise almost anything
+            first = str(exc).splitlines()[0][:200] if str(exc) else ""
+            raise TableError(f"{p} is damaged ({type(exc).__name__}: {first})") from None
 
     def read_or_none(self, name: str) -> pd.DataFrame | None:
         """The table, or None if it is missing or damaged (for display only)."""
