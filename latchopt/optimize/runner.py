@@ -414,8 +414,8 @@ def run(spec: RunSpec, out: str | Path | None = None, *, fresh: bool = False, pr
         r.checkpoint_state = r.load_checkpoint(_generations_done(gens))
         for name in damaged:
             aside = rd.set_aside(rd.tables.path(name), "damaged")
-            progress(f"[{spec.name}] {rd.tables.path(name)} is damaged (unreadable or failing its checksums); moved to {aside}, "
-                     "rebuilding it from the journal")
+            progress(f"[{spec.name}] {rd.tables.path(name)} is damaged (unreadable or failing its checksums); "
+                     f"moved to {aside}, rebuilding it from the journal")
         for stale in rd.stale_temp_files():  # half-written temp copies of derived files
             stale.unlink()
         torn_copy = rd.journal.prepare_append(r.contents)
