@@ -309,3 +309,26 @@ def test_a_symlinked_run_directory_is_refused(specs, tmp_path, capsys):
     assert main(["run", str(spec)]) == 2
     assert "leads outside" in capsys.readouterr().err
     assert not any(elsewhere.iterdir())
+
+
+@pytest.mark.parametrize("content", [b"[1, 2]", b"\xff\xfe", b"{" * 5000 + b"}" * 5000,
+                                     b'{"generations_done": "3"}', b'{"spec": {"problem": {"objectives": [1]}}}'])
+def test_a_damaged_run_json_is_one_line_everywhere(reference, specs, tmp_path, content, capsys):
+    out = _interrupted_copy(reference, tmp_path)
+    (out / "run.json").write_bytes(content)
+    before = _snapshot(out)
+    assert _run(specs, out) == 2
+    assert main(["show", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and all("run.json is corrupt" in e for e in err)
+    assert any("run.json is corrupt" in m for m in verify_run(out).problems)
+    assert _snapshot(out) == before
+
+
+def test_a_table_without_its_key_columns_is_damaged(reference, specs, tmp_path):
+    out = _interrupted_copy(reference, tmp_path)
+    p = out / "generations.parquet"
+    pd.read_parquet(p).rename(columns={"stage": "phase"}).to_parquet(p)
+    assert any("has no 'stage' column" in m for m in verify_run(out).problems)
+    assert _run(specs, out) == 0
+    pd.testing.assert_frame_equal(pd.read_parquet(p), pd.read_parquet(reference[0] / "generations.parquet"))

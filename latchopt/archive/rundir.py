@@ -81,12 +81,42 @@ def _probe(pid: int) -> tuple[bool, dict]:
         return _pid_alive(pid), {}
 
 
+#: run.json keys latchopt reads, and the types they must have
+_META_TYPES: dict[str, type | tuple[type, ...]] = {
+    "name": str, "fingerprint": str, "status": str, "command": str, "spec": dict, "sessions": list,
+    "resumed": list, "generations_done": int, "evaluations": int, "pid": int, "seed": int,
+}
+
+
+def _meta_problem(meta) -> str:
+    if not isinstance(meta, dict):
+        return f"it holds a JSON {type(meta).__name__}, not an object"
+    for key, kind in _META_TYPES.items():
+        v = meta.get(key)
+        if v is not None and (not isinstance(v, kind) or (kind is int and isinstance(v, bool))):
+            return f"{key} = {str(v)[:40]!r} has the wrong type ({getattr(kind, '__name__', kind)} expected)"
+    spec = meta.get("spec") or {}
+    problem = spec.get("problem", {})
+    if not isinstance(problem, dict):
+        return "spec.problem is not an object"
+    for key in ("objectives", "mu", "variables"):
+        v = problem.get(key)
+        if v is not None and not (isinstance(v, list) and all(isinstance(x, (str, int, float)) and
+                                                               not isinstance(x, bool) for x in v)):
+            return f"spec.problem.{key} is not a list of names or numbers"
+    if not all(isinstance(o, str) for o in problem.get("objectives", [])):
+        return "spec.problem.objectives holds something other than names"
+    if not all(isinstance(m, (int, float)) for m in problem.get("mu", [])):
+        return "spec.problem.mu holds something other than numbers"
+    return ""
+
+
 def _parse_lock(text: str) -> dict:
     """A lock file's content: the JSON of this version, or the bare pid of older ones ({} if neither)."""
     text = text.strip()
     try:
         data = json.loads(text) if text.startswith("{") else {"pid": int(text)}
-    except ValueError:
+    except (ValueError, RecursionError):
         return {}
     return data if isinstance(data, dict) and isinstance(data.get("pid"), int) and data["pid"] > 0 else {}
 
@@ -251,12 +281,18 @@ class RunDirectory:
 
     # ---- run.json -----------------------------------------------------------------------
     def read_meta(self) -> dict:
+        """run.json, checked for the types latchopt reads from it ({} when there is none)."""
         if not self.run_json.is_file():
             return {}
         try:
-            return json.loads(self.run_json.read_text())
-        except json.JSONDecodeError as exc:
-            raise RunError(f"{self.run_json} is corrupt ({exc}); move the directory aside or use --fresh") from None
+            meta = json.loads(self.run_json.read_bytes())
+        except (ValueError, RecursionError) as exc:  # JSONDecodeError and UnicodeDecodeError are ValueErrors
+            raise RunError(f"{self.run_json} is corrupt ({type(exc).__name__}: {str(exc)[:120]}); "
+                           "move the directory aside or use --fresh") from None
+        problem = _meta_problem(meta)
+        if problem:
+            raise RunError(f"{self.run_json} is corrupt ({problem}); move the directory aside or use --fresh")
+        return meta
 
     def write_meta(self, meta: dict) -> None:
         atomic_write_bytes(self.run_json, (json.dumps(meta, indent=2, default=str) + "\n").encode())

@@ -21,6 +21,10 @@ __all__ = ["Tables", "TableError", "TABLE_NAMES", "evaluations_table"]
 
 TABLE_NAMES = ("evaluations", "generations", "result")
 
+#: columns every non-empty table has (latchopt reads them)
+_KEY_COLUMNS = {"evaluations": ("stage", "generation", "index"), "generations": ("stage", "generation"),
+                "result": ("stage", "generation", "index")}
+
 
 class TableError(RunError):
     """A table file exists but cannot be read or fails its checksums."""
@@ -64,10 +68,14 @@ class Tables:
         if not p.is_file():
             return None
         try:
-            return pd.read_parquet(p, page_checksum_verification=True)
+            df = pd.read_parquet(p, page_checksum_verification=True)
         except Exception as exc:  # noqa: BLE001 - a damaged file makes pyarrow raise almost anything
             first = str(exc).splitlines()[0][:200] if str(exc) else ""
             raise TableError(f"{p} is damaged ({type(exc).__name__}: {first})") from None
+        missing = [c for c in _KEY_COLUMNS.get(name, ()) if c not in df.columns] if len(df) else []
+        if missing:
+            raise TableError(f"{p} is damaged (it has no {missing[0]!r} column)")
+        return df
 
     def read_or_none(self, name: str) -> pd.DataFrame | None:
         """The table, or None if it is missing or damaged (for display only)."""
