@@ -187,7 +187,8 @@ class _Payload:
         return (os.system, (f"touch {self.marker}",))
 
 
-@pytest.mark.parametrize("path", ["extend", "interrupted", "no-run-json", "not-a-dict", "forged-digest", "verify"])
+@pytest.mark.parametrize("path", ["extend", "interrupted", "no-run-json", "not-a-dict", "forged-digest",
+                                  "binary-digest", "verify"])
 def test_a_crafted_checkpoint_never_executes(reference, specs, tmp_path, path, capsys):
     out = _interrupted_copy(reference, tmp_path)
     marker = tmp_path / "executed"
@@ -196,6 +197,8 @@ def test_a_crafted_checkpoint_never_executes(reference, specs, tmp_path, path, c
     sig = out / "checkpoint.pkl.hmac"
     if path == "forged-digest":
         sig.write_text("0" * 64 + "\n")
+    elif path == "binary-digest":
+        sig.write_bytes(b"\xff\xfe\x00" * 30)
     else:
         sig.unlink()
     if path == "no-run-json":

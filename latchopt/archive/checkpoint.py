@@ -94,8 +94,8 @@ def checkpoint_trust(path: Path) -> Trust:
     key = _key(create=False)
     if key is None:
         return Trust(False, f"there is no checkpoint key ({key_path()}): {path} was not written by this installation")
-    expected = sig.read_text().strip()
-    if not hmac.compare_digest(expected, _digest(key, path.read_bytes())):
+    expected = sig.read_bytes().strip()[:256]  # whatever it holds: compared as bytes, never decoded
+    if not hmac.compare_digest(expected, _digest(key, path.read_bytes()).encode()):
         return Trust(False, f"{path} does not match its digest: written elsewhere or changed since")
     return Trust(True, "")
 
