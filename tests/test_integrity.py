@@ -335,3 +335,47 @@ def test_a_table_without_its_key_columns_is_damaged(reference, specs, tmp_path):
     assert any("has no 'stage' column" in m for m in verify_run(out).problems)
     assert _run(specs, out) == 0
     pd.testing.assert_frame_equal(pd.read_parquet(p), pd.read_parquet(reference[0] / "generations.parquet"))
+
+
+@pytest.mark.parametrize("link", [".lock.12345.tmp", "evaluations.jsonl", "front.png", "evaluations.jsonl.torn-x"])
+def test_a_run_directory_with_symlinks_is_never_written_through(reference, specs, tmp_path, link, capsys):
+    out = _interrupted_copy(reference, tmp_path)
+    victim = tmp_path / "victim.txt"
+    victim.write_text("precious")
+    target = out / link
+    if target.exists():
+        target.replace(tmp_path / "moved")
+    target.symlink_to(victim)
+    before = _snapshot(out)
+    assert _run(specs, out, "--generations", "4") == 2
+    assert main(["report", str(specs / "tiny-nsga2.toml"), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and "symbolic links" in err[0]  # report may refuse first: the run is not finished
+    assert victim.read_text() == "precious" and _snapshot(out) == before
+
+
+def test_report_refuses_symlinks_in_a_finished_run(reference, specs, tmp_path):
+    out = tmp_path / "run"
+    shutil.copytree(reference[0], out)
+    victim = tmp_path / "victim.txt"
+    victim.write_text("precious")
+    (out / "front.png").unlink(missing_ok=True)
+    (out / "front.png").symlink_to(victim)
+    assert main(["report", str(specs / "tiny-nsga2.toml"), "--out", str(out)]) == 2
+    assert victim.read_text() == "precious"
+
+
+def test_an_unnumbered_line_among_numbered_ones_is_damage(reference, specs, tmp_path, capsys):
+    """Dropping _seq/_crc32 from a line must not turn it into an unchecked older-format line."""
+    out = _interrupted_copy(reference, tmp_path)
+    journal = out / "evaluations.jsonl"
+    lines = journal.read_bytes().split(b"\n")[:-1]
+    obj = json.loads(lines[9])
+    del obj["_seq"], obj["_crc32"]
+    obj["friction_sensitivity"] = 1e-9
+    lines[9] = json.dumps(obj).encode()
+    journal.write_bytes(b"\n".join(lines) + b"\n")
+    before = _snapshot(out)
+    assert _run(specs, out, "--generations", "4") == 2
+    assert "line 10 has no line number" in capsys.readouterr().err
+    assert _snapshot(out) == before

@@ -113,6 +113,7 @@ class Journal:
         lines = data.split(b"\n")
         if lines and lines[-1] == b"":
             lines.pop()
+        numbered = False  # a numbered line was seen
         for n, raw in enumerate(lines, start=1):
             last = n == len(lines)
             try:
@@ -131,6 +132,10 @@ class Journal:
                 raise self._damage(n, f"does not parse ({exc})") from None
             if "_crc32" in obj and obj["_crc32"] != _crc(obj):
                 raise self._damage(n, "fails its checksum (its content was changed)")
+            if "_seq" not in obj and numbered:
+                # unnumbered lines are only ever the leading, older part of a journal
+                raise self._damage(n, "has no line number although lines before it are numbered")
+            numbered = numbered or "_seq" in obj
             if "_seq" in obj and obj["_seq"] != n:
                 raise self._damage(n, f"is numbered {obj['_seq']}: a line before it was removed or duplicated")
             problem = _malformed(obj)

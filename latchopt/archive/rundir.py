@@ -241,7 +241,11 @@ class RunDirectory:
         """Create the lock file with ``content`` unless it exists (False then)."""
         tmp = self.path / f".lock.{os.getpid()}.tmp"
         try:
-            tmp.write_text(content)
+            if os.path.lexists(tmp):  # a leftover of a killed process, or a planted link: never written through
+                os.unlink(tmp)
+            fd = os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY | os.O_NOFOLLOW, 0o644)
+            with os.fdopen(fd, "w") as fh:
+                fh.write(content)
             try:
                 os.link(tmp, self.lock_path)
             except FileExistsError:
@@ -347,6 +351,16 @@ class RunDirectory:
         target = dated_name(Path(path), why)
         os.replace(path, target)
         return target
+
+    def check_no_links(self) -> None:
+        """Refuse a run directory holding symbolic links: latchopt would write through them."""
+        if not self.path.is_dir():
+            return
+        links = sorted(p.name for p in self.path.iterdir() if p.is_symlink())
+        if links:
+            raise RunError(f"{self.path} holds symbolic links ({', '.join(links[:3])}"
+                           f"{', ...' if len(links) > 3 else ''}), which writes would follow out of the run "
+                           "directory; nothing was changed. Replace them with the files themselves")
 
     def is_empty(self) -> bool:
         """Nothing in the directory but (perhaps) a lock: a run that is just starting."""

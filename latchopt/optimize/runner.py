@@ -386,6 +386,7 @@ def run(spec: RunSpec, out: str | Path | None = None, *, fresh: bool = False, pr
     """Run (or resume, or extend) ``spec`` in ``out`` (default ``runs/<name>/``)."""
     out = Path(out) if out is not None else project_root() / "runs" / spec.name
     rd = RunDirectory(out)
+    rd.check_no_links()
     if out.exists() and not out.is_dir():
         raise RunError(f"{out} is a file, not a run directory; choose another --out")
     if not rd.is_empty() and not rd.exists():

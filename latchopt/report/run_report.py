@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from ..archive.rundir import RunDirectory
+from ..archive.rundir import RunDirectory, RunError
 from ..model.design import SensorDesign
 from ..model.threshold import friction_sensitivity, latch_threshold
 from ..optimize.objectives import OBJECTIVES, is_latching_threshold, threshold_column, threshold_columns
@@ -62,9 +62,15 @@ def friction_curves(designs: dict[str, SensorDesign], mus=MU_CURVE) -> pd.DataFr
 
 def write_report(spec: RunSpec, path: Path) -> list[Path]:
     path = Path(path)
-    ev = pd.read_parquet(path / "evaluations.parquet")
-    gens = pd.read_parquet(path / "generations.parquet")
-    res = pd.read_parquet(path / "result.parquet")
+    rd = RunDirectory(path)
+    rd.check_no_links()
+    tables: dict[str, pd.DataFrame] = {}
+    for name in ("evaluations", "generations", "result"):
+        table = rd.tables.read(name)  # checksums verified; a damaged table is one line
+        if table is None:
+            raise RunError(f"{rd.tables.path(name)} is missing: run the same run command to rebuild it")
+        tables[name] = table
+    ev, gens, res = tables["evaluations"], tables["generations"], tables["result"]
     problem = spec.problem
     written: list[Path] = []
     objectives = list(problem.objectives)
@@ -133,7 +139,6 @@ def write_report(spec: RunSpec, path: Path) -> list[Path]:
             fig.savefig(path / "fig4.26.png", dpi=120)
             plt.close(fig)
             written.append(path / "fig4.26.png")
-    rd = RunDirectory(path)
     meta = rd.read_meta()
     meta["report"] = {"files": [p.name for p in written], "command": f"python -m latchopt report {spec.name}"}
     rd.write_meta(meta)
