@@ -25,9 +25,11 @@ def _params(design, mu=0.3, accel_g=100.0):
     dx=st.floats(-3e-6, 3e-6),
     theta_frac=st.floats(0.05, 0.95),
     sx=st.sampled_from([-1, 0, 1]),
+    sy=st.sampled_from([-1, 0, 1]),
     mu=st.floats(0.0, 0.9),
 )
-def test_analytic_jacobian_matches_finite_differences(dy, dx, theta_frac, sx, mu):
+def test_analytic_jacobian_matches_finite_differences(dy, dx, theta_frac, sx, sy, mu):
+    """Every friction mode of latch (sx) and mass (sy: "full" slides back or sticks too)."""
     d = SensorDesign.named("design2")
     p = _params(d, mu)
     lp = d.lumped()
@@ -39,7 +41,7 @@ def test_analytic_jacobian_matches_finite_differences(dy, dx, theta_frac, sx, mu
     args = (PULSE_HALF_SINE, 5.9e-3, np.zeros(1), np.zeros(1))
     jac = np.zeros((4, 4))
     ft = np.zeros(4)
-    K.jacobian(1e-3, s, 1, 1, sx, p, *args, jac, ft)
+    K.jacobian(1e-3, s, 1, 1, sx, sy, p, *args, jac, ft)
     f0 = np.zeros(4)
     fd = np.zeros((4, 4))
     for j in range(4):
@@ -48,16 +50,16 @@ def test_analytic_jacobian_matches_finite_differences(dy, dx, theta_frac, sx, mu
         sp[j] += h
         sm[j] -= h
         fp, fm = np.zeros(4), np.zeros(4)
-        K.rhs(1e-3, sp, 1, 1, sx, p, *args, fp)
-        K.rhs(1e-3, sm, 1, 1, sx, p, *args, fm)
+        K.rhs(1e-3, sp, 1, 1, sx, sy, p, *args, fp)
+        K.rhs(1e-3, sm, 1, 1, sx, sy, p, *args, fm)
         fd[:, j] = (fp - fm) / (2 * h)
-    K.rhs(1e-3, s, 1, 1, sx, p, *args, f0)
+    K.rhs(1e-3, s, 1, 1, sx, sy, p, *args, f0)
     scale = np.abs(fd).max(axis=1, keepdims=True) + 1e-30
     assert np.allclose(jac / scale, fd / scale, atol=1e-5)
     # time derivative of the forcing
     fp, fm = np.zeros(4), np.zeros(4)
-    K.rhs(1e-3 + 1e-8, s, 1, 1, sx, p, *args, fp)
-    K.rhs(1e-3 - 1e-8, s, 1, 1, sx, p, *args, fm)
+    K.rhs(1e-3 + 1e-8, s, 1, 1, sx, sy, p, *args, fp)
+    K.rhs(1e-3 - 1e-8, s, 1, 1, sx, sy, p, *args, fm)
     assert ft[1] == pytest.approx((fp[1] - fm[1]) / 2e-8, rel=1e-5)
 
 

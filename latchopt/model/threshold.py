@@ -28,10 +28,10 @@ from dataclasses import dataclass, field
 
 from ..errors import IntegrationError
 from .design import LumpedParameters, SensorDesign
-from .dynamics.simulate import DEFAULT_TOLERANCES, SimulationResult, Tolerances, simulate
-from .pulses import Pulse
+from .dynamics.simulate import DEFAULT_TOLERANCES, SimulationResult, Tolerances, resolve_criterion, simulate
+from .pulses import G, Pulse
 
-__all__ = ["ThresholdResult", "latch_threshold", "friction_sensitivity"]
+__all__ = ["ThresholdResult", "latch_threshold", "friction_sensitivity", "quasi_static_threshold"]
 
 
 @dataclass(frozen=True)
@@ -61,16 +61,56 @@ class ThresholdResult:
         }
 
 
+def quasi_static_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3) -> float:
+    """Acceleration (g) that pushes the mass slowly through the latch: max over the travel
+    yc <= y <= ybar of (k y + 2 F1(y)) / (M g).
+
+    F1 is the latch's static resistance with friction, the single-factor 1DOF force of
+    Eq 4.13 (A.2.2 with one factor 2): the latch in equilibrium, slaved to the mass by the
+    contact geometry. This is the 2DOF model's quasi-static limit (its contact stiffness kc
+    is ~1e5 kl, so the penetration it needs changes the force by ~1e-5). A pulse applied
+    slowly enough latches above it; ``inf`` when the latch self-locks (cos th <= mu sin th).
+    """
+    import numpy as np
+
+    lp = design if isinstance(design, LumpedParameters) else design.lumped()
+    # dense grid, then a golden-section polish of the best cell: F1 is smooth on (yc, ybar)
+    y = np.linspace(lp.yc, lp.ybar, 2001)
+
+    def resistance(yy):
+        sn = np.clip((lp.ybar - yy) / (2 * lp.r), -1.0, 1.0)
+        cs = np.sqrt(1.0 - sn * sn)
+        den = cs - mu * sn
+        f1 = np.where(den > 0, lp.kl * (2 * lp.r * cs - lp.r - lp.di) * (sn + mu * cs) / np.where(den > 0, den, 1.0),
+                      np.inf)
+        return lp.k * yy + 2.0 * f1
+
+    values = resistance(y)
+    if not np.all(np.isfinite(values)):
+        return math.inf
+    i = int(np.argmax(values))
+    a, b = y[max(i - 1, 0)], y[min(i + 1, y.size - 1)]
+    ratio = (math.sqrt(5) - 1) / 2
+    for _ in range(60):
+        c, d = b - ratio * (b - a), a + ratio * (b - a)
+        if resistance(c) > resistance(d):
+            b = d
+        else:
+            a = c
+    best = max(float(resistance(0.5 * (a + b))), float(values[i]))
+    return best / (lp.M * G)
+
+
 def friction_sensitivity(t_low: float, t_high: float) -> float:
     """S = T(mu_high)/T(mu_low) - 1 (Eq 4.34)."""
     return t_high / t_low - 1.0
 
 
 class _Oracle:
-    """Memoised margin evaluations for one (design, mu, pulse, model)."""
+    """Memoised margin evaluations for one (design, mu, pulse, model, criterion)."""
 
-    def __init__(self, design, mu, pulse, model, tolerances, damping):
-        self.kw = dict(mu=mu, pulse=pulse, model=model, tolerances=tolerances, damping=damping)
+    def __init__(self, design, mu, pulse, model, tolerances, damping, criterion):
+        self.kw = dict(mu=mu, pulse=pulse, model=model, tolerances=tolerances, damping=damping, criterion=criterion)
         self.design = design
         self.history: list[tuple[float, float, str]] = []
         self._cache: dict[float, SimulationResult] = {}
@@ -92,14 +132,17 @@ def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *,
                     model: str = "2dof",
                     method: str = "margin", xtol_g: float | None = None, guess_g: float | None = None,
                     max_g: float = 1000.0, tolerances: Tolerances = DEFAULT_TOLERANCES,
-                    damping: float = 0.0) -> ThresholdResult:
+                    damping: float = 0.0, criterion: str | None = None) -> ThresholdResult:
     """Smallest latching amplitude (g) of ``design`` at friction ``mu``.
 
+    ``criterion``: "full" (default for the 2DOF model) or "first-stop" (A.2.5, the thesis
+    numbers); see :data:`latchopt.model.dynamics.simulate.CRITERIA`.
     ``xtol_g`` is the final bracket width: 0.01 g for ``margin``, 0.1 g for ``thesis``.
     ``guess_g`` warm-starts the search. Default: for the 2DOF model, the single-factor 1DOF
-    threshold (see the module docstring; its cost is included in ``seconds``); otherwise
-    100 g, as A.2.5 starts.
+    threshold (see the module docstring; its cost is included in ``seconds``), under "full"
+    capped at the quasi-static threshold; otherwise 100 g, as A.2.5 starts.
     """
+    criterion = resolve_criterion(criterion, model)
     if method not in ("margin", "thesis"):
         raise ValueError(f"unknown threshold method {method!r}; choose 'margin' or 'thesis'")
     if xtol_g is None:
@@ -116,15 +159,24 @@ def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *,
         if model == "2dof" and method == "margin":
             first_step = 0.002  # the 1DOF threshold is 0.01-0.4 % low
             guess_g, slope = _one_dof_start(design, mu, pulse, xtol_g, max_g, tolerances, damping)
+            if criterion == "full":
+                # "full" is at most the first-stop threshold, and near the quasi-static one
+                # for long pulses; the 1DOF slope belongs to the first-stop margin
+                guess_g = min(guess_g, quasi_static_threshold(design, mu))
+                first_step, slope = 0.02, None
     guess_g = float(min(max(guess_g, xtol_g), max_g)) if math.isfinite(guess_g) else max_g
-    oracle = _Oracle(design, mu, pulse, model, tolerances, damping)
+    oracle = _Oracle(design, mu, pulse, model, tolerances, damping, criterion)
     if method == "thesis":
         if not oracle(max_g).latched:
             bracket = None
         else:
             bracket = _search_thesis(oracle, guess_g, max_g, xtol_g)
     else:
-        bracket = _search_margin(oracle, guess_g, max_g, xtol_g, first_step, slope)
+        # a "full" margin jumps where the event changes (the mass sticks short of the
+        # latch's resistance peak below the quasi-static limit), so interpolation that is
+        # not paying gives way to bisection sooner
+        patience = 0.5 if criterion == "first-stop" else 0.25
+        bracket = _search_margin(oracle, guess_g, max_g, xtol_g, first_step, slope, patience)
     seconds = time.perf_counter() - start
     if bracket is None:
         return ThresholdResult(math.inf, (max_g, math.inf), len(oracle.history), seconds, False, mu, method,
@@ -177,7 +229,7 @@ def _search_thesis(oracle, guess, max_g, xtol):
     return lo, hi
 
 
-def _search_margin(oracle, guess, max_g, xtol, first_step=0.02, slope=None):
+def _search_margin(oracle, guess, max_g, xtol, first_step=0.02, slope=None, patience=0.5):
     """Bracket the root of the latch margin from ``guess``, then close the bracket to ``xtol``.
 
     Returns (lo, hi), or None when ``max_g`` does not latch. ``first_step`` is the first
@@ -192,7 +244,8 @@ def _search_margin(oracle, guess, max_g, xtol, first_step=0.02, slope=None):
     extrapolated from the two points nearest to it on the same side (preferring the
     not-latched side, whose travel margin is nearly linear), and probes are placed just
     beyond the estimate so that two probes close the bracket; a bisection safeguard keeps
-    the search never slower than bisection.
+    the search never slower than bisection: it bisects once three probes have not shrunk
+    the bracket below ``patience`` times its width.
     """
     pad = 0.45 * xtol
     pts: dict[float, float] = {}
@@ -220,10 +273,12 @@ def _search_margin(oracle, guess, max_g, xtol, first_step=0.02, slope=None):
     x = guess
     step = max(first_step * guess, 4 * xtol)
     flips = 0  # consecutive probes that landed on the latched side (Illinois weight)
+    lows = 0  # ... on the not-latched side
     widths: list[float] = []
     while True:
         pts[x] = oracle(x).latch_margin
         flips = flips + 1 if pts[x] > 0 else 0
+        lows = lows + 1 if pts[x] <= 0 else 0
         below = [a for a, m in pts.items() if m <= 0]
         above = [a for a, m in pts.items() if m > 0]
         if not above:  # march up towards max_g
@@ -254,7 +309,8 @@ def _search_margin(oracle, guess, max_g, xtol, first_step=0.02, slope=None):
             return lo, hi
         widths.append(hi - lo)
         est = estimate(lo, hi)
-        if len(widths) >= 3 and widths[-1] > 0.5 * widths[-3]:
+        stuck = patience < 0.5 and lows >= 2  # a jumping margin pins the estimate to lo
+        if stuck or (len(widths) >= 3 and widths[-1] > patience * widths[-3]):
             # interpolation is not paying (a kinked or jumping margin): bisect, so the
             # search is never slower than bisection
             x = 0.5 * (lo + hi)

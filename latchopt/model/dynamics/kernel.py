@@ -95,7 +95,13 @@ P_MAXSTEPS = 24
 P_INV_M = 25  # 1/M, 1/m: the field multiplies (a division is ~4x a multiplication)
 P_INV_ML = 26
 P_KLKAX = 27  # kl * kaxial
-N_PARAMS = 28
+P_CRITERION = 28  # CRITERION_FIRST_STOP or CRITERION_FULL
+P_TPULSE = 29  # end of the pulse (s): a(t) = 0 after it
+N_PARAMS = 30
+
+# latch criteria (P_CRITERION)
+CRITERION_FIRST_STOP = 0  # A.2.5: the first v = 0 (or t = T + 1/f_n) ends the run, not latched
+CRITERION_FULL = 1  # the whole event, until latched or a proof that it cannot latch any more
 
 # models (P_MODEL)
 MODEL_2DOF = 0  # mass and latch, A.2.5
@@ -112,10 +118,16 @@ OUT_LATCHED = 1
 OUT_STOPPED = 2
 OUT_TIMEOUT = 3
 OUT_FAILED = 4  # the reason is in R_FAILURE
+OUT_NOT_LATCHED = 5  # criterion "full": proven unable to latch; the proof is in R_REASON
 
 # failure reasons (R_FAILURE; 0 unless the outcome is OUT_FAILED)
 FAIL_STEP_BUDGET = 1  # steps + rejected steps exceeded P_MAXSTEPS
 FAIL_STEP_UNDERFLOW = 2  # a rejected step shrank until t + h == t
+
+# why a "full" run could stop not latched (R_REASON; see ``cannot_latch``)
+SETTLED_NO_CONTACT = 1  # pulse over, free mass orbit cannot reach the latch's reach
+SETTLED_ENERGY = 2  # pulse over, total energy below the spring energy at ybar
+SETTLED_JAMMED = 3  # pulse over, mass and latch both stuck in contact: a static state
 
 # result vector layout
 R_OUTCOME = 0
@@ -132,7 +144,11 @@ R_CONTACT_LOSSES = 10
 R_STICKS = 11
 R_V_MIN = 12  # smallest mass velocity at a step end in the contact phase
 R_FAILURE = 13  # FAIL_* code, 0 unless failed
-N_RESULT = 14
+R_Y_MAX = 14  # largest travel at a step end (the margin of a "full" run that does not latch)
+R_REASON = 15  # SETTLED_* code of a "full" run that does not latch
+R_MASS_STICKS = 16  # times the mass stuck against the latch ("full")
+R_MASS_REVERSALS = 17  # mass velocity reversals in contact ("full")
+N_RESULT = 18
 
 # ---- step-size control and event location -----------------------------------------------
 # Step-size controller: h_new = h fac, fac = SAFETY err^ERR_EXPONENT clipped to
@@ -147,6 +163,7 @@ _H_CONTACT = 1e-9  # s, step cap on entering or regaining contact: ~1 % of the c
 # period (sqrt(kc/m), 12-16 MHz), so the first step resolves the onset of the contact force
 _H_POST_LATCH = 1e-7  # s, step cap on latching: ~1 % of the period of the mass on the latch's
 # back (kaxial, ~100 kHz for Design 2)
+_MAX_GRAZES = 8  # consecutive switches at one step start before the whole step is taken
 GRAZING_INTERVAL = 1e-14  # s: a switch located this close after the step start is the
 # residual of the switch just taken (~1e-7 of the contact-mode period, far above rounding of t)
 _CONTACT_PROBE = 1e-9  # x r (m): push of the mass that decides the latch's first motion;
@@ -254,11 +271,13 @@ def one_dof_force(y, p):
 
 # ---- right-hand side and Jacobian -------------------------------------------------------
 @compiled
-def rhs(t, s, phase, contact, sx, p, kind, duration, ts, shape, out):
-    """ds/dt in the given mode. ``contact``/``sx`` are frozen over a step; returns F_N.
+def rhs(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, out):
+    """ds/dt in the given mode. ``contact``/``sx``/``sy`` are frozen over a step; returns F_N.
 
-    The mass only moves forward in contact (the stop event v = 0 ends the phase), so the
-    friction on the mass, sgn(v) mu, is +mu.
+    ``sy`` is the sign of the mass friction, sgn(v) (Eq 4.24): +1 under the first-stop rule,
+    where the mass only moves forward in contact (v = 0 ends the run); under "full" also
+    -1 (sliding back) or 0 (stuck against the latch: y and v held, the latch still free
+    to move).
     """
     y = s[0]
     v = s[1]
@@ -301,7 +320,11 @@ def rhs(t, s, phase, contact, sx, p, kind, duration, ts, shape, out):
         delta = 0.0
         f = 0.0
     mu = p[P_MU]
-    out[1] = a - (p[P_K] * y + p[P_CMASS] * v + 2.0 * f * (sn + mu * cs)) * inv_m
+    if sy == 0:
+        out[0] = 0.0
+        out[1] = 0.0
+    else:
+        out[1] = a - (p[P_K] * y + p[P_CMASS] * v + 2.0 * f * (sn + sy * mu * cs)) * inv_m
     if sx == 0:
         out[2] = 0.0
         out[3] = 0.0
@@ -311,7 +334,7 @@ def rhs(t, s, phase, contact, sx, p, kind, duration, ts, shape, out):
 
 
 @compiled
-def jacobian(t, s, phase, contact, sx, p, kind, duration, ts, shape, jac, ft):
+def jacobian(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, jac, ft):
     """Analytic d(rhs)/ds into ``jac`` (4x4) and d(rhs)/dt into ``ft``."""
     for i in range(4):
         ft[i] = 0.0
@@ -351,6 +374,11 @@ def jacobian(t, s, phase, contact, sx, p, kind, duration, ts, shape, jac, ft):
     pp, q, _, inv_d, sn, cs, delta = contact_geometry(s[0], s[2], p)
     inv_d3 = inv_d * inv_d * inv_d
     if delta < 0.0:  # clamped: no contact force; latch free (or held, when stuck)
+        if sy == 0:
+            jac[0, 1] = 0.0
+            jac[1, 0] = 0.0
+            jac[1, 1] = 0.0
+            ft[1] = 0.0
         if sx == 0:
             jac[2, 3] = 0.0
         else:
@@ -371,9 +399,16 @@ def jacobian(t, s, phase, contact, sx, p, kind, duration, ts, shape, jac, ft):
     dkle_dx = -kle * kle * 2.0 * (cs * dc_dx * kax + sn * ds_dx * kl) / p[P_KLKAX]
     df_dy = dkle_dy * delta + (kle + kc) * sn
     df_dx = dkle_dx * delta - (kle + kc) * cs
-    hh = sn + mu * cs
-    jac[1, 0] -= 2.0 * (df_dy * hh + f * (ds_dy + mu * dc_dy)) * inv_m
-    jac[1, 2] = -2.0 * (df_dx * hh + f * (ds_dx + mu * dc_dx)) * inv_m
+    if sy == 0:  # mass stuck: y and v held
+        jac[0, 1] = 0.0
+        jac[1, 0] = 0.0
+        jac[1, 1] = 0.0
+        ft[1] = 0.0
+    else:
+        smu = sy * mu
+        hh = sn + smu * cs
+        jac[1, 0] -= 2.0 * (df_dy * hh + f * (ds_dy + smu * dc_dy)) * inv_m
+        jac[1, 2] = -2.0 * (df_dx * hh + f * (ds_dx + smu * dc_dx)) * inv_m
     if sx == 0:
         jac[2, 3] = 0.0
         return
@@ -433,15 +468,15 @@ def lu_solve4(a, piv, kk, row):
 
 # ---- one RODAS4 step ----------------------------------------------------------------------
 @compiled
-def rodas_step(t, s0, f0, h, phase, contact, sx, p, kind, duration, ts, shape, s1, kk, g, piv, jac, ft, tmp, ftmp,
-               reuse_jac=False):
+def rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, kind, duration, ts, shape, s1, kk, g, piv, jac, ft, tmp,
+               ftmp, reuse_jac=False):
     """Advance (t, s0) by h; new state in s1. Returns the scaled RMS error estimate.
 
     ``reuse_jac``: ``jac``/``ft`` already hold the Jacobian at this (t, s0, mode), as after a
     rejected trial or when re-taking a step to an event; skips recomputing it.
     """
     if not reuse_jac:
-        jacobian(t, s0, phase, contact, sx, p, kind, duration, ts, shape, jac, ft)
+        jacobian(t, s0, phase, contact, sx, sy, p, kind, duration, ts, shape, jac, ft)
     inv = 1.0 / (h * _GAMMA)
     for i in range(4):
         for j in range(4):
@@ -456,35 +491,35 @@ def rodas_step(t, s0, f0, h, phase, contact, sx, p, kind, duration, ts, shape, s
     # stage 2
     for i in range(4):
         tmp[i] = s0[i] + _A21 * kk[0, i]
-    rhs(t + _AL2 * h, tmp, phase, contact, sx, p, kind, duration, ts, shape, ftmp)
+    rhs(t + _AL2 * h, tmp, phase, contact, sx, sy, p, kind, duration, ts, shape, ftmp)
     for i in range(4):
         kk[1, i] = ftmp[i] + hinv * (_C21 * kk[0, i]) + h * _G2 * ft[i]
     lu_solve4(g, piv, kk, 1)
     # stage 3
     for i in range(4):
         tmp[i] = s0[i] + _A31 * kk[0, i] + _A32 * kk[1, i]
-    rhs(t + _AL3 * h, tmp, phase, contact, sx, p, kind, duration, ts, shape, ftmp)
+    rhs(t + _AL3 * h, tmp, phase, contact, sx, sy, p, kind, duration, ts, shape, ftmp)
     for i in range(4):
         kk[2, i] = ftmp[i] + hinv * (_C31 * kk[0, i] + _C32 * kk[1, i]) + h * _G3 * ft[i]
     lu_solve4(g, piv, kk, 2)
     # stage 4
     for i in range(4):
         tmp[i] = s0[i] + _A41 * kk[0, i] + _A42 * kk[1, i] + _A43 * kk[2, i]
-    rhs(t + _AL4 * h, tmp, phase, contact, sx, p, kind, duration, ts, shape, ftmp)
+    rhs(t + _AL4 * h, tmp, phase, contact, sx, sy, p, kind, duration, ts, shape, ftmp)
     for i in range(4):
         kk[3, i] = ftmp[i] + hinv * (_C41 * kk[0, i] + _C42 * kk[1, i] + _C43 * kk[2, i]) + h * _G4 * ft[i]
     lu_solve4(g, piv, kk, 3)
     # stage 5
     for i in range(4):
         tmp[i] = s0[i] + _A51 * kk[0, i] + _A52 * kk[1, i] + _A53 * kk[2, i] + _A54 * kk[3, i]
-    rhs(t + h, tmp, phase, contact, sx, p, kind, duration, ts, shape, ftmp)
+    rhs(t + h, tmp, phase, contact, sx, sy, p, kind, duration, ts, shape, ftmp)
     for i in range(4):
         kk[4, i] = ftmp[i] + hinv * (_C51 * kk[0, i] + _C52 * kk[1, i] + _C53 * kk[2, i] + _C54 * kk[3, i])
     lu_solve4(g, piv, kk, 4)
     # stage 6 (stiffly accurate: s1 = Y5 + K6, K6 is the error estimate)
     for i in range(4):
         tmp[i] += kk[4, i]
-    rhs(t + h, tmp, phase, contact, sx, p, kind, duration, ts, shape, ftmp)
+    rhs(t + h, tmp, phase, contact, sx, sy, p, kind, duration, ts, shape, ftmp)
     for i in range(4):
         kk[5, i] = ftmp[i] + hinv * (
             _C61 * kk[0, i] + _C62 * kk[1, i] + _C63 * kk[2, i] + _C64 * kk[3, i] + _C65 * kk[4, i]
@@ -516,17 +551,31 @@ def hermite(theta, h, s0, f0, s1, f1, out):
 
 # event kinds (switching functions, oriented so that "fine" is > 0)
 EV_LATCH = 0  # ybar - y
-EV_STOP = 1  # v
+EV_STOP = 1  # v (first-stop rule only: terminal)
 EV_CONTACT_START = 2  # yc - y (pre-contact)
 EV_LOSS = 3  # delta (in contact)
 EV_REGAIN = 4  # -delta (out of contact)
-EV_REVERSAL = 5  # sx * u (sliding in contact)
-EV_SLIP = 6  # mu F sin - |N| (stuck)
-N_EVENTS = 7
+EV_REVERSAL = 5  # sx * u (latch sliding in contact)
+EV_SLIP = 6  # mu F sin - |N| (latch stuck)
+EV_MASS_REVERSAL = 7  # sy * v (mass sliding in contact; "full")
+EV_MASS_SLIP = 8  # 2 mu F cos - |N_m| (mass stuck; "full"; depends on t through a(t))
+N_EVENTS = 9
+
+
+@compiled
+def mass_forces(t, s, p, kind, duration, ts, shape):
+    """(N_m, B_m): the force on the stuck mass without friction, M a - k y - 2 F sin (N), and
+    the friction bound 2 mu F cos (Eq 4.24 with v = 0; the damping term vanishes)."""
+    delta, sn, cs, _, f = contact_terms(s[0], s[2], p)
+    if delta < 0.0:
+        f = 0.0
+    a, _ = pulse_shape(t, kind, duration, ts, shape)
+    n = a * p[P_AMP] * p[P_M] - p[P_K] * s[0] - 2.0 * f * sn
+    return n, 2.0 * p[P_MU] * f * cs
 
 
 @compiled_inline
-def event_value(ev, s, p):
+def event_value(ev, t, s, p, kind, duration, ts, shape):
     y = s[0]
     if ev == EV_LATCH:
         return p[P_YBAR] - y
@@ -541,38 +590,43 @@ def event_value(ev, s, p):
     if ev == EV_SLIP:
         n, ff = latch_forces(y, s[2], p)
         return ff - abs(n)
-    return 0.0  # EV_REVERSAL handled by the caller (needs sx)
+    if ev == EV_MASS_SLIP:
+        n, bound = mass_forces(t, s, p, kind, duration, ts, shape)
+        return bound - abs(n)
+    return 0.0  # EV_REVERSAL, EV_MASS_REVERSAL handled by the caller (need sx, sy)
 
 
 @compiled_inline
-def oriented_value(ev, s, sx, p):
+def oriented_value(ev, t, s, sx, sy, p, kind, duration, ts, shape):
     if ev == EV_REVERSAL:
         return sx * s[3]
-    return event_value(ev, s, p)
+    if ev == EV_MASS_REVERSAL:
+        return sy * s[1]
+    return event_value(ev, t, s, p, kind, duration, ts, shape)
 
 
 @compiled
-def locate(ev, sx, h, s0, f0, s1, f1, p, tmp, b_end=1.0):
+def locate(ev, sx, sy, t0, h, s0, f0, s1, f1, p, kind, duration, ts, shape, tmp, b_end=1.0):
     """Fraction theta in (0, b_end] of the step where the oriented switching function turns <= 0.
 
     The function is > 0 at the start by construction (a value of the wrong sign there is
     the residual of a switch just taken and is ignored), and <= 0 at ``b_end``. Illinois
-    method on the interpolant.
+    method on the interpolant; t0 is the step start (the mass release depends on a(t)).
     """
     a = 0.0
-    ga = oriented_value(ev, s0, sx, p)
+    ga = oriented_value(ev, t0, s0, sx, sy, p, kind, duration, ts, shape)
     b = b_end
     if b_end < 1.0:
         hermite(b_end, h, s0, f0, s1, f1, tmp)
-        gb = oriented_value(ev, tmp, sx, p)
+        gb = oriented_value(ev, t0 + b_end * h, tmp, sx, sy, p, kind, duration, ts, shape)
     else:
-        gb = oriented_value(ev, s1, sx, p)
+        gb = oriented_value(ev, t0 + h, s1, sx, sy, p, kind, duration, ts, shape)
     if not ga > 0.0:
         # residual of a previous switch: bisect on sign only
         for _ in range(_LOCATE_BISECTIONS):
             mid = 0.5 * (a + b)
             hermite(mid, h, s0, f0, s1, f1, tmp)
-            if oriented_value(ev, tmp, sx, p) > 0.0:
+            if oriented_value(ev, t0 + mid * h, tmp, sx, sy, p, kind, duration, ts, shape) > 0.0:
                 a = mid
             else:
                 b = mid
@@ -587,7 +641,7 @@ def locate(ev, sx, h, s0, f0, s1, f1, p, tmp, b_end=1.0):
         if not (a < c < b):
             c = 0.5 * (a + b)
         hermite(c, h, s0, f0, s1, f1, tmp)
-        gc = oriented_value(ev, tmp, sx, p)
+        gc = oriented_value(ev, t0 + c * h, tmp, sx, sy, p, kind, duration, ts, shape)
         if gc > 0.0:
             a = c
             ga = gc
@@ -627,6 +681,27 @@ def latch_sign(s, p):
     if s[3] < 0.0:
         return -1
     return slide_direction(s, p)
+
+
+@compiled
+def mass_direction(t, s, p, kind, duration, ts, shape):
+    """Mass velocity sign after v = 0 in contact ("full"): +1, -1, or 0 (sticks; Coulomb)."""
+    n, bound = mass_forces(t, s, p, kind, duration, ts, shape)
+    if n - bound > 0.0:
+        return 1
+    if n + bound < 0.0:
+        return -1
+    return 0
+
+
+@compiled
+def mass_sign(t, s, p, kind, duration, ts, shape):
+    """Mass friction sign on (re)entering contact: its direction, or Coulomb at rest."""
+    if s[1] > 0.0:
+        return 1
+    if s[1] < 0.0:
+        return -1
+    return mass_direction(t, s, p, kind, duration, ts, shape)
 
 
 # ---- trajectory buffer --------------------------------------------------------------------
@@ -701,25 +776,32 @@ def propose_step(err, h_used, h, hmax, event):
 
 
 @compiled_inline
-def event_active(ev, phase, contact, sx, moving, p):
-    """Whether switching function ``ev`` can switch in the mode (phase, contact, sx)."""
-    if ev == EV_STOP and not moving:
-        return False  # v = 0 only counts falling, once the mass has started to move
+def event_active(ev, phase, contact, sx, sy, moving, p):
+    """Whether switching function ``ev`` can switch in the mode (phase, contact, sx, sy)."""
+    full = p[P_CRITERION] == CRITERION_FULL
+    if ev == EV_STOP:
+        # first-stop: v = 0 only counts falling, once the mass has started to move;
+        # "full" has no stop event: v = 0 is smooth off contact, EV_MASS_REVERSAL in it
+        return moving and not full and phase != PHASE_POST_LATCH
     if phase == PHASE_PRE_CONTACT:
-        return ev == EV_STOP or ev == EV_CONTACT_START
+        return ev == EV_CONTACT_START
     if phase == PHASE_CONTACT:
-        if ev == EV_LATCH or ev == EV_STOP:
+        if ev == EV_LATCH:
             return True
         if p[P_MODEL] != MODEL_2DOF:
             return False
         if contact == 1:
+            if ev == EV_MASS_REVERSAL:
+                return full and sy != 0
+            if ev == EV_MASS_SLIP:
+                return full and sy == 0
             return ev == EV_LOSS or (ev == EV_REVERSAL and sx != 0) or (ev == EV_SLIP and sx == 0)
         return ev == EV_REGAIN
     return False
 
 
 @compiled_inline
-def earliest_event(phase, contact, sx, moving, h, s0, f0, s1, f1, p, tmp):
+def earliest_event(phase, contact, sx, sy, moving, t, h, s0, f0, s1, f1, p, kind, duration, ts, shape, tmp):
     """Which switching functions turned in the accepted step (s0, f0) -> (s1, f1) of length h.
 
     Returns (first, theta_first, first_term, theta_term): the earliest event and its
@@ -731,24 +813,25 @@ def earliest_event(phase, contact, sx, moving, h, s0, f0, s1, f1, p, tmp):
     first_term = -1
     theta_term = 2.0
     for ev in range(N_EVENTS):
-        if not event_active(ev, phase, contact, sx, moving, p):
+        if not event_active(ev, phase, contact, sx, sy, moving, p):
             continue
-        if oriented_value(ev, s1, sx, p) > 0.0:
+        if oriented_value(ev, t + h, s1, sx, sy, p, kind, duration, ts, shape) > 0.0:
             continue
-        theta = locate(ev, sx, h, s0, f0, s1, f1, p, tmp)
+        theta = locate(ev, sx, sy, t, h, s0, f0, s1, f1, p, kind, duration, ts, shape, tmp)
         if theta < theta_first:
             theta_first = theta
             first = ev
         if (ev == EV_LATCH or ev == EV_STOP) and theta < theta_term:
             theta_term = theta
             first_term = ev
-    if first_term == EV_STOP:
+    if first_term == EV_STOP or (first == EV_MASS_REVERSAL and first_term < 0):
         # The mass may have passed ybar (or yc, before contact) and turned back inside
-        # this step: a crossing invisible at the step ends, but not at the stop point.
+        # this step: a crossing invisible at the step ends, but not at the turning point.
+        theta_turn = theta_term if first_term == EV_STOP else theta_first
         cross = EV_LATCH if phase == PHASE_CONTACT else EV_CONTACT_START
-        hermite(theta_term, h, s0, f0, s1, f1, tmp)
-        if event_value(cross, tmp, p) <= 0.0:
-            theta = locate(cross, sx, h, s0, f0, s1, f1, p, tmp, theta_term)
+        hermite(theta_turn, h, s0, f0, s1, f1, tmp)
+        if event_value(cross, t + theta_turn * h, tmp, p, kind, duration, ts, shape) <= 0.0:
+            theta = locate(cross, sx, sy, t, h, s0, f0, s1, f1, p, kind, duration, ts, shape, tmp, theta_turn)
             if theta <= theta_first:
                 theta_first = theta
                 first = cross
@@ -762,19 +845,20 @@ def earliest_event(phase, contact, sx, moving, h, s0, f0, s1, f1, p, tmp):
 
 @compiled_inline
 def is_contact_switch(ev):
-    """Contact lost/regained, latch reversal or stick release: the events that can graze."""
-    return ev == EV_LOSS or ev == EV_REGAIN or ev == EV_REVERSAL or ev == EV_SLIP
+    """Contact lost/regained, latch or mass reversal or stick release: the events that can graze."""
+    return (ev == EV_LOSS or ev == EV_REGAIN or ev == EV_REVERSAL or ev == EV_SLIP
+            or ev == EV_MASS_REVERSAL or ev == EV_MASS_SLIP)
 
 
 @compiled_inline
-def grazing_step(t, s0, f0, s1, phase, sx, p, kind, duration, ts, shape):
+def grazing_step(t, s0, f0, s1, phase, sx, sy, p, kind, duration, ts, shape):
     """Accept the whole step across a grazing switch; the mode comes from its end state.
 
     Grazing: a switch located within GRAZING_INTERVAL of the step start, a residual of the
     previous one. Both sides of delta = 0 are the same continuous field and the friction
     jump is ~mu F with F ~ 0 here, so the whole step is taken and the mode set from its end
     state instead of chattering through zero-length steps. Copies s1 to s0, sets f0 = rhs at
-    (t, s0) in the new mode and returns (contact, sx).
+    (t, s0) in the new mode and returns (contact, sx, sy).
     """
     for i in range(4):
         s0[i] = s1[i]
@@ -784,17 +868,24 @@ def grazing_step(t, s0, f0, s1, phase, sx, p, kind, duration, ts, shape):
         sx = latch_sign(s0, p)
         if sx == 0:
             s0[3] = 0.0
-    rhs(t, s0, phase, contact, sx, p, kind, duration, ts, shape, f0)
-    return contact, sx
+        if p[P_CRITERION] == CRITERION_FULL:
+            sy = mass_sign(t, s0, p, kind, duration, ts, shape)
+            if sy == 0:
+                s0[1] = 0.0
+    rhs(t, s0, phase, contact, sx, sy, p, kind, duration, ts, shape, f0)
+    return contact, sx, sy
 
 
 @compiled_inline
 def track_extremes(phase, contact, s, f_n, bounce, p, res):
     """Bookkeeping of an accepted step ending at s with normal force f_n.
 
-    Keeps the slowest contact-phase velocity and the peak contact force in ``res``;
-    returns the depth of the current loss of contact (``bounce``, updated out of contact).
+    Keeps the slowest contact-phase velocity, the largest travel and the peak contact force
+    in ``res``; returns the depth of the current loss of contact (``bounce``, updated out
+    of contact).
     """
+    if s[0] > res[R_Y_MAX] and phase != PHASE_POST_LATCH:
+        res[R_Y_MAX] = s[0]
     if phase == PHASE_CONTACT and s[1] < res[R_V_MIN]:
         res[R_V_MIN] = s[1]
     if phase == PHASE_CONTACT and p[P_MODEL] == MODEL_2DOF:
@@ -810,6 +901,72 @@ def track_extremes(phase, contact, s, f_n, bounce, p, res):
         if fcur > res[R_PEAK_FORCE]:
             res[R_PEAK_FORCE] = fcur
     return bounce
+
+
+@compiled_inline
+def passive_contact(s, p):
+    """Whether the contact at s dissipates energy whichever way the mass moves.
+
+    The field's energy balance (E as in ``cannot_latch``): dE/dt = M a v - c v^2
+    - 2 mu F (cos |v| + sin |u|) - 2 kl_eff delta sin v. The last term is the part of the
+    mass' contact force, (kl_eff + kc) delta (Eq 4.22-4.24), that the latch does not feel
+    back (it sees kc delta, Eq 4.25-4.26): only kc delta derives from the contact
+    potential kc delta^2 / 2. With the mass sliding back it can feed energy, at most
+    2 kl_eff delta sin |v|, less than the friction it slides against, 2 mu F cos |v|,
+    whenever mu (kl_eff + kc) cos >= kl_eff sin. That holds up to contact angles of
+    ~87 deg at mu = 0.1 (kc is ~1e5 kl_eff); checked at every contact step end after the pulse.
+    """
+    delta, sn, cs, kle, _ = contact_terms(s[0], s[2], p)
+    if delta <= 0.0:
+        return True
+    return p[P_MU] * (kle + p[P_KC]) * cs >= kle * sn
+
+
+@compiled_inline
+def cannot_latch(t, s, phase, contact, sx, sy, passive, p):
+    """SETTLED_* reason why the mass can never latch from (t, s), or 0 if that is not proven.
+
+    Only after the pulse (a = 0 for t > P_TPULSE, any pulse kind), where the field is
+    autonomous and nothing but the contact feeds the mass:
+
+    * SETTLED_NO_CONTACT, off contact: the mass and the latch are decoupled oscillators
+      with energies that damping can only lower, E_m = M v^2/2 + k y^2/2 and
+      kl x^2/2 + m u^2/2. The mass reaches at most Y = sqrt(2 E_m / k); the latch swings
+      at most A = sqrt(x^2 + m u^2 / kl) toward it (0 before the first contact), so the
+      earliest contact is at y_touch = ybar - sqrt(4 r^2 - (r + di - A)^2) (the delta = 0
+      geometry of Eq 4.20). Y < y_touch: no contact ever again, so no latching.
+    * SETTLED_ENERGY, off contact: latching needs y = ybar, where the total energy
+      E = E_m + 2 (kl x^2/2 + m u^2/2) + 2 kc delta+^2/2 is at least k ybar^2 / 2. After
+      the pulse E can only fall while every contact is passive (``passive_contact``): so
+      E < k ybar^2 / 2 now means never.
+    * SETTLED_JAMMED: mass and latch both stuck in contact: every derivative is zero and,
+      with a = 0, neither release function changes: the state is static for ever.
+    """
+    if t < p[P_TPULSE]:
+        return 0
+    if phase == PHASE_POST_LATCH:
+        return 0
+    y = s[0]
+    v = s[1]
+    if phase == PHASE_CONTACT and contact == 1:
+        if sx == 0 and sy == 0:
+            return SETTLED_JAMMED
+        return 0
+    e_mass = 0.5 * p[P_M] * v * v + 0.5 * p[P_K] * y * y
+    x = 0.0
+    u = 0.0
+    if phase == PHASE_CONTACT:
+        x = s[2]
+        u = s[3]
+    amp = math.sqrt(x * x + p[P_ML] * u * u / p[P_KL])
+    r = p[P_R]
+    q_min = max(r + p[P_DI] - amp, 0.0)
+    y_touch = p[P_YBAR] - math.sqrt(max(4.0 * r * r - q_min * q_min, 0.0))
+    if y_touch > 0.0 and e_mass < 0.5 * p[P_K] * y_touch * y_touch:
+        return SETTLED_NO_CONTACT
+    if passive and e_mass + p[P_KL] * x * x + p[P_ML] * u * u < 0.5 * p[P_K] * p[P_YBAR] * p[P_YBAR]:
+        return SETTLED_ENERGY
+    return 0
 
 
 @compiled_inline
@@ -829,12 +986,12 @@ def fail(res, reason, t, y, v):
 
 
 @compiled_inline
-def switch_mode(ev, t, s, f, phase, contact, sx, bounce, p, kind, duration, ts, shape, res):
+def switch_mode(ev, t, s, f, phase, contact, sx, sy, bounce, p, kind, duration, ts, shape, res):
     """The mode after non-terminal event ``ev`` at (t, s) (for EV_LATCH: into the post-latch phase).
 
     Sets f = rhs at (t, s) in the new mode (and u = 0 at a reversal); counts losses of
     contact and sticks, and records the contact time and the largest bounce in ``res``.
-    Returns (phase, contact, sx, bounce, h_cap): the new mode, the depth of the current
+    Returns (phase, contact, sx, sy, bounce, h_cap): the new mode, the depth of the current
     loss of contact, and a cap on the next trial step (inf if none).
     """
     h_cap = math.inf
@@ -845,6 +1002,7 @@ def switch_mode(ev, t, s, f, phase, contact, sx, bounce, p, kind, duration, ts, 
     elif ev == EV_CONTACT_START:
         phase = PHASE_CONTACT
         res[R_T_CONTACT] = t
+        sy = 1  # the mass arrives moving forward
         if p[P_MODEL] == MODEL_2DOF:
             contact = 1
             # the latch is at rest: decide its motion with a probe of the push to come
@@ -863,6 +1021,11 @@ def switch_mode(ev, t, s, f, phase, contact, sx, bounce, p, kind, duration, ts, 
         if bounce > res[R_MAX_BOUNCE]:
             res[R_MAX_BOUNCE] = bounce
         sx = latch_sign(s, p)
+        if p[P_CRITERION] == CRITERION_FULL:
+            sy = mass_sign(t, s, p, kind, duration, ts, shape)
+            if sy == 0:
+                s[1] = 0.0
+                res[R_MASS_STICKS] += 1.0
         h_cap = _H_CONTACT
     elif ev == EV_REVERSAL:
         s[3] = 0.0
@@ -872,8 +1035,17 @@ def switch_mode(ev, t, s, f, phase, contact, sx, bounce, p, kind, duration, ts, 
     elif ev == EV_SLIP:
         n_drive, _ = latch_forces(s[0], s[2], p)
         sx = 1 if n_drive > 0.0 else -1
-    rhs(t, s, phase, contact, sx, p, kind, duration, ts, shape, f)
-    return phase, contact, sx, bounce, h_cap
+    elif ev == EV_MASS_REVERSAL:
+        s[1] = 0.0
+        res[R_MASS_REVERSALS] += 1.0
+        sy = mass_direction(t, s, p, kind, duration, ts, shape)
+        if sy == 0:
+            res[R_MASS_STICKS] += 1.0
+    elif ev == EV_MASS_SLIP:
+        n_mass, _ = mass_forces(t, s, p, kind, duration, ts, shape)
+        sy = 1 if n_mass > 0.0 else -1
+    rhs(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, f)
+    return phase, contact, sx, sy, bounce, h_cap
 
 
 # ---- driver -------------------------------------------------------------------------------
@@ -890,6 +1062,7 @@ def simulate_event(p_in, kind, duration, ts_in, shape_in, breaks_in, record):
     res = unowned(result, 0, N_RESULT)  # counters and extremes accumulate here
     res[R_T_CONTACT] = np.nan
     res[R_V_MIN] = np.inf
+    res[R_Y_MAX] = -np.inf
     buf = np.empty((1024 if record else 1, 7))
     nrec = 0
     work = np.zeros(7 * 4 + 14 * 4)  # scratch, owned here, kept alive to the end (see latchopt.model.compiled)
@@ -910,6 +1083,9 @@ def simulate_event(p_in, kind, duration, ts_in, shape_in, breaks_in, record):
     phase = PHASE_PRE_CONTACT
     contact = 0
     sx = 0
+    sy = 1  # mass friction sign; stays +1 under the first-stop rule
+    full = p[P_CRITERION] == CRITERION_FULL
+    passive = True  # every contact after the pulse dissipated (see passive_contact)
     hmax = p[P_HMAX]
     h = min(_H_FIRST, hmax)
     nb = 0  # next pulse breakpoint index
@@ -917,11 +1093,12 @@ def simulate_event(p_in, kind, duration, ts_in, shape_in, breaks_in, record):
     rejected = 0
     events = 0
     bounce = 0.0  # depth of the current loss of contact
-    rhs(t, s0, phase, contact, sx, p, kind, duration, ts, shape, f0)
+    rhs(t, s0, phase, contact, sx, sy, p, kind, duration, ts, shape, f0)
     if record:
         buf, nrec = _record(buf, nrec, t, s0, 0.0, phase)
     max_steps = int(p[P_MAXSTEPS])
     moving = False  # the mass has moved forward (v > 0) at a step end
+    grazes = 0  # consecutive mode switches at a step start ("full")
     retry = False  # the next trial starts from the same point as the last (rejected) one
     while True:
         t_end = p[P_TPOST] if phase == PHASE_POST_LATCH else p[P_TEND]
@@ -933,7 +1110,7 @@ def simulate_event(p_in, kind, duration, ts_in, shape_in, breaks_in, record):
             fail(res, FAIL_STEP_BUDGET, t, s0[0], s0[1])
             break
         nb, h, hit_stop = clip_step(t, h, t_end, breaks, nb)
-        err = rodas_step(t, s0, f0, h, phase, contact, sx, p, kind, duration, ts, shape,
+        err = rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, kind, duration, ts, shape,
                          s1, kk, g, piv, jac, ft, tmp, ftmp, retry)
         retry = False
         if not (err <= 1.0):
@@ -945,31 +1122,45 @@ def simulate_event(p_in, kind, duration, ts_in, shape_in, breaks_in, record):
                 break
             continue
         t1 = t + h
-        f_end = rhs(t1, s1, phase, contact, sx, p, kind, duration, ts, shape, f1)  # F_N at s1
-        first, theta, first_term, theta_term = earliest_event(phase, contact, sx, moving, h, s0, f0, s1, f1, p, tmp)
+        f_end = rhs(t1, s1, phase, contact, sx, sy, p, kind, duration, ts, shape, f1)  # F_N at s1
+        first, theta, first_term, theta_term = earliest_event(phase, contact, sx, sy, moving, t, h, s0, f0, s1, f1,
+                                                              p, kind, duration, ts, shape, tmp)
         if first >= 0 and theta * h < GRAZING_INTERVAL:
             if first_term >= 0:
                 # a grazing switch at the step start never hides a terminal event in the step
                 first = first_term
                 theta = theta_term
+            elif full and is_contact_switch(first) and grazes < _MAX_GRAZES:
+                # "full": the step started on the far side of the switch (a located switch
+                # lands within the location tolerance of it), so switch the mode at the
+                # start and re-take the step from there. Accepting the whole step in the old
+                # mode, as below, can integrate a penetrating latch without its contact
+                # force when the drive turns the contact around (a sliding-back mass).
+                grazes += 1
+                events += 1
+                phase, contact, sx, sy, bounce, h_cap = switch_mode(first, t, s0, f0, phase, contact, sx, sy,
+                                                                    bounce, p, kind, duration, ts, shape, res)
+                h = min(h, h_cap, _H_CONTACT)
+                continue
             elif is_contact_switch(first):
                 steps += 1
                 if s1[1] > 0.0:
                     moving = True
                 t = t1
-                contact, sx = grazing_step(t, s0, f0, s1, phase, sx, p, kind, duration, ts, shape)
+                contact, sx, sy = grazing_step(t, s0, f0, s1, phase, sx, sy, p, kind, duration, ts, shape)
                 if record:
                     buf, nrec = _record(buf, nrec, t, s0, _normal_force(phase, contact, s0, p), phase)
                 continue
         if first >= 0 and theta < 1.0:
             # re-take the step to the event so the next step starts on the switching surface
             h_ev = theta * h
-            err = rodas_step(t, s0, f0, h_ev, phase, contact, sx, p, kind, duration, ts, shape,
+            err = rodas_step(t, s0, f0, h_ev, phase, contact, sx, sy, p, kind, duration, ts, shape,
                              s1, kk, g, piv, jac, ft, tmp, ftmp, True)
             t1 = t + h_ev
-            f_end = rhs(t1, s1, phase, contact, sx, p, kind, duration, ts, shape, f1)
+            f_end = rhs(t1, s1, phase, contact, sx, sy, p, kind, duration, ts, shape, f1)
             hit_stop = False
         steps += 1
+        grazes = 0
         if s1[1] > 0.0:
             moving = True
         h_used = t1 - t
@@ -991,14 +1182,21 @@ def simulate_event(p_in, kind, duration, ts_in, shape_in, breaks_in, record):
                 finish(res, OUT_LATCHED, t, s0[0], s0[1])
                 if p[P_POST] == 0.0:
                     break
-            phase, contact, sx, bounce, h_cap = switch_mode(first, t, s0, f0, phase, contact, sx, bounce,
-                                                            p, kind, duration, ts, shape, res)
+            phase, contact, sx, sy, bounce, h_cap = switch_mode(first, t, s0, f0, phase, contact, sx, sy, bounce,
+                                                                p, kind, duration, ts, shape, res)
             h = min(h, h_cap)
-            continue
-        if hit_stop:
+        elif hit_stop:
             # pulse breakpoint: the forcing changes smoothly-or-not here; restart the error history
             # (at the end time this is the last call, and harmless)
-            rhs(t, s0, phase, contact, sx, p, kind, duration, ts, shape, f0)
+            rhs(t, s0, phase, contact, sx, sy, p, kind, duration, ts, shape, f0)
+        if full and phase != PHASE_POST_LATCH:
+            if contact == 1 and passive and t >= p[P_TPULSE] and not passive_contact(s0, p):
+                passive = False
+            reason = cannot_latch(t, s0, phase, contact, sx, sy, passive, p)
+            if reason != 0:
+                finish(res, OUT_NOT_LATCHED, t, s0[0], s0[1])
+                res[R_REASON] = reason
+                break
     if contact == 0 and phase == PHASE_CONTACT and bounce > res[R_MAX_BOUNCE]:
         res[R_MAX_BOUNCE] = bounce
     res[R_STEPS] = steps

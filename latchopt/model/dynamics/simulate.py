@@ -15,13 +15,48 @@ from ..design import LumpedParameters, SensorDesign
 from ..pulses import G, Pulse, half_sine
 from . import kernel as K
 
-__all__ = ["Tolerances", "SimulationResult", "simulate", "MODELS", "parameter_vector"]
+__all__ = ["Tolerances", "SimulationResult", "simulate", "MODELS", "CRITERIA", "DEFAULT_CRITERION",
+           "resolve_criterion", "parameter_vector"]
 
 #: model name -> kernel code. "1dof" is the printed A.2.2 force (factor 2 in F and in 2F/M);
 #: "1dof-single" carries the single factor of Eq 4.13.
 MODELS = {"2dof": K.MODEL_2DOF, "1dof": K.MODEL_1DOF_THESIS, "1dof-single": K.MODEL_1DOF_SINGLE}
 
-_OUTCOMES = {K.OUT_LATCHED: "latched", K.OUT_STOPPED: "stopped", K.OUT_TIMEOUT: "timed out", K.OUT_FAILED: "failed"}
+#: latch criterion -> kernel code.
+#: "full" (the default): the whole event is integrated (reversal, stick-slip of mass and latch,
+#: separation, renewed contact, the free vibration after the pulse) until the mass latches or
+#: the kernel proves it cannot any more (``kernel.cannot_latch``).
+#: "first-stop": the A.2.5 rule that made the thesis numbers: the first v = 0 ends the run,
+#: not latched (or t = T + 1/f_n). Right only when the drive cannot push the mass on after it.
+CRITERIA = {"full": K.CRITERION_FULL, "first-stop": K.CRITERION_FIRST_STOP}
+DEFAULT_CRITERION = "full"
+
+_OUTCOMES = {K.OUT_LATCHED: "latched", K.OUT_STOPPED: "stopped", K.OUT_TIMEOUT: "timed out", K.OUT_FAILED: "failed",
+             K.OUT_NOT_LATCHED: "not latched"}
+
+#: why a run ended without latching
+_REASONS = {
+    K.SETTLED_NO_CONTACT: "after the pulse the free mass cannot reach the latch again",
+    K.SETTLED_ENERGY: "after the pulse the energy is below the spring energy at ybar",
+    K.SETTLED_JAMMED: "after the pulse mass and latch are stuck in contact",
+}
+
+
+def resolve_criterion(criterion: str | None, model: str = "2dof") -> str:
+    """The latch criterion to use: ``None`` means "full" for the 2DOF model.
+
+    The 1DOF models (A.2.2) carry only the first-stop rule: their slaved latch has no
+    separation or stick of its own to follow, so ``None`` means "first-stop" there and
+    "full" is refused.
+    """
+    if criterion is None:
+        return DEFAULT_CRITERION if model == "2dof" else "first-stop"
+    if criterion not in CRITERIA:
+        raise ValueError(f"unknown criterion {criterion!r}; choose one of {', '.join(CRITERIA)}")
+    if criterion == "full" and model != "2dof":
+        raise ValueError(f"criterion 'full' needs the 2dof model (got model {model!r}); "
+                         "the 1DOF models only have criterion 'first-stop'")
+    return criterion
 
 _PHASES = {K.PHASE_PRE_CONTACT: "pre-contact", K.PHASE_CONTACT: "contact", K.PHASE_POST_LATCH: "post-latch"}
 
@@ -37,6 +72,18 @@ def _failure(res: np.ndarray) -> str:
     if reason == K.FAIL_STEP_UNDERFLOW:
         return f"step size underflow at t = {t:.9g} s (the step was rejected until t + h == t)"
     return f"integration failed at t = {t:.9g} s"
+
+def _reason(res: np.ndarray) -> str:
+    """Why the run ended without latching ("" when it latched or failed)."""
+    outcome = int(res[K.R_OUTCOME])
+    if outcome == K.OUT_NOT_LATCHED:
+        return _REASONS.get(int(res[K.R_REASON]), "not latched")
+    if outcome == K.OUT_STOPPED:
+        return "the mass stopped (first-stop rule, A.2.5)"
+    if outcome == K.OUT_TIMEOUT:
+        return "t reached T + 1/f_n (first-stop rule, A.2.5)"
+    return ""
+
 
 #: A.2.5 ``shock_final``: zm = 3e-7 -> cm = 2 zm sqrt(k/M) (N s/m as printed), latch zeta = 0.1.
 POST_LATCH_ZM = 3e-7
@@ -121,6 +168,11 @@ class SimulationResult:
     events: int
     ybar: float
     failure: str = ""  # why the integration failed; "" unless outcome is "failed"
+    criterion: str = "first-stop"
+    reason: str = ""  # why the run could end not latched ("stopped": the first-stop rule)
+    max_travel: float = math.nan  # m, largest travel y before latching (at a step end)
+    mass_sticks: int = 0  # "full": times the mass stuck against the latch
+    mass_reversals: int = 0  # "full": mass velocity reversals in contact
     trajectory: pd.DataFrame | None = field(default=None, repr=False)
 
     @property
@@ -141,6 +193,12 @@ class SimulationResult:
         travel). The first vanishes at the threshold; the second does when the mass's
         slowest point is at ybar, and jumps otherwise, so the search must not rely on it alone.
         """
+        if self.criterion == "full":
+            # the whole event: the speed through ybar, or the travel short of it at the
+            # farthest point reached; both vanish as the path touches ybar at the threshold
+            if self.latched:
+                return max(self.end_velocity, 0.0) ** 2 / (2 * G) + 1e-15
+            return -(self.ybar - self.max_travel)
         if self.latched:
             v = min(self.end_velocity, self.min_contact_velocity)
             return max(v, 0.0) ** 2 / (2 * G) + 1e-15
@@ -148,9 +206,11 @@ class SimulationResult:
 
 
 def parameter_vector(lp: LumpedParameters, accel: float, mu: float, pulse: Pulse, model: str,
-                     tol: Tolerances, damping: float, post_latch_until: float | None) -> np.ndarray:
+                     tol: Tolerances, damping: float, post_latch_until: float | None,
+                     criterion: str = "first-stop") -> np.ndarray:
     if model not in MODELS:
         raise ValueError(f"unknown model {model!r}; choose one of {', '.join(MODELS)}")
+    criterion = resolve_criterion(criterion, model)
     p = np.zeros(K.N_PARAMS)
     p[K.P_M] = lp.M
     p[K.P_K] = lp.k
@@ -165,8 +225,9 @@ def parameter_vector(lp: LumpedParameters, accel: float, mu: float, pulse: Pulse
     p[K.P_MU] = mu
     p[K.P_CMASS] = damping
     p[K.P_AMP] = accel
-    # A.2.5: both ode45 calls integrate up to duration + period, period = 1/f_n.
-    p[K.P_TEND] = pulse.duration + 1.0 / lp.natural_frequency
+    # A.2.5: both ode45 calls integrate up to duration + period, period = 1/f_n. "full" has
+    # no end time: it ends latched, proven not latched, or failed (step budget).
+    p[K.P_TEND] = pulse.duration + 1.0 / lp.natural_frequency if criterion == "first-stop" else math.inf
     p[K.P_RTOL] = tol.rtol
     p[K.P_ATOL_POS], p[K.P_ATOL_VEL] = tol.absolute(lp)
     p[K.P_HMAX] = tol.max_step
@@ -180,6 +241,8 @@ def parameter_vector(lp: LumpedParameters, accel: float, mu: float, pulse: Pulse
     p[K.P_INV_M] = 1.0 / lp.M
     p[K.P_INV_ML] = 1.0 / lp.m
     p[K.P_KLKAX] = lp.kl * lp.kaxial
+    p[K.P_CRITERION] = CRITERIA[criterion]
+    p[K.P_TPULSE] = pulse.duration
     return p
 
 
@@ -195,7 +258,8 @@ def _check_number(name: str, value, lo: float, hi: float | None = None) -> float
 
 def simulate(design: SensorDesign | LumpedParameters, accel_g: float, mu: float = 0.3, *, pulse: Pulse | None = None,
              model: str = "2dof", damping: float = 0.0, tolerances: Tolerances = DEFAULT_TOLERANCES,
-             trajectory: bool = False, post_latch_time: float | None = None) -> SimulationResult:
+             trajectory: bool = False, post_latch_time: float | None = None,
+             criterion: str | None = None) -> SimulationResult:
     """Simulate one shock event.
 
     Parameters
@@ -209,7 +273,10 @@ def simulate(design: SensorDesign | LumpedParameters, accel_g: float, mu: float 
     trajectory : also return the whole trajectory (t, y, v, x, u, F_N, phase) as a DataFrame,
         continued through the post-latch phase (A.2.5 ``shock_final``).
     post_latch_time : end of the recorded post-latch phase (s); default pulse end + 1/f_n.
+    criterion : "full" (default for 2dof) or "first-stop" (A.2.5; the only one of the 1DOF
+        models); see ``CRITERIA``.
     """
+    criterion = resolve_criterion(criterion, model)
     accel_g = _check_number("accel_g", accel_g, 0.0)
     mu = _check_number("mu", mu, 0.0, MAX_FRICTION)
     damping = _check_number("damping", damping, 0.0)
@@ -218,7 +285,7 @@ def simulate(design: SensorDesign | LumpedParameters, accel_g: float, mu: float 
     post = None
     if trajectory:
         post = post_latch_time if post_latch_time is not None else pulse.duration + 1.0 / lp.natural_frequency
-    p = parameter_vector(lp, accel_g * G, mu, pulse, model, tolerances, damping, post)
+    p = parameter_vector(lp, accel_g * G, mu, pulse, model, tolerances, damping, post, criterion)
     # (Pulse keeps times/shape C-contiguous: the kernel views its arrays by raw pointer)
     res, rows = K.simulate_event(p, pulse.code, pulse.duration, pulse.times, pulse.shape,
                                  pulse.breakpoints(), bool(trajectory))
@@ -247,5 +314,10 @@ def simulate(design: SensorDesign | LumpedParameters, accel_g: float, mu: float 
         events=int(res[K.R_EVENTS]),
         ybar=lp.ybar,
         failure=_failure(res),
+        criterion=criterion,
+        reason=_reason(res),
+        max_travel=float(res[K.R_Y_MAX]),
+        mass_sticks=int(res[K.R_MASS_STICKS]),
+        mass_reversals=int(res[K.R_MASS_REVERSALS]),
         trajectory=traj,
     )
