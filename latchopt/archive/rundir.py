@@ -84,7 +84,7 @@ def _probe(pid: int) -> tuple[bool, dict]:
 #: run.json keys latchopt reads, and the types they must have
 _META_TYPES: dict[str, type | tuple[type, ...]] = {
     "name": str, "fingerprint": str, "status": str, "command": str, "spec": dict, "sessions": list,
-    "resumed": list, "generations_done": int, "evaluations": int, "pid": int, "seed": int,
+    "resumed": list, "generations_done": int, "evaluations": int, "pid": int, "seed": int, "criterion": str,
 }
 
 

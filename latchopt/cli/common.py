@@ -17,12 +17,13 @@ from typing import Any, NoReturn
 
 from ..errors import DesignError, InputError
 from ..model.design import FIELD_DIMENSIONS, SensorDesign, check_field
-from ..model.dynamics.simulate import MAX_FRICTION, MODELS
-from ..model.pulses import Pulse, half_sine, step, triangle
+from ..model.dynamics.simulate import CRITERIA, MAX_FRICTION, MODELS
+from ..model.pulses import PULSE_SHAPES, Pulse, read_pulse_csv
 from ..optimize.specs import MAX_G, MAX_PULSE_DURATION
 from ..units import check_number, one_line, read_quantity, show, split_assignment
 
-__all__ = ["UserError", "OneLineArgumentParser", "read_design", "read_pulse", "add_design_args", "number",
+__all__ = ["UserError", "OneLineArgumentParser", "read_design", "read_pulse", "parse_pulse", "read_criterion",
+           "add_design_args", "number",
            "check_plot_path", "check_run_dir", "emit", "PLOT_FORMATS"]
 
 #: file formats a trajectory plot can be written in (matplotlib's, by file extension)
@@ -84,17 +85,58 @@ def read_design(args) -> SensorDesign:
         raise UserError(one_line(f"--set {' '.join(args.set)}: {exc}")) from None
 
 
-def read_pulse(args) -> Pulse:
-    """The pulse of ``--pulse`` and ``--duration`` (ms when it has no unit; at most 10 s)."""
-    text = args.duration if isinstance(args.duration, str) else repr(args.duration)
+def _duration(option: str, text: str) -> float:
+    """A pulse duration: ms when it has no unit; at most MAX_PULSE_DURATION."""
     try:
         bare = read_quantity(text).dimension is None
     except InputError:
         bare = False  # check_number says what is wrong with it
     # scaled in decimal, so 5.9 ms is the API's 5.9e-3 s to the bit (5.9 * 1e-3 is one ulp off)
-    duration = number("--duration", f"{text.strip()}ms" if bare else text, lo=0.0, lo_open=True,
-                      hi=MAX_PULSE_DURATION, dimension="time")
-    return {"half-sine": half_sine, "step": step, "triangle": triangle}[args.pulse](duration)
+    return number(option, f"{text.strip()}ms" if bare else text, lo=0.0, lo_open=True,
+                  hi=MAX_PULSE_DURATION, dimension="time")
+
+
+def parse_pulse(option: str, text: str, duration: str | None = None) -> Pulse:
+    """A pulse from its command-line text: ``KIND[:DURATION]`` (half-sine:2.2ms, step, triangle:8)
+    or a CSV file of ``t, a`` samples (trace.csv). ``duration`` is the text of ``--duration``,
+    used when the kind carries none (ms without a unit)."""
+    text = text.strip()
+    kind, _, own = text.partition(":")
+    if kind in PULSE_SHAPES:
+        if own and duration is not None:
+            raise UserError(f"{option} = {show(text)} gives a duration; leave out --duration {show(duration)}")
+        given = own or duration
+        return PULSE_SHAPES[kind](_duration(f"{option} duration" if own else "--duration", given) if given else
+                                  _duration("--duration", DEFAULT_DURATION_MS))
+    if text.lower().endswith(".csv") or Path(text).is_file():
+        if duration is not None:
+            raise UserError(f"{option} = {show(text)}: a sampled pulse ends at its last sample; "
+                            f"leave out --duration {show(duration)}")
+        try:
+            return read_pulse_csv(text)
+        except InputError as exc:
+            raise UserError(f"{option}: {exc}") from None
+    raise UserError(f"{option} = {show(text)} is not a pulse: give {', '.join(PULSE_SHAPES)} "
+                    "(optionally :DURATION, e.g. half-sine:2.2ms) or a CSV file of t, a samples")
+
+
+#: the thesis pulse, 5.9 ms (A.2.5)
+DEFAULT_DURATION_MS = "5.9"
+
+
+def read_pulse(args) -> Pulse:
+    """The pulse of ``--pulse`` (and ``--duration``, ms when it has no unit; at most 10 s)."""
+    return parse_pulse("--pulse", args.pulse, args.duration)
+
+
+def read_criterion(args) -> str:
+    """The latch criterion of ``--criterion``, checked against the model."""
+    from ..model.dynamics.simulate import resolve_criterion
+
+    try:
+        return resolve_criterion(args.criterion, args.model)
+    except ValueError as exc:
+        raise UserError(f"--criterion: {exc}") from None
 
 
 def check_plot_path(option: str, value: str, formats: tuple[str, ...] = PLOT_FORMATS) -> Path:
@@ -154,8 +196,13 @@ def add_design_args(p: argparse.ArgumentParser) -> None:
                    help="named design (design1, design2, table4.4, ga-best) or a TOML file [design2]")
     p.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="override a design field, SI or with units: Lf=2mm, wl=3um (repeatable)")
-    p.add_argument("--pulse", choices=["half-sine", "step", "triangle"], default="half-sine")
-    p.add_argument("--duration", default="5.9",
+    p.add_argument("--pulse", default="half-sine", metavar="KIND[:DURATION] | FILE.csv",
+                   help=f"pulse: {', '.join(PULSE_SHAPES)}, optionally with a duration (half-sine:2.2ms),"
+                        " or a CSV file of t (s), a samples [half-sine]")
+    p.add_argument("--duration", default=None,
                    help=f"pulse duration, ms or with a unit (0.1s) [5.9]; at most {MAX_PULSE_DURATION:g} s")
     p.add_argument("--model", choices=list(MODELS), default="2dof")
+    p.add_argument("--criterion", default=None, metavar="|".join(CRITERIA),
+                   help="latch criterion: full (the whole event; default for 2dof) or first-stop (A.2.5, the "
+                        "thesis numbers; the only one of the 1DOF models)")
     p.add_argument("--json", action="store_true", help="print one JSON object")

@@ -16,6 +16,7 @@ from .common import (
     check_plot_path,
     emit,
     number,
+    read_criterion,
     read_design,
     read_pulse,
 )
@@ -37,17 +38,21 @@ def cmd_simulate(args) -> int:
     csv = check_plot_path("--csv", args.csv, ("csv",)) if args.csv is not None else None
     design = read_design(args)
     pulse = read_pulse(args)
+    criterion = read_criterion(args)
     want = plot is not None or csv is not None or args.trajectory
     try:
-        r = simulate(design, accel, mu, pulse=pulse, model=args.model, damping=damping, trajectory=want)
+        r = simulate(design, accel, mu, pulse=pulse, model=args.model, damping=damping, trajectory=want,
+                     criterion=criterion)
     except ValueError as exc:
         raise UserError(str(exc)) from None
     out = {
-        "design": args.design, "accel_g": r.accel_g, "mu": r.mu, "model": r.model, "outcome": r.outcome,
-        "latched": r.latched, "contact_time_s": r.contact_time, "latch_time_s": r.latch_time,
+        "design": args.design, "accel_g": r.accel_g, "mu": r.mu, "model": r.model, "criterion": r.criterion,
+        "pulse": pulse.to_dict() if pulse.kind != "sampled" else {"kind": "sampled", "duration": pulse.duration},
+        "outcome": r.outcome, "reason": r.reason, "latched": r.latched, "contact_time_s": r.contact_time, "latch_time_s": r.latch_time,
         "end_time_s": r.end_time, "end_travel_m": r.end_travel, "end_velocity_m_s": r.end_velocity,
         "max_bounce_m": r.max_bounce, "peak_contact_force_N": r.peak_contact_force,
-        "contact_losses": r.contact_losses, "steps": r.steps,
+        "contact_losses": r.contact_losses, "max_travel_m": r.max_travel, "mass_sticks": r.mass_sticks,
+        "mass_reversals": r.mass_reversals, "steps": r.steps,
     }
     if plot is not None:
         from ..report.plots import plot_trajectory
@@ -70,11 +75,18 @@ def cmd_simulate(args) -> int:
     if args.json:
         emit(json.dumps({k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in out.items()}))
     else:
-        emit(f"{args.design}: {r.accel_g:g} g, mu = {r.mu:g}, {r.model}: {r.outcome}",
+        if r.latched:
+            how = f"latched at {r.latch_time * 1e3:.4f} ms ({r.end_velocity:.4g} m/s through ybar)"
+        elif r.criterion == "full" and r.outcome == "not latched":
+            how = (f"not latched: farthest travel {r.max_travel * 1e6:.3f} um of {design.ybar * 1e6:g} um; "
+                   f"at {r.end_time * 1e3:.4f} ms {r.reason}")
+        elif r.outcome == "failed":
+            how = f"failed: {r.failure}"
+        else:
+            how = f"{r.outcome} at {r.end_travel * 1e6:.3f} um of {design.ybar * 1e6:g} um ({r.reason})"
+        emit(f"{args.design}: {r.accel_g:g} g, mu = {r.mu:g}, {r.model}, criterion {r.criterion}: {r.outcome}",
              (f"  first contact {r.contact_time * 1e3:.4f} ms, " if r.contact_time == r.contact_time
-              else "  no contact with the latch, ")
-             + (f"latched at {r.latch_time * 1e3:.4f} ms ({r.end_velocity:.4g} m/s through ybar)"
-                if r.latched else f"stopped at {r.end_travel * 1e6:.3f} um of {design.ybar * 1e6:g} um"),
+              else "  no contact with the latch, ") + how,
              f"  largest bounce {r.max_bounce * 1e6:.3f} um, peak contact force {r.peak_contact_force * 1e3:.3f} mN,"
              f" {r.contact_losses} losses of contact",
              *([f"  trajectory plot: {plot}"] if plot is not None else []),
@@ -92,11 +104,12 @@ def cmd_threshold(args) -> int:
     guess = None if args.guess is None else number("--guess", args.guess, lo=0.0, lo_open=True, hi=MAX_G)
     design = read_design(args)
     pulse = read_pulse(args)
+    criterion = read_criterion(args)
     results = {}
     for mu in mus:
         try:
             r = latch_threshold(design, mu, pulse=pulse, model=args.model, method=args.method,
-                                xtol_g=xtol, guess_g=guess, max_g=max_g)
+                                xtol_g=xtol, guess_g=guess, max_g=max_g, criterion=criterion)
         except ValueError as exc:
             raise UserError(str(exc)) from None
         results[mu] = r
@@ -110,7 +123,7 @@ def cmd_threshold(args) -> int:
     if 0.3 in results and 0.6 in results and results[0.3].latches and results[0.6].latches:
         s = friction_sensitivity(results[0.3].threshold_g, results[0.6].threshold_g)
     if args.json:
-        obj = {"design": args.design, "method": args.method,
+        obj = {"design": args.design, "method": args.method, "criterion": criterion,
                "thresholds": {f"{mu:g}": r.to_dict() for mu, r in results.items()}}
         if s is not None:
             obj["friction_sensitivity"] = s

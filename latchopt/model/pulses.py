@@ -14,7 +14,7 @@ import numpy as np
 
 from .compiled import compiled
 
-__all__ = ["Pulse", "half_sine", "step", "triangle", "sampled", "G", "pulse_shape"]
+__all__ = ["Pulse", "half_sine", "step", "triangle", "sampled", "G", "pulse_shape", "PULSE_SHAPES", "read_pulse_csv"]
 
 #: Standard gravity used by the thesis MATLAB (m/s^2 per g).
 G = 9.81
@@ -153,3 +153,69 @@ def sampled(times, accel) -> Pulse:
     if peak == 0:
         raise ValueError("sampled pulse is zero everywhere")
     return Pulse("sampled", float(times[-1]), times, accel / peak)
+
+
+#: pulse kinds a duration alone defines (the sampled kind comes from a file)
+PULSE_SHAPES = {"half-sine": half_sine, "step": step, "triangle": triangle}
+
+#: most samples a pulse file may hold (a typo must not load gigabytes)
+MAX_PULSE_SAMPLES = 1_000_000
+
+
+def read_pulse_csv(path) -> Pulse:
+    """A measured pulse from a CSV file of ``t, a`` rows (t in s, a in any unit; see ``sampled``).
+
+    A first line without numbers is a header. Raises InputError naming the file, the line and
+    the value for anything that is not two finite numbers per line, times that do not start at
+    >= 0 and increase, fewer than two samples, or an acceleration that is zero everywhere.
+    """
+    import csv
+    from pathlib import Path
+
+    from ..errors import InputError
+    from ..units import one_line, show
+
+    where = one_line(str(path))
+    p = Path(path)
+    if p.is_dir():
+        raise InputError(f"{where}: is a directory, not a pulse file")
+    try:
+        with open(p, newline="", encoding="utf-8") as fh:
+            rows = list(csv.reader(fh))
+    except FileNotFoundError:
+        raise InputError(f"{where}: pulse file not found") from None
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise InputError(f"{where}: pulse file cannot be read ({one_line(str(exc))})") from None
+    rows = [(i + 1, r) for i, r in enumerate(rows) if any(c.strip() for c in r)]
+
+    def number(text: str) -> float | None:
+        try:
+            return float(text)
+        except ValueError:
+            return None
+
+    if rows and all(number(c) is None for c in rows[0][1]):
+        rows = rows[1:]  # a header line
+    if len(rows) > MAX_PULSE_SAMPLES:
+        raise InputError(f"{where}: {len(rows)} samples; at most {MAX_PULSE_SAMPLES}")
+    times, accel = [], []
+    for line, row in rows:
+        cells = [c.strip() for c in row]
+        if len(cells) != 2:
+            raise InputError(f"{where}: line {line}: expected two columns t, a (got {len(cells)}: {show(row)})")
+        values = [number(c) for c in cells]
+        for name, text, v in zip(("t", "a"), cells, values, strict=True):
+            if v is None or not math.isfinite(v):
+                raise InputError(f"{where}: line {line}: {name} = {show(text)} is not a finite number")
+        if times and not values[0] > times[-1]:
+            raise InputError(f"{where}: line {line}: t = {show(cells[0])} does not increase "
+                             f"(the line before has t = {times[-1]:g} s)")
+        times.append(values[0])
+        accel.append(values[1])
+    if len(times) < 2:
+        raise InputError(f"{where}: a pulse file needs at least two samples (t, a); found {len(times)}")
+    if times[0] < 0:
+        raise InputError(f"{where}: t = {times[0]:g} s: times start at >= 0")
+    if not any(accel):
+        raise InputError(f"{where}: the acceleration is zero everywhere")
+    return sampled(times, accel)

@@ -47,6 +47,7 @@ class ThresholdResult:
     method: str
     history: tuple = field(default=(), repr=False)  # ((accel_g, margin_m, outcome), ...)
     guess_g: float = math.nan  # where the search started (g)
+    criterion: str = "full"  # latch criterion the thresholds were found under
 
     def to_dict(self) -> dict:
         return {
@@ -58,6 +59,7 @@ class ThresholdResult:
             "mu": self.mu,
             "method": self.method,
             "guess_g": self.guess_g,
+            "criterion": self.criterion,
         }
 
 
@@ -180,10 +182,10 @@ def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *,
     seconds = time.perf_counter() - start
     if bracket is None:
         return ThresholdResult(math.inf, (max_g, math.inf), len(oracle.history), seconds, False, mu, method,
-                               tuple(oracle.history), guess_g)
+                               tuple(oracle.history), guess_g, criterion)
     lo, hi = bracket
     return ThresholdResult(hi, (lo, hi), len(oracle.history), seconds, True, mu, method, tuple(oracle.history),
-                           guess_g)
+                           guess_g, criterion)
 
 
 def _one_dof_start(design, mu, pulse, xtol, max_g, tolerances, damping):

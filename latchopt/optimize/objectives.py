@@ -7,7 +7,10 @@ comes from here, so the problem (F and G), the runner (progress, best values), t
 * Objectives (all minimised, as pymoo does): friction sensitivity S = T(mu2)/T(mu1) - 1
   (Eq 4.34), the sensor footprint in mm^2 (Section 6.3), the threshold error
   |T(mu1) - target| in g (the quantity of the window constraint, Eq 4.33).
-* Threshold columns: ``threshold_g_mu<mu>``, one per friction coefficient.
+  With several pulse durations, the friction sensitivity and the threshold error are the
+  worst case over the durations, and ``duration_spread`` is max - min of T(mu1) over them.
+* Threshold columns: ``threshold_g_mu<mu>``, one per friction coefficient, at the nominal
+  (first) pulse duration; with several durations also ``threshold_g_T<ms>ms_mu<mu>``.
 * The non-latching penalty: a design that does not latch at ``max_g`` is scored as A.2.5 does,
   with its threshold counted as NON_LATCHING_FACTOR x max_g (10 000 g), which keeps F and G
   finite and far worse than any latching design.
@@ -27,6 +30,7 @@ __all__ = [
     "THRESHOLD_PREFIX",
     "threshold_column",
     "threshold_columns",
+    "duration_threshold_column",
     "NON_LATCHING_FACTOR",
     "non_latching_threshold",
     "is_latching_threshold",
@@ -70,6 +74,11 @@ def _footprint_penalty(problem) -> float:
     return max(2.0 * area, 1e6)  # and at least a square metre
 
 
+def _spread_penalty(problem) -> float:
+    # latching thresholds lie in [xtol_g, max_g]: their spread is below max_g
+    return non_latching_threshold(problem.max_g)
+
+
 def _threshold_error_penalty(problem) -> float:
     # a latching design's error is below max(max_g - target, target) < 10 max_g - target
     return non_latching_threshold(problem.max_g) - problem.target_g
@@ -83,6 +92,8 @@ OBJECTIVES: Mapping[str, Objective] = {
         Objective("footprint", "footprint_mm2", "sensor footprint", "mm²", _footprint_penalty),
         Objective("threshold_error", "threshold_error_g", "threshold error |T(µ1) − target|", "g",
                   _threshold_error_penalty),
+        Objective("duration_spread", "duration_spread_g", "threshold spread over pulse durations at µ1", "g",
+                  _spread_penalty),
     )
 }
 
@@ -108,6 +119,11 @@ THRESHOLD_PREFIX = "threshold_g_mu"
 def threshold_column(mu: float) -> str:
     """Column holding the threshold (g) at friction coefficient ``mu``."""
     return f"{THRESHOLD_PREFIX}{mu:g}"
+
+
+def duration_threshold_column(duration: float, mu: float) -> str:
+    """Column holding the threshold (g) at pulse ``duration`` (s) and friction ``mu``."""
+    return f"threshold_g_T{duration * 1e3:g}ms_mu{mu:g}"
 
 
 def threshold_columns(columns: Iterable[str]) -> dict[str, float]:

@@ -18,9 +18,14 @@ import numpy as np
 from pymoo.core.problem import Problem
 
 from ..model.design import SensorDesign
-from ..model.pulses import half_sine
 from ..model.threshold import friction_sensitivity, latch_threshold
-from .objectives import OBJECTIVES, WINDOW_CONSTRAINT_COLUMN, non_latching_threshold, threshold_column
+from .objectives import (
+    OBJECTIVES,
+    WINDOW_CONSTRAINT_COLUMN,
+    duration_threshold_column,
+    non_latching_threshold,
+    threshold_column,
+)
 from .specs import ProblemSpec
 
 __all__ = ["evaluate_design", "LatchProblem", "objective_vector", "constraint_vector"]
@@ -34,27 +39,39 @@ def evaluate_design(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | Non
     """
     start = time.perf_counter()
     design = SensorDesign.from_dict(dict(zip(spec.variables, x, strict=True)), base=spec.base_design())
-    pulse = half_sine(spec.pulse_duration)
     xtol = xtol_g if xtol_g is not None else spec.xtol_g
     rec: dict = {k: float(v) for k, v in zip(spec.variables, x, strict=True)}
     sims = 0
-    thresholds = []
     latches_all = True
-    for mu in spec.mu:
-        # no guess: the search starts from the (cheap, 0.4 %-close) single-factor 1DOF threshold
-        r = latch_threshold(design, mu, pulse=pulse, xtol_g=xtol, max_g=spec.max_g)
-        sims += r.simulations
-        if r.latches:
-            t = r.threshold_g
-        else:
-            t = non_latching_threshold(spec.max_g)
-            latches_all = False
-        thresholds.append(t)
-        rec[threshold_column(mu)] = t
-    t1 = thresholds[0]
-    err = abs(t1 - spec.target_g)
+    pulses = spec.pulses()
+    table = []  # thresholds[duration][mu] (g)
+    for pulse in pulses:
+        row = []
+        for mu in spec.mu:
+            # no guess: the search starts from the (cheap) single-factor 1DOF threshold
+            r = latch_threshold(design, mu, pulse=pulse, xtol_g=xtol, max_g=spec.max_g, criterion=spec.criterion)
+            sims += r.simulations
+            if r.latches:
+                t = r.threshold_g
+            else:
+                t = non_latching_threshold(spec.max_g)
+                latches_all = False
+            row.append(t)
+            if len(pulses) > 1:
+                rec[duration_threshold_column(pulse.duration, mu)] = t
+        table.append(row)
+    for mu, t in zip(spec.mu, table[0], strict=True):
+        rec[threshold_column(mu)] = t  # the nominal (first) duration
+    # several durations: the worst case of each objective over them
+    err = max(abs(row[0] - spec.target_g) for row in table)
     rec["threshold_error_g"] = err
-    rec["friction_sensitivity"] = friction_sensitivity(t1, thresholds[1]) if len(thresholds) > 1 else float("nan")
+    rec["friction_sensitivity"] = (max(friction_sensitivity(row[0], row[1]) for row in table)
+                                   if len(spec.mu) > 1 else float("nan"))
+    if len(pulses) > 1:
+        first = [row[0] for row in table]
+        rec["duration_spread_g"] = max(first) - min(first)
+    if spec.criterion != "first-stop":  # archives predating the criterion ran first-stop
+        rec["criterion"] = spec.criterion
     rec["footprint_mm2"] = design.footprint_area * 1e6
     rec[WINDOW_CONSTRAINT_COLUMN] = _constraint(spec, err, latches_all)
     rec["latches"] = latches_all

@@ -430,7 +430,8 @@ def run(spec: RunSpec, out: str | Path | None = None, *, fresh: bool = False, pr
                               memo=r.memo())) as evaluator:
             meta = rd.begin_session(meta, command=command or " ".join(["python -m latchopt"] + sys.argv[1:]),
                                     from_generation=_generations_done(gens), name=spec.name,
-                                    fingerprint=spec.fingerprint(), spec=spec.to_dict(), seed=spec.seed)
+                                    fingerprint=spec.fingerprint(), spec=spec.to_dict(), seed=spec.seed,
+                                    criterion=spec.problem.criterion)
             rd.write_meta(meta)
             for stage in ALGORITHMS[spec.algorithm].stages:
                 stages[stage](stage, evaluator, gens)

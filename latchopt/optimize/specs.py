@@ -21,7 +21,8 @@ from typing import Any
 
 from ..errors import DesignError, InputError, SpecError
 from ..model.design import DESIGN_VARIABLES, FIELD_DIMENSIONS, TABLE_4_3_BOUNDS, SensorDesign, check_field
-from ..model.dynamics.simulate import MAX_FRICTION
+from ..model.dynamics.simulate import CRITERIA, DEFAULT_CRITERION, MAX_FRICTION
+from ..model.pulses import PULSE_SHAPES, Pulse, read_pulse_csv, sampled
 from ..units import check_address, check_number, one_line, read_toml, show, show_key
 from .algorithms import ALGORITHMS
 from .objectives import OBJECTIVES
@@ -146,7 +147,7 @@ class ProblemSpec:
     lower: tuple[float, ...]
     upper: tuple[float, ...]
     base: dict = field(default_factory=dict)  # fixed design fields (SI)
-    pulse_duration: float = 5.9e-3
+    pulse_duration: float = 5.9e-3  # s; the nominal (first) duration
     mu: tuple[float, ...] = (0.3, 0.6)
     objectives: tuple[str, ...] = ("friction_sensitivity",)
     target_g: float = 100.0
@@ -154,12 +155,34 @@ class ProblemSpec:
     max_g: float = 1000.0
     xtol_g: float = 0.01
     description: str = ""
+    criterion: str = DEFAULT_CRITERION  # latch criterion ("full" or "first-stop", A.2.5)
+    pulse_kind: str = "half-sine"
+    pulse_durations: tuple[float, ...] = ()  # s, all durations when the spec lists several
+    pulse_samples: tuple = ()  # ((t, ...), (a, ...)) of a sampled pulse (its file's content)
 
     def base_design(self) -> SensorDesign:
         return SensorDesign.from_dict(self.base)
 
+    @property
+    def durations(self) -> tuple[float, ...]:
+        """Every pulse duration a threshold is found at (s); the first is the nominal one."""
+        return self.pulse_durations or (self.pulse_duration,)
+
+    def pulses(self) -> list[Pulse]:
+        """The pulses of the spec, one per duration."""
+        if self.pulse_kind == "sampled":
+            return [sampled(*self.pulse_samples)]
+        return [PULSE_SHAPES[self.pulse_kind](d) for d in self.durations]
+
     def to_dict(self) -> dict:
-        return asdict(self)
+        d = asdict(self)
+        # the defaults of the archives, which predate these fields, are left out, so their
+        # fingerprints stay as they were: an archive without "criterion" ran "first-stop"
+        for key, legacy in (("criterion", "first-stop"), ("pulse_kind", "half-sine"), ("pulse_durations", ()),
+                            ("pulse_samples", ())):
+            if d[key] == legacy or d[key] == list(legacy):
+                del d[key]
+        return d
 
 
 @dataclass(frozen=True)
@@ -201,7 +224,9 @@ class RunSpec:
 
 
 _PROBLEM_KEYS = {"name", "description", "variables", "fixed", "pulse", "friction", "objectives", "constraint",
-                 "search"}
+                 "search", "criterion"}
+#: most pulse durations one problem evaluates thresholds at
+MAX_PULSE_DURATIONS = 16
 
 
 def load_problem(path: str | Path) -> ProblemSpec:
@@ -254,13 +279,39 @@ def load_problem(path: str | Path) -> ProblemSpec:
     _check_box(where, "[variables]", base_design,
                [(n, (lo, hi)) for n, lo, hi in zip(names, lower, upper, strict=True)])
 
+    criterion = _text(where, "criterion", data.get("criterion", DEFAULT_CRITERION), choices=tuple(CRITERIA))
     pulse = _table(where, data, "pulse")
-    _check_keys(f"{where} [pulse]", pulse, {"kind", "duration"})
-    if _text(where, "pulse.kind", pulse.get("kind", "half-sine")) != "half-sine":
-        raise SpecError(f"{where}: pulse.kind = {show(pulse['kind'])}: only \"half-sine\" is supported "
-                        "in problem specs")
-    duration = check_number("pulse.duration", pulse.get("duration", 5.9e-3), lo=0.0, lo_open=True,
-                            hi=MAX_PULSE_DURATION, dimension="time", where=where, error=SpecError)
+    _check_keys(f"{where} [pulse]", pulse, {"kind", "duration", "file"})
+    kind = _text(where, "pulse.kind", pulse.get("kind", "half-sine"), choices=(*PULSE_SHAPES, "sampled"))
+    samples: tuple = ()
+    durations: tuple[float, ...] = ()
+    if kind == "sampled":
+        if "file" not in pulse:
+            raise SpecError(f"{where}: pulse.kind = \"sampled\" needs pulse.file (a CSV file of t, a samples)")
+        if "duration" in pulse:
+            raise SpecError(f"{where}: pulse.duration = {show(pulse['duration'])}: a sampled pulse ends at its "
+                            "last sample; leave it out")
+        ref = _text(where, "pulse.file", pulse["file"])
+        try:
+            trace = read_pulse_csv(path.parent / ref)
+        except InputError as exc:
+            raise SpecError(f"{where}: pulse.file: {exc}") from None
+        duration = trace.duration
+        samples = (tuple(trace.times.tolist()), tuple(trace.shape.tolist()))
+    else:
+        if "file" in pulse:
+            raise SpecError(f"{where}: pulse.file = {show(pulse['file'])} is only for pulse.kind = \"sampled\"")
+        raw = pulse.get("duration", 5.9e-3)
+        listed = raw if isinstance(raw, list) else [raw]
+        if isinstance(raw, list):
+            _list(where, "pulse.duration", raw, max_len=MAX_PULSE_DURATIONS, what="durations")
+        values = tuple(check_number(f"pulse.duration{f'[{i}]' if isinstance(raw, list) else ''}", v, lo=0.0,
+                                    lo_open=True, hi=MAX_PULSE_DURATION, dimension="time", where=where,
+                                    error=SpecError) for i, v in enumerate(listed))
+        if len(set(values)) != len(values):
+            raise SpecError(f"{where}: pulse.duration = {show(raw)} lists a duration twice")
+        duration = values[0]
+        durations = values if len(values) > 1 else ()
 
     friction = _table(where, data, "friction")
     _check_keys(f"{where} [friction]", friction, {"mu"})
@@ -279,6 +330,8 @@ def load_problem(path: str | Path) -> ProblemSpec:
                             f"choose from {', '.join(OBJECTIVES)}")
     if len(set(objectives)) != len(objectives):
         raise SpecError(f"{where}: objectives = {show(list(objectives))} lists an objective twice")
+    if "duration_spread" in objectives and kind == "sampled" or "duration_spread" in objectives and not durations:
+        raise SpecError(f"{where}: duration_spread needs several pulse durations (pulse.duration = [...])")
     if "friction_sensitivity" in objectives and len(mu) < 2:
         raise SpecError(f"{where}: friction_sensitivity needs two friction coefficients in friction.mu")
 
@@ -302,6 +355,7 @@ def load_problem(path: str | Path) -> ProblemSpec:
         name=name, variables=tuple(names), lower=tuple(lower), upper=tuple(upper),
         base=base, pulse_duration=duration, mu=mu, objectives=objectives,
         target_g=target_g, window_g=window_g, max_g=max_g, xtol_g=xtol_g, description=description,
+        criterion=criterion, pulse_kind=kind, pulse_durations=durations, pulse_samples=samples,
     )
 
 

@@ -16,6 +16,17 @@ stick release. That is the limit of the chatter and the model the compiled kerne
 integrates, written independently (scipy DOP853 and its root finder, plain Python mode
 logic); 10-30 s per run at rtol 1e-8 on any Table 4.3 design.
 
+``criterion="full"`` (with ``friction="coulomb"``) follows the whole shock event instead of
+ending at the first v = 0: the mass friction sign becomes a mode like the latch's (sliding
+forward, sliding back, or stuck against the latch with v held at 0), its reversal v = 0
+and its stick release (which depends on t through a(t)) are located events too, contact
+may be lost and regained any number of times, and after the pulse the run ends not
+latched only on a proof: no further contact, energy below k ybar^2/2, or mass and latch
+both stuck. Off contact after the pulse mass and latch are undamped free oscillators, so
+the quantities the first two proofs use are invariant there, and checking them where an
+off-contact segment starts is checking them all along it. A run that reaches a generous
+time limit raises instead of returning an outcome.
+
 Neither shares anything with the compiled kernel but the lumped parameters, so agreement
 with either is a real check. Used by the tests (marked slow where they take minutes) and benchmarks.
 """
@@ -23,7 +34,7 @@ with either is a real check. Used by the tests (marked slow where they take minu
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -42,16 +53,22 @@ class ReferenceResult:
     end_travel: float
     end_velocity: float
     nfev: int
+    reason: str = ""  # criterion "full": the proof that ended a run not latched
+    log: tuple = field(default=(), repr=False)  # criterion "full": (t, event, contact, sx, sy) per switch
 
     @property
     def latched(self) -> bool:
         return self.outcome == "latched"
 
+    def count(self, event: str) -> int:
+        """How many times ``event`` (a name in ``log``, e.g. "lost", "mass stuck") occurred."""
+        return sum(1 for entry in self.log if entry[1] == event)
+
 
 def reference_simulate(design: SensorDesign | LumpedParameters, accel_g: float, mu: float, *,
                        pulse: Pulse | None = None, rtol: float = 1e-10, atol_position: float = 1e-14,
                        atol_velocity: float = 1e-9, method: str = "DOP853",
-                       friction: str = "sign") -> ReferenceResult:
+                       friction: str = "sign", criterion: str = "first-stop") -> ReferenceResult:
     """One shock event with scipy ``solve_ivp``.
 
     friction : "sign" (default) steps across the printed sign(u) and max(delta, 0), as
@@ -62,9 +79,18 @@ def reference_simulate(design: SensorDesign | LumpedParameters, accel_g: float, 
         decision (slide either way, or stick while |N| <= mu F sin), and a stick ends when
         the drive exceeds that bound. This is the limit the chatter converges to, and the
         model the kernel integrates; here it is written with scipy's own event location.
+    criterion : "first-stop" (default): A.2.5's rule, the first v = 0 ends the run
+        ("stopped"), as does t = T + 1/f_n ("timed out"). "full" (needs friction="coulomb"):
+        the whole event, mass reversal and stick-slip included, until "latched" or a proof
+        of "not latched" (``reason``); the switches are listed in ``log``. Raises
+        RuntimeError if the run reaches T + 50/f_n undecided.
     """
     if friction not in ("sign", "coulomb"):
         raise ValueError(f"friction must be 'sign' or 'coulomb' (got {friction!r})")
+    if criterion not in ("first-stop", "full"):
+        raise ValueError(f"criterion must be 'first-stop' or 'full' (got {criterion!r})")
+    if criterion == "full" and friction != "coulomb":
+        raise ValueError("criterion 'full' needs friction='coulomb' (the mass's stick-slip is a located switch)")
     lp = design if isinstance(design, LumpedParameters) else design.lumped()
     pulse = pulse if pulse is not None else half_sine()
     amp = accel_g * G
@@ -109,6 +135,9 @@ def reference_simulate(design: SensorDesign | LumpedParameters, accel_g: float, 
     stop.direction = -1  # type: ignore[attr-defined]
 
     atol = [atol_position, atol_velocity, atol_position, atol_velocity]
+    if criterion == "full":
+        breaks = sorted({float(b) for b in pulse.breakpoints()} | {T})
+        return _full_event(lp, accel, mu, T, breaks, {"method": method, "rtol": rtol, "atol": atol})
     # pre-contact: the pulse end is a kink, so integrate the two pieces separately
     s0 = np.zeros(4)
     nfev = 0
