@@ -121,9 +121,13 @@ class _Oracle:
         if accel_g not in self._cache:
             r = simulate(self.design, accel_g, **self.kw)
             if r.outcome == "failed":
+                where = ""
+                if isinstance(self.design, SensorDesign):
+                    where = " for " + ", ".join(f"{k} = {v!r}" for k, v in self.design.to_dict().items()
+                                                if k in ("Lf", "Wf", "Hm", "wl", "ll", "t", "etch_bias"))
                 raise IntegrationError(
-                    f"integration failed at {accel_g:g} g ({r.failure});"
-                    " loosen the tolerances or raise Tolerances.max_steps"
+                    f"integration failed at {accel_g!r} g, mu = {self.kw['mu']:g}, criterion "
+                    f"{self.kw['criterion']}{where} ({r.failure}); loosen the tolerances or raise Tolerances.max_steps"
                 )
             self._cache[accel_g] = r
             self.history.append((accel_g, r.latch_margin, r.outcome))

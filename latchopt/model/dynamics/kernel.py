@@ -163,6 +163,8 @@ _H_CONTACT = 1e-9  # s, step cap on entering or regaining contact: ~1 % of the c
 # period (sqrt(kc/m), 12-16 MHz), so the first step resolves the onset of the contact force
 _H_POST_LATCH = 1e-7  # s, step cap on latching: ~1 % of the period of the mass on the latch's
 # back (kaxial, ~100 kHz for Design 2)
+_REST_SPEED = 1e-9  # m/s: a latch this slow moves < 1 fm per us, far below any length scale
+_REST_FORCE = 1e-9  # relative rounding allowance of the friction cone at rest
 _MAX_GRAZES = 8  # consecutive switches at one step start before the whole step is taken
 GRAZING_INTERVAL = 1e-14  # s: a switch located this close after the step start is the
 # residual of the switch just taken (~1e-7 of the contact-mode period, far above rounding of t)
@@ -923,6 +925,21 @@ def passive_contact(s, p):
 
 
 @compiled_inline
+def latch_at_rest(s, p):
+    """A sliding latch that has come to rest in all but rounding: |u| < _REST_SPEED and its
+    drive held by static friction (|N| <= mu F sin, to a relative _REST_FORCE).
+
+    Seen with the mass stuck on the latch's tip after the pulse: the latch ends on the edge
+    of its friction cone, N = mu F sin to rounding, so its acceleration is zero and its speed
+    (~1e-14 m/s) never reaches the u = 0 that would stick it.
+    """
+    if abs(s[3]) >= _REST_SPEED:
+        return False
+    n, ff = latch_forces(s[0], s[2], p)
+    return abs(n) <= ff * (1.0 + _REST_FORCE)
+
+
+@compiled_inline
 def cannot_latch(t, s, phase, contact, sx, sy, passive, p):
     """SETTLED_* reason why the mass can never latch from (t, s), or 0 if that is not proven.
 
@@ -940,7 +957,9 @@ def cannot_latch(t, s, phase, contact, sx, sy, passive, p):
       the pulse E can only fall while every contact is passive (``passive_contact``): so
       E < k ybar^2 / 2 now means never.
     * SETTLED_JAMMED: mass and latch both stuck in contact: every derivative is zero and,
-      with a = 0, neither release function changes: the state is static for ever.
+      with a = 0, neither release function changes: the state is static for ever. A latch
+      that still slides at a speed below _REST_SPEED with its drive inside the friction cone
+      counts as stuck (``latch_at_rest``).
     """
     if t < p[P_TPULSE]:
         return 0
@@ -949,7 +968,7 @@ def cannot_latch(t, s, phase, contact, sx, sy, passive, p):
     y = s[0]
     v = s[1]
     if phase == PHASE_CONTACT and contact == 1:
-        if sx == 0 and sy == 0:
+        if sy == 0 and (sx == 0 or latch_at_rest(s, p)):
             return SETTLED_JAMMED
         return 0
     e_mass = 0.5 * p[P_M] * v * v + 0.5 * p[P_K] * y * y

@@ -294,3 +294,211 @@ def _coulomb_contact(lp: LumpedParameters, accel, mu: float, s0, t0: float, cont
             s[3] = 0.0
             sx = decide(s)
     return ReferenceResult("timed out", contact_time, t_end, s[0], s[1], nfev)
+
+
+#: criterion "full": a run still undecided this many suspension periods after the pulse raises
+FULL_TIME_LIMIT_PERIODS = 50.0
+
+
+def _full_event(lp: LumpedParameters, accel, mu: float, T: float, breaks: list[float],
+                options: dict) -> ReferenceResult:
+    """The whole shock event (criterion "full"): every switch of mass and latch a located event.
+
+    Phase "pre-contact" until the first y = yc, then "contact" for ever after, with the
+    mode (contact, sx, sy): ``contact`` the delta > 0 side of the kink, ``sx`` / ``sy`` the
+    friction signs of latch / mass (+1 or -1 sliding, 0 stuck with its position and
+    velocity held). Off contact both move freely and sx, sy are unused.
+    """
+    M, k, m, kl, kax, kc = lp.M, lp.k, lp.m, lp.kl, lp.kaxial, lp.kc
+    r, di, ybar, yc = lp.r, lp.di, lp.ybar, lp.yc
+    t_limit = T + FULL_TIME_LIMIT_PERIODS / lp.natural_frequency
+    breaks = [b for b in breaks if b > 0.0]
+
+    def geometry(y, x):
+        """(delta, sin, cos, kl_eff) of the cylinder contact; delta unclamped."""
+        pp = ybar - y
+        q = r + di + x
+        d = math.hypot(pp, q)
+        sn, cs = pp / d, q / d
+        return 2 * r - d, sn, cs, 1.0 / (cs * cs / kl + sn * sn / kax)
+
+    def force(y, x):
+        """(delta+, sin, cos, kl_eff, F = (kl_eff + kc) delta+)."""
+        delta, sn, cs, kl_eff = geometry(y, x)
+        delta = max(delta, 0.0)
+        return delta, sn, cs, kl_eff, (kl_eff + kc) * delta
+
+    def latch_drive(y, x):
+        """(N, bound): the latch's drive -kl x + kc delta+ cos and its friction bound mu F sin."""
+        delta, sn, cs, _, f = force(y, x)
+        return -kl * x + kc * delta * cs, mu * f * sn
+
+    def mass_drive(t, y, x):
+        """(N_m, B_m): the force on the mass without friction, M a - k y - 2 F sin, and 2 mu F cos."""
+        _, sn, cs, _, f = force(y, x)
+        return M * accel(t) - k * y - 2 * f * sn, 2 * mu * f * cs
+
+    def coulomb(n, bound):
+        return 1 if n - bound > 0 else (-1 if n + bound < 0 else 0)
+
+    def field(pre, contact, sx, sy):
+        def f(t, s):
+            y, v, x, u = s
+            a = accel(t)
+            if pre:
+                return [v, a - k * y / M, 0.0, 0.0]
+            if not contact:
+                return [v, a - k * y / M, u, -kl * x / m]
+            delta, sn, cs, _, fn = force(y, x)
+            mass = [0.0, 0.0] if sy == 0 else [v, a - k * y / M - 2 * fn * (sn + sy * mu * cs) / M]
+            latch = [0.0, 0.0] if sx == 0 else [u, (-kl * x + kc * delta * cs - sx * mu * fn * sn) / m]
+            return mass + latch
+        return f
+
+    seg_start = [0.0]
+
+    def event(fun, direction):
+        # As in _coulomb_contact: at its segment's start a switching function reports the
+        # side it is leaving (the switch just taken sits there); a later zero is an event.
+        def ev(t, s):
+            return fun(t, s) if t > seg_start[0] else -float(direction)
+        ev.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads event attributes
+        ev.direction = direction  # type: ignore[attr-defined]
+        return ev
+
+    ev_latched = ("latched", event(lambda t, s: s[0] - ybar, 1))
+    ev_arrive = ("first contact", event(lambda t, s: s[0] - yc, 1))
+    ev_lost = ("lost", event(lambda t, s: geometry(s[0], s[2])[0], -1))
+    ev_regained = ("regained", event(lambda t, s: geometry(s[0], s[2])[0], 1))
+
+    def latch_excess(sign):  # sign * N - bound: > 0 once the drive beats static friction that way
+        def g(t, s):
+            n, bound = latch_drive(s[0], s[2])
+            return sign * n - bound
+        return g
+
+    def mass_excess(sign):
+        def g(t, s):
+            n, bound = mass_drive(t, s[0], s[2])
+            return sign * n - bound
+        return g
+
+    ev_latch_release = [("latch slips +", event(latch_excess(1), 1)), ("latch slips -", event(latch_excess(-1), 1))]
+    ev_mass_release = [("mass slips +", event(mass_excess(1), 1)), ("mass slips -", event(mass_excess(-1), 1))]
+    ev_latch_reversal = {sx: ("latch reversal", event(lambda t, s, sx=sx: sx * s[3], -1)) for sx in (1, -1)}
+    ev_mass_reversal = {sy: ("mass reversal", event(lambda t, s, sy=sy: sy * s[1], -1)) for sy in (1, -1)}
+
+    def passivity(t, s):
+        """mu (kl_eff + kc) cos - kl_eff sin: >= 0 where the contact cannot feed the mass."""
+        delta, sn, cs, kl_eff = geometry(s[0], s[2])
+        return 1.0 if delta <= 0 else mu * (kl_eff + kc) * cs - kl_eff * sn
+    passivity.direction = -1  # type: ignore[attr-defined]  # non-terminal
+
+    def settled(s, pre, contact, sx, sy, passive):
+        """Why the mass can never latch from s after the pulse, or "" if that is not proven."""
+        if not pre and contact:
+            return "jammed" if sx == 0 and sy == 0 else ""
+        y, v, x, u = s
+        e_mass = 0.5 * M * v * v + 0.5 * k * y * y
+        amplitude = math.sqrt(x * x + m * u * u / kl)
+        q_min = max(r + di - amplitude, 0.0)
+        y_touch = ybar - math.sqrt(max(4 * r * r - q_min * q_min, 0.0))
+        if y_touch > 0 and e_mass < 0.5 * k * y_touch * y_touch:
+            return "no further contact"
+        if passive and e_mass + kl * x * x + m * u * u < 0.5 * k * ybar * ybar:
+            return "energy below ybar"
+        return ""
+
+    pre, contact, sx, sy = True, False, 0, 1
+    passive = True  # every contact after the pulse so far satisfied passivity >= 0
+    s, t = np.zeros(4), 0.0
+    contact_time = math.nan
+    nfev = 0
+    short = 0
+    log: list[tuple[float, str, bool, int, int]] = []
+    while True:
+        in_contact = not pre and contact
+        if t >= T:
+            if in_contact and passivity(t, s) < 0:
+                passive = False
+            reason = settled(s, pre, contact, sx, sy, passive)
+            if reason:
+                return ReferenceResult("not latched", contact_time, t, s[0], s[1], nfev, reason, tuple(log))
+        if t >= t_limit:
+            raise RuntimeError(f"criterion 'full': undecided at the time limit t = {t:.6g} s "
+                               f"(T + {FULL_TIME_LIMIT_PERIODS:g}/f_n; pre={pre}, contact={contact}, "
+                               f"sx={sx}, sy={sy}, state {s.tolist()}, {len(log)} switches)")
+        seg_end = next((b for b in breaks if b > t), t_limit)
+        if pre:
+            named = [ev_arrive]
+        elif not contact:
+            named = [ev_latched, ev_regained]
+        else:
+            named = [ev_latched, ev_lost]
+            named += ev_latch_release if sx == 0 else [ev_latch_reversal[sx]]
+            named += ev_mass_release if sy == 0 else [ev_mass_reversal[sy]]
+        events = [ev for _, ev in named]
+        watch_passivity = in_contact and t >= T and passive
+        if watch_passivity:
+            events.append(passivity)
+        seg_start[0] = t
+        step = {"max_step": T / 50} if pre else {"first_step": min(1e-10, seg_end - t)}
+        sol = solve_ivp(field(pre, contact, sx, sy), (t, seg_end), s, events=events, t_eval=[seg_end],
+                        **step, **options)
+        nfev += sol.nfev
+        if sol.status == -1:
+            raise RuntimeError(f"solve_ivp failed at t = {t:.6g} s: {sol.message}")
+        if watch_passivity and len(sol.t_events[-1]):
+            passive = False
+        if sol.status == 0:
+            s, t = np.array(sol.y[:, -1]), seg_end
+            if in_contact and sy == 0:
+                # a pulse breakpoint may step the drive on a stuck mass past its friction bound
+                n, bound = mass_drive(t, s[0], s[2])
+                if abs(n) - bound > 0:
+                    sy = 1 if n > 0 else -1
+                    log.append((t, "mass slips +" if sy > 0 else "mass slips -", contact, sx, sy))
+            continue
+        which = min((te[0], i) for i, te in enumerate(sol.t_events[:len(named)]) if len(te))[1]
+        t_new, s = sol.t_events[which][0], np.array(sol.y_events[which][0])
+        short = short + 1 if t_new - t < 1e-15 else 0
+        if short > 20:
+            raise RuntimeError(f"zero-length switching loop at t = {t:.9g} s (contact={contact}, sx={sx}, "
+                               f"sy={sy}, event {named[which][0]!r}, state {s.tolist()})")
+        t = t_new
+        name = named[which][0]
+        if name == "latched":
+            log.append((t, name, contact, sx, sy))
+            return ReferenceResult("latched", contact_time, t, ybar, s[1], nfev, "", tuple(log))
+        if name == "first contact":
+            # the latch is at rest and delta = 0: decide its motion on the push to come,
+            # N - mu F sin = delta (kc cos - mu (kl_eff + kc) sin) as delta grows from 0
+            _, sn, cs, kl_eff = geometry(s[0], s[2])
+            pre, contact, sy = False, True, 1
+            sx = 1 if kc * cs - mu * (kl_eff + kc) * sn > 0 else 0
+            contact_time = t
+        elif name == "lost":
+            contact = False
+        elif name == "regained":
+            contact = True
+            sx = 1 if s[3] > 0 else (-1 if s[3] < 0 else coulomb(*latch_drive(s[0], s[2])))
+            if sx == 0:
+                s[3] = 0.0
+            sy = 1 if s[1] > 0 else (-1 if s[1] < 0 else coulomb(*mass_drive(t, s[0], s[2])))
+            if sy == 0:
+                s[1] = 0.0
+        elif name == "latch reversal":
+            s[3] = 0.0
+            sx = coulomb(*latch_drive(s[0], s[2]))
+        elif name.startswith("latch slips"):
+            sx = 1 if name.endswith("+") else -1
+        elif name == "mass reversal":
+            s[1] = 0.0
+            sy = coulomb(*mass_drive(t, s[0], s[2]))
+        else:  # mass slips +/-
+            sy = 1 if name.endswith("+") else -1
+        if name in ("latch reversal", "regained") and sx == 0:
+            log.append((t, "latch stuck", contact, sx, sy))
+        if name in ("mass reversal", "regained") and sy == 0:
+            log.append((t, "mass stuck", contact, sx, sy))
+        log.append((t, name, contact, sx, sy))
