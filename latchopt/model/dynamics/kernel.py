@@ -164,7 +164,7 @@ _H_CONTACT = 1e-9  # s, step cap on entering or regaining contact: ~1 % of the c
 _H_POST_LATCH = 1e-7  # s, step cap on latching: ~1 % of the period of the mass on the latch's
 # back (kaxial, ~100 kHz for Design 2)
 _REST_SPEED = 1e-9  # m/s: a latch this slow moves < 1 fm per us, far below any length scale
-_REST_FORCE = 1e-9  # relative rounding allowance of the friction cone at rest
+_REST_ULPS = 8.0  # rounding allowance of the friction cone at rest, in ulps of 2r
 _MAX_GRAZES = 8  # consecutive switches at one step start before the whole step is taken
 GRAZING_INTERVAL = 1e-14  # s: a switch located this close after the step start is the
 # residual of the switch just taken (~1e-7 of the contact-mode period, far above rounding of t)
@@ -927,7 +927,9 @@ def passive_contact(s, p):
 @compiled_inline
 def latch_at_rest(s, p):
     """A sliding latch that has come to rest in all but rounding: |u| < _REST_SPEED and its
-    drive held by static friction (|N| <= mu F sin, to a relative _REST_FORCE).
+    drive held by static friction, |N| <= mu F sin to within the force of a rounding-level
+    penetration, kc x _REST_ULPS ulps of 2r (delta = 2r - D cancels ~9 digits at a 0.1 nm
+    penetration, so N carries that error).
 
     Seen with the mass stuck on the latch's tip after the pulse: the latch ends on the edge
     of its friction cone, N = mu F sin to rounding, so its acceleration is zero and its speed
@@ -936,7 +938,7 @@ def latch_at_rest(s, p):
     if abs(s[3]) >= _REST_SPEED:
         return False
     n, ff = latch_forces(s[0], s[2], p)
-    return abs(n) <= ff * (1.0 + _REST_FORCE)
+    return abs(n) <= ff + p[P_KC] * _REST_ULPS * 2.220446049250313e-16 * 2.0 * p[P_R]
 
 
 @compiled_inline
