@@ -104,8 +104,10 @@ def test_weak_latch_threshold_tends_to_the_bare_spring_mass_limit():
 
 
 def test_no_pulse_no_motion(design2):
-    r = simulate(design2, 0.0, 0.3)
+    r = simulate(design2, 0.0, 0.3, criterion="first-stop")
     assert r.outcome == "timed out" and r.end_travel == 0.0
+    r = simulate(design2, 0.0, 0.3)
+    assert r.outcome == "not latched" and r.end_travel == 0.0 and r.end_time == 5.9e-3
 
 
 def test_outcome_flips_across_threshold_and_margin_sign(optimum):
@@ -138,7 +140,7 @@ def test_threshold_converged_in_tolerance(design2):
 
 
 def test_one_dof_overpredicts_two_dof(design2):
-    two = latch_threshold(design2, 0.3).threshold_g
+    two = latch_threshold(design2, 0.3, criterion="first-stop").threshold_g
     one = latch_threshold(design2, 0.3, model="1dof", guess_g=two).threshold_g
     single = latch_threshold(design2, 0.3, model="1dof-single", guess_g=two).threshold_g
     assert one > 1.1 * two
@@ -176,7 +178,7 @@ def test_stop_event_not_hidden_by_a_grazing_switch(design2):
     # Regression: a grazing contact switch at the start of the step in which v crosses 0
     # used to swallow the v = 0 event (found with a pulse 1 ulp longer than 5.9 ms).
     for duration in (5.9e-3, 5.9 * 1e-3):
-        r = simulate(design2, 100.0, 0.3, pulse=half_sine(duration))
+        r = simulate(design2, 100.0, 0.3, pulse=half_sine(duration), criterion="first-stop")
         assert r.outcome == "stopped" and r.min_contact_velocity > -1e-3
 
 
@@ -184,10 +186,10 @@ def test_crossing_inside_the_stopping_step_latches():
     # Regression: the mass passed ybar by < 1 nm and turned back within one step, so both
     # step ends were below ybar; the stop was reported, with end travel beyond ybar.
     ga_best = SensorDesign.named("ga-best")
-    r = simulate(ga_best, 100.39882531761127, 0.3)
+    r = simulate(ga_best, 100.39882531761127, 0.3, criterion="first-stop")
     assert r.latched and r.end_travel == pytest.approx(r.ybar, abs=1e-12)
     for a in np.linspace(100.380, 100.410, 7):
-        r = simulate(ga_best, a, 0.3)
+        r = simulate(ga_best, a, 0.3, criterion="first-stop")
         assert r.latched or r.end_travel < r.ybar  # a stopped mass never sits past ybar
         assert (r.latch_margin > 0) == r.latched
 

@@ -12,8 +12,8 @@ from latchopt.optimize.specs import load_problem
 
 
 def test_thesis_search_agrees_with_margin_search(optimum):
-    fast = latch_threshold(optimum, 0.3)
-    thesis = latch_threshold(optimum, 0.3, method="thesis", guess_g=100)
+    fast = latch_threshold(optimum, 0.3, criterion="first-stop")
+    thesis = latch_threshold(optimum, 0.3, method="thesis", guess_g=100, criterion="first-stop")
     assert thesis.method == "thesis" and thesis.bracket[1] - thesis.bracket[0] < 0.1
     assert thesis.threshold_g == pytest.approx(fast.threshold_g, abs=0.1)
     assert fast.simulations < thesis.simulations
@@ -49,7 +49,7 @@ def test_bad_arguments(optimum, kw):
 
 
 def test_default_search_starts_from_the_1dof_threshold(design2):
-    r = latch_threshold(design2, 0.3)
+    r = latch_threshold(design2, 0.3, criterion="first-stop")
     single = latch_threshold(design2, 0.3, model="1dof-single")
     assert r.guess_g == single.threshold_g < r.threshold_g < 1.004 * single.threshold_g
     assert r.simulations <= 3  # ~10 from a 100 g guess, 5 without the 1DOF slope
@@ -62,12 +62,12 @@ def test_the_1dof_slope_predicts_the_2dof_margin(name, mu):
     """Below the threshold the remaining travel falls with amplitude at the 1DOF model's rate."""
     design = SensorDesign.named(name)
     t1, slope = _one_dof_start(design, mu, None, 0.01, 1000.0, DEFAULT_TOLERANCES, 0.0)
-    r = latch_threshold(design, mu)
+    r = latch_threshold(design, mu, criterion="first-stop")
     lo, hi = r.bracket
     assert r.simulations <= 3 and hi - lo <= 0.01
-    assert not simulate(design, lo, mu=mu).latched and simulate(design, hi, mu=mu).latched
+    assert not simulate(design, lo, mu=mu, criterion="first-stop").latched and simulate(design, hi, mu=mu, criterion="first-stop").latched
     # the secant between the 1DOF threshold and the 2DOF bracket's low end (both stopped)
-    m1, m_lo = simulate(design, t1, mu=mu).latch_margin, simulate(design, lo, mu=mu).latch_margin
+    m1, m_lo = simulate(design, t1, mu=mu, criterion="first-stop").latch_margin, simulate(design, lo, mu=mu, criterion="first-stop").latch_margin
     assert t1 < lo and m1 < m_lo < 0
     assert (m_lo - m1) / (lo - t1) == pytest.approx(slope, rel=0.01)
 

@@ -54,7 +54,7 @@ class ReferenceResult:
     end_velocity: float
     nfev: int
     reason: str = ""  # criterion "full": the proof that ended a run not latched
-    log: tuple = field(default=(), repr=False)  # criterion "full": (t, event, contact, sx, sy) per switch
+    log: tuple = field(default=(), repr=False)  # criterion "full": (t, event, contact, sx, sy, y, v, x, u) per switch
 
     @property
     def latched(self) -> bool:
@@ -415,7 +415,7 @@ def _full_event(lp: LumpedParameters, accel, mu: float, T: float, breaks: list[f
     contact_time = math.nan
     nfev = 0
     short = 0
-    log: list[tuple[float, str, bool, int, int]] = []
+    log: list[tuple] = []
     while True:
         in_contact = not pre and contact
         if t >= T:
@@ -457,7 +457,7 @@ def _full_event(lp: LumpedParameters, accel, mu: float, T: float, breaks: list[f
                 n, bound = mass_drive(t, s[0], s[2])
                 if abs(n) - bound > 0:
                     sy = 1 if n > 0 else -1
-                    log.append((t, "mass slips +" if sy > 0 else "mass slips -", contact, sx, sy))
+                    log.append((float(t), "mass slips +" if sy > 0 else "mass slips -", contact, sx, sy, *s.tolist()))
             continue
         which = min((te[0], i) for i, te in enumerate(sol.t_events[:len(named)]) if len(te))[1]
         t_new, s = sol.t_events[which][0], np.array(sol.y_events[which][0])
@@ -468,7 +468,7 @@ def _full_event(lp: LumpedParameters, accel, mu: float, T: float, breaks: list[f
         t = t_new
         name = named[which][0]
         if name == "latched":
-            log.append((t, name, contact, sx, sy))
+            log.append((float(t), name, contact, sx, sy, *s.tolist()))
             return ReferenceResult("latched", contact_time, t, ybar, s[1], nfev, "", tuple(log))
         if name == "first contact":
             # the latch is at rest and delta = 0: decide its motion on the push to come,
@@ -498,7 +498,7 @@ def _full_event(lp: LumpedParameters, accel, mu: float, T: float, breaks: list[f
         else:  # mass slips +/-
             sy = 1 if name.endswith("+") else -1
         if name in ("latch reversal", "regained") and sx == 0:
-            log.append((t, "latch stuck", contact, sx, sy))
+            log.append((float(t), "latch stuck", contact, sx, sy, *s.tolist()))
         if name in ("mass reversal", "regained") and sy == 0:
-            log.append((t, "mass stuck", contact, sx, sy))
-        log.append((t, name, contact, sx, sy))
+            log.append((float(t), "mass stuck", contact, sx, sy, *s.tolist()))
+        log.append((float(t), name, contact, sx, sy, *s.tolist()))
