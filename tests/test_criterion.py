@@ -7,8 +7,8 @@ once the pulse is over.
 """
 
 import json
-from pathlib import Path
 import math
+from pathlib import Path
 
 import numpy as np
 import pandas as pd

@@ -65,9 +65,11 @@ def test_the_1dof_slope_predicts_the_2dof_margin(name, mu):
     r = latch_threshold(design, mu, criterion="first-stop")
     lo, hi = r.bracket
     assert r.simulations <= 3 and hi - lo <= 0.01
-    assert not simulate(design, lo, mu=mu, criterion="first-stop").latched and simulate(design, hi, mu=mu, criterion="first-stop").latched
+    fs = "first-stop"
+    assert not simulate(design, lo, mu=mu, criterion=fs).latched and simulate(design, hi, mu=mu, criterion=fs).latched
     # the secant between the 1DOF threshold and the 2DOF bracket's low end (both stopped)
-    m1, m_lo = simulate(design, t1, mu=mu, criterion="first-stop").latch_margin, simulate(design, lo, mu=mu, criterion="first-stop").latch_margin
+    m1 = simulate(design, t1, mu=mu, criterion=fs).latch_margin
+    m_lo = simulate(design, lo, mu=mu, criterion=fs).latch_margin
     assert t1 < lo and m1 < m_lo < 0
     assert (m_lo - m1) / (lo - t1) == pytest.approx(slope, rel=0.01)
 
