@@ -48,7 +48,8 @@ def cmd_simulate(args) -> int:
     out = {
         "design": args.design, "accel_g": r.accel_g, "mu": r.mu, "model": r.model, "criterion": r.criterion,
         "pulse": {"kind": pulse.kind, "duration_s": pulse.duration},
-        "outcome": r.outcome, "reason": r.reason, "latched": r.latched, "contact_time_s": r.contact_time, "latch_time_s": r.latch_time,
+        "outcome": r.outcome, "reason": r.reason, "latched": r.latched, "contact_time_s": r.contact_time,
+        "latch_time_s": r.latch_time,
         "end_time_s": r.end_time, "end_travel_m": r.end_travel, "end_velocity_m_s": r.end_velocity,
         "max_bounce_m": r.max_bounce, "peak_contact_force_N": r.peak_contact_force,
         "contact_losses": r.contact_losses, "max_travel_m": r.max_travel, "mass_sticks": r.mass_sticks,
