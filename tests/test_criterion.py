@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import cli
 from scipy.integrate import quad
 from scipy.optimize import minimize_scalar
 
@@ -190,3 +191,89 @@ def test_full_thresholds_converge_design2(design2):
 def test_full_thresholds_converge_table44_and_random_designs(optimum):
     moves = [_tightening_moves(d) for d in [optimum, *_random_designs(10, seed=13)]]
     assert max(moves) < 0.01, json.dumps(moves)
+
+
+# ---- command line: --criterion, --pulse, curve ------------------------------------------------
+def test_cli_criterion_and_pulse_forms(tmp_path):
+    r = cli("simulate", "--accel", "200", "--pulse", "half-sine:20ms", "--json")
+    assert r.returncode == 0, r.stderr
+    full = json.loads(r.stdout)
+    assert full["criterion"] == "full" and full["latched"] and full["pulse"] == {"kind": "half-sine",
+                                                                                   "duration_s": 20e-3}
+    r = cli("simulate", "--accel", "200", "--pulse", "half-sine", "--duration", "20", "--criterion", "first-stop",
+            "--json")
+    thesis = json.loads(r.stdout)
+    assert thesis["outcome"] == "stopped" and thesis["reason"].startswith("the mass stopped")
+    trace = tmp_path / "trace.csv"
+    t = np.linspace(0, 5.9e-3, 60)
+    a = np.sin(np.pi * t / 5.9e-3)
+    trace.write_text("t,a\n" + "".join(f"{ti!r},{ai!r}\n" for ti, ai in zip(t.tolist(), a.tolist(), strict=True)))
+    r = cli("threshold", "--mu", "0.3", "--pulse", str(trace), "--json")
+    assert r.returncode == 0, r.stderr
+    sampled_t = json.loads(r.stdout)["thresholds"]["0.3"]["threshold_g"]
+    half = latch_threshold(SensorDesign.named("design2"), 0.3).threshold_g
+    assert sampled_t == pytest.approx(half, abs=1.0)  # 60 samples of the same half-sine
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--pulse", "square"], ["--pulse", "'square'", "is not a pulse"]),
+    (["--pulse", "half-sine:0ms"], ["--pulse duration", "'0ms'"]),
+    (["--pulse", "half-sine:-2ms"], ["--pulse duration", "'-2ms'"]),
+    (["--pulse", "half-sine:2um"], ["--pulse duration", "length"]),
+    (["--pulse", "half-sine:2ms", "--duration", "3"], ["gives a duration"]),
+    (["--criterion", "last-stop"], ["--criterion", "'last-stop'"]),
+    (["--model", "1dof", "--criterion", "full"], ["--criterion", "2dof"]),
+])
+def test_cli_bad_pulse_or_criterion_is_one_line(args, words):
+    r = cli("threshold", *args)
+    assert r.returncode == 2 and r.stdout == ""
+    line = r.stderr.strip()
+    assert "\n" not in line and all(w in line for w in words), line
+
+
+@pytest.mark.parametrize("content, words", [
+    ("", ["at least two samples"]),
+    ("t,a\n0,0\n0.001,abc\n", ["line 3", "a = 'abc'"]),
+    ("0,0\n0.002,1\n0.001,0\n", ["line 3", "does not increase"]),
+    ("0,0\n0.001,nan\n", ["line 2", "not a finite number"]),
+    ("0,0,1\n0.001,1,2\n", ["line 1", "two columns"]),
+    ("0,0\n0.001,0\n", ["zero everywhere"]),
+])
+def test_cli_bad_pulse_file_is_one_line(tmp_path, content, words):
+
+
+    trace = tmp_path / "trace.csv"
+    trace.write_text(content)
+    r = cli("simulate", "--accel", "100", "--pulse", str(trace))
+    assert r.returncode == 2
+    line = r.stderr.strip()
+    assert "\n" not in line and str(trace) in line and all(w in line for w in words), line
+
+
+def test_curve_command_writes_table_plot_and_json(tmp_path):
+
+
+    out = tmp_path / "curve"
+    r = cli("curve", "--design", "design2", "--mu", "0.3", "--shortest", "1ms", "--longest", "30ms",
+            "--points", "2", "--out", str(out), "--json")
+    assert r.returncode == 0, r.stderr
+    obj = json.loads(r.stdout)
+    rows = {(row["duration_s"], row["criterion"]): row["threshold_g"] for row in obj["rows"]}
+    assert set(rows) == {(d, c) for d in (1e-3, 30e-3) for c in ("full", "first-stop")}
+    assert rows[(1e-3, "full")] == pytest.approx(rows[(1e-3, "first-stop")], abs=0.01)
+    assert rows[(30e-3, "full")] == pytest.approx(obj["quasi_static_g"], rel=0.01)
+    assert rows[(30e-3, "full")] < rows[(30e-3, "first-stop")]
+    assert obj["period_s"] == pytest.approx(1 / SensorDesign.named("design2").lumped().natural_frequency)
+    table = pd.read_csv(out / "curve.csv", comment="#")
+    assert len(table) == 4 and (out / "curve.png").stat().st_size > 10_000
+    assert "[curve]" in r.stderr  # progress, one line per threshold
+
+
+def test_curve_refuses_bad_grids_before_any_simulation(tmp_path):
+
+
+    for args, word in ((["--shortest", "5ms", "--longest", "1ms"], "--shortest"), (["--points", "1"], "--points"),
+                       (["--pulse", "trace.csv"], "--pulse"), (["--longest", "3kg"], "--longest")):
+        r = cli("curve", *args, "--out", str(tmp_path / "x"))
+        assert r.returncode == 2 and word in r.stderr and "\n" not in r.stderr.strip(), r.stderr
+        assert not (tmp_path / "x").exists()

@@ -14,6 +14,7 @@ from .common import (
     UserError,
     add_design_args,
     check_plot_path,
+    check_run_dir,
     emit,
     number,
     read_criterion,
@@ -134,6 +135,63 @@ def cmd_threshold(args) -> int:
     return 0
 
 
+def cmd_curve(args) -> int:
+    import io
+    import sys
+
+    from ..archive.atomic import atomic_write_bytes
+    from ..model.curve import duration_grid, threshold_curve
+    from ..model.pulses import PULSE_SHAPES
+
+    mu = number("--mu", args.mu, **MU_LIMITS)
+    max_g = number("--max-g", args.max_g, lo=0.0, lo_open=True, hi=MAX_G)
+    shortest = number("--shortest", args.shortest, lo=0.0, lo_open=True, hi=10.0, dimension="time")
+    longest = number("--longest", args.longest, lo=0.0, lo_open=True, hi=10.0, dimension="time")
+    points = number("--points", args.points, lo=2, hi=1000, integer=True)
+    if not shortest < longest:
+        raise UserError(f"--shortest = {show(args.shortest)} must be below --longest = {show(args.longest)}")
+    if args.pulse not in PULSE_SHAPES:
+        raise UserError(f"--pulse = {show(args.pulse)}: the curve takes a pulse kind, one of {', '.join(PULSE_SHAPES)}")
+    criteria = ("full", "first-stop") if args.criterion == "both" else (args.criterion,)
+    out = check_run_dir("--out", args.out) if args.out is not None else None
+    design = read_design(args)
+
+    def show_point(p):
+        value = f"{p.threshold_g:9.3f} g" if p.latches else f"  > {max_g:g} g"
+        print(f"[curve] {p.criterion:10s} {p.duration_s * 1e3:9.4g} ms  {value}  ({p.simulations} simulations, "
+              f"{p.seconds:.2f} s)", file=sys.stderr, flush=True)
+
+    curve = threshold_curve(design, mu, durations=duration_grid(shortest, longest, points), criteria=criteria,
+                            kind=args.pulse, max_g=max_g, progress=show_point)
+    df = curve.frame()
+    if out is not None:
+        from ..report.plots import plot_threshold_curve
+
+        out.mkdir(parents=True, exist_ok=True)
+        text = io.StringIO()
+        text.write(f"# threshold against {args.pulse} pulse duration: design {args.design}, mu = {mu:g}; "
+                   f"quasi-static limit {curve.quasi_static_g:.6g} g, sensor period {curve.period_s:.6g} s\n")
+        df.to_csv(text, index=False)
+        atomic_write_bytes(out / "curve.csv", text.getvalue().encode())
+        png = io.BytesIO()
+        plot_threshold_curve(curve, png, title=f"{args.design}: latching threshold against pulse duration")
+        atomic_write_bytes(out / "curve.png", png.getvalue())
+    if args.json:
+        rows = [{"duration_s": p.duration_s, "criterion": p.criterion,
+                 "threshold_g": p.threshold_g if p.latches else None, "latches": p.latches,
+                 "simulations": p.simulations} for p in curve.points]
+        emit(json.dumps({"design": args.design, "mu": mu, "pulse": args.pulse,
+                         "quasi_static_g": curve.quasi_static_g, "period_s": curve.period_s, "rows": rows}))
+        return 0
+    wide = df.pivot(index="duration_s", columns="criterion", values="threshold_g")
+    emit(f"{args.design}: threshold (g) at mu = {mu:g} against {args.pulse} pulse duration",
+         f"  quasi-static limit {curve.quasi_static_g:.2f} g, sensor period {curve.period_s * 1e3:.3f} ms",
+         "  duration ms  " + "".join(f"{c:>12s}" for c in criteria),
+         *(f"  {d * 1e3:11.4g}  " + "".join(f"{wide.loc[d, c]:12.3f}" for c in criteria) for d in wide.index),
+         *([f"  curve.csv and curve.png in {out}"] if out is not None else []))
+    return 0
+
+
 def add_commands(sub) -> None:
     p = sub.add_parser("simulate", help="simulate one shock event")
     add_design_args(p)
@@ -156,4 +214,20 @@ def add_commands(sub) -> None:
                    help="starting guess in g [the 1DOF single-factor threshold; 100 for --method thesis]")
     p.add_argument("--max-g", default="1000", help=f"largest amplitude tried, at most {MAX_G:g} [1000]")
     p.set_defaults(func=cmd_threshold)
+
+    p = sub.add_parser("curve", help="threshold against pulse duration (the datasheet curve), both criteria")
+    p.add_argument("--design", default="design2",
+                   help="named design (design1, design2, table4.4, ga-best, hybrid-friction) or a TOML file [design2]")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="override a design field, SI or with units: Lf=2mm, wl=3um (repeatable)")
+    p.add_argument("--mu", default="0.3", help=f"friction coefficient (0-{MAX_FRICTION:g}) [0.3]")
+    p.add_argument("--pulse", default="half-sine", help="pulse kind: half-sine, step, triangle [half-sine]")
+    p.add_argument("--shortest", default="0.1ms", help="shortest duration, with a unit [0.1ms]")
+    p.add_argument("--longest", default="50ms", help="longest duration, with a unit [50ms]")
+    p.add_argument("--points", default="25", help="durations on the log grid [25]")
+    p.add_argument("--criterion", choices=["both", "full", "first-stop"], default="both")
+    p.add_argument("--max-g", default="1000", help=f"largest amplitude tried, at most {MAX_G:g} [1000]")
+    p.add_argument("--out", metavar="DIR", help="write curve.csv and curve.png into DIR")
+    p.add_argument("--json", action="store_true", help="print one JSON object with the rows")
+    p.set_defaults(func=cmd_curve)
 

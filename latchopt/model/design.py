@@ -419,4 +419,8 @@ NAMED_DESIGNS: dict[str, dict[str, Any]] = {
     "design1": dict(t=20e-6, Lf=1.945e-3, Wf=12e-6, Hm=2.025e-3, wl=8e-6, ll=460e-6),
     "table4.4": dict(t=20e-6, Lf=2e-3, Wf=20.5e-6, Hm=2.25e-3, wl=3e-6, ll=600e-6),
     "ga-best": dict(t=20e-6, Lf=1869e-6, Wf=18.4e-6, Hm=2.607e-3, wl=6.36e-6, ll=379e-6),
+    # latchopt's friction optimum: runs/hybrid-friction/result.csv (python -m latchopt run
+    # hybrid-friction; first-stop rule), S = 0.0051 against Table 4.4's 0.006
+    "hybrid-friction": dict(t=20e-6, Lf=0.0017868397959318837, Wf=1.9587488917265737e-05, Hm=0.002999999999999999,
+                            wl=3.0000000000000005e-06, ll=0.0006),
 }

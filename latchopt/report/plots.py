@@ -31,3 +31,29 @@ def plot_trajectory(result, path, title: str = ""):
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def plot_threshold_curve(curve, path, title: str = ""):
+    """Threshold against pulse duration (log), one line per criterion, with the quasi-static
+    limit and the sensor period marked."""
+    df = curve.frame()
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    styles = {"full": dict(color="C0", marker="o"), "first-stop": dict(color="C3", marker="s", ls="--")}
+    for criterion, rows in df.groupby("criterion", sort=False):
+        rows = rows[rows["latches"]]
+        ax.plot(rows["duration_s"] * 1e3, rows["threshold_g"], ms=4, lw=1.2,
+                label=f"criterion {criterion}", **styles.get(criterion, {}))
+    if curve.quasi_static_g < float("inf"):
+        ax.axhline(curve.quasi_static_g, color="k", ls=":", lw=1,
+                   label=f"quasi-static limit {curve.quasi_static_g:.1f} g")
+    ax.axvline(curve.period_s * 1e3, color="0.4", ls="-.", lw=1, label=f"sensor period {curve.period_s * 1e3:.2f} ms")
+    ax.set_xscale("log")
+    ax.set_xlabel(f"{curve.pulse_kind} pulse duration (ms)")
+    ax.set_ylabel(f"latching threshold at µ = {curve.mu:g} (g)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend()
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
