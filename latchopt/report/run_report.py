@@ -39,8 +39,9 @@ def table_4_4(problem: ProblemSpec, best: pd.Series) -> pd.DataFrame:
     rows = []
     for label, name in (("Design 2", "design2"), ("thesis optimum (Table 4.4), our model", "table4.4")):
         d = SensorDesign.named(name)
-        t3 = latch_threshold(d, 0.3).threshold_g
-        t6 = latch_threshold(d, 0.6).threshold_g
+        # under the run's own physics, so the rows compare like with like
+        t3 = latch_threshold(d, 0.3, pulse=problem.pulses()[0], criterion=problem.criterion).threshold_g
+        t6 = latch_threshold(d, 0.6, pulse=problem.pulses()[0], criterion=problem.criterion).threshold_g
         rows.append(_row(label, d, t3, t6))
     ours = _design_from_row(problem, best)
     rows.append(_row("latchopt optimum", ours, float(best[threshold_column(0.3)]), float(best[threshold_column(0.6)])))
@@ -50,12 +51,13 @@ def table_4_4(problem: ProblemSpec, best: pd.Series) -> pd.DataFrame:
     return pd.DataFrame([thesis] + rows)
 
 
-def friction_curves(designs: dict[str, SensorDesign], mus=MU_CURVE) -> pd.DataFrame:
+def friction_curves(designs: dict[str, SensorDesign], mus=MU_CURVE, criterion: str = "first-stop",
+                    pulse=None) -> pd.DataFrame:
     """Threshold vs mu (Fig 4.19 / 4.26) for each design."""
     out = []
     for label, d in designs.items():
         for mu in mus:
-            r = latch_threshold(d, mu)
+            r = latch_threshold(d, mu, pulse=pulse, criterion=criterion)
             out.append({"design": label, "mu": mu, "threshold_g": r.threshold_g})
     return pd.DataFrame(out)
 
@@ -124,7 +126,8 @@ def write_report(spec: RunSpec, path: Path) -> list[Path]:
             written.append(path / "table4.4.csv")
             curves = friction_curves({"Design 2": SensorDesign.named("design2"),
                                       "thesis optimum": SensorDesign.named("table4.4"),
-                                      "latchopt optimum": _design_from_row(problem, res.iloc[0])})
+                                      "latchopt optimum": _design_from_row(problem, res.iloc[0])},
+                                     criterion=problem.criterion, pulse=problem.pulses()[0])
             curves.to_csv(path / "fig4.26.csv", index=False)
             written.append(path / "fig4.26.csv")
             fig, ax = plt.subplots(figsize=(6, 4))
