@@ -41,28 +41,28 @@ def main() -> None:
     t = {}
     g = 89.0
     for mu in (0.1, 0.3, 0.6, 0.8):
-        t[mu] = latch_threshold(d2, mu, guess_g=g).threshold_g
+        t[mu] = latch_threshold(d2, mu, guess_g=g, criterion="first-stop").threshold_g
         g = t[mu]
     row("Design 2 T(mu=0.1) (Fig 4.19)", "89 g", f"{t[0.1]:.2f} g", f"{t[0.1] - 89:+.2f} g")
     row("Design 2 T(mu=0.8) (Fig 4.19)", "183 g", f"{t[0.8]:.2f} g", f"{t[0.8] - 183:+.2f} g")
     s2 = friction_sensitivity(t[0.3], t[0.6])
     row("Design 2 S (Section 4.6, 'about 0.3')", "0.3", f"{s2:.3f}", f"{s2 - 0.3:+.3f} (see note 1)")
-    o3 = latch_threshold(opt, 0.3).threshold_g
-    o6 = latch_threshold(opt, 0.6, guess_g=o3).threshold_g
-    o1 = latch_threshold(opt, 0.1, guess_g=o3).threshold_g
-    o8 = latch_threshold(opt, 0.8, guess_g=o6).threshold_g
+    o3 = latch_threshold(opt, 0.3, criterion="first-stop").threshold_g
+    o6 = latch_threshold(opt, 0.6, guess_g=o3, criterion="first-stop").threshold_g
+    o1 = latch_threshold(opt, 0.1, guess_g=o3, criterion="first-stop").threshold_g
+    o8 = latch_threshold(opt, 0.8, guess_g=o6, criterion="first-stop").threshold_g
     row("Table 4.4 T(0.3)", "98 g", f"{o3:.2f} g", f"{o3 - 98:+.2f} g")
     row("Table 4.4 T(0.6)", "98.6 g", f"{o6:.2f} g", f"{o6 - 98.6:+.2f} g")
     so = friction_sensitivity(o3, o6)
     row("Table 4.4 S", "0.006", f"{so:.4f}", f"{so - 0.006:+.4f}")
     row("Table 4.4 T(0.1)..T(0.8) (Fig 4.26)", "98.2-99.8 g", f"{o1:.2f}-{o8:.2f} g",
         f"{o1 - 98.2:+.2f} / {o8 - 99.8:+.2f} g")
-    g3 = latch_threshold(ga, 0.3).threshold_g
-    g6 = latch_threshold(ga, 0.6, guess_g=1.2 * g3).threshold_g
+    g3 = latch_threshold(ga, 0.3, criterion="first-stop").threshold_g
+    g6 = latch_threshold(ga, 0.6, guess_g=1.2 * g3, criterion="first-stop").threshold_g
     sg = friction_sensitivity(g3, g6)
     row("GA best x0 of A.2.6: S (Fig 4.24/4.25)", "0.19", f"{sg:.3f} (T {g3:.1f} / {g6:.1f} g)", f"{sg - 0.19:+.3f}")
 
-    f46 = simulate(fig46_case(), 120, 0.1)
+    f46 = simulate(fig46_case(), 120, 0.1, criterion="first-stop")
     row("Fig 4.6 case: first contact", "1.059 ms", f"{f46.contact_time * 1e3:.4f} ms",
         f"{(f46.contact_time - 1.059e-3) * 1e6:+.1f} us")
     row("Fig 4.6 case: past the latch", "~1.4 ms", f"{f46.latch_time * 1e3:.3f} ms",
@@ -79,9 +79,9 @@ def main() -> None:
 
         ratios = []
         for mu in (0.1, 0.3, 0.6):
-            two = latch_threshold(design, mu, pulse=half_sine(duration)).threshold_g
-            one = latch_threshold(design, mu, model="1dof", pulse=half_sine(duration), guess_g=1.4 * two)
-            single = latch_threshold(design, mu, model="1dof-single", pulse=half_sine(duration), guess_g=two)
+            two = latch_threshold(design, mu, pulse=half_sine(duration), criterion="first-stop").threshold_g
+            one = latch_threshold(design, mu, model="1dof", pulse=half_sine(duration), guess_g=1.4 * two, criterion="first-stop")
+            single = latch_threshold(design, mu, model="1dof-single", pulse=half_sine(duration), guess_g=two, criterion="first-stop")
             ratios.append((mu, two, one.threshold_g, single.threshold_g))
         thesis = "+10 to +20 %" if name == "Design 2" else "~+30 %"
         ours = ", ".join(f"mu {mu}: {one / two - 1:+.0%} (single factor {s / two - 1:+.1%})"
@@ -91,7 +91,7 @@ def main() -> None:
     ladder = []
     for name, design, mu in (("Design 2", d2, 0.3), ("Table 4.4", opt, 0.3)):
         for f in (10.0, 3.0, 1.0, 0.1, 0.01):
-            r = latch_threshold(design, mu, tolerances=Tolerances().scaled(f), guess_g=95.0)
+            r = latch_threshold(design, mu, tolerances=Tolerances().scaled(f), guess_g=95.0, criterion="first-stop")
             ladder.append((name, f, r.threshold_g, r.simulations, r.seconds))
 
     lines = [
@@ -213,10 +213,10 @@ def fabricated_section() -> list[str]:
         f"| Table 5.1: Design 1 k at 11 um | -- | -- | 0.529 N/m | {k1:.3f} N/m (E 160), {k1_169:.3f} (E 169) "
         "*differs* |",
     ]
-    drawn_t = latch_threshold(d2, 0.3).threshold_g
-    biased_t = latch_threshold(built["design2"], 0.3).threshold_g
+    drawn_t = latch_threshold(d2, 0.3, criterion="first-stop").threshold_g
+    biased_t = latch_threshold(built["design2"], 0.3, criterion="first-stop").threshold_g
     ident = d2.replace(Wf=sensors["design2"].effective_width, wl=latches[latch_runs[0][0]].effective_width)
-    ident_t = latch_threshold(ident, 0.3).threshold_g
+    ident_t = latch_threshold(ident, 0.3, criterion="first-stop").threshold_g
     out += [
         f"| Design 2 threshold, mu 0.3, drawn / etch_bias 1 um / identified widths | -- | {drawn_t:.2f} g | -- | "
         f"{biased_t:.2f} g / {ident_t:.2f} g |",

@@ -62,14 +62,14 @@ pd.Series({"Lf (mm)": design.Lf * 1e3, "Wf (µm)": design.Wf * 1e6, "Hm (mm)": d
 mus = [0.1, 0.3, 0.6, 0.8]
 curve, guess = [], pick["threshold_g_mu0.3"]
 for mu in mus:
-    guess = latch_threshold(design, mu, guess_g=guess).threshold_g
+    guess = latch_threshold(design, mu, guess_g=guess, criterion="first-stop").threshold_g
     curve.append(guess)
-base = [latch_threshold(d2, mu, guess_g=100).threshold_g for mu in mus]
+base = [latch_threshold(d2, mu, guess_g=100, criterion="first-stop").threshold_g for mu in mus]
 plt.plot(mus, curve, "o-", label="picked design"); plt.plot(mus, base, "s--", label="Design 2")
 plt.xlabel("friction coefficient µ"); plt.ylabel("threshold (g)"); plt.legend(); plt.ylim(0, None)
 """,
     """
-r = simulate(design, 1.1 * curve[1], 0.3, trajectory=True)
+r = simulate(design, 1.1 * curve[1], 0.3, trajectory=True, criterion="first-stop")
 tr = r.trajectory
 fig, ax = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
 ax[0].plot(tr.t * 1e3, tr.y * 1e6); ax[0].set_ylabel("mass y (µm)")
@@ -87,7 +87,7 @@ from latchopt.model.design import LumpedParameters
 base = SensorDesign.named("design2").lumped()
 fig46 = LumpedParameters(M=2.65e-7, k=1.324, m=5.64e-11, kl=4.44, kaxial=169e9 * 8e-6 * 20e-6 / 460e-6,
                          kc=base.kc, r=base.r, di=base.di, ybar=base.ybar, yc=base.yc)
-r = simulate(fig46, 120, 0.1, trajectory=True)
+r = simulate(fig46, 120, 0.1, trajectory=True, criterion="first-stop")
 tr = r.trajectory
 fig, ax = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
 ax[0].plot(tr.t * 1e3, tr.y * 1e6); ax[0].set_ylabel("mass (µm)"); ax[0].set_xlim(0, 6)
@@ -104,8 +104,8 @@ plt.xlabel("time (ms)"); plt.ylabel("contact force (mN)"); plt.title("Fig 4.8: c
     """
 mus = [0.1, 0.3, 0.6, 0.8]
 d2, opt = SensorDesign.named("design2"), SensorDesign.named("table4.4")
-t2 = [latch_threshold(d2, mu, guess_g=100).threshold_g for mu in mus]
-to = [latch_threshold(opt, mu, guess_g=98).threshold_g for mu in mus]
+t2 = [latch_threshold(d2, mu, guess_g=100, criterion="first-stop").threshold_g for mu in mus]
+to = [latch_threshold(opt, mu, guess_g=98, criterion="first-stop").threshold_g for mu in mus]
 plt.plot(mus, t2, "o-", label="Design 2 (thesis 89 ... 183 g)")
 plt.plot(mus, to, "s-", label="Table 4.4 optimum (thesis 98.2 ... 99.8 g)")
 plt.xlabel("µ"); plt.ylabel("threshold (g)"); plt.ylim(0, 200); plt.legend(); plt.title("Fig 4.19 / 4.26")
@@ -114,8 +114,8 @@ pd.DataFrame({"mu": mus, "Design 2 (g)": t2, "optimum (g)": to})
     """
 rows = []
 for mu in (0.1, 0.3, 0.6):
-    two = latch_threshold(d2, mu).threshold_g
-    one = latch_threshold(d2, mu, model="1dof", guess_g=1.4 * two).threshold_g
+    two = latch_threshold(d2, mu, criterion="first-stop").threshold_g
+    one = latch_threshold(d2, mu, model="1dof", guess_g=1.4 * two, criterion="first-stop").threshold_g
     rows.append({"mu": mu, "2DOF (g)": two, "1DOF as printed (g)": one, "excess": one / two - 1})
 pd.DataFrame(rows)  # Fig 4.13: thesis says 1DOF is 10-20 % higher for Design 2 (see docs/fidelity.md)
 """,
@@ -124,7 +124,7 @@ sweeps = {"Hm": [1.8e-3, 2.025e-3, 2.4e-3], "Lf": [1.3e-3, 1.495e-3, 1.7e-3], "W
           "wl": [7e-6, 8e-6, 9e-6], "ll": [400e-6, 460e-6, 540e-6]}
 fig, ax = plt.subplots(1, 5, figsize=(15, 3))
 for a, (name, values) in zip(ax, sweeps.items()):
-    ts = [latch_threshold(d2.replace(**{name: v}), 0.3, guess_g=106).threshold_g for v in values]
+    ts = [latch_threshold(d2.replace(**{name: v}), 0.3, guess_g=106, criterion="first-stop").threshold_g for v in values]
     a.plot([v * 1e6 for v in values], ts, "o-"); a.set_xlabel(f"{name} (µm)"); a.set_ylabel("T (g)")
 fig.suptitle("Fig 4.14-4.18 trends at µ = 0.3: falls with Hm, Lf, ll; rises with Wf, wl"); fig.tight_layout()
 """,

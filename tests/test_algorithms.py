@@ -29,7 +29,7 @@ def test_sweep_evaluates_the_grid_at_the_base_design(specs, sweep_run):
     for name in ("Lf", "Wf", "Hm", "ll"):  # the variables not swept stay at the base design
         assert (ev[name] == getattr(base, name)).all()
     row = ev[ev.wl == 3.5e-6].iloc[0]
-    t = latch_threshold(base.replace(wl=3.5e-6), 0.3).threshold_g
+    t = latch_threshold(base.replace(wl=3.5e-6), 0.3, criterion=spec.problem.criterion).threshold_g
     assert row[threshold_column(0.3)] == t
     res = pd.read_parquet(sweep_run / "result.parquet")
     assert len(res) == 3  # a sweep's result is the whole grid

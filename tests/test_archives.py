@@ -45,34 +45,39 @@ def test_archive_matches_committed_spec_and_model(name):
     ev = pd.read_parquet(ROOT / "runs" / name / "evaluations.parquet")
     feas = ev[ev.feasible & ~ev.cached]
     sample = pd.concat([feas.head(1), feas.tail(1), ev[~ev.cached].sample(1, random_state=0)])
-    pulse = half_sine(spec.problem.pulse_duration)
+    pulse = spec.problem.pulses()[0]
+    criterion = spec.problem.criterion
     for _, row in sample.iterrows():
         design = SensorDesign.from_dict({v: row[v] for v in spec.problem.variables}, base=spec.problem.base_design())
         xtol = row["xtol_g"]
         for mu in spec.problem.mu:
             t = row[threshold_column(mu)]
             if t >= NON_LATCHING_FACTOR * spec.problem.max_g:
-                assert not simulate(design, spec.problem.max_g, mu, pulse=pulse).latched, f"{name}: mu {mu} drifted"
+                assert not simulate(design, spec.problem.max_g, mu, pulse=pulse, criterion=criterion).latched, \
+                    f"{name}: mu {mu} drifted"
                 continue
-            if not _threshold_reproduced(design, t, mu, xtol, pulse, name):
+            if not _threshold_reproduced(design, t, mu, xtol, pulse, name, criterion):
                 warnings.warn(f"{name}: the threshold near {t:.3f} g (mu {mu}) is not defined to {xtol} g: "
                               f"latched(amplitude) alternates there", stacklevel=1)
 
 
-def _threshold_reproduced(design, t, mu, xtol, pulse, name="") -> bool:
+def _threshold_reproduced(design, t, mu, xtol, pulse, name="", criterion="first-stop") -> bool:
     """True: the model's threshold is within xtol of t. False: t lies in a non-monotone band.
 
     Raises AssertionError otherwise (the model drifted)."""
-    if simulate(design, t + xtol, mu, pulse=pulse).latched and not simulate(design, t - xtol, mu, pulse=pulse).latched:
+    def latched(accel):
+        return simulate(design, accel, mu, pulse=pulse, criterion=criterion).latched
+
+    if latched(t + xtol) and not latched(t - xtol):
         return True
-    outcomes = [simulate(design, t + k * xtol / 4, mu, pulse=pulse).latched for k in range(-12, 13)]
+    outcomes = [latched(t + k * xtol / 4) for k in range(-12, 13)]
     non_monotone = any(a and not b for a, b in zip(outcomes, outcomes[1:], strict=False))
     assert non_monotone, f"{name}: threshold {t:.4f} g at mu {mu} drifted by more than {xtol} g: {outcomes}"
     return False
 
 
 def test_the_archive_check_catches_a_drift(optimum):
-    t = latch_threshold(optimum, 0.3).threshold_g
+    t = latch_threshold(optimum, 0.3, criterion="first-stop").threshold_g
     assert _threshold_reproduced(optimum, t, 0.3, 0.01, half_sine())
     with pytest.raises(AssertionError, match="drifted"):
         _threshold_reproduced(optimum, t + 0.05, 0.3, 0.01, half_sine())

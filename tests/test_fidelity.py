@@ -26,7 +26,7 @@ def design2_thresholds(design2):
     out = {}
     guess = 89.0
     for mu in (0.1, 0.3, 0.6, 0.8):
-        out[mu] = latch_threshold(design2, mu, guess_g=guess).threshold_g
+        out[mu] = latch_threshold(design2, mu, guess_g=guess, criterion="first-stop").threshold_g
         guess = out[mu]
     return out
 
@@ -39,16 +39,16 @@ def test_design2_thresholds_fig_4_19(design2_thresholds):
 
 
 def test_table_4_4_optimum(optimum):
-    t3 = latch_threshold(optimum, 0.3).threshold_g
-    t6 = latch_threshold(optimum, 0.6, guess_g=t3).threshold_g
+    t3 = latch_threshold(optimum, 0.3, criterion="first-stop").threshold_g
+    t6 = latch_threshold(optimum, 0.6, guess_g=t3, criterion="first-stop").threshold_g
     assert t3 == pytest.approx(98.0, abs=1.0)
     assert t6 == pytest.approx(98.6, abs=1.0)
     assert 0.004 <= friction_sensitivity(t3, t6) <= 0.008
 
 
 def test_table_4_4_flat_over_friction_fig_4_26(optimum):
-    lo = latch_threshold(optimum, 0.1).threshold_g
-    hi = latch_threshold(optimum, 0.8, guess_g=lo).threshold_g
+    lo = latch_threshold(optimum, 0.1, criterion="first-stop").threshold_g
+    hi = latch_threshold(optimum, 0.8, guess_g=lo, criterion="first-stop").threshold_g
     assert lo == pytest.approx(98.2, abs=1.0)
     assert hi == pytest.approx(99.8, abs=1.0)
     assert hi / lo - 1 < 0.02  # "changes by less than 2 %"
@@ -56,14 +56,14 @@ def test_table_4_4_flat_over_friction_fig_4_26(optimum):
 
 def test_ga_best_sensitivity():
     d = SensorDesign.named("ga-best")
-    t3 = latch_threshold(d, 0.3).threshold_g
-    t6 = latch_threshold(d, 0.6, guess_g=1.2 * t3).threshold_g
+    t3 = latch_threshold(d, 0.3, criterion="first-stop").threshold_g
+    t6 = latch_threshold(d, 0.6, guess_g=1.2 * t3, criterion="first-stop").threshold_g
     assert friction_sensitivity(t3, t6) == pytest.approx(0.19, abs=0.02)
 
 
 def test_fig_4_6_event_timing_and_bounce():
     lp = fig46_case()
-    r = simulate(lp, 120, 0.1, pulse=half_sine(5.9e-3))
+    r = simulate(lp, 120, 0.1, pulse=half_sine(5.9e-3), criterion="first-stop")
     assert r.latched
     assert 1.05e-3 <= r.contact_time <= 1.1e-3  # "initial contact at 1.059 ms"
     assert r.latch_time == pytest.approx(1.4e-3, abs=0.05e-3)  # "at 1.4 ms ... past the latch"
@@ -76,17 +76,17 @@ def test_fig_4_6_event_timing_and_bounce():
 def test_one_dof_above_two_dof_fig_4_13(design2):
     """Direction of Fig 4.13 holds; the size does not (see docs/fidelity.md)."""
     for mu in (0.1, 0.3, 0.6):
-        two = latch_threshold(design2, mu).threshold_g
-        one = latch_threshold(design2, mu, model="1dof", guess_g=1.3 * two).threshold_g
+        two = latch_threshold(design2, mu, criterion="first-stop").threshold_g
+        one = latch_threshold(design2, mu, model="1dof", guess_g=1.3 * two, criterion="first-stop").threshold_g
         assert 1.1 < one / two < 2.0
 
 
 def test_parametric_trends_fig_4_14_to_4_18(design2):
     """mu = 0.3: threshold falls with Hm, Lf, ll and rises with Wf, wl."""
-    base = latch_threshold(design2, 0.3).threshold_g
+    base = latch_threshold(design2, 0.3, criterion="first-stop").threshold_g
 
     def t(**kw):
-        return latch_threshold(design2.replace(**kw), 0.3, guess_g=base).threshold_g
+        return latch_threshold(design2.replace(**kw), 0.3, guess_g=base, criterion="first-stop").threshold_g
 
     assert t(Hm=2.4e-3) < base
     assert t(Lf=1.7e-3) < base

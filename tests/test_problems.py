@@ -27,8 +27,8 @@ def _x(design, spec):
 
 def test_evaluate_design_by_hand(fs_spec, optimum):
     rec = evaluate_design(fs_spec, _x(optimum, fs_spec))
-    t3 = latch_threshold(optimum, 0.3).threshold_g
-    t6 = latch_threshold(optimum, 0.6).threshold_g
+    t3 = latch_threshold(optimum, 0.3, criterion=fs_spec.criterion).threshold_g
+    t6 = latch_threshold(optimum, 0.6, criterion=fs_spec.criterion).threshold_g
     assert rec["threshold_g_mu0.3"] == t3 and rec["threshold_g_mu0.6"] == t6
     assert rec["friction_sensitivity"] == pytest.approx(t6 / t3 - 1)
     assert rec["footprint_mm2"] == pytest.approx(optimum.footprint_area * 1e6)
