@@ -45,20 +45,22 @@ REPO = Path(__file__).resolve().parents[1]
 
 # Run in a fresh interpreter against whichever latchopt PYTHONPATH points at: public API only.
 _AB_WORKER = """
-import json, sys, time
+import inspect, json, sys, time
 from latchopt import SensorDesign, latch_threshold, simulate
 n_sim, n_thr = int(sys.argv[1]), int(sys.argv[2])
+# the thesis rule on both trees: trees before the criterion know only that one
+kw = {"criterion": "first-stop"} if "criterion" in inspect.signature(simulate).parameters else {}
 d = SensorDesign.named("design2")
-r = simulate(d, 120, 0.3)  # load or compile the kernel: not timed
-thr = latch_threshold(d, 0.3)
+r = simulate(d, 120, 0.3, **kw)  # load or compile the kernel: not timed
+thr = latch_threshold(d, 0.3, **kw)
 sim_times, thr_times = [], []
 for _ in range(n_sim):
     t0 = time.perf_counter()
-    simulate(d, 120, 0.3)
+    simulate(d, 120, 0.3, **kw)
     sim_times.append(time.perf_counter() - t0)
 for _ in range(n_thr):
     t0 = time.perf_counter()
-    latch_threshold(d, 0.3)
+    latch_threshold(d, 0.3, **kw)
     thr_times.append(time.perf_counter() - t0)
 print(json.dumps({"sim": sim_times, "thr": thr_times, "steps": r.steps, "end_time": r.end_time,
                   "threshold_g": thr.threshold_g, "simulations": thr.simulations}))
@@ -138,12 +140,13 @@ def main() -> None:
         compare_with(args.baseline, args.rounds, args.sims, args.thresholds)
         return
     d = SensorDesign.named("design2")
-    simulate(d, 120, 0.3)  # load the compiled kernel
-    t_sim, ours = best_of(lambda: simulate(d, 120, 0.3), 5)
-    thr_times, thr = timings(lambda: latch_threshold(d, 0.3), 11)  # default start: the 1DOF threshold
+    simulate(d, 120, 0.3, criterion="first-stop")  # load the compiled kernel
+    t_sim, ours = best_of(lambda: simulate(d, 120, 0.3, criterion="first-stop"), 5)
+    # default start: the 1DOF threshold
+    thr_times, thr = timings(lambda: latch_threshold(d, 0.3, criterion="first-stop"), 11)
     t_thr, t_thr_median = thr_times[0], thr_times[len(thr_times) // 2]
-    t_cold, cold = best_of(lambda: latch_threshold(d, 0.3, guess_g=100), 3)
-    truth = simulate(d, 120, 0.3, tolerances=Tolerances().scaled(1e-3)).latch_time
+    t_cold, cold = best_of(lambda: latch_threshold(d, 0.3, guess_g=100, criterion="first-stop"), 3)
+    truth = simulate(d, 120, 0.3, tolerances=Tolerances().scaled(1e-3), criterion="first-stop").latch_time
     t_ref, ref = best_of(lambda: reference_simulate(d, 120, 0.3, rtol=args.rtol), 1)
     t_ref_thr = t_ref * thr.simulations
     # the faster scipy: the same equations with every switch a located event (no chatter)

@@ -42,7 +42,8 @@ def test_a_1um_bias_is_design2_drawn_11_and_7um(design2):
     t_biased = latch_threshold(biased, 0.3, criterion="first-stop")
     t_drawn = latch_threshold(drawn, 0.3, criterion="first-stop")
     assert t_biased.threshold_g == t_drawn.threshold_g
-    assert t_biased.threshold_g < latch_threshold(design2, 0.3, criterion="first-stop").threshold_g - 30  # 106 g -> 70 g
+    drawn_t = latch_threshold(design2, 0.3, criterion="first-stop").threshold_g
+    assert t_biased.threshold_g < drawn_t - 30  # 106 g -> 70 g
 
 
 def test_zero_bias_leaves_designs_and_their_dicts_as_they_were(design2):
