@@ -1,4 +1,4 @@
-"""Write the three notebooks (kept as code here so they review as text): python notebooks/build_notebooks.py"""
+"""Write the four notebooks (kept as code here so they review as text): python notebooks/build_notebooks.py"""
 
 from pathlib import Path
 
@@ -162,6 +162,47 @@ if "hybrid-friction" in runs:
 """,
 ]
 
-for name, cells in (("pareto-front", pareto), ("thesis-figures", figures), ("resume-and-compare", compare)):
+criterion = [
+    "md:# The latch criterion: the whole shock event against the first stop (A.2.5)\n"
+    "The thesis ends every run at the mass' first stop. The *full* criterion (latchopt's default) follows the "
+    "whole event. Here: the archived threshold-vs-duration curves (`python -m latchopt curve --design NAME --mu 0.3 "
+    "--out runs/curves/NAME`), and the optimum of `hybrid-friction` against its full-criterion twin.",
+    SETUP,
+    """
+from latchopt.model.threshold import quasi_static_threshold
+curves = {}
+for path in sorted((RUNS / "curves").glob("*/curve.csv")):
+    curves[path.parent.name] = pd.read_csv(path, comment="#")
+fig, axes = plt.subplots(1, len(curves), figsize=(5 * len(curves), 4), sharey=True, squeeze=False)
+for ax, (name, df) in zip(axes[0], curves.items()):
+    for crit, rows in df.groupby("criterion"):
+        rows = rows[rows.latches]
+        ax.plot(rows.duration_s * 1e3, rows.threshold_g, "o-" if crit == "full" else "s--", ms=3, label=crit)
+    d = SensorDesign.named(name)
+    ax.axhline(quasi_static_threshold(d, 0.3), color="k", ls=":", lw=1, label="quasi-static")
+    ax.axvline(1e3 / d.lumped().natural_frequency, color="0.5", ls="-.", lw=1, label="sensor period")
+    ax.set_xscale("log"); ax.set_title(name); ax.set_xlabel("half-sine duration (ms)"); ax.grid(alpha=0.3)
+axes[0][0].set_ylabel("threshold at µ = 0.3 (g)"); axes[0][0].legend()
+""",
+    """
+# where the two criteria part: the first duration at which they differ by more than 0.05 g
+for name, df in curves.items():
+    wide = df.pivot(index="duration_s", columns="criterion", values="threshold_g")
+    apart = wide[(wide["first-stop"] - wide["full"]).abs() > 0.05]
+    print(f"{name}: the criteria agree up to {wide.index[0] * 1e3:.3g} ms ... "
+          f"part at {apart.index.min() * 1e3:.3g} ms" if len(apart) else f"{name}: agree everywhere")
+""",
+    """
+rows = {}
+for name in ("hybrid-friction", "hybrid-friction-full"):
+    r = pd.read_parquet(RUNS / name / "result.parquet").iloc[0]
+    rows[name] = r[["Lf", "Wf", "Hm", "wl", "ll", "threshold_g_mu0.3", "threshold_g_mu0.6",
+                    "friction_sensitivity", "footprint_mm2"]]
+pd.DataFrame(rows).T
+""",
+]
+
+for name, cells in (("pareto-front", pareto), ("thesis-figures", figures), ("resume-and-compare", compare),
+                    ("latch-criterion", criterion)):
     nbf.write(nb(cells), HERE / f"{name}.ipynb")
     print("wrote", HERE / f"{name}.ipynb")

@@ -277,3 +277,51 @@ def test_curve_refuses_bad_grids_before_any_simulation(tmp_path):
         r = cli("curve", *args, "--out", str(tmp_path / "x"))
         assert r.returncode == 2 and word in r.stderr and "\n" not in r.stderr.strip(), r.stderr
         assert not (tmp_path / "x").exists()
+
+
+# ---- problem specs: criterion, pulse kinds and several durations ------------------------------
+def _spec(tmp_path, extra):
+    from latchopt.optimize.specs import load_problem
+
+    p = tmp_path / "p.toml"
+    p.write_text('name = "p"\nobjectives = ["friction_sensitivity", "duration_spread"]\n' + extra +
+                 '[variables]\nwl = ["3um", "4um"]\n[fixed]\nbase = "table4.4"\n[friction]\nmu = [0.3, 0.6]\n')
+    return load_problem(p)
+
+
+def test_several_durations_give_worst_case_objectives_and_the_spread(tmp_path, optimum):
+    spec = _spec(tmp_path, '[pulse]\nduration = ["5.9ms", "2ms"]\n')
+    assert spec.criterion == "full" and spec.durations == (5.9e-3, 2e-3)
+    assert spec.to_dict()["pulse_durations"] == (5.9e-3, 2e-3) and spec.to_dict()["criterion"] == "full"
+    rec = evaluate_design(spec, (3e-6,))
+    t = {(d, mu): latch_threshold(optimum, mu, pulse=half_sine(d)).threshold_g for d in (5.9e-3, 2e-3)
+         for mu in (0.3, 0.6)}
+    assert rec["threshold_g_T5.9ms_mu0.3"] == t[(5.9e-3, 0.3)] and rec["threshold_g_T2ms_mu0.6"] == t[(2e-3, 0.6)]
+    assert rec["threshold_g_mu0.3"] == t[(5.9e-3, 0.3)]  # the nominal (first) duration
+    assert rec["friction_sensitivity"] == max(t[(d, 0.6)] / t[(d, 0.3)] - 1 for d in (5.9e-3, 2e-3))
+    assert rec["threshold_error_g"] == max(abs(t[(d, 0.3)] - 100) for d in (5.9e-3, 2e-3))
+    assert rec["duration_spread_g"] == abs(t[(5.9e-3, 0.3)] - t[(2e-3, 0.3)])
+    assert rec["criterion"] == "full"
+
+
+def test_spec_pulse_kinds_and_a_sampled_file(tmp_path):
+    spec = _spec(tmp_path, 'criterion = "first-stop"\n[pulse]\nkind = "step"\nduration = ["10ms", "20ms"]\n')
+    assert [p.kind for p in spec.pulses()] == ["step", "step"] and spec.criterion == "first-stop"
+    (tmp_path / "trace.csv").write_text("t,a\n0,0\n0.001,1\n0.002,0\n")
+    from latchopt.optimize.specs import load_problem
+
+    p = tmp_path / "q.toml"
+    p.write_text('[variables]\nwl = ["3um", "4um"]\n[fixed]\nbase = "table4.4"\n[pulse]\nkind = "sampled"\n'
+                 'file = "trace.csv"\n')
+    spec = load_problem(p)
+    (pulse,) = spec.pulses()
+    assert pulse.kind == "sampled" and pulse.duration == 0.002 and spec.pulse_samples[1] == (0.0, 1.0, 0.0)
+
+
+def test_run_json_records_the_criterion(specs, tmp_path):
+    out = tmp_path / "run"
+    r = cli("run", str(specs / "tiny-hybrid.toml"), "--out", str(out), "--generations", "1")
+    assert r.returncode == 0, r.stderr
+    meta = json.loads((out / "run.json").read_text())
+    assert meta["criterion"] == "full" and meta["spec"]["problem"]["criterion"] == "full"
+    assert (pd.read_parquet(out / "evaluations.parquet")["criterion"] == "full").all()

@@ -434,6 +434,20 @@ PROBLEM_TEXT_CASES = [
     ('pulse = 5\n[variables]\nLf = "table4.3"\n', ["pulse", "5"]),
     ('name = 5\n[variables]\nLf = "table4.3"\n', ["name", "5"]),
     ('[variables]\nLf = "table4.3"\n[constraint]\ntarget_g = 5000.0\n', ["target_g = 5000", "max_g"]),
+    # latch criterion and pulses
+    ('criterion = "last-stop"\n[variables]\nLf = "table4.3"\n', ["criterion", "'last-stop'", "full, first-stop"]),
+    ('criterion = 1\n[variables]\nLf = "table4.3"\n', ["criterion", "1"]),
+    ('[variables]\nLf = "table4.3"\n[pulse]\nkind = "square"\n', ["pulse.kind", "'square'"]),
+    ('[variables]\nLf = "table4.3"\n[pulse]\nduration = 0\n', ["pulse.duration", "0"]),
+    ('[variables]\nLf = "table4.3"\n[pulse]\nduration = "-1ms"\n', ["pulse.duration", "-1ms"]),
+    ('[variables]\nLf = "table4.3"\n[pulse]\nduration = ["1ms", "2um"]\n', ["pulse.duration[1]", "length"]),
+    ('[variables]\nLf = "table4.3"\n[pulse]\nduration = ["1ms", "1ms"]\n', ["pulse.duration", "twice"]),
+    ('[variables]\nLf = "table4.3"\n[pulse]\nduration = []\n', ["pulse.duration", "[]"]),
+    ('[variables]\nLf = "table4.3"\n[pulse]\nkind = "sampled"\n', ["pulse.kind", "pulse.file"]),
+    ('[variables]\nLf = "table4.3"\n[pulse]\nkind = "sampled"\nfile = "none.csv"\n', ["pulse.file", "none.csv",
+                                                                                          "not found"]),
+    ('[variables]\nLf = "table4.3"\n[pulse]\nfile = "a.csv"\n', ["pulse.file", "only for"]),
+    ('objectives = ["duration_spread"]\n[variables]\nLf = "table4.3"\n', ["duration_spread", "several"]),
 ]
 
 
