@@ -80,8 +80,9 @@ def main() -> None:
         ratios = []
         for mu in (0.1, 0.3, 0.6):
             two = latch_threshold(design, mu, pulse=half_sine(duration), criterion="first-stop").threshold_g
-            one = latch_threshold(design, mu, model="1dof", pulse=half_sine(duration), guess_g=1.4 * two, criterion="first-stop")
-            single = latch_threshold(design, mu, model="1dof-single", pulse=half_sine(duration), guess_g=two, criterion="first-stop")
+            pulse = half_sine(duration)
+            one = latch_threshold(design, mu, model="1dof", pulse=pulse, guess_g=1.4 * two, criterion="first-stop")
+            single = latch_threshold(design, mu, model="1dof-single", pulse=pulse, guess_g=two, criterion="first-stop")
             ratios.append((mu, two, one.threshold_g, single.threshold_g))
         thesis = "+10 to +20 %" if name == "Design 2" else "~+30 %"
         ours = ", ".join(f"mu {mu}: {one / two - 1:+.0%} (single factor {s / two - 1:+.1%})"
