@@ -18,7 +18,7 @@ from typing import Any, NoReturn
 from ..errors import DesignError, InputError
 from ..model.design import FIELD_DIMENSIONS, SensorDesign, check_field
 from ..model.dynamics.simulate import CRITERIA, MAX_FRICTION, MODELS
-from ..model.pulses import PULSE_SHAPES, Pulse, read_pulse_csv
+from ..model.pulses import PULSE_SHAPES, Pulse, pulse_from_text
 from ..optimize.specs import MAX_G, MAX_PULSE_DURATION
 from ..units import check_number, one_line, read_quantity, show, split_assignment
 
@@ -98,26 +98,20 @@ def _duration(option: str, text: str) -> float:
 
 def parse_pulse(option: str, text: str, duration: str | None = None) -> Pulse:
     """A pulse from its command-line text: ``KIND[:DURATION]`` (half-sine:2.2ms, step, triangle:8)
-    or a CSV file of ``t, a`` samples (trace.csv). ``duration`` is the text of ``--duration``,
-    used when the kind carries none (ms without a unit)."""
+    or a CSV file of ``t, a`` samples (trace.csv); see ``pulses.pulse_from_text``. ``duration``
+    is the text of ``--duration``, used when the kind carries none (ms without a unit)."""
     text = text.strip()
-    kind, _, own = text.partition(":")
-    if kind in PULSE_SHAPES:
-        if own and duration is not None:
-            raise UserError(f"{option} = {show(text)} gives a duration; leave out --duration {show(duration)}")
-        given = own or duration
-        return PULSE_SHAPES[kind](_duration(f"{option} duration" if own else "--duration", given) if given else
-                                  _duration("--duration", DEFAULT_DURATION_MS))
-    if text.lower().endswith(".csv") or Path(text).is_file():
-        if duration is not None:
-            raise UserError(f"{option} = {show(text)}: a sampled pulse ends at its last sample; "
-                            f"leave out --duration {show(duration)}")
-        try:
-            return read_pulse_csv(text)
-        except InputError as exc:
-            raise UserError(f"{option}: {exc}") from None
-    raise UserError(f"{option} = {show(text)} is not a pulse: give {', '.join(PULSE_SHAPES)} "
-                    "(optionally :DURATION, e.g. half-sine:2.2ms) or a CSV file of t, a samples")
+    kind, sep, _ = text.partition(":")
+    if kind in PULSE_SHAPES and not sep:
+        return PULSE_SHAPES[kind](_duration("--duration", duration if duration is not None else DEFAULT_DURATION_MS))
+    if duration is not None:
+        what = "gives a duration" if kind in PULSE_SHAPES else "is a sampled pulse, which ends at its last sample"
+        raise UserError(f"{option} = {show(text)} {what}; leave out --duration {show(duration)}")
+    try:
+        return pulse_from_text(text, name=option)
+    except InputError as exc:
+        raise UserError(str(exc) if kind in PULSE_SHAPES or "is not a pulse" in str(exc)
+                        else f"{option}: {exc}") from None
 
 
 #: the thesis pulse, 5.9 ms (A.2.5)

@@ -14,7 +14,8 @@ import numpy as np
 
 from .compiled import compiled
 
-__all__ = ["Pulse", "half_sine", "step", "triangle", "sampled", "G", "pulse_shape", "PULSE_SHAPES", "read_pulse_csv"]
+__all__ = ["Pulse", "half_sine", "step", "triangle", "sampled", "G", "pulse_shape", "PULSE_SHAPES", "read_pulse_csv",
+           "pulse_from_text", "MAX_PULSE_DURATION"]
 
 #: Standard gravity used by the thesis MATLAB (m/s^2 per g).
 G = 9.81
@@ -219,3 +220,40 @@ def read_pulse_csv(path) -> Pulse:
     if not any(accel):
         raise InputError(f"{where}: the acceleration is zero everywhere")
     return sampled(times, accel)
+
+
+#: longest pulse (s) any input may ask for: a simulation runs at least to the pulse end
+MAX_PULSE_DURATION = 10.0
+
+
+def pulse_from_text(text: str, *, name: str = "pulse", default_duration: float = 5.9e-3, base=None) -> Pulse:
+    """A pulse from its text form: ``KIND[:DURATION]`` (half-sine:2.2ms, step, triangle:8; a
+    bare number is in ms) or a CSV file of ``t, a`` samples (relative to ``base``).
+
+    Raises InputError naming ``name`` and the value.
+    """
+    from pathlib import Path
+
+    from ..errors import InputError
+    from ..units import check_number, read_quantity, show
+
+    if not isinstance(text, str):
+        raise InputError(f"{name} = {show(text)} is not a pulse")
+    text = text.strip()
+    kind, sep, own = text.partition(":")
+    if kind in PULSE_SHAPES:
+        if not sep:
+            return PULSE_SHAPES[kind](default_duration)
+        try:
+            bare = read_quantity(own).dimension is None
+        except InputError:
+            bare = False  # check_number says what is wrong with it
+        # scaled in decimal, so 5.9 ms is the API's 5.9e-3 s to the bit
+        duration = check_number(f"{name} duration", f"{own.strip()}ms" if bare else own, lo=0.0, lo_open=True,
+                                hi=MAX_PULSE_DURATION, dimension="time")
+        return PULSE_SHAPES[kind](duration)
+    path = Path(text) if base is None or Path(text).is_absolute() else Path(base) / text
+    if text.lower().endswith(".csv") or path.is_file():
+        return read_pulse_csv(path)
+    raise InputError(f"{name} = {show(text)} is not a pulse: give {', '.join(PULSE_SHAPES)} "
+                     "(optionally :DURATION, e.g. half-sine:2.2ms) or a CSV file of t, a samples")
