@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from ..units import check_number
+from ..units import check_number, one_line
 from .common import OneLineArgumentParser, UserError, emit, read_design
 
 __all__ = ["add_commands"]
@@ -77,6 +77,54 @@ def cmd_identify(args) -> int:
     return 0
 
 
+def cmd_calibrate(args) -> int:
+    import io
+    import sys
+
+    from ..archive.atomic import atomic_write_bytes
+    from ..errors import InputError
+    from ..fab.calibrate import calibrate, read_measurements
+    from .common import check_plot_path, read_criterion
+
+    plot = check_plot_path("--plot", args.plot) if args.plot is not None else None
+    bias = None if args.bias is None else check_number("--bias", args.bias, lo=-1e-6, hi=1e-4, dimension="length",
+                                                       error=UserError)
+    args.model = "2dof"
+    criterion = read_criterion(args) if args.criterion is not None else "full"
+    try:
+        measurements = read_measurements(args.data)  # errors name the file, line and column
+    except InputError as exc:
+        raise UserError(str(exc)) from None
+    try:
+        cal = calibrate(measurements, criterion=criterion, bias=bias,
+                        progress=lambda line: print(f"[calibrate] {line}", file=sys.stderr, flush=True))
+    except InputError as exc:
+        raise UserError(f"{one_line(args.data)}: {exc}") from None
+    if plot is not None:
+        from ..report.plots import plot_calibration
+
+        png = io.BytesIO()
+        plot_calibration(cal, png, title=f"{args.data}: criterion {criterion}")
+        atomic_write_bytes(plot, png.getvalue())
+    if args.json:
+        emit(json.dumps({"data": args.data, **cal.to_dict()}))
+        return 0
+    b = cal.etch_bias * 1e6
+    lines = [f"{args.data}: {len(cal.measured_g)} thresholds, {len(cal.mu)} condition(s), criterion {criterion}",
+             f"  etch bias {b:.3f} um" + (" (fixed)" if cal.bias_fixed else
+                                          f", 95 % interval [{cal.etch_bias_ci[0] * 1e6:.3f}, "
+                                          f"{cal.etch_bias_ci[1] * 1e6:.3f}] um")]
+    lines += [f"  mu {c}: {v:.4f}, 95 % interval [{cal.mu_ci[c][0]:.4f}, {cal.mu_ci[c][1]:.4f}]"
+              for c, v in cal.mu.items()]
+    lines.append(f"  chi2 {cal.chi2:.4g} on {cal.dof} degrees of freedom; residuals (fitted - measured):")
+    lines += [f"    {d} {c}: measured {m:.3f} g, fitted {f:.3f} g, residual {f - m:+.3f} g"
+              for d, c, m, f in zip(cal.designs, cal.conditions, cal.measured_g, cal.fitted_g, strict=True)]
+    if plot is not None:
+        lines.append(f"  plot: {plot}")
+    emit(*lines)
+    return 0
+
+
 def add_commands(sub) -> None:
     p: OneLineArgumentParser = sub.add_parser(
         "identify", help="effective spring/latch widths and etch bias from measured resonances (Section 3.1.5)")
@@ -95,3 +143,12 @@ def add_commands(sub) -> None:
     p.add_argument("--density", help="density [the design's, 2330 kg/m3]")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_identify)
+
+    p = sub.add_parser("calibrate", help="etch bias and friction per condition from measured thresholds (Section 5.1)")
+    p.add_argument("data", help="CSV: design, condition, threshold_g [, pulse, sigma_g] (one row per measurement)")
+    p.add_argument("--criterion", default=None, metavar="full|first-stop",
+                   help="latch criterion of the model thresholds [full]")
+    p.add_argument("--bias", help="fix the etch bias (e.g. 1um) and fit the friction only")
+    p.add_argument("--plot", metavar="PNG", help="measured vs fitted thresholds and mu per condition")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_calibrate)

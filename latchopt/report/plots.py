@@ -57,3 +57,37 @@ def plot_threshold_curve(curve, path, title: str = ""):
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def plot_calibration(cal, path, title: str = ""):
+    """Measured against fitted thresholds (one colour per condition), and the fitted friction
+    coefficient per condition with its 95 % interval."""
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4.2))
+    conditions = list(cal.mu)
+    colours = {c: f"C{i % 10}" for i, c in enumerate(conditions)}
+    lo = min(min(cal.measured_g), min(cal.fitted_g))
+    hi = max(max(cal.measured_g), max(cal.fitted_g))
+    ax[0].plot([lo, hi], [lo, hi], color="k", lw=0.8, ls=":", label="fitted = measured")
+    for c in conditions:
+        pts = [(m, f) for m, f, cc in zip(cal.measured_g, cal.fitted_g, cal.conditions, strict=True) if cc == c]
+        ax[0].plot([m for m, _ in pts], [f for _, f in pts], "o", color=colours[c], label=c)
+    ax[0].set_xlabel("measured threshold (g)")
+    ax[0].set_ylabel(f"fitted threshold (g), criterion {cal.criterion}")
+    ax[0].legend(fontsize=8)
+    ax[0].grid(alpha=0.3)
+    x = range(len(conditions))
+    mu = [cal.mu[c] for c in conditions]
+    err = [[cal.mu[c] - cal.mu_ci[c][0] for c in conditions], [cal.mu_ci[c][1] - cal.mu[c] for c in conditions]]
+    ax[1].errorbar(x, mu, yerr=err, fmt="o", capsize=4, color="C0")
+    ax[1].set_xticks(list(x), conditions, rotation=20)
+    ax[1].set_ylabel("friction coefficient µ (95 % interval)")
+    bias = f"etch bias {cal.etch_bias * 1e6:.3f} µm" + (" (fixed)" if cal.bias_fixed else
+                                                         f" [{cal.etch_bias_ci[0] * 1e6:.3f}, "
+                                                         f"{cal.etch_bias_ci[1] * 1e6:.3f}]")
+    ax[1].set_title(bias, fontsize=10)
+    ax[1].grid(alpha=0.3)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
