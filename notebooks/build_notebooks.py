@@ -172,7 +172,7 @@ criterion = [
 from latchopt.model.threshold import quasi_static_threshold
 curves = {}
 for path in sorted((RUNS / "curves").glob("*/curve.csv")):
-    curves[path.parent.name] = pd.read_csv(path, comment="#")
+    curves[path.parent.name] = pd.read_csv(path)
 fig, axes = plt.subplots(1, len(curves), figsize=(5 * len(curves), 4), sharey=True, squeeze=False)
 for ax, (name, df) in zip(axes[0], curves.items()):
     for crit, rows in df.groupby("criterion"):

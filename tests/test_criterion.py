@@ -238,6 +238,9 @@ def test_cli_bad_pulse_or_criterion_is_one_line(args, words):
     ("0,0\n0.001,nan\n", ["line 2", "not a finite number"]),
     ("0,0,1\n0.001,1,2\n", ["line 1", "two columns"]),
     ("0,0\n0.001,0\n", ["zero everywhere"]),
+    ("0.001,1\n0.002,1\n", ["line", "starts at t = 0"]),
+    ("0,1\n1000,1\n", ["lasts 1000 s", "at most 10 s"]),
+    ("t_ms,a\n0,0\n1,1\n", ["line 1", "'t_ms'", "seconds"]),
 ])
 def test_cli_bad_pulse_file_is_one_line(tmp_path, content, words):
 
@@ -254,7 +257,7 @@ def test_curve_command_writes_table_plot_and_json(tmp_path):
 
 
     out = tmp_path / "curve"
-    r = cli("curve", "--design", "design2", "--mu", "0.3", "--shortest", "1ms", "--longest", "30ms",
+    r = cli("curve", "--design", "design2", "--mu", "0.3", "--shortest", "1", "--longest", "30ms",
             "--points", "2", "--out", str(out), "--json")
     assert r.returncode == 0, r.stderr
     obj = json.loads(r.stdout)
@@ -264,7 +267,7 @@ def test_curve_command_writes_table_plot_and_json(tmp_path):
     assert rows[(30e-3, "full")] == pytest.approx(obj["quasi_static_g"], rel=0.01)
     assert rows[(30e-3, "full")] < rows[(30e-3, "first-stop")]
     assert obj["period_s"] == pytest.approx(1 / SensorDesign.named("design2").lumped().natural_frequency)
-    table = pd.read_csv(out / "curve.csv", comment="#")
+    table = pd.read_csv(out / "curve.csv")
     assert len(table) == 4 and (out / "curve.png").stat().st_size > 10_000
     assert "[curve]" in r.stderr  # progress, one line per threshold
 
@@ -272,11 +275,14 @@ def test_curve_command_writes_table_plot_and_json(tmp_path):
 def test_curve_refuses_bad_grids_before_any_simulation(tmp_path):
 
 
+    (tmp_path / "y").mkdir()
+    (tmp_path / "y" / "curve.png").mkdir()  # an output file that cannot be written
     for args, word in ((["--shortest", "5ms", "--longest", "1ms"], "--shortest"), (["--points", "1"], "--points"),
-                       (["--pulse", "trace.csv"], "--pulse"), (["--longest", "3kg"], "--longest")):
-        r = cli("curve", *args, "--out", str(tmp_path / "x"))
+                       (["--pulse", "trace.csv"], "--pulse"), (["--longest", "3kg"], "--longest"),
+                       (["--out", str(tmp_path / "y")], "curve.png")):
+        r = cli("curve", "--out", str(tmp_path / "x"), *args)
         assert r.returncode == 2 and word in r.stderr and "\n" not in r.stderr.strip(), r.stderr
-        assert not (tmp_path / "x").exists()
+        assert not (tmp_path / "x").exists() and not (tmp_path / "y" / "curve.csv").exists()
 
 
 # ---- problem specs: criterion, pulse kinds and several durations ------------------------------

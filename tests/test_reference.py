@@ -10,6 +10,13 @@ Two references (latchopt.model.dynamics.reference):
   (random2), where rtol 1e-8 is not converged
   (test_printed_sign_reference_is_not_converged_on_a_stiff_latch). CI runs the softest
   random design and Table 4.4; -m slow adds the next.
+Both follow A.2.5's first-stop rule, so the kernel is asked for criterion="first-stop" here.
+
+The "full" criterion (the whole shock event: mass reversal and stick-slip, separation,
+renewed contact, until latched or proven not to latch) is checked against the coulomb
+reference with criterion="full", where the mass's switches are located events too:
+Design 2 at 5.9 ms in CI; Design 2 at 20 ms (where the mass sticks on the latch and is
+pushed on later) and three random designs with -m slow.
 """
 
 import numpy as np
@@ -18,6 +25,7 @@ import pytest
 from latchopt import SensorDesign, latch_threshold, simulate
 from latchopt.model.design import TABLE_4_3_BOUNDS
 from latchopt.model.dynamics.reference import reference_simulate
+from latchopt.model.pulses import half_sine
 
 
 def random_designs(n=10, seed=20101):
@@ -27,7 +35,7 @@ def random_designs(n=10, seed=20101):
     while len(out) < n:
         x = {k: rng.uniform(*TABLE_4_3_BOUNDS[k]) for k in names}
         d = SensorDesign(**x)
-        r = latch_threshold(d, 0.3, max_g=400)
+        r = latch_threshold(d, 0.3, max_g=400, criterion="first-stop")
         if r.latches:  # designs beyond 400 g are valid but make the scipy runs needlessly long
             out.append((d, r.threshold_g))
     return sorted(out, key=lambda dt: dt[0].lumped().kl)  # softest latch first
@@ -39,7 +47,7 @@ DESIGNS = random_designs()
 def _case(i):
     if i == "table4.4":
         d = SensorDesign.named("table4.4")
-        return d, latch_threshold(d, 0.3).threshold_g
+        return d, latch_threshold(d, 0.3, criterion="first-stop").threshold_g
     return DESIGNS[i]
 
 
@@ -51,7 +59,7 @@ def _check_agreement(design, threshold, friction):
     # event times where they are well conditioned: 0.05 g above threshold the mass crawls
     # through ybar and its latch time is ill-conditioned, so compare at 1.1 x threshold
     clear = reference_simulate(design, 1.1 * threshold, 0.3, rtol=1e-8, friction=friction)
-    ours = simulate(design, 1.1 * threshold, 0.3)
+    ours = simulate(design, 1.1 * threshold, 0.3, criterion="first-stop")
     assert ours.contact_time == pytest.approx(clear.contact_time, rel=1e-6)
     assert ours.latch_time == pytest.approx(clear.end_time, rel=1e-3)
 
@@ -77,7 +85,7 @@ def test_remaining_travel_agrees_with_coulomb_reference(i):
     design, threshold = _case(i)
     ybar = design.lumped().ybar
     ref = reference_simulate(design, threshold - 1.0, 0.3, rtol=1e-8, friction="coulomb")
-    ours = simulate(design, threshold - 1.0, 0.3)
+    ours = simulate(design, threshold - 1.0, 0.3, criterion="first-stop")
     assert ref.outcome == ours.outcome == "stopped"
     assert ybar - ours.end_travel == pytest.approx(ybar - ref.end_travel, rel=3e-3)
 
@@ -103,3 +111,69 @@ def test_printed_sign_reference_is_not_converged_on_a_stiff_latch():
 def test_coulomb_reference_rejects_unknown_friction_model():
     with pytest.raises(ValueError, match="friction must be"):
         reference_simulate(SensorDesign.named("design2"), 100, 0.3, friction="tanh")
+
+
+# ---- criterion "full": the whole shock event ------------------------------------------------
+# The reference integrates the mass's reversal and stick-slip as located events too and ends
+# a run only latched or on a proof that it cannot latch (reference.py, _full_event).
+FULL = {"rtol": 1e-8, "friction": "coulomb", "criterion": "full"}
+#: the reference's proofs, named as the kernel's reasons (simulate.SimulationResult.reason)
+_SAME_PROOF = {"no further contact": "cannot reach the latch again", "energy below ybar": "energy is below",
+               "jammed": "stuck in contact"}
+
+
+def _full_case(case):
+    """(design, pulse duration) of a full-criterion case."""
+    if case.startswith("design2"):
+        return SensorDesign.named("design2"), {"design2-5.9ms": 5.9e-3, "design2-20ms": 20e-3}[case]
+    # the first three designs of the fixed-seed draw (seed 20101, as DESIGNS), softest latch first
+    return random_designs(3)[int(case.removeprefix("random"))][0], 5.9e-3
+
+
+FULL_CASES = ["design2-5.9ms"] + [pytest.param(c, marks=pytest.mark.slow)
+                                  for c in ("design2-20ms", "random0", "random1", "random2")]
+
+
+@pytest.mark.parametrize("case", FULL_CASES)
+def test_full_threshold_agrees_with_reference(case):
+    """The kernel's full-criterion threshold (mu 0.3) brackets the reference's within +-0.05 g.
+
+    Measured (rtol 1e-8, the reference's own threshold bracketed to 0.003 g by bisection):
+    see the measured gaps in docs of the commit. At 20 ms the mass sticks on the latch during
+    the pulse and is pushed on later; on random1 and random2 the run below the threshold ends
+    with mass and latch jammed at the pulse end.
+    """
+    design, duration = _full_case(case)
+    pulse = half_sine(duration)
+    threshold = latch_threshold(design, 0.3, pulse=pulse, criterion="full").threshold_g
+    below = reference_simulate(design, threshold - 0.05, 0.3, pulse=pulse, **FULL)
+    above = reference_simulate(design, threshold + 0.05, 0.3, pulse=pulse, **FULL)
+    assert below.outcome == "not latched", f"scipy {below.outcome} 0.05 g below the kernel threshold {threshold} g"
+    assert above.latched, f"scipy {above.outcome} ({above.reason}) 0.05 g above the kernel threshold {threshold} g"
+
+
+@pytest.mark.parametrize(("accel_g", "latched"), [(200, True), (100, False)])
+def test_full_outcome_agrees_with_reference(accel_g, latched):
+    """Design 2, 20 ms pulse: 200 g latches (the first-stop rule says stopped: the mass stops
+    on the latch and the pulse pushes it on later), 100 g does not; event times and the
+    proof of not latching agree."""
+    design, pulse = SensorDesign.named("design2"), half_sine(20e-3)
+    ref = reference_simulate(design, accel_g, 0.3, pulse=pulse, **FULL)
+    ours = simulate(design, accel_g, 0.3, pulse=pulse, criterion="full")
+    assert ref.latched == ours.latched == latched
+    assert ours.contact_time == pytest.approx(ref.contact_time, rel=1e-8)
+    if latched:
+        assert ours.latch_time == pytest.approx(ref.end_time, rel=1e-3)
+        assert simulate(design, accel_g, 0.3, pulse=pulse, criterion="first-stop").outcome == "stopped"
+    else:
+        assert ref.outcome == ours.outcome == "not latched"
+        assert _SAME_PROOF[ref.reason] in ours.reason
+        assert ours.end_time == ref.end_time == pulse.duration  # both prove it at the pulse end
+
+
+def test_full_reference_needs_coulomb_friction():
+    design = SensorDesign.named("design2")
+    with pytest.raises(ValueError, match="needs friction='coulomb'"):
+        reference_simulate(design, 100, 0.3, criterion="full")
+    with pytest.raises(ValueError, match="criterion must be"):
+        reference_simulate(design, 100, 0.3, friction="coulomb", criterion="last-stop")

@@ -18,11 +18,12 @@ from typing import Any, NoReturn
 from ..errors import DesignError, InputError
 from ..model.design import FIELD_DIMENSIONS, SensorDesign, check_field
 from ..model.dynamics.simulate import CRITERIA, MAX_FRICTION, MODELS
-from ..model.pulses import PULSE_SHAPES, Pulse, pulse_from_text
+from ..model.pulses import MIN_PULSE_DURATION, PULSE_SHAPES, Pulse, pulse_from_text
 from ..optimize.specs import MAX_G, MAX_PULSE_DURATION
 from ..units import check_number, one_line, read_quantity, show, split_assignment
 
 __all__ = ["UserError", "OneLineArgumentParser", "read_design", "read_pulse", "parse_pulse", "read_criterion",
+           "duration_option", "describe_pulse",
            "add_design_args", "number",
            "check_plot_path", "check_run_dir", "emit", "PLOT_FORMATS"]
 
@@ -92,8 +93,19 @@ def _duration(option: str, text: str) -> float:
     except InputError:
         bare = False  # check_number says what is wrong with it
     # scaled in decimal, so 5.9 ms is the API's 5.9e-3 s to the bit (5.9 * 1e-3 is one ulp off)
-    return number(option, f"{text.strip()}ms" if bare else text, lo=0.0, lo_open=True,
+    return number(option, f"{text.strip()}ms" if bare else text, lo=MIN_PULSE_DURATION,
                   hi=MAX_PULSE_DURATION, dimension="time")
+
+
+def duration_option(option: str, text: str) -> float:
+    """A duration option (s): ms when it has no unit, as --duration reads it."""
+    return _duration(option, text)
+
+
+def describe_pulse(pulse: Pulse) -> str:
+    """'5.9 ms half-sine', '2 ms sampled (60 samples)': what was simulated, for the output."""
+    extra = f" ({pulse.times.size} samples)" if pulse.kind == "sampled" else ""
+    return f"{pulse.duration * 1e3:.6g} ms {pulse.kind}{extra}"
 
 
 def parse_pulse(option: str, text: str, duration: str | None = None) -> Pulse:
@@ -194,7 +206,7 @@ def add_design_args(p: argparse.ArgumentParser) -> None:
                    help=f"pulse: {', '.join(PULSE_SHAPES)}, optionally with a duration (half-sine:2.2ms),"
                         " or a CSV file of t (s), a samples [half-sine]")
     p.add_argument("--duration", default=None,
-                   help=f"pulse duration, ms or with a unit (0.1s) [5.9]; at most {MAX_PULSE_DURATION:g} s")
+                   help=f"pulse duration, ms or with a unit (0.1s) [5.9 ms]; at most {MAX_PULSE_DURATION:g} s")
     p.add_argument("--model", choices=list(MODELS), default="2dof")
     p.add_argument("--criterion", default=None, metavar="|".join(CRITERIA),
                    help="latch criterion: full (the whole event; default for 2dof) or first-stop (A.2.5, the "

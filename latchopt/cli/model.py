@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import json
 import math
+import os
 
 from ..model.dynamics.simulate import MAX_FRICTION
 from ..optimize.specs import MAX_G
-from ..units import show
+from ..units import one_line, show
 from .common import (
     ACCEL_LIMITS,
     MU_LIMITS,
@@ -15,6 +16,8 @@ from .common import (
     add_design_args,
     check_plot_path,
     check_run_dir,
+    describe_pulse,
+    duration_option,
     emit,
     number,
     read_criterion,
@@ -49,7 +52,8 @@ def cmd_simulate(args) -> int:
     out = {
         "design": args.design, "accel_g": r.accel_g, "mu": r.mu, "model": r.model, "criterion": r.criterion,
         "pulse": {"kind": pulse.kind, "duration_s": pulse.duration},
-        "outcome": r.outcome, "reason": r.reason, "latched": r.latched, "contact_time_s": r.contact_time,
+        "outcome": r.outcome, "reason": r.reason, "failure": r.failure, "latched": r.latched,
+        "contact_time_s": r.contact_time,
         "latch_time_s": r.latch_time,
         "end_time_s": r.end_time, "end_travel_m": r.end_travel, "end_velocity_m_s": r.end_velocity,
         "max_bounce_m": r.max_bounce, "peak_contact_force_N": r.peak_contact_force,
@@ -60,7 +64,8 @@ def cmd_simulate(args) -> int:
         from ..report.plots import plot_trajectory
 
         try:
-            plot_trajectory(r, plot, title=f"{args.design}, {r.accel_g:g} g, mu = {r.mu:g}")
+            plot_trajectory(r, plot, title=f"{args.design}, {r.accel_g:g} g {describe_pulse(pulse)}, mu = {r.mu:g}, "
+                                           f"criterion {r.criterion}: {r.outcome}")
         except OSError as exc:  # checked above, but the disk may still be full
             raise UserError(f"--plot = {show(args.plot)}: cannot write it ({exc.strerror or exc})") from None
         out["plot"] = str(plot)
@@ -81,12 +86,13 @@ def cmd_simulate(args) -> int:
             how = f"latched at {r.latch_time * 1e3:.4f} ms ({r.end_velocity:.4g} m/s through ybar)"
         elif r.criterion == "full" and r.outcome == "not latched":
             how = (f"not latched: farthest travel {r.max_travel * 1e6:.3f} um of {design.ybar * 1e6:g} um; "
-                   f"at {r.end_time * 1e3:.4f} ms {r.reason}")
+                   f"run ended at {r.end_time * 1e3:.4f} ms: {r.reason}")
         elif r.outcome == "failed":
             how = f"failed: {r.failure}"
         else:
-            how = f"{r.outcome} at {r.end_travel * 1e6:.3f} um of {design.ybar * 1e6:g} um ({r.reason})"
-        emit(f"{args.design}: {r.accel_g:g} g, mu = {r.mu:g}, {r.model}, criterion {r.criterion}: {r.outcome}",
+            how = f"{r.outcome} at {r.end_travel * 1e6:.3f} um of {design.ybar * 1e6:g} um: {r.reason}"
+        emit(f"{args.design}: {r.accel_g:g} g {describe_pulse(pulse)}, mu = {r.mu:g}, {r.model}, "
+             f"criterion {r.criterion}: {r.outcome}",
              (f"  first contact {r.contact_time * 1e3:.4f} ms, " if r.contact_time == r.contact_time
               else "  no contact with the latch, ") + how,
              f"  largest bounce {r.max_bounce * 1e6:.3f} um, peak contact force {r.peak_contact_force * 1e3:.3f} mN,"
@@ -108,6 +114,8 @@ def cmd_threshold(args) -> int:
     pulse = read_pulse(args)
     criterion = read_criterion(args)
     results = {}
+    if not args.json:
+        emit(f"{args.design}: {describe_pulse(pulse)} pulse, {args.model}, criterion {criterion}")
     for mu in mus:
         try:
             r = latch_threshold(design, mu, pulse=pulse, model=args.model, method=args.method,
@@ -120,12 +128,14 @@ def cmd_threshold(args) -> int:
                 emit(f"mu = {mu:g}: threshold {r.threshold_g:.3f} g (bracket {r.bracket[0]:.3f}-{r.bracket[1]:.3f} g,"
                      f" {r.simulations} simulations, {r.seconds:.2f} s)")
             else:
-                emit(f"mu = {mu:g}: does not latch at {max_g:g} g ({r.simulations} simulation)")
+                emit(f"mu = {mu:g}: does not latch at {max_g:g} g ({r.simulations} simulation"
+                     f"{'s' if r.simulations != 1 else ''})")
     s = None
     if 0.3 in results and 0.6 in results and results[0.3].latches and results[0.6].latches:
         s = friction_sensitivity(results[0.3].threshold_g, results[0.6].threshold_g)
     if args.json:
         obj = {"design": args.design, "method": args.method, "criterion": criterion,
+               "pulse": {"kind": pulse.kind, "duration_s": pulse.duration},
                "thresholds": {f"{mu:g}": r.to_dict() for mu, r in results.items()}}
         if s is not None:
             obj["friction_sensitivity"] = s
@@ -145,8 +155,8 @@ def cmd_curve(args) -> int:
 
     mu = number("--mu", args.mu, **MU_LIMITS)
     max_g = number("--max-g", args.max_g, lo=0.0, lo_open=True, hi=MAX_G)
-    shortest = number("--shortest", args.shortest, lo=0.0, lo_open=True, hi=10.0, dimension="time")
-    longest = number("--longest", args.longest, lo=0.0, lo_open=True, hi=10.0, dimension="time")
+    shortest = duration_option("--shortest", args.shortest)
+    longest = duration_option("--longest", args.longest)
     points = number("--points", args.points, lo=2, hi=1000, integer=True)
     if not shortest < longest:
         raise UserError(f"--shortest = {show(args.shortest)} must be below --longest = {show(args.longest)}")
@@ -154,6 +164,11 @@ def cmd_curve(args) -> int:
         raise UserError(f"--pulse = {show(args.pulse)}: the curve takes a pulse kind, one of {', '.join(PULSE_SHAPES)}")
     criteria = ("full", "first-stop") if args.criterion == "both" else (args.criterion,)
     out = check_run_dir("--out", args.out) if args.out is not None else None
+    for name in ("curve.csv", "curve.png") if out is not None and out.is_dir() else ():
+        target = out / name  # the files too, before any simulation
+        if target.is_dir() or (target.exists() and not os.access(target, os.W_OK)):
+            raise UserError(f"--out {one_line(str(out))}: {name} there is "
+                            f"{'a directory' if target.is_dir() else 'not writable'}, so the curve cannot be written")
     design = read_design(args)
 
     def show_point(p):
@@ -169,9 +184,9 @@ def cmd_curve(args) -> int:
 
         out.mkdir(parents=True, exist_ok=True)
         text = io.StringIO()
-        text.write(f"# threshold against {args.pulse} pulse duration: design {args.design}, mu = {mu:g}; "
-                   f"quasi-static limit {curve.quasi_static_g:.6g} g, sensor period {curve.period_s:.6g} s\n")
-        df.to_csv(text, index=False)
+        table = df.assign(design=args.design, mu=mu, pulse=args.pulse, quasi_static_g=curve.quasi_static_g,
+                          period_s=curve.period_s)
+        table.to_csv(text, index=False)
         atomic_write_bytes(out / "curve.csv", text.getvalue().encode())
         png = io.BytesIO()
         plot_threshold_curve(curve, png, title=f"{args.design}: latching threshold against pulse duration")
@@ -180,14 +195,16 @@ def cmd_curve(args) -> int:
         rows = [{"duration_s": p.duration_s, "criterion": p.criterion,
                  "threshold_g": p.threshold_g if p.latches else None, "latches": p.latches,
                  "simulations": p.simulations} for p in curve.points]
-        emit(json.dumps({"design": args.design, "mu": mu, "pulse": args.pulse,
+        emit(json.dumps({"design": args.design, "mu": mu, "pulse": args.pulse, "max_g": max_g,
                          "quasi_static_g": curve.quasi_static_g, "period_s": curve.period_s, "rows": rows}))
         return 0
     wide = df.pivot(index="duration_s", columns="criterion", values="threshold_g")
     emit(f"{args.design}: threshold (g) at mu = {mu:g} against {args.pulse} pulse duration",
          f"  quasi-static limit {curve.quasi_static_g:.2f} g, sensor period {curve.period_s * 1e3:.3f} ms",
          "  duration ms  " + "".join(f"{c:>12s}" for c in criteria),
-         *(f"  {d * 1e3:11.4g}  " + "".join(f"{wide.loc[d, c]:12.3f}" for c in criteria) for d in wide.index),
+         *(f"  {d * 1e3:11.4g}  " + "".join(f"{wide.loc[d, c]:12.3f}" if wide.loc[d, c] < math.inf
+                                            else f"{'> ' + format(max_g, 'g'):>12s}" for c in criteria)
+           for d in wide.index),
          *([f"  curve.csv and curve.png in {out}"] if out is not None else []))
     return 0
 
@@ -222,8 +239,8 @@ def add_commands(sub) -> None:
                    help="override a design field, SI or with units: Lf=2mm, wl=3um (repeatable)")
     p.add_argument("--mu", default="0.3", help=f"friction coefficient (0-{MAX_FRICTION:g}) [0.3]")
     p.add_argument("--pulse", default="half-sine", help="pulse kind: half-sine, step, triangle [half-sine]")
-    p.add_argument("--shortest", default="0.1ms", help="shortest duration, with a unit [0.1ms]")
-    p.add_argument("--longest", default="50ms", help="longest duration, with a unit [50ms]")
+    p.add_argument("--shortest", default="0.1", help="shortest duration, ms or with a unit [0.1 ms]")
+    p.add_argument("--longest", default="50", help="longest duration, ms or with a unit [50 ms]")
     p.add_argument("--points", default="25", help="durations on the log grid [25]")
     p.add_argument("--criterion", choices=["both", "full", "first-stop"], default="both")
     p.add_argument("--max-g", default="1000", help=f"largest amplitude tried, at most {MAX_G:g} [1000]")

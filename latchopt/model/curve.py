@@ -75,6 +75,11 @@ def threshold_curve(design: SensorDesign | LumpedParameters, mu: float = 0.3, *,
     moves by up to 40 % between neighbours, too far for the previous threshold to be the
     better start. ``progress`` is called with every point as it is found.
     """
+    if isinstance(criteria, str):
+        criteria = (criteria,)
+    durations = sorted({float(d) for d in durations})
+    if not durations or not criteria:
+        raise ValueError("a threshold curve needs at least one duration and one criterion")
     if kind not in PULSE_SHAPES:
         raise ValueError(f"unknown pulse kind {kind!r}; choose one of {', '.join(PULSE_SHAPES)}")
     for c in criteria:
@@ -83,7 +88,7 @@ def threshold_curve(design: SensorDesign | LumpedParameters, mu: float = 0.3, *,
     lp = design if isinstance(design, LumpedParameters) else design.lumped()
     points = []
     for criterion in criteria:
-        for duration in sorted(float(d) for d in durations):
+        for duration in durations:
             start = time.perf_counter()
             r = latch_threshold(design, mu, pulse=PULSE_SHAPES[kind](duration), criterion=criterion, max_g=max_g)
             point = CurvePoint(duration, criterion, r.threshold_g, r.latches, r.simulations,

@@ -15,10 +15,15 @@ import numpy as np
 from .compiled import compiled
 
 __all__ = ["Pulse", "half_sine", "step", "triangle", "sampled", "G", "pulse_shape", "PULSE_SHAPES", "read_pulse_csv",
-           "pulse_from_text", "MAX_PULSE_DURATION"]
+           "pulse_from_text", "MAX_PULSE_DURATION", "MIN_PULSE_DURATION"]
 
 #: Standard gravity used by the thesis MATLAB (m/s^2 per g).
 G = 9.81
+
+#: longest pulse (s) any input may ask for: a simulation runs at least to the pulse end
+MAX_PULSE_DURATION = 10.0
+#: shortest pulse (s) the text forms and specs take: 1 us is ~20 periods of the contact mode
+MIN_PULSE_DURATION = 1e-6
 
 # pulse kind codes, as the compiled kernel sees them
 PULSE_HALF_SINE = 0
@@ -148,8 +153,11 @@ def sampled(times, accel) -> Pulse:
         raise ValueError("sampled pulse needs two 1-D arrays of equal length >= 2 (times, accel)")
     if not (np.all(np.isfinite(times)) and np.all(np.isfinite(accel))):
         raise ValueError("sampled pulse contains NaN or infinite values")
-    if np.any(np.diff(times) <= 0) or times[0] < 0:
-        raise ValueError("sampled pulse times must start at >= 0 and increase strictly")
+    if np.any(np.diff(times) <= 0) or times[0] != 0:
+        # before its first sample a trace has no value: it must say a(0) itself
+        raise ValueError("sampled pulse times must start at t = 0 and increase strictly")
+    if times[-1] > MAX_PULSE_DURATION:
+        raise ValueError(f"sampled pulse lasts {times[-1]:g} s; at most {MAX_PULSE_DURATION:g} s")
     peak = np.max(np.abs(accel))
     if peak == 0:
         raise ValueError("sampled pulse is zero everywhere")
@@ -171,6 +179,7 @@ def read_pulse_csv(path) -> Pulse:
     >= 0 and increase, fewer than two samples, or an acceleration that is zero everywhere.
     """
     import csv
+    import re
     from pathlib import Path
 
     from ..errors import InputError
@@ -181,7 +190,7 @@ def read_pulse_csv(path) -> Pulse:
     if p.is_dir():
         raise InputError(f"{where}: is a directory, not a pulse file")
     try:
-        with open(p, newline="", encoding="utf-8") as fh:
+        with open(p, newline="", encoding="utf-8-sig") as fh:  # a spreadsheet's byte-order mark is no data
             rows = list(csv.reader(fh))
     except FileNotFoundError:
         raise InputError(f"{where}: pulse file not found") from None
@@ -196,6 +205,10 @@ def read_pulse_csv(path) -> Pulse:
             return None
 
     if rows and all(number(c) is None for c in rows[0][1]):
+        head = rows[0][1][0].strip().lower() if rows[0][1] else ""
+        if re.search(r"(ms|us|µs|ns|min|\bh\b)", head.replace("t", "", 1)):
+            raise InputError(f"{where}: line {rows[0][0]}: the time column {show(rows[0][1][0])} names a unit; "
+                             "t must be in seconds (scale the column)")
         rows = rows[1:]  # a header line
     if len(rows) > MAX_PULSE_SAMPLES:
         raise InputError(f"{where}: {len(rows)} samples; at most {MAX_PULSE_SAMPLES}")
@@ -203,7 +216,7 @@ def read_pulse_csv(path) -> Pulse:
     for line, row in rows:
         cells = [c.strip() for c in row]
         if len(cells) != 2:
-            raise InputError(f"{where}: line {line}: expected two columns t, a (got {len(cells)}: {show(row)})")
+            raise InputError(f"{where}: line {line}: expected two columns t, a (got {len(cells)})")
         values = [number(c) for c in cells]
         for name, text, v in zip(("t", "a"), cells, values, strict=True):
             if v is None or not math.isfinite(v):
@@ -215,15 +228,14 @@ def read_pulse_csv(path) -> Pulse:
         accel.append(values[1])
     if len(times) < 2:
         raise InputError(f"{where}: a pulse file needs at least two samples (t, a); found {len(times)}")
-    if times[0] < 0:
-        raise InputError(f"{where}: t = {times[0]:g} s: times start at >= 0")
+    if times[0] != 0:
+        raise InputError(f"{where}: t = {times[0]:g} s on the first line: a trace starts at t = 0 "
+                         "(shift it; before its first sample it has no value)")
+    if times[-1] > MAX_PULSE_DURATION:
+        raise InputError(f"{where}: the trace lasts {times[-1]:g} s (t in seconds); at most {MAX_PULSE_DURATION:g} s")
     if not any(accel):
         raise InputError(f"{where}: the acceleration is zero everywhere")
     return sampled(times, accel)
-
-
-#: longest pulse (s) any input may ask for: a simulation runs at least to the pulse end
-MAX_PULSE_DURATION = 10.0
 
 
 def pulse_from_text(text: str, *, name: str = "pulse", default_duration: float = 5.9e-3, base=None) -> Pulse:
@@ -249,7 +261,7 @@ def pulse_from_text(text: str, *, name: str = "pulse", default_duration: float =
         except InputError:
             bare = False  # check_number says what is wrong with it
         # scaled in decimal, so 5.9 ms is the API's 5.9e-3 s to the bit
-        duration = check_number(f"{name} duration", f"{own.strip()}ms" if bare else own, lo=0.0, lo_open=True,
+        duration = check_number(f"{name} duration", f"{own.strip()}ms" if bare else own, lo=MIN_PULSE_DURATION,
                                 hi=MAX_PULSE_DURATION, dimension="time")
         return PULSE_SHAPES[kind](duration)
     path = Path(text) if base is None or Path(text).is_absolute() else Path(base) / text

@@ -53,7 +53,7 @@ class ThresholdResult:
         return {
             "threshold_g": self.threshold_g if self.latches else None,
             "latches": self.latches,
-            "bracket": list(self.bracket),
+            "bracket": [b if math.isfinite(b) else None for b in self.bracket],  # JSON has no inf
             "simulations": self.simulations,
             "seconds": self.seconds,
             "mu": self.mu,
@@ -75,6 +75,8 @@ def quasi_static_threshold(design: SensorDesign | LumpedParameters, mu: float = 
     """
     import numpy as np
 
+    if isinstance(mu, bool) or not isinstance(mu, (int, float)) or not 0 <= mu <= 5:
+        raise ValueError(f"mu = {mu!r} must be a number in [0, 5]")
     lp = design if isinstance(design, LumpedParameters) else design.lumped()
     # dense grid, then a golden-section polish of the best cell: F1 is smooth on (yc, ybar)
     y = np.linspace(lp.yc, lp.ybar, 2001)

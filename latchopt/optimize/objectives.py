@@ -123,7 +123,7 @@ def threshold_column(mu: float) -> str:
 
 def duration_threshold_column(duration: float, mu: float) -> str:
     """Column holding the threshold (g) at pulse ``duration`` (s) and friction ``mu``."""
-    return f"threshold_g_T{duration * 1e3:g}ms_mu{mu:g}"
+    return f"threshold_g_T{duration * 1e3:.6g}ms_mu{mu:g}"
 
 
 def threshold_columns(columns: Iterable[str]) -> dict[str, float]:

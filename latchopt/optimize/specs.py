@@ -22,10 +22,10 @@ from typing import Any
 from ..errors import DesignError, InputError, SpecError
 from ..model.design import DESIGN_VARIABLES, FIELD_DIMENSIONS, TABLE_4_3_BOUNDS, SensorDesign, check_field
 from ..model.dynamics.simulate import CRITERIA, DEFAULT_CRITERION, MAX_FRICTION
-from ..model.pulses import PULSE_SHAPES, Pulse, read_pulse_csv, sampled
+from ..model.pulses import MAX_PULSE_DURATION, MIN_PULSE_DURATION, PULSE_SHAPES, Pulse, read_pulse_csv, sampled
 from ..units import check_address, check_number, one_line, read_toml, show, show_key
 from .algorithms import ALGORITHMS
-from .objectives import OBJECTIVES
+from .objectives import OBJECTIVES, duration_threshold_column
 
 __all__ = ["SpecError", "ProblemSpec", "RunSpec", "load_problem", "load_run", "project_root", "find_run_spec",
            "check_run_setting", "check_run_name", "BACKENDS", "MAX_G", "MAX_PULSE_DURATION"]
@@ -36,8 +36,6 @@ _REPO = Path(__file__).resolve().parents[2]
 # ---- limits: far beyond any real run, they keep a typo from asking for gigabytes or years ----
 #: largest amplitude (g) of a threshold search, a target or a simulation
 MAX_G = 1e6
-#: longest pulse (s); a simulation runs to the pulse end + 1/f_n
-MAX_PULSE_DURATION = 10.0
 MAX_FRICTION_VALUES = 64
 MAX_SWEEP_POINTS = 100_000
 BACKENDS = ("loky", "dask", "sequential")
@@ -292,6 +290,8 @@ def load_problem(path: str | Path) -> ProblemSpec:
             raise SpecError(f"{where}: pulse.duration = {show(pulse['duration'])}: a sampled pulse ends at its "
                             "last sample; leave it out")
         ref = _text(where, "pulse.file", pulse["file"])
+        if not ref.strip():
+            raise SpecError(f"{where}: pulse.file = {show(ref)} must name a CSV file of t, a samples")
         try:
             trace = read_pulse_csv(path.parent / ref)
         except InputError as exc:
@@ -305,10 +305,10 @@ def load_problem(path: str | Path) -> ProblemSpec:
         listed = raw if isinstance(raw, list) else [raw]
         if isinstance(raw, list):
             _list(where, "pulse.duration", raw, max_len=MAX_PULSE_DURATIONS, what="durations")
-        values = tuple(check_number(f"pulse.duration{f'[{i}]' if isinstance(raw, list) else ''}", v, lo=0.0,
-                                    lo_open=True, hi=MAX_PULSE_DURATION, dimension="time", where=where,
+        values = tuple(check_number(f"pulse.duration{f'[{i}]' if isinstance(raw, list) else ''}", v,
+                                    lo=MIN_PULSE_DURATION, hi=MAX_PULSE_DURATION, dimension="time", where=where,
                                     error=SpecError) for i, v in enumerate(listed))
-        if len(set(values)) != len(values):
+        if len({duration_threshold_column(d, 0.0) for d in values}) != len(values):
             raise SpecError(f"{where}: pulse.duration = {show(raw)} lists a duration twice")
         duration = values[0]
         durations = values if len(values) > 1 else ()

@@ -81,17 +81,28 @@ def write_report(spec: RunSpec, path: Path) -> list[Path]:
     elif len(objectives) > 1:
         fig, ax = plt.subplots(figsize=(6.5, 4.5))
         feas = ev[ev.feasible]
-        y_obj, x_obj = OBJECTIVES["friction_sensitivity"], OBJECTIVES["footprint"]
+        # the problem's own first two objectives (S against footprint for the thesis' front)
+        names = objectives[:2] if "footprint" not in objectives[:2] else \
+            [o for o in objectives[:2] if o != "footprint"] + ["footprint"]
+        y_obj, x_obj = OBJECTIVES[names[0]], OBJECTIVES[names[1]]
         ax.scatter(feas[x_obj.column], feas[y_obj.column], s=5, c="0.75", label="feasible evaluations")
-        sc = ax.scatter(res[x_obj.column], res[y_obj.column], c=res.wl * 1e6, s=28, cmap="viridis",
-                        label=f"non-dominated front ({len(res)})")
-        fig.colorbar(sc, ax=ax, label="latch width wl (µm)")
-        d2 = SensorDesign.named("design2")
-        ax.axvline(d2.footprint_area * 1e6, color="k", ls=":", lw=1, label="Design 2 footprint (7.9 mm²)")
-        ax.set_yscale("log")
+        if "wl" in res:
+            sc = ax.scatter(res[x_obj.column], res[y_obj.column], c=res.wl * 1e6, s=28, cmap="viridis",
+                            label=f"non-dominated front ({len(res)})")
+            fig.colorbar(sc, ax=ax, label="latch width wl (µm)")
+        else:
+            ax.scatter(res[x_obj.column], res[y_obj.column], s=28, label=f"non-dominated front ({len(res)})")
+        if x_obj.name == "footprint":
+            d2 = SensorDesign.named("design2")
+            ax.axvline(d2.footprint_area * 1e6, color="k", ls=":", lw=1,
+                       label=f"Design 2 footprint ({d2.footprint_area * 1e6:.1f} mm²)")
+        if y_obj.name == "friction_sensitivity":
+            ax.set_yscale("log")
         ax.set_xlabel(x_obj.axis_label)
         ax.set_ylabel(y_obj.axis_label)
-        ax.set_title(f"{spec.name}: |T(0.3) − 100 g| ≤ 3 g")
+        window = (f"|T({problem.mu[0]:g}) − {problem.target_g:g} g| ≤ {problem.window_g:g} g, "
+                  if problem.window_g > 0 else "")
+        ax.set_title(f"{spec.name}: {window}criterion {problem.criterion}", fontsize=10)
         ax.legend(fontsize=8)
         fig.tight_layout()
         fig.savefig(path / "front.png", dpi=120)

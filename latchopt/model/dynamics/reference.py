@@ -298,6 +298,10 @@ def _coulomb_contact(lp: LumpedParameters, accel, mu: float, s0, t0: float, cont
 
 #: criterion "full": a run still undecided this many suspension periods after the pulse raises
 FULL_TIME_LIMIT_PERIODS = 50.0
+#: criterion "full": largest step (x pulse duration) while the mass is stuck during the pulse.
+#: A release window narrower than a step can be missed: for a half-sine that is a release
+#: amplitude within ~(pi/2 x 5e-4)^2/2 = 3e-7 of the amplitude (1e-4 g at 300 g).
+STUCK_MASS_STEP = 5e-4
 
 
 def _full_event(lp: LumpedParameters, accel, mu: float, T: float, breaks: list[float],
@@ -443,6 +447,12 @@ def _full_event(lp: LumpedParameters, accel, mu: float, T: float, breaks: list[f
             events.append(passivity)
         seg_start[0] = t
         step = {"max_step": T / 50} if pre else {"first_step": min(1e-10, seg_end - t)}
+        if in_contact and sy == 0 and t < T:
+            # A stuck mass releases on a(t). With the latch stuck too the field is zero, the
+            # error estimate vanishes and the steps grow without bound; scipy compares the
+            # event signs only at step ends, so a release window around the pulse peak
+            # (~T/80 wide 0.05 g above a release threshold) would be stepped over.
+            step["max_step"] = T * STUCK_MASS_STEP
         sol = solve_ivp(field(pre, contact, sx, sy), (t, seg_end), s, events=events, t_eval=[seg_end],
                         **step, **options)
         nfev += sol.nfev

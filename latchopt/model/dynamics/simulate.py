@@ -281,6 +281,8 @@ def simulate(design: SensorDesign | LumpedParameters, accel_g: float, mu: float 
     mu = _check_number("mu", mu, 0.0, MAX_FRICTION)
     damping = _check_number("damping", damping, 0.0)
     pulse = pulse if pulse is not None else half_sine()
+    if not isinstance(pulse, Pulse):
+        raise ValueError(f"pulse must be a Pulse (latchopt.half_sine(5.9e-3), step(...), ...), got {pulse!r}")
     lp = design if isinstance(design, LumpedParameters) else design.lumped()
     post = None
     if trajectory:
