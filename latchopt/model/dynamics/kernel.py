@@ -591,10 +591,10 @@ def event_value(ev, t, s, p, kind, duration, ts, shape):
         return -penetration(y, s[2], p)
     if ev == EV_SLIP:
         n, ff = latch_forces(y, s[2], p)
-        return ff - abs(n)
+        return ff + stick_tolerance(p) - abs(n)
     if ev == EV_MASS_SLIP:
         n, bound = mass_forces(t, s, p, kind, duration, ts, shape)
-        return bound - abs(n)
+        return bound + 2.0 * stick_tolerance(p) - abs(n)
     return 0.0  # EV_REVERSAL, EV_MASS_REVERSAL handled by the caller (need sx, sy)
 
 
@@ -661,15 +661,28 @@ def locate(ev, sx, sy, t0, h, s0, f0, s1, f1, p, kind, duration, ts, shape, tmp,
     return b
 
 
+@compiled_inline
+def stick_tolerance(p):
+    """Force (N) by which a drive must beat static friction to start a slide ("full"; 0 under
+    the first-stop rule, which keeps the A.2.5 numbers): kc x _REST_ULPS ulps of 2r, the force
+    of a rounding-level penetration (delta = 2r - D cancels ~9 digits at 0.1 nm). Without it a
+    drive that sits on the edge of the friction cone to rounding (a retreating mass dragging
+    the latch along) starts a slide of ~1e-20 m/s that reverses at once, for ever."""
+    if p[P_CRITERION] != CRITERION_FULL:
+        return 0.0
+    return p[P_KC] * _REST_ULPS * 2.220446049250313e-16 * 2.0 * p[P_R]
+
+
 @compiled
 def slide_direction(s, p):
     """Latch velocity sign after u = 0 in contact: +1, -1, or 0 (sticks; Coulomb/Filippov)."""
     n, ff = latch_forces(s[0], s[2], p)
     if ff < 0.0:
         ff = 0.0
-    if n - ff > 0.0:
+    tol = stick_tolerance(p)
+    if n - ff > tol:
         return 1
-    if n + ff < 0.0:
+    if n + ff < -tol:
         return -1
     return 0
 
@@ -689,9 +702,10 @@ def latch_sign(s, p):
 def mass_direction(t, s, p, kind, duration, ts, shape):
     """Mass velocity sign after v = 0 in contact ("full"): +1, -1, or 0 (sticks; Coulomb)."""
     n, bound = mass_forces(t, s, p, kind, duration, ts, shape)
-    if n - bound > 0.0:
+    tol = 2.0 * stick_tolerance(p)  # two latches
+    if n - bound > tol:
         return 1
-    if n + bound < 0.0:
+    if n + bound < -tol:
         return -1
     return 0
 
@@ -938,7 +952,7 @@ def latch_at_rest(s, p):
     if abs(s[3]) >= _REST_SPEED:
         return False
     n, ff = latch_forces(s[0], s[2], p)
-    return abs(n) <= ff + p[P_KC] * _REST_ULPS * 2.220446049250313e-16 * 2.0 * p[P_R]
+    return abs(n) <= ff + stick_tolerance(p)
 
 
 @compiled_inline
