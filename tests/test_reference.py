@@ -138,10 +138,15 @@ FULL_CASES = ["design2-5.9ms"] + [pytest.param(c, marks=pytest.mark.slow)
 def test_full_threshold_agrees_with_reference(case):
     """The kernel's full-criterion threshold (mu 0.3) brackets the reference's within +-0.05 g.
 
-    Measured (rtol 1e-8, the reference's own threshold bracketed to 0.003 g by bisection):
-    see the measured gaps in docs of the commit. At 20 ms the mass sticks on the latch during
-    the pulse and is pushed on later; on random1 and random2 the run below the threshold ends
-    with mass and latch jammed at the pulse end.
+    Measured: the reference's own threshold, bracketed to 0.003 g by bisection at rtol 1e-8
+    (the bracket ends unchanged at rtol 1e-9 for design2-5.9ms and random2), against the
+    kernel's found to 1e-4 g (xtol_g=1e-4, default tolerances):
+    design2-5.9ms 104.2808-104.2839 g vs 104.2831; design2-20ms 111.2928-111.2959 vs
+    111.2958; random0 18.7700-18.7731 vs 18.7719; random1 282.8596-282.8627 vs 282.8603;
+    random2 309.6349-309.6380 vs 309.6388 (309.6378 with the kernel's tolerances 10x
+    tighter). At 20 ms the mass sticks on the latch during the pulse and is pushed on later;
+    on random1 and random2 the run just below the threshold ends with mass and latch jammed
+    at the pulse end, so the release of the stuck mass near the pulse peak decides it.
     """
     design, duration = _full_case(case)
     pulse = half_sine(duration)

@@ -25,7 +25,8 @@ latched only on a proof: no further contact, energy below k ybar^2/2, or mass an
 both stuck. Off contact after the pulse mass and latch are undamped free oscillators, so
 the quantities the first two proofs use are invariant there, and checking them where an
 off-contact segment starts is checking them all along it. A run that reaches a generous
-time limit raises instead of returning an outcome.
+time limit raises instead of returning an outcome. 5-60 s per run at rtol 1e-8 on Design 2
+(5.9 and 20 ms) and the random designs of tests/test_reference.py.
 
 Neither shares anything with the compiled kernel but the lumped parameters, so agreement
 with either is a real check. Used by the tests (marked slow where they take minutes) and benchmarks.
