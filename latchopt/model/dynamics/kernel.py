@@ -163,6 +163,8 @@ _H_CONTACT = 1e-9  # s, step cap on entering or regaining contact: ~1 % of the c
 # period (sqrt(kc/m), 12-16 MHz), so the first step resolves the onset of the contact force
 _H_POST_LATCH = 1e-7  # s, step cap on latching: ~1 % of the period of the mass on the latch's
 # back (kaxial, ~100 kHz for Design 2)
+_STUCK_STEP_FRACTION = 5e-4  # x pulse duration: step cap while the mass is stuck during the pulse
+# (a release missed inside one step needs the amplitude within ~(pi h / 2T)^2 / 2 = 3e-7 of it)
 _REST_SPEED = 1e-9  # m/s: a latch this slow moves < 1 fm per us, far below any length scale
 _REST_ULPS = 8.0  # rounding allowance of the friction cone at rest, in ulps of 2r
 _MAX_GRAZES = 8  # consecutive switches at one step start before the whole step is taken
@@ -1144,6 +1146,10 @@ def simulate_event(p_in, kind, duration, ts_in, shape_in, breaks_in, record):
         if steps + rejected > max_steps:
             fail(res, FAIL_STEP_BUDGET, t, s0[0], s0[1])
             break
+        if sy == 0 and t < p[P_TPULSE]:
+            # a stuck mass is released by a(t): near its peak the release function can dip
+            # below zero and back inside one step, unseen at the step ends, so steps stay short
+            h = min(h, _STUCK_STEP_FRACTION * p[P_TPULSE])
         nb, h, hit_stop = clip_step(t, h, t_end, breaks, nb)
         err = rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, kind, duration, ts, shape,
                          s1, kk, g, piv, jac, ft, tmp, ftmp, retry)
