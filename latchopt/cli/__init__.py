@@ -1,6 +1,6 @@
-"""Command line: ``python -m latchopt {simulate,threshold,identify,run,report,list,show,verify}``.
+"""Command line: ``python -m latchopt {simulate,threshold,curve,identify,calibrate,run,report,list,show,verify}``.
 
-One module per command group: ``model`` (simulate, threshold), ``fab`` (identify), ``runs``
+One module per command group: ``model`` (simulate, threshold, curve), ``fab`` (identify, calibrate), ``runs``
 (run, report, list, show) and ``verify``; ``common`` holds what they share. Errors in user
 input exit with status 2 and one line on stderr, never a traceback.
 """
