@@ -165,6 +165,7 @@ def cmd_curve(args) -> int:
     criteria = ("full", "first-stop") if args.criterion == "both" else (args.criterion,)
     out = check_run_dir("--out", args.out) if args.out is not None else None
     for name in ("curve.csv", "curve.png") if out is not None and out.is_dir() else ():
+        assert out is not None
         target = out / name  # the files too, before any simulation
         if target.is_dir() or (target.exists() and not os.access(target, os.W_OK)):
             raise UserError(f"--out {one_line(str(out))}: {name} there is "

@@ -191,12 +191,12 @@ def read_pulse_csv(path) -> Pulse:
         raise InputError(f"{where}: is a directory, not a pulse file")
     try:
         with open(p, newline="", encoding="utf-8-sig") as fh:  # a spreadsheet's byte-order mark is no data
-            rows = list(csv.reader(fh))
+            lines = list(csv.reader(fh))
     except FileNotFoundError:
         raise InputError(f"{where}: pulse file not found") from None
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise InputError(f"{where}: pulse file cannot be read ({one_line(str(exc))})") from None
-    rows = [(i + 1, r) for i, r in enumerate(rows) if any(c.strip() for c in r)]
+    rows = [(i + 1, r) for i, r in enumerate(lines) if any(c.strip() for c in r)]
 
     def number(text: str) -> float | None:
         try:
@@ -212,15 +212,18 @@ def read_pulse_csv(path) -> Pulse:
         rows = rows[1:]  # a header line
     if len(rows) > MAX_PULSE_SAMPLES:
         raise InputError(f"{where}: {len(rows)} samples; at most {MAX_PULSE_SAMPLES}")
-    times, accel = [], []
+    times: list[float] = []
+    accel: list[float] = []
     for line, row in rows:
         cells = [c.strip() for c in row]
         if len(cells) != 2:
             raise InputError(f"{where}: line {line}: expected two columns t, a (got {len(cells)})")
-        values = [number(c) for c in cells]
-        for name, text, v in zip(("t", "a"), cells, values, strict=True):
+        values: list[float] = []
+        for name, text in zip(("t", "a"), cells, strict=True):
+            v = number(text)
             if v is None or not math.isfinite(v):
                 raise InputError(f"{where}: line {line}: {name} = {show(text)} is not a finite number")
+            values.append(v)
         if times and not values[0] > times[-1]:
             raise InputError(f"{where}: line {line}: t = {show(cells[0])} does not increase "
                              f"(the line before has t = {times[-1]:g} s)")

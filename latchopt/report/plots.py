@@ -38,11 +38,12 @@ def plot_threshold_curve(curve, path, title: str = ""):
     limit and the sensor period marked."""
     df = curve.frame()
     fig, ax = plt.subplots(figsize=(7, 4.5))
-    styles = {"full": dict(color="C0", marker="o"), "first-stop": dict(color="C3", marker="s", ls="--")}
+    styles = {"full": ("C0", "o", "-"), "first-stop": ("C3", "s", "--")}
     for criterion, rows in df.groupby("criterion", sort=False):
         rows = rows[rows["latches"]]
-        ax.plot(rows["duration_s"] * 1e3, rows["threshold_g"], ms=4, lw=1.2,
-                label=f"criterion {criterion}", **styles.get(criterion, {}))
+        colour, marker, line = styles.get(str(criterion), ("C2", "^", ":"))
+        ax.plot(rows["duration_s"] * 1e3, rows["threshold_g"], color=colour, marker=marker, ls=line, ms=4, lw=1.2,
+                label=f"criterion {criterion}")
     if curve.quasi_static_g < float("inf"):
         ax.axhline(curve.quasi_static_g, color="k", ls=":", lw=1,
                    label=f"quasi-static limit {curve.quasi_static_g:.1f} g")
