@@ -36,6 +36,7 @@ import numpy as np
 from .errors import InputError
 
 __all__ = [
+    "read_csv_lines",
     "UNITS",
     "DIMENSIONS",
     "Quantity",
@@ -307,6 +308,25 @@ def check_address(name: str, value: Any, *, where: str | None = None, error: typ
 
 # ---- files -------------------------------------------------------------------------------
 MAX_TOML_BYTES = 1_000_000
+
+
+def read_csv_lines(path: str | Path, *, what: str = "CSV file") -> list[tuple[int, list[str]]]:
+    """(line number, cells) of every non-blank line of a CSV file (UTF-8, a byte-order mark
+    ignored). Raises InputError naming the file for a directory, a missing or unreadable file."""
+    import csv
+
+    path = Path(path)
+    where = one_line(str(path))
+    if path.is_dir():
+        raise InputError(f"{where}: is a directory, not a {what}")
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as fh:  # a spreadsheet's byte-order mark is no data
+            lines = list(csv.reader(fh))
+    except FileNotFoundError:
+        raise InputError(f"{where}: {what} not found") from None
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise InputError(f"{where}: {what} cannot be read ({one_line(str(exc))})") from None
+    return [(i + 1, r) for i, r in enumerate(lines) if any(c.strip() for c in r)]
 
 
 def read_toml(path: str | Path, *, what: str = "TOML file", error: type[InputError] = InputError) -> dict:

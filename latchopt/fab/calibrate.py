@@ -29,7 +29,6 @@ bias is fixed (``bias=``).
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -42,7 +41,7 @@ from ..model.design import SensorDesign
 from ..model.dynamics.simulate import CRITERIA
 from ..model.pulses import Pulse, half_sine, pulse_from_text
 from ..model.threshold import latch_threshold
-from ..units import check_number, one_line, show
+from ..units import check_number, one_line, read_csv_lines, show
 
 __all__ = ["Measurement", "Calibration", "CalibrationError", "read_measurements", "calibrate", "COLUMNS"]
 
@@ -129,16 +128,7 @@ def read_measurements(path: str | Path) -> list[Measurement]:
     """
     path = Path(path)
     where = one_line(str(path))
-    if path.is_dir():
-        raise InputError(f"{where}: is a directory, not a measurement file")
-    try:
-        with open(path, newline="", encoding="utf-8") as fh:
-            rows = list(csv.reader(fh))
-    except FileNotFoundError:
-        raise InputError(f"{where}: measurement file not found") from None
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
-        raise InputError(f"{where}: measurement file cannot be read ({one_line(str(exc))})") from None
-    numbered = [(i + 1, r) for i, r in enumerate(rows) if any(c.strip() for c in r)]
+    numbered = read_csv_lines(path, what="measurement file")
     if not numbered:
         raise InputError(f"{where}: empty; expected a header with columns {', '.join(COLUMNS)}")
     header_line, header = numbered[0]

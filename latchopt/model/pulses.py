@@ -178,25 +178,13 @@ def read_pulse_csv(path) -> Pulse:
     the value for anything that is not two finite numbers per line, times that do not start at
     >= 0 and increase, fewer than two samples, or an acceleration that is zero everywhere.
     """
-    import csv
     import re
-    from pathlib import Path
 
     from ..errors import InputError
-    from ..units import one_line, show
+    from ..units import one_line, read_csv_lines, show
 
     where = one_line(str(path))
-    p = Path(path)
-    if p.is_dir():
-        raise InputError(f"{where}: is a directory, not a pulse file")
-    try:
-        with open(p, newline="", encoding="utf-8-sig") as fh:  # a spreadsheet's byte-order mark is no data
-            lines = list(csv.reader(fh))
-    except FileNotFoundError:
-        raise InputError(f"{where}: pulse file not found") from None
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
-        raise InputError(f"{where}: pulse file cannot be read ({one_line(str(exc))})") from None
-    rows = [(i + 1, r) for i, r in enumerate(lines) if any(c.strip() for c in r)]
+    rows = read_csv_lines(path, what="pulse file")
 
     def number(text: str) -> float | None:
         try:
