@@ -55,9 +55,21 @@ def run_summary(rd: RunDirectory, meta: dict) -> list[str]:
             lines.append(f"best design: {geo}")
             lines.append(f"  {th}, S {s:.4g}, footprint {r[area_col]:.3f} mm^2, feasible {bool(r['feasible'])}")
         else:
-            lines.append(f"front: {len(res)} non-dominated feasible designs, S {res[s_col].min():.4g}"
-                         f"-{res[s_col].max():.4g}, footprint {res[area_col].min():.3f}"
-                         f"-{res[area_col].max():.3f} mm^2")
+            ranges = []
+            for name in problem.get("objectives", ["friction_sensitivity", "footprint"]):
+                o = OBJECTIVES.get(name)
+                if o is None or o.column not in res:
+                    continue
+                lo, hi = res[o.column].min(), res[o.column].max()
+                if name == "friction_sensitivity":
+                    ranges.append(f"S {lo:.4g}-{hi:.4g}")
+                elif name == "footprint":
+                    ranges.append(f"footprint {lo:.3f}-{hi:.3f} mm^2")
+                else:
+                    ranges.append(f"{name.replace('_', ' ')} {lo:.4g}-{hi:.4g} {o.unit}".rstrip())
+            lines.append(f"front: {len(res)} non-dominated feasible designs, " + ", ".join(ranges))
+        # archives made before the criterion existed ran the first-stop rule
+        lines.append(f"latch criterion: {problem.get('criterion', 'first-stop')}")
     if res is not None and len(res) and any(o == "friction_sensitivity"
                                             for o in meta.get("spec", {}).get("problem", {}).get("objectives", [])):
         mus = meta["spec"]["problem"].get("mu", [0.3, 0.6])
