@@ -98,7 +98,10 @@ def test_kernel_agrees_with_printed_sign_reference(i):
 
 @pytest.mark.slow
 def test_printed_sign_reference_is_not_converged_on_a_stiff_latch():
-    """random2 (kl 4.8 N/m): the chattering sign(u) at rtol 1e-8 overshoots the Coulomb limit.
+    """random2 (kl 4.8 N/m): the printed sign() at rtol 1e-8 latches below the Coulomb limit.
+
+    (On the kl = 25 N/m design of docs/criterion.md the cause is the mass' sign(v) at the
+    terminal stop; here it is not established which sign() is at fault.)
 
     Recorded so the reason random2 is not among the sign-reference cases stays checkable.
     """

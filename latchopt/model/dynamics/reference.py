@@ -5,9 +5,12 @@ phase with sign() and max(delta, 0) inside, ode45-style terminal events (y = yc 
 rising, v = 0 falling) and the same end time. It is slow: the contact mode is 12-16 MHz
 and the switches are stepped across, so an explicit method must take nanosecond steps,
 and the latch's stick phases become sign(u) chatter. On stiffer latches (kl ~ 5 N/m and
-up) DOP853 at rtol 1e-8 takes half an hour to over an hour per run and is not converged: the chatter
-lets the mass travel a little further than the Coulomb limit it tends to (see
-tests/test_reference.py).
+up) DOP853 at rtol 1e-8 takes half an hour to over an hour per run and can latch below the
+Coulomb limit (see tests/test_reference.py). On the kl = 25 N/m design of docs/criterion.md
+("The stiff-latch disagreement") the cause is the mass' printed sign(v) at the terminal stop,
+not sign(u): the mass stops inside static friction, so an explicit stepper hovers at
+v ~ 1e-14 m/s instead of crossing zero, the stop event never fires, and the rising pulse
+pushes it on to latch.
 
 ``friction="coulomb"`` integrates the same equations piecewise, each switch a terminal
 event located by scipy: contact lost/regained (delta = 0), latch velocity reversal (u = 0)
