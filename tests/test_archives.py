@@ -140,7 +140,10 @@ def test_every_archived_run_resumes_from_its_journal(name, tmp_path):
     meta = json.loads((out / "run.json").read_text())
     meta["status"] = "interrupted"
     (out / "run.json").write_text(json.dumps(meta))
-    r = cli("run", name, "--out", str(out))
+    # an archive run for part of its spec's budget (nsga2-footprint-full) resumes to what it holds
+    done, budget = meta.get("generations_done"), load_run(name, ROOT).generations
+    extra = ["--generations", str(done)] if isinstance(done, int) and 0 < done < budget else []
+    r = cli("run", name, "--out", str(out), *extra)
     assert r.returncode == 0, r.stderr
     assert "Rebuilding the search state from the journal" in r.stdout
     for t in ("evaluations", "result"):
