@@ -237,7 +237,7 @@ ARGPARSE_CASES = [
     ["simulate", "--accel", "100", "--bogus"],
     ["simulate"],  # --accel missing
     ["simulate", "--accel", "100", "--model", "nope"],
-    ["simulate", "--accel", "100", "--pulse", "square"],
+    ["curve", "--criterion", "nope"],  # --pulse is checked by the command (tests/test_criterion.py)
     ["threshold", "--method", "bisect"],
     ["run", RUN, "--backend", "mpi"],
     ["run"],
