@@ -189,7 +189,10 @@ def test_full_thresholds_converge_design2(design2):
 
 @pytest.mark.slow
 def test_full_thresholds_converge_table44_and_random_designs(optimum):
-    moves = [_tightening_moves(d) for d in [optimum, *_random_designs(10, seed=13)]]
+    # ten random designs that latch below 1000 g (a design that does not has no threshold to move)
+    latching = [d for d in _random_designs(14, seed=13) if latch_threshold(d, 0.3).latches][:10]
+    assert len(latching) == 10
+    moves = [_tightening_moves(d) for d in [optimum, *latching]]
     assert max(moves) < 0.01, json.dumps(moves)
 
 
