@@ -18,9 +18,9 @@ from typing import Any, NoReturn
 from ..errors import DesignError, InputError
 from ..model.design import FIELD_DIMENSIONS, SensorDesign, check_field
 from ..model.dynamics.simulate import CRITERIA, MAX_FRICTION, MODELS
-from ..model.pulses import MIN_PULSE_DURATION, PULSE_SHAPES, Pulse, pulse_from_text
+from ..model.pulses import PULSE_SHAPES, Pulse, duration_from_text, pulse_from_text
 from ..optimize.specs import MAX_G, MAX_PULSE_DURATION
-from ..units import check_number, one_line, read_quantity, show, split_assignment
+from ..units import check_number, one_line, show, split_assignment
 
 __all__ = ["UserError", "OneLineArgumentParser", "read_design", "read_pulse", "parse_pulse", "read_criterion",
            "duration_option", "describe_pulse",
@@ -88,13 +88,7 @@ def read_design(args) -> SensorDesign:
 
 def _duration(option: str, text: str) -> float:
     """A pulse duration: ms when it has no unit; at most MAX_PULSE_DURATION."""
-    try:
-        bare = read_quantity(text).dimension is None
-    except InputError:
-        bare = False  # check_number says what is wrong with it
-    # scaled in decimal, so 5.9 ms is the API's 5.9e-3 s to the bit (5.9 * 1e-3 is one ulp off)
-    return number(option, f"{text.strip()}ms" if bare else text, lo=MIN_PULSE_DURATION,
-                  hi=MAX_PULSE_DURATION, dimension="time")
+    return duration_from_text(option, text, error=UserError)
 
 
 def duration_option(option: str, text: str) -> float:

@@ -15,7 +15,7 @@ import numpy as np
 from .compiled import compiled
 
 __all__ = ["Pulse", "half_sine", "step", "triangle", "sampled", "G", "pulse_shape", "PULSE_SHAPES", "read_pulse_csv",
-           "pulse_from_text", "MAX_PULSE_DURATION", "MIN_PULSE_DURATION"]
+           "pulse_from_text", "duration_from_text", "MAX_PULSE_DURATION", "MIN_PULSE_DURATION"]
 
 #: Standard gravity used by the thesis MATLAB (m/s^2 per g).
 G = 9.81
@@ -229,6 +229,21 @@ def read_pulse_csv(path) -> Pulse:
     return sampled(times, accel)
 
 
+def duration_from_text(name: str, text: str, error=None) -> float:
+    """A pulse duration (s) from text: ms when it has no unit ("5.9"), else its unit ("0.1s");
+    between MIN_PULSE_DURATION and MAX_PULSE_DURATION. Raises ``error`` (InputError) naming ``name``."""
+    from ..errors import InputError
+    from ..units import check_number, read_quantity
+
+    try:
+        bare = read_quantity(text).dimension is None
+    except InputError:
+        bare = False  # check_number says what is wrong with it
+    # scaled in decimal, so 5.9 ms is the API's 5.9e-3 s to the bit (5.9 * 1e-3 is one ulp off)
+    return check_number(name, f"{text.strip()}ms" if bare else text, lo=MIN_PULSE_DURATION,
+                        hi=MAX_PULSE_DURATION, dimension="time", error=error or InputError)
+
+
 def pulse_from_text(text: str, *, name: str = "pulse", default_duration: float = 5.9e-3, base=None) -> Pulse:
     """A pulse from its text form: ``KIND[:DURATION]`` (half-sine:2.2ms, step, triangle:8; a
     bare number is in ms) or a CSV file of ``t, a`` samples (relative to ``base``).
@@ -238,7 +253,7 @@ def pulse_from_text(text: str, *, name: str = "pulse", default_duration: float =
     from pathlib import Path
 
     from ..errors import InputError
-    from ..units import check_number, read_quantity, show
+    from ..units import show
 
     if not isinstance(text, str):
         raise InputError(f"{name} = {show(text)} is not a pulse")
@@ -247,14 +262,7 @@ def pulse_from_text(text: str, *, name: str = "pulse", default_duration: float =
     if kind in PULSE_SHAPES:
         if not sep:
             return PULSE_SHAPES[kind](default_duration)
-        try:
-            bare = read_quantity(own).dimension is None
-        except InputError:
-            bare = False  # check_number says what is wrong with it
-        # scaled in decimal, so 5.9 ms is the API's 5.9e-3 s to the bit
-        duration = check_number(f"{name} duration", f"{own.strip()}ms" if bare else own, lo=MIN_PULSE_DURATION,
-                                hi=MAX_PULSE_DURATION, dimension="time")
-        return PULSE_SHAPES[kind](duration)
+        return PULSE_SHAPES[kind](duration_from_text(f"{name} duration", own))
     path = Path(text) if base is None or Path(text).is_absolute() else Path(base) / text
     if text.lower().endswith(".csv") or path.is_file():
         return read_pulse_csv(path)
