@@ -23,7 +23,13 @@ from typing import Mapping
 
 import numpy as np
 
-__all__ = ["Algorithm", "ALGORITHMS", "STAGES", "POPULATION_STAGES", "population_algorithm", "local_search"]
+__all__ = ["Algorithm", "ALGORITHMS", "STAGES", "POPULATION_STAGES", "population_algorithm", "local_search",
+           "pattern_search", "LOCAL_METHODS", "PATTERN_MIN_STEP"]
+
+#: the local stage's searches (``[local] method``)
+LOCAL_METHODS = ("slsqp", "pattern")
+#: the pattern search stops when its step (bound-normalised) falls below this: 0.1 % of a range
+PATTERN_MIN_STEP = 1e-3
 
 
 @dataclass(frozen=True)
@@ -118,3 +124,48 @@ def local_search(evaluate_batch, objective, constraint, x0, lower, upper, fd_ste
         options={"maxiter": maxiter, "ftol": 1e-6},
     )
     return to_x(res.x), res
+
+
+def pattern_search(evaluate_batch, objective, constraint, x0, lower, upper, step, maxiter, on_iteration=None):
+    """Compass search from ``x0`` (SI) with parallel polls; see the module docstring.
+
+    ``evaluate_batch(X) -> list[record]``; ``objective(rec)``/``constraint(rec)`` map a record
+    to f and g (g <= 0 feasible); ``step`` is the first poll step in bound-normalised units.
+    Returns (x_best, (f, g) of x_best, polls made).
+    """
+    lower = np.asarray(lower, float)
+    upper = np.asarray(upper, float)
+    span = upper - lower
+    n = len(lower)
+
+    def to_x(z):
+        return lower + z * span
+
+    def rank(rec):  # feasibility first, then the objective
+        g = constraint(rec)
+        return (max(g, 0.0), objective(rec))
+
+    z = np.clip((np.asarray(x0, float) - lower) / span, 0.0, 1.0)
+    best = rank(evaluate_batch(np.array([to_x(z)]))[0])  # the GA's best: a memo hit
+    if on_iteration is not None:
+        on_iteration()
+    polls = 0
+    while step >= PATTERN_MIN_STEP and polls < maxiter:
+        trial: list[np.ndarray] = []
+        for i in range(n):
+            for sign in (1.0, -1.0):
+                zi = z.copy()
+                zi[i] = min(max(zi[i] + sign * step, 0.0), 1.0)
+                if zi[i] != z[i] and not any(np.array_equal(zi, t) for t in trial):
+                    trial.append(zi)
+        polls += 1
+        ranks = [rank(r) for r in evaluate_batch(np.array([to_x(t) for t in trial]))] if trial else []
+        if on_iteration is not None:
+            on_iteration()
+        better = [k for k, r in enumerate(ranks) if r < best]
+        if better:
+            k = min(better, key=lambda j: ranks[j])
+            z, best = trial[k], ranks[k]
+        else:
+            step /= 2
+    return to_x(z), best, polls

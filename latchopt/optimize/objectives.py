@@ -9,8 +9,14 @@ comes from here, so the problem (F and G), the runner (progress, best values), t
   |T(mu1) - target| in g (the quantity of the window constraint, Eq 4.33).
   With several pulse durations, the friction sensitivity and the threshold error are the
   worst case over the durations, and ``duration_spread`` is max - min of T(mu1) over them.
+* Objectives of the fab (:mod:`latchopt.fab.robust`): ``bias_sensitivity`` |dT/db|/T at
+  the expected bias (per um, at mu1 and the nominal pulse), ``threshold_spread`` max - min of
+  T over the [fab] biases x friction coefficients x pulse durations, and ``yield``, minimised
+  as the yield loss 1 - Y (the table also keeps ``yield`` and its ``yield_stderr``).
 * Threshold columns: ``threshold_g_mu<mu>``, one per friction coefficient, at the nominal
-  (first) pulse duration; with several durations also ``threshold_g_T<ms>ms_mu<mu>``.
+  (first) pulse duration and the design's own bias; with several durations also
+  ``threshold_g_T<ms>ms_mu<mu>``; at other biases ``threshold_g_b<um>um_mu<mu>`` (and
+  ``threshold_g_T<ms>ms_b<um>um_mu<mu>``).
 * The non-latching penalty: a design that does not latch at ``max_g`` is scored as A.2.5 does,
   with its threshold counted as NON_LATCHING_FACTOR x max_g (10 000 g), which keeps F and G
   finite and far worse than any latching design.
@@ -31,6 +37,7 @@ __all__ = [
     "threshold_column",
     "threshold_columns",
     "duration_threshold_column",
+    "bias_threshold_column",
     "NON_LATCHING_FACTOR",
     "non_latching_threshold",
     "is_latching_threshold",
@@ -79,6 +86,16 @@ def _spread_penalty(problem) -> float:
     return non_latching_threshold(problem.max_g)
 
 
+def _bias_sensitivity_penalty(problem) -> float:
+    # |T(b+h) - T(b-h)| / 2h / T < max_g / (2 h xtol_g) per metre for latching thresholds in [xtol_g, max_g]
+    return problem.max_g / (2 * problem.bias_step * problem.xtol_g) * 1e-6
+
+
+def _yield_penalty(problem) -> float:
+    # the yield loss of a latching design is at most 1
+    return 2.0
+
+
 def _threshold_error_penalty(problem) -> float:
     # a latching design's error is below max(max_g - target, target) < 10 max_g - target
     return non_latching_threshold(problem.max_g) - problem.target_g
@@ -94,6 +111,11 @@ OBJECTIVES: Mapping[str, Objective] = {
                   _threshold_error_penalty),
         Objective("duration_spread", "duration_spread_g", "threshold spread over pulse durations at µ1", "g",
                   _spread_penalty),
+        Objective("bias_sensitivity", "bias_sensitivity_per_um", "etch-bias sensitivity |dT/db| / T", "1/µm",
+                  _bias_sensitivity_penalty),
+        Objective("threshold_spread", "threshold_spread_g", "threshold spread over etch bias × µ", "g",
+                  _spread_penalty),
+        Objective("yield", "yield_loss", "yield loss 1 − Y", "", _yield_penalty),
     )
 }
 
@@ -124,6 +146,13 @@ def threshold_column(mu: float) -> str:
 def duration_threshold_column(duration: float, mu: float) -> str:
     """Column holding the threshold (g) at pulse ``duration`` (s) and friction ``mu``."""
     return f"threshold_g_T{duration * 1e3:.6g}ms_mu{mu:g}"
+
+
+def bias_threshold_column(bias: float, mu: float, duration: float | None = None) -> str:
+    """Column holding the threshold (g) at etch ``bias`` (m), ``mu`` and (when a problem has
+    several) pulse ``duration`` (s)."""
+    at = f"T{duration * 1e3:.6g}ms_" if duration is not None else ""
+    return f"threshold_g_{at}b{bias * 1e6:.6g}um_mu{mu:g}"
 
 
 def threshold_columns(columns: Iterable[str]) -> dict[str, float]:

@@ -11,17 +11,21 @@ scored them. The vocabulary (columns, penalties) is in :mod:`latchopt.optimize.o
 
 from __future__ import annotations
 
+import math
 import os
 import time
+from typing import Any
 
 import numpy as np
 from pymoo.core.problem import Problem
 
+from ..fab.robust import bias_sensitivity, latch_yield, threshold_spread
 from ..model.design import SensorDesign
 from ..model.threshold import friction_sensitivity, latch_threshold
 from .objectives import (
     OBJECTIVES,
     WINDOW_CONSTRAINT_COLUMN,
+    bias_threshold_column,
     duration_threshold_column,
     non_latching_threshold,
     threshold_column,
@@ -45,11 +49,14 @@ def evaluate_design(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | Non
     latches_all = True
     pulses = spec.pulses()
     table = []  # thresholds[duration][mu] (g)
+    nominal = None  # the search at the nominal pulse and mu1
     for pulse in pulses:
         row = []
         for mu in spec.mu:
             # no guess: the search starts from the (cheap) single-factor 1DOF threshold
+            # (a neighbouring threshold as the start took as many or more simulations)
             r = latch_threshold(design, mu, pulse=pulse, xtol_g=xtol, max_g=spec.max_g, criterion=spec.criterion)
+            nominal = nominal or r
             sims += r.simulations
             if r.latches:
                 t = r.threshold_g
@@ -60,6 +67,9 @@ def evaluate_design(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | Non
             if len(pulses) > 1:
                 rec[duration_threshold_column(pulse.duration, mu)] = t
         table.append(row)
+    robust_sims, robust_latch = _fab_objectives(spec, design, pulses, table, nominal, xtol, rec)
+    sims += robust_sims
+    latches_all = latches_all and robust_latch
     for mu, t in zip(spec.mu, table[0], strict=True):
         rec[threshold_column(mu)] = t  # the nominal (first) duration
     # several durations: the worst case of each objective over them
@@ -80,6 +90,45 @@ def evaluate_design(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | Non
     rec["seconds"] = time.perf_counter() - start
     rec["worker"] = os.getpid()
     return rec
+
+
+def _fab_objectives(spec: ProblemSpec, design: SensorDesign, pulses, table, nominal, xtol: float,
+                    rec: dict) -> tuple[int, bool]:
+    """The fab objectives the spec asks for, into ``rec``: (simulations, latches at every bias)."""
+    sims, latches = 0, True
+    kw: dict[str, Any] = dict(criterion=spec.criterion, xtol_g=xtol, max_g=spec.max_g)
+    penalty_t = non_latching_threshold(spec.max_g)
+    if "bias_sensitivity" in spec.objectives:
+        bs = bias_sensitivity(design, spec.mu[0], step=spec.bias_step, pulse=pulses[0], nominal=nominal, **kw)
+        sims += bs.simulations
+        for b, t in zip(bs.biases, bs.thresholds_g, strict=True):
+            rec[bias_threshold_column(b, spec.mu[0])] = t if math.isfinite(t) else penalty_t
+        latches = latches and math.isfinite(bs.value)
+        rec["bias_sensitivity_per_um"] = (bs.value if math.isfinite(bs.value)
+                                          else OBJECTIVES["bias_sensitivity"].penalty(spec))
+    if "threshold_spread" in spec.objectives:
+        grid = []
+        for b in spec.spread_grid(design):
+            at = design.replace(etch_bias=b) if b != design.etch_bias else None
+            for i, pulse in enumerate(pulses):
+                for j, mu in enumerate(spec.mu):
+                    if at is None:
+                        t = table[i][j]
+                    else:
+                        r = latch_threshold(at, mu, pulse=pulse, **kw)
+                        sims += r.simulations
+                        t = r.threshold_g if r.latches else penalty_t
+                        duration = pulse.duration if len(pulses) > 1 else None
+                        rec[bias_threshold_column(b, mu, duration)] = t
+                    grid.append(t)
+        latches = latches and all(t < penalty_t for t in grid)
+        rec["threshold_spread_g"] = threshold_spread(grid) if latches else OBJECTIVES["threshold_spread"].penalty(spec)
+    if "yield" in spec.objectives and spec.scatter is not None:  # load_problem demands [fab.yield]
+        y = latch_yield(design, spec.scatter, spec.target_g, spec.yield_window_g, pulse=pulses[0],
+                        criterion=spec.criterion)
+        sims += y.simulations
+        rec.update({"yield": y.value, "yield_loss": 1.0 - y.value, "yield_stderr": y.stderr})
+    return sims, latches
 
 
 #: g of a design that does not latch: infeasible, whatever the window

@@ -35,7 +35,7 @@ from ..archive.journal import row_key
 from ..archive.rundir import RunDirectory, RunError
 from ..archive.tables import TableError, evaluations_table
 from ..model.design import SensorDesign
-from .algorithms import ALGORITHMS, POPULATION_STAGES, STAGES, local_search, population_algorithm
+from .algorithms import ALGORITHMS, POPULATION_STAGES, STAGES, local_search, pattern_search, population_algorithm
 from .front import pareto_front
 from .history import GENERATION_EVENT, apply_generation, generation_row, rebuild_generations, rows_upto
 from .objectives import WINDOW_CONSTRAINT_COLUMN, objective_columns, threshold_column
@@ -287,8 +287,12 @@ class _Run:
             best = feas.loc[feas[col].idxmin()] if len(feas) else pop.loc[pop[WINDOW_CONSTRAINT_COLUMN].idxmin()]
             x0 = [float(best[v]) for v in p.variables]
             origin = f"best {'feasible ' if len(feas) else ''}GA design ({col} {best[col]:.4g})"
-        self.progress(f"[{spec.name}] gradient stage (SLSQP, fd step {spec.fd_step:g}, xtol {spec.local_xtol_g:g} g) "
-                      f"from {origin}")
+        if spec.local_method == "pattern":
+            self.progress(f"[{spec.name}] pattern stage (compass search, first step {spec.local_step:g}, "
+                          f"xtol {spec.local_xtol_g:g} g) from {origin}")
+        else:
+            self.progress(f"[{spec.name}] gradient stage (SLSQP, fd step {spec.fd_step:g}, "
+                          f"xtol {spec.local_xtol_g:g} g) from {origin}")
         step = {"n": 0}
         self.first_gen = 1
 
@@ -300,9 +304,18 @@ class _Run:
         def done_iteration():
             self.progress(self.progress_line(self.finish_generation(gens, stage, step["n"]), None))
 
-        local_search(batch, lambda r: objective_vector(p, r)[0],
-                     lambda r: (constraint_vector(p, r) or [-1.0])[0], x0, p.lower, p.upper, spec.fd_step,
-                     spec.local_maxiter, on_iteration=done_iteration)
+        def f(r):
+            return objective_vector(p, r)[0]
+
+        def g(r):
+            return (constraint_vector(p, r) or [-1.0])[0]
+
+        if spec.local_method == "pattern":
+            pattern_search(batch, f, g, x0, p.lower, p.upper, spec.local_step, spec.local_maxiter,
+                           on_iteration=done_iteration)
+        else:
+            local_search(batch, f, g, x0, p.lower, p.upper, spec.fd_step, spec.local_maxiter,
+                         on_iteration=done_iteration)
 
     def sweep_stage(self, stage, evaluator, gens):
         """Thresholds on a grid of one or two variables, the others at the base design (Section 4.5)."""

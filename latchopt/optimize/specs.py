@@ -20,11 +20,12 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import DesignError, InputError, SpecError
+from ..fab.robust import DEFAULT_BIAS_STEP, MAX_YIELD_SAMPLES, WaferScatter
 from ..model.design import DESIGN_VARIABLES, FIELD_DIMENSIONS, TABLE_4_3_BOUNDS, SensorDesign, check_field
 from ..model.dynamics.simulate import CRITERIA, DEFAULT_CRITERION, MAX_FRICTION
 from ..model.pulses import MAX_PULSE_DURATION, MIN_PULSE_DURATION, PULSE_SHAPES, Pulse, read_pulse_csv, sampled
 from ..units import check_address, check_number, one_line, read_toml, show, show_key
-from .algorithms import ALGORITHMS
+from .algorithms import ALGORITHMS, LOCAL_METHODS
 from .objectives import OBJECTIVES, duration_threshold_column
 
 __all__ = ["SpecError", "ProblemSpec", "RunSpec", "load_problem", "load_run", "project_root", "find_run_spec",
@@ -136,6 +137,11 @@ def _check_box(where: str, what: str, base: SensorDesign, axes: list[tuple[str, 
         except DesignError as exc:
             at = ", ".join(f"{n} = {x:g}" for n, x in zip(names, corner, strict=True))
             raise SpecError(f"{where}: {what} holds impossible designs: {exc} (at the corner {at})") from None
+#: default half-range of the threshold_spread biases around the expected one (m): the thesis'
+#: measured bias ran 1-2.5 um (Tables 3.2-3.3, Section 5.1)
+SPREAD_HALF_RANGE = 0.5e-6
+
+
 @dataclass(frozen=True)
 class ProblemSpec:
     """What is evaluated: variables and bounds (SI), fixed design, pulse, friction, objectives."""
@@ -157,6 +163,10 @@ class ProblemSpec:
     pulse_kind: str = "half-sine"
     pulse_durations: tuple[float, ...] = ()  # s, all durations when the spec lists several
     pulse_samples: tuple = ()  # ((t, ...), (a, ...)) of a sampled pulse (its file's content)
+    bias_step: float = DEFAULT_BIAS_STEP  # m, half-step of the bias_sensitivity difference
+    spread_biases: tuple[float, ...] = ()  # m, the biases of threshold_spread ([fab] spread_bias)
+    scatter: WaferScatter | None = None  # the wafer of the yield objective ([fab.yield])
+    yield_window_g: float = 0.0  # g, the yield's window around target_g
 
     def base_design(self) -> SensorDesign:
         return SensorDesign.from_dict(self.base)
@@ -165,6 +175,14 @@ class ProblemSpec:
     def durations(self) -> tuple[float, ...]:
         """Every pulse duration a threshold is found at (s); the first is the nominal one."""
         return self.pulse_durations or (self.pulse_duration,)
+
+    def spread_grid(self, design: SensorDesign) -> tuple[float, ...]:
+        """The biases (m) ``threshold_spread`` takes T at: [fab] spread_bias, else the design's
+        bias b0 and b0 +- 0.5 um (the lower one only when it is >= 0)."""
+        if self.spread_biases:
+            return self.spread_biases
+        b0 = design.etch_bias
+        return tuple(b for b in (b0 - SPREAD_HALF_RANGE, b0, b0 + SPREAD_HALF_RANGE) if b >= 0)
 
     def pulses(self) -> list[Pulse]:
         """The pulses of the spec, one per duration."""
@@ -176,9 +194,11 @@ class ProblemSpec:
         d = asdict(self)
         # the defaults of the archives, which predate these fields, are left out, so their
         # fingerprints stay as they were: an archive without "criterion" ran "first-stop"
-        for key, legacy in (("criterion", "first-stop"), ("pulse_kind", "half-sine"), ("pulse_durations", ()),
-                            ("pulse_samples", ())):
-            if d[key] == legacy or d[key] == list(legacy):
+        legacy: dict[str, Any] = {"criterion": "first-stop", "pulse_kind": "half-sine", "pulse_durations": (),
+                                  "pulse_samples": (), "bias_step": DEFAULT_BIAS_STEP, "spread_biases": (),
+                                  "scatter": None, "yield_window_g": 0.0}
+        for key, value in legacy.items():
+            if d[key] == value or isinstance(value, tuple) and d[key] == list(value):
                 del d[key]
         return d
 
@@ -204,10 +224,14 @@ class RunSpec:
     hv_ref: tuple[float, ...] = ()  # hypervolume reference point in objective space
     description: str = ""
     sweep: tuple = ()  # ((variable, (values...)), ...) for algorithm "sweep"
+    local_method: str = "slsqp"  # the local stage's search: LOCAL_METHODS
+    local_step: float = 0.1  # first poll step of the pattern search, bound-normalised
 
     def to_dict(self) -> dict:
         d = asdict(self)
         d["problem"] = self.problem.to_dict()
+        if d["local_method"] == "slsqp":  # archives predating the pattern search ran SLSQP
+            del d["local_method"], d["local_step"]
         return d
 
     def fingerprint(self) -> str:
@@ -222,9 +246,13 @@ class RunSpec:
 
 
 _PROBLEM_KEYS = {"name", "description", "variables", "fixed", "pulse", "friction", "objectives", "constraint",
-                 "search", "criterion"}
+                 "search", "criterion", "fab"}
+#: what [variables] may search: the Table 4.3 variables and the etch bias (a process variable)
+SPEC_VARIABLES = (*DESIGN_VARIABLES, "etch_bias")
 #: most pulse durations one problem evaluates thresholds at
 MAX_PULSE_DURATIONS = 16
+#: most biases of a threshold_spread grid
+MAX_SPREAD_BIASES = 16
 
 
 def load_problem(path: str | Path) -> ProblemSpec:
@@ -259,18 +287,19 @@ def load_problem(path: str | Path) -> ProblemSpec:
         raise SpecError(f"{where}: [variables] must list at least one design variable with bounds")
     names, lower, upper = [], [], []
     for key, bounds in variables.items():
-        if key not in DESIGN_VARIABLES:
+        if key not in SPEC_VARIABLES:
             raise SpecError(f"{where}: variables.{show_key(key)} is not a design variable; "
-                            f"use one of {', '.join(DESIGN_VARIABLES)}")
-        if isinstance(bounds, str) and bounds == "table4.3":
+                            f"use one of {', '.join(SPEC_VARIABLES)}")
+        if isinstance(bounds, str) and bounds == "table4.3" and key in TABLE_4_3_BOUNDS:
             lo, hi = TABLE_4_3_BOUNDS[key]
         elif isinstance(bounds, list) and len(bounds) == 2:
             lo, hi = (check_field(key, b, label=f"variables.{key}[{i}]", where=where, error=SpecError)
                       for i, b in enumerate(bounds))
         else:
             raise SpecError(f"{where}: variables.{key} must be [lower, upper] or \"table4.3\" (got {show(bounds)})")
-        if not 0 < lo < hi:
-            raise SpecError(f"{where}: variables.{key} bounds must satisfy 0 < lower < upper (got {lo:g}, {hi:g})")
+        if not (0 <= lo if key == "etch_bias" else 0 < lo) or not lo < hi:
+            least = "0 <= lower" if key == "etch_bias" else "0 < lower"
+            raise SpecError(f"{where}: variables.{key} bounds must satisfy {least} < upper (got {lo:g}, {hi:g})")
         names.append(key)
         lower.append(lo)
         upper.append(hi)
@@ -335,6 +364,8 @@ def load_problem(path: str | Path) -> ProblemSpec:
     if "friction_sensitivity" in objectives and len(mu) < 2:
         raise SpecError(f"{where}: friction_sensitivity needs two friction coefficients in friction.mu")
 
+    fab = _fab(where, data, objectives, base_design, names)
+
     constraint = _table(where, data, "constraint")
     _check_keys(f"{where} [constraint]", constraint, {"target_g", "window_g"})
     search = _table(where, data, "search")
@@ -351,12 +382,83 @@ def load_problem(path: str | Path) -> ProblemSpec:
         raise SpecError(f"{where}: search.max_g = {max_g:g} must exceed constraint.target_g = {target_g:g}")
     if not xtol_g < max_g:
         raise SpecError(f"{where}: search.xtol_g = {xtol_g:g} must be smaller than search.max_g = {max_g:g}")
+    if "yield" in objectives:
+        window = fab["yield_window_g"] or window_g  # its own window, else the constraint's
+        if not 0 < window < target_g:
+            raise SpecError(f"{where}: the yield needs a window 0 < fab.yield.window_g < constraint.target_g = "
+                            f"{target_g:g} (got {show(window)})")
+        fab["yield_window_g"] = window
     return ProblemSpec(
         name=name, variables=tuple(names), lower=tuple(lower), upper=tuple(upper),
         base=base, pulse_duration=duration, mu=mu, objectives=objectives,
         target_g=target_g, window_g=window_g, max_g=max_g, xtol_g=xtol_g, description=description,
-        criterion=criterion, pulse_kind=kind, pulse_durations=durations, pulse_samples=samples,
+        criterion=criterion, pulse_kind=kind, pulse_durations=durations, pulse_samples=samples, **fab,
     )
+
+
+_FAB_KEYS = {"bias_step", "spread_bias", "yield"}
+_YIELD_KEYS = {"bias_mean", "bias_sigma", "mu", "samples", "seed", "window_g"}
+
+
+def _fab(where: str, data: dict, objectives: tuple[str, ...], base: SensorDesign, names: list[str]) -> dict:
+    """The [fab] table: bias_step, spread_bias = [...] and [fab.yield] (see the README)."""
+    fab = _table(where, data, "fab")
+    _check_keys(f"{where} [fab]", fab, _FAB_KEYS)
+    out: dict[str, Any] = {"yield_window_g": 0.0}
+
+    def length(key: str, value: Any, *, positive: bool = True) -> float:
+        return check_number(key, value, lo=0.0, lo_open=positive, hi=1e-3, dimension="length", where=where,
+                            error=SpecError)
+
+    if "bias_step" in fab:
+        out["bias_step"] = length("fab.bias_step", fab["bias_step"])
+    if "spread_bias" in fab:
+        raw = _list(where, "fab.spread_bias", fab["spread_bias"], max_len=MAX_SPREAD_BIASES, what="etch biases")
+        biases = tuple(length(f"fab.spread_bias[{i}]", v, positive=False) for i, v in enumerate(raw))
+        if len(set(biases)) != len(biases):
+            raise SpecError(f"{where}: fab.spread_bias = {show(raw)} lists a bias twice")
+        for b in biases:
+            try:
+                base.replace(etch_bias=b)
+            except DesignError as exc:
+                raise SpecError(f"{where}: fab.spread_bias: {exc}") from None
+        out["spread_biases"] = biases
+    table = fab.get("yield")
+    if table is None:
+        if "yield" in objectives:
+            raise SpecError(f"{where}: the yield objective needs a [fab.yield] table (bias_sigma, mu = [low, high], "
+                            "window_g)")
+        return out
+    if not isinstance(table, dict):
+        raise SpecError(f"{where}: fab.yield must be a table ([fab.yield]), got {show(table)}")
+    _check_keys(f"{where} [fab.yield]", table, _YIELD_KEYS)
+    for key in ("bias_sigma", "mu"):
+        if key not in table:
+            raise SpecError(f"{where}: [fab.yield] needs {key}")
+    if "etch_bias" in names and "bias_mean" not in table:
+        raise SpecError(f"{where}: etch_bias is a variable: give the wafer's fab.yield.bias_mean")
+    mean = (length("fab.yield.bias_mean", table["bias_mean"], positive=False) if "bias_mean" in table
+            else base.etch_bias)
+    sigma = length("fab.yield.bias_sigma", table["bias_sigma"])
+    mu = _list(where, "fab.yield.mu", table["mu"], max_len=2, what="two friction coefficients [low, high]")
+    if len(mu) != 2:
+        raise SpecError(f"{where}: fab.yield.mu = {show(mu)} must be [low, high]")
+    mu_lo, mu_hi = (check_number(f"fab.yield.mu[{i}]", m, lo=0.0, hi=MAX_FRICTION, where=where, error=SpecError)
+                    for i, m in enumerate(mu))
+    if not mu_lo <= mu_hi:
+        raise SpecError(f"{where}: fab.yield.mu = {show(mu)} must be [low, high] with low <= high")
+    samples = check_number("fab.yield.samples", table.get("samples", 64), lo=2, hi=MAX_YIELD_SAMPLES, integer=True,
+                           where=where, error=SpecError)
+    if samples & (samples - 1):
+        raise SpecError(f"{where}: fab.yield.samples = {show(samples)} must be a power of two (a balanced Sobol "
+                        "sample)")
+    seed = check_number("fab.yield.seed", table.get("seed", 1), lo=0, hi=2**32 - 1, integer=True, where=where,
+                        error=SpecError)
+    if "window_g" in table:
+        out["yield_window_g"] = check_number("fab.yield.window_g", table["window_g"], lo=0.0, lo_open=True,
+                                             hi=MAX_G, where=where, error=SpecError)
+    out["scatter"] = WaferScatter(mean, sigma, mu_lo, mu_hi, samples, seed)
+    return out
 
 
 _RUN_KEYS = {"name", "description", "problem", "algorithm", "termination", "seed", "n_jobs", "backend",
@@ -457,7 +559,11 @@ def load_run(name_or_path: str, root: Path | None = None) -> RunSpec:
     term = _table(where, data, "termination")
     _check_keys(f"{where} [termination]", term, {"generations"})
     local = _table(where, data, "local")
-    _check_keys(f"{where} [local]", local, {"maxiter", "start", "fd_step", "xtol_g"})
+    _check_keys(f"{where} [local]", local, {"maxiter", "start", "fd_step", "xtol_g", "method", "step"})
+    local_method = _text(where, "local.method", local.get("method", "slsqp"), choices=LOCAL_METHODS)
+    if "step" in local and local_method != "pattern":
+        raise SpecError(f"{where}: local.step = {show(local['step'])} is the pattern search's first step; "
+                        "it needs local.method = \"pattern\"")
     hv = _table(where, data, "hypervolume")
     _check_keys(f"{where} [hypervolume]", hv, {"ref"})
     n_obj = len(problem.objectives)
@@ -512,4 +618,7 @@ def load_run(name_or_path: str, root: Path | None = None) -> RunSpec:
         local_xtol_g=check_number("local.xtol_g", local.get("xtol_g", 0.002), lo=0.0, lo_open=True,
                                   hi=problem.max_g, hi_open=True, where=where, error=SpecError),
         hv_ref=hv_ref, description=_text(where, "description", data.get("description", "")), sweep=sweep,
+        local_method=local_method,
+        local_step=check_number("local.step", local.get("step", 0.1), lo=0.0, lo_open=True, hi=0.5, where=where,
+                                error=SpecError),
     )

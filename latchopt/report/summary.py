@@ -22,9 +22,11 @@ def run_summary(rd: RunDirectory, meta: dict) -> list[str]:
     if gens is not None and len(gens):
         pop = gens[gens["stage"] != "local"]
         loc = gens[gens["stage"] == "local"]
+        pattern = meta.get("spec", {}).get("local_method") == "pattern"
+        what = ("pattern polls: {} (a compass poll of every variable each)" if pattern
+                else "gradient batches: {} (an SLSQP point and its finite differences each)")
         lines.append(f"generations done: {int(pop['generation'].max()) if len(pop) else 0}"
-                     + (f", gradient batches: {int(loc['generation'].max())} (an SLSQP point and its "
-                        "finite differences each)" if len(loc) else "")
+                     + (", " + what.format(int(loc['generation'].max())) if len(loc) else "")
                      + (f", evaluations: {len(ev)}" if ev is not None else ""))
         last = gens.iloc[-1]
         if "hypervolume" in gens:
@@ -54,6 +56,13 @@ def run_summary(rd: RunDirectory, meta: dict) -> list[str]:
             s = r.get(s_col, math.nan)
             lines.append(f"best design: {geo}")
             lines.append(f"  {th}, S {s:.4g}, footprint {r[area_col]:.3f} mm^2, feasible {bool(r['feasible'])}")
+            if "yield" in r:
+                lines.append(f"  yield {r['yield']:.4g} +- {r['yield_stderr']:.2g} (Monte-Carlo standard error) of "
+                             f"{problem.get('scatter', {}).get('samples', '?')} wafer samples")
+            for name in problem.get("objectives", []):
+                o = OBJECTIVES.get(name)
+                if o is not None and name not in ("friction_sensitivity", "footprint", "yield") and o.column in r:
+                    lines.append(f"  {o.label}: {r[o.column]:.4g} {o.unit}".rstrip())
         else:
             ranges = []
             for name in problem.get("objectives", ["friction_sensitivity", "footprint"]):

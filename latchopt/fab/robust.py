@@ -1,0 +1,199 @@
+"""Designs that survive the fab: threshold sensitivity to the etch bias, spread and yield.
+
+Section 4.6 of the thesis makes the threshold robust to friction and notes that the same can
+be done for the widths of springs and latches; Section 5.1 and Tables 3.2-3.3 measured lines
+1-2.5 um narrower than drawn. Three measures of how a design's threshold T (g) responds to the
+process, each computed from latching thresholds of the as-built design
+(:meth:`~latchopt.model.design.SensorDesign.fabricated`):
+
+* :func:`bias_sensitivity`: |dT/db| / T at the expected bias b0 (per um), by a central
+  difference of step h (forward when b0 < h).
+* :func:`threshold_spread`: max - min of T over a grid of biases x friction coefficients
+  (x pulses).
+* :func:`latch_yield`: the fraction Y of wafer samples (b, mu), b ~ N(b0, sigma_b) truncated
+  at b >= 0 (a negative bias would widen lines; the thesis never saw one) and
+  mu ~ U(mu_lo, mu_hi), whose threshold lies in target +- window. The samples are a scrambled
+  Sobol sequence (scipy.stats.qmc) mapped through the inverse CDFs, fixed by ``seed``, so that
+  every design sees the same wafers (common random numbers) and a yield is reproducible to the
+  last digit. A sample is classified, not searched: T lies in [lo, hi] exactly when the
+  sensor does not latch at lo and latches at hi (the threshold search assumes the same
+  monotonicity in amplitude), so a sample costs one simulation (T > hi) or two. A sample
+  whose bias leaves no line (b >= the narrowest drawn width) is a device that was not built,
+  outside the window. The reported Monte-Carlo error is the binomial sqrt(Y (1 - Y) / n),
+  which a scrambled Sobol sample does not exceed for smooth indicator boundaries (it is the
+  conservative i.i.d. figure).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import DesignError, InputError, IntegrationError
+from ..model.design import SensorDesign
+from ..model.dynamics.simulate import MAX_FRICTION, simulate
+from ..model.pulses import Pulse
+from ..model.threshold import ThresholdResult, latch_threshold
+from ..units import check_number, show
+
+__all__ = ["WaferScatter", "YieldResult", "BiasSensitivity", "bias_sensitivity", "threshold_spread",
+           "latch_yield", "DEFAULT_BIAS_STEP", "MAX_YIELD_SAMPLES"]
+
+#: half-step of the bias difference (m): ~2 g on a 100 g sensor, 200x the 0.01 g search noise
+DEFAULT_BIAS_STEP = 0.1e-6
+#: most wafer samples a yield may ask for (each costs up to two simulations)
+MAX_YIELD_SAMPLES = 4096
+_MAX_BIAS = 1e-3  # m: far beyond any line width the model takes
+
+
+@dataclass(frozen=True)
+class WaferScatter:
+    """The process and friction scatter of a wafer: b ~ N(bias_mean, bias_sigma) truncated at
+    0 (m), mu ~ U(mu_low, mu_high); ``samples`` Sobol points (a power of two) from ``seed``."""
+
+    bias_mean: float  # m
+    bias_sigma: float  # m, > 0
+    mu_low: float
+    mu_high: float
+    samples: int = 64
+    seed: int = 1
+
+    def __post_init__(self) -> None:
+        check_number("bias_mean", self.bias_mean, lo=0.0, hi=_MAX_BIAS, dimension="length")
+        check_number("bias_sigma", self.bias_sigma, lo=0.0, lo_open=True, hi=_MAX_BIAS, dimension="length")
+        check_number("mu_low", self.mu_low, lo=0.0, hi=MAX_FRICTION)
+        check_number("mu_high", self.mu_high, lo=0.0, hi=MAX_FRICTION)
+        if not self.mu_low <= self.mu_high:
+            raise InputError(f"mu = [{show(self.mu_low)}, {show(self.mu_high)}] must be [low, high] with low <= high")
+        n = check_number("samples", self.samples, lo=2, hi=MAX_YIELD_SAMPLES, integer=True)
+        if n & (n - 1):
+            raise InputError(f"samples = {show(self.samples)} must be a power of two (a balanced Sobol sample)")
+        check_number("seed", self.seed, lo=0, hi=2**32 - 1, integer=True)
+
+    def points(self) -> np.ndarray:
+        """The wafer samples, an (n, 2) array of (bias m, mu); the same for every call."""
+        from scipy.stats import qmc, truncnorm
+
+        u = qmc.Sobol(d=2, scramble=True, seed=self.seed).random_base2(int(self.samples).bit_length() - 1)
+        a = (0.0 - self.bias_mean) / self.bias_sigma  # truncation at b = 0, in standard units
+        bias = truncnorm.ppf(u[:, 0], a, np.inf, loc=self.bias_mean, scale=self.bias_sigma)
+        mu = self.mu_low + u[:, 1] * (self.mu_high - self.mu_low)
+        return np.column_stack([bias, mu])
+
+
+@dataclass(frozen=True)
+class YieldResult:
+    """Fraction of wafer samples inside target +- window, with its Monte-Carlo error."""
+
+    value: float  # Y in [0, 1]
+    stderr: float  # sqrt(Y (1 - Y) / n)
+    samples: int
+    low: int  # samples with T < target - window
+    high: int  # samples with T > target + window (or not latching there)
+    unbuilt: int  # samples whose bias leaves no line
+    simulations: int
+    inside: tuple[bool, ...]  # per sample, in the order of WaferScatter.points()
+
+
+@dataclass(frozen=True)
+class BiasSensitivity:
+    """|dT/db| / T at the design's bias (1/um), and the thresholds it came from (g)."""
+
+    value: float  # 1/um; inf when a threshold does not latch
+    threshold_g: float  # T at the design's bias
+    biases: tuple[float, ...]  # m: the difference's points
+    thresholds_g: tuple[float, ...]  # T at those biases
+    simulations: int
+
+
+def _threshold(design: SensorDesign, mu: float, **kw) -> ThresholdResult:
+    return latch_threshold(design, mu, **kw)
+
+
+def bias_sensitivity(design: SensorDesign, mu: float, *, step: float = DEFAULT_BIAS_STEP, pulse: Pulse | None = None,
+                     criterion: str | None = None, xtol_g: float = 0.01, max_g: float = 1000.0,
+                     nominal: ThresholdResult | None = None) -> BiasSensitivity:
+    """|dT/db| / T (per um) of ``design`` at its own ``etch_bias`` b0 and friction ``mu``.
+
+    Central difference (T(b0 + h) - T(b0 - h)) / 2h, forward (T(b0 + h) - T(b0)) / h when
+    b0 < h. ``nominal`` reuses an already found T(b0). A bias past the narrowest line or a
+    design that does not latch gives ``inf``.
+    """
+    h = check_number("bias_step", step, lo=0.0, lo_open=True, hi=_MAX_BIAS, dimension="length")
+    kw = dict(pulse=pulse, criterion=criterion, xtol_g=xtol_g, max_g=max_g)
+    b0 = design.etch_bias
+    t0 = nominal if nominal is not None else _threshold(design, mu, **kw)
+    sims = 0 if nominal is not None else t0.simulations
+    biases = (b0 - h, b0 + h) if b0 >= h else (b0, b0 + h)
+    values = []
+    for b in biases:
+        if b == b0:
+            values.append(t0.threshold_g)
+            continue
+        try:
+            shifted = design.replace(etch_bias=b)
+        except DesignError:
+            values.append(math.inf)  # the line is gone: no sensor to differentiate
+            continue
+        r = _threshold(shifted, mu, **kw)
+        sims += r.simulations
+        values.append(r.threshold_g)
+    if not (t0.latches and all(math.isfinite(v) for v in values)):
+        return BiasSensitivity(math.inf, t0.threshold_g, biases, tuple(values), sims)
+    slope = (values[1] - values[0]) / (biases[1] - biases[0])  # g per m
+    return BiasSensitivity(abs(slope) * 1e-6 / t0.threshold_g, t0.threshold_g, biases, tuple(values), sims)
+
+
+def threshold_spread(thresholds_g) -> float:
+    """max - min (g) of a grid of thresholds; ``inf`` when any does not latch."""
+    values = [float(v) for v in np.ravel(thresholds_g)]
+    if not values:
+        raise InputError("threshold_spread needs at least one threshold")
+    if not all(math.isfinite(v) for v in values):
+        return math.inf
+    return max(values) - min(values)
+
+
+def _latches(device: SensorDesign, amplitude: float, mu: float, pulse: Pulse | None, criterion: str | None) -> bool:
+    r = simulate(device, amplitude, mu=mu, pulse=pulse, criterion=criterion)
+    if r.outcome == "failed":
+        raise IntegrationError(f"integration failed at {amplitude!r} g, mu = {mu!r} for {device.to_dict()} "
+                               f"({r.failure})")
+    return r.latched
+
+
+def latch_yield(design: SensorDesign, scatter: WaferScatter, target_g: float, window_g: float, *,
+                pulse: Pulse | None = None, criterion: str | None = None) -> YieldResult:
+    """Fraction of ``scatter``'s wafer samples whose threshold lies in target_g +- window_g.
+
+    The drawn ``design`` is kept; each sample replaces its ``etch_bias``. See the module
+    docstring for the classification by two simulations and the error estimate.
+    """
+    target = check_number("target_g", target_g, lo=0.0, lo_open=True, hi=1e6)
+    window = check_number("window_g", window_g, lo=0.0, lo_open=True, hi=target, hi_open=True)
+    lo, hi = target - window, target + window
+    inside: list[bool] = []
+    low = high = unbuilt = sims = 0
+    for bias, mu in scatter.points():
+        try:
+            device = design.replace(etch_bias=float(bias))
+        except DesignError:
+            unbuilt += 1
+            inside.append(False)
+            continue
+        sims += 1
+        if not _latches(device, hi, float(mu), pulse, criterion):
+            high += 1
+            inside.append(False)
+            continue
+        sims += 1
+        if _latches(device, lo, float(mu), pulse, criterion):
+            low += 1
+            inside.append(False)
+            continue
+        inside.append(True)
+    n = len(inside)
+    y = sum(inside) / n
+    return YieldResult(y, math.sqrt(y * (1.0 - y) / n), n, low, high, unbuilt, sims, tuple(inside))
