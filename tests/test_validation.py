@@ -47,6 +47,9 @@ PROBLEM = _doc("tiny-problem.toml")
 PROBLEM["pulse"] = {"kind": "half-sine", "duration": "5.9ms"}
 PROBLEM["search"] = {"max_g": 1000.0, "xtol_g": 0.01}
 PROBLEM["fixed"] = {"base": "design2", "t": "20um"}
+PROBLEM["fab"] = {"bias_step": "0.1um", "spread_bias": ["0um", "1um"],
+                  "yield": {"bias_mean": "1um", "bias_sigma": "0.3um", "mu": [0.55, 0.8], "samples": 8, "seed": 1,
+                            "window_g": 5.0}}
 RUNDOC = _doc("tiny-nsga2.toml")
 RUNDOC["local"] = {"maxiter": 5, "fd_step": 1e-3, "xtol_g": 0.002}
 RUNDOC["algorithm"]["elitism"] = 2
@@ -323,13 +326,23 @@ SPEC_FIELDS = [
      bad_real(1.0, 1e13, lo_open=False, wrong_units=("160um", "3ms", "2mN"))),
     ("problem", ("fixed", "n_series"), "fixed.n_series", bad_int(1, 1000)),
     ("problem", ("fixed", "contact_poisson"), "fixed.contact_poisson", bad_real(0.0, 0.5, wrong_units=("1mm",))),
-    ("problem", ("pulse", "duration"), "pulse.duration", bad_real(0.0, 10.0, wrong_units=("5mm", "5GPa"))),
+    # a list of distinct durations in (0, 10] s is a valid pulse.duration (several pulses)
+    ("problem", ("pulse", "duration"), "pulse.duration", bad_real(0.0, 10.0, wrong_units=("5mm", "5GPa")).filter(
+        lambda v: not (isinstance(v, list) and v and len(set(v)) == len(v) and all(0 < x <= 10 for x in v)))),
     ("problem", ("friction", "mu", 0), "friction.mu", bad_real(0.0, 5.0, lo_open=False, wrong_units=("0.3mm",))),
     ("problem", ("constraint", "target_g"), "target_g", bad_real(0.0, 1000.0, hi_open=True, wrong_units=("1mm",))),
     ("problem", ("constraint", "window_g"), "constraint.window_g",
      bad_real(0.0, 1e6, lo_open=False, wrong_units=("1mm",))),
     ("problem", ("search", "max_g"), "max_g", bad_real(100.0, 1e6, wrong_units=("1mm",))),
     ("problem", ("search", "xtol_g"), "xtol_g", bad_real(0.0, 1000.0, hi_open=True, wrong_units=("1mm",))),
+    ("problem", ("fab", "bias_step"), "fab.bias_step", bad_length(0.0, 1e-3, lo_open=True)),
+    ("problem", ("fab", "spread_bias", 1), "fab.spread_bias", bad_length(0.0, 8e-6 - 1e-9)),
+    ("problem", ("fab", "yield", "bias_sigma"), "fab.yield.bias_sigma", bad_length(0.0, 1e-3, lo_open=True)),
+    ("problem", ("fab", "yield", "bias_mean"), "fab.yield.bias_mean", bad_length(0.0, 1e-3)),
+    ("problem", ("fab", "yield", "mu", 1), "fab.yield.mu", bad_real(0.55, 5.0, lo_open=False, wrong_units=("1mm",))),
+    ("problem", ("fab", "yield", "samples"), "fab.yield.samples",
+     st.one_of(bad_int(2, 4096), st.sampled_from([3, 6, 100, 4095]))),
+    ("problem", ("fab", "yield", "window_g"), "fab.yield.window_g", bad_real(0.0, 1e6, wrong_units=("1mm",))),
 ]
 
 
