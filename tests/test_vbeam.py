@@ -303,6 +303,8 @@ def test_defaults_and_constructors():
     with pytest.raises(dataclasses.FrozenInstanceError):
         a.width = 1e-6  # type: ignore[misc]
     assert a.buckling_load == pytest.approx(4 * math.pi**2 * E * I / L**2, rel=1e-12)
+    with pytest.raises(DesignError, match="unknown V-beam field"):
+        a.replace(widht=4e-6)
 
 
 BAD_FIELDS = [

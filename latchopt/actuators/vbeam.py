@@ -365,6 +365,10 @@ class VBeamActuator:
 
     def replace(self, **changes: Any) -> "VBeamActuator":
         """A copy with some fields changed (validated like the constructor)."""
+        known = {f.name for f in fields(self)}
+        unknown = sorted(set(changes) - known)
+        if unknown:
+            raise DesignError(f"unknown V-beam field(s) {', '.join(unknown)}; known fields: {', '.join(sorted(known))}")
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
