@@ -298,6 +298,27 @@ def test_section_4_8_1_at_50mW_rotation_grows_with_length_and_falls_with_height(
     assert m[1] == pytest.approx(2 * m[0], rel=1e-5)
 
 
+def test_section_4_8_1_blocked_moment_has_an_optimum_length_at_50mW():
+    base = RotationalActuator(length=400e-6, width=5e-6)
+    m = [current_for_power(base.replace(length=L), 0.05).torque for L in (100e-6, 275e-6, 800e-6)]
+    assert m[1] > m[0] and m[1] > m[2]
+
+
+def test_the_variants_at_12mA():
+    act = RotationalActuator()
+    r = {v: solve(act, 12e-3, variant=v).rotation_deg for v in VARIANTS}
+    assert r["a2.1"] == pytest.approx(1.7716, abs=1e-4)  # = the transcription, asserted above
+    assert 0.01 < r["a2.1"] / r["text"] - 1 < 0.02  # the 1.01 L grid of A.2.1
+    assert 0.05 < r["text"] / r["conservative"] - 1 < 0.08  # the dropped k_s' T'^2 term
+
+
+def test_vacuum_runaway_of_the_default_actuator_is_near_6p09mA():
+    act = RotationalActuator()
+    assert solve(act, 6.0e-3, ambient="vacuum").peak_temperature > 550.0
+    with pytest.raises(IntegrationError):
+        solve(act, 6.2e-3, ambient="vacuum", max_iter=2000)
+
+
 def test_fig_4_33_vacuum_runs_hotter_than_air():
     """L = 400 um, w = 5 um, 5 mA: the thesis says "nearly 90 C higher"; A.2.1's model gives 66 C."""
     act = RotationalActuator(length=400e-6, width=5e-6)
