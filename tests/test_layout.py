@@ -12,7 +12,8 @@ ROOT = Path(__file__).parent.parent
 PACKAGE = ROOT / "latchopt"
 
 #: lowest first; a module may import from its own layer and the ones before it
-LAYERS = [("errors", "units"), ("model",), ("fab",), ("archive",), ("optimize",), ("report",), ("cli",)]
+LAYERS = [("errors", "units"), ("model",), ("fab",), ("actuators",), ("archive",), ("optimize",), ("report",),
+          ("cli",)]
 
 
 def _modules() -> list[str]:

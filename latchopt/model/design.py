@@ -65,7 +65,7 @@ FIELD_DIMENSIONS: dict[str, str] = {
     "r": "length", "di": "length", "ybar": "length", "n_parallel": "dimensionless", "n_series": "dimensionless",
     "youngs_modulus": "pressure", "density": "density", "contact_modulus": "pressure",
     "contact_poisson": "dimensionless", "contact_length": "length", "contact_load": "force",
-    "etch_bias": "length",
+    "etch_bias": "length", "etch_mass": "flag",
 }
 _INTEGER_FIELDS = ("n_parallel", "n_series")
 
@@ -88,6 +88,13 @@ def check_field(name: str, value: Any, *, label: str | None = None, where: str |
     """
     label = label or name
     dim = FIELD_DIMENSIONS[name]
+    if dim == "flag":  # a switch: true/false (also "true"/"false" from --set)
+        if isinstance(value, str) and value.strip().lower() in ("true", "false"):
+            return value.strip().lower() == "true"
+        if not isinstance(value, bool):
+            message = f"{label} = {show(value)} must be true or false"
+            raise error(f"{where}: {message}" if where else message)
+        return value
     if name == "etch_bias":  # zero (as drawn) allowed; its bound by the widths is a relation
         return check_number(label, value, lo=0.0, hi=_UPPER[dim], dimension=dim, where=where, error=error)
     if name in _INTEGER_FIELDS:
@@ -129,7 +136,14 @@ class SensorDesign:
         wl - etch_bias (each sidewall recedes etch_bias / 2), as Section 5.1 does. The proof
         mass outline, its etch holes and the latch tip are left as drawn (a bias would change
         M by ~1.3 %/um, mostly through the 20 um holes; see docs/fidelity.md). Must satisfy
-        0 <= etch_bias <= min(Wf, wl) - 1 nm. Not one of the optimisation variables.
+        0 <= etch_bias <= min(Wf, wl) - 1 nm. A problem spec may search it as a variable.
+    etch_mass : opt-in variant (default False): the bias also etches the proof mass. Every
+        sidewall of the mass recedes etch_bias / 2, so its outline shrinks to
+        (Hm - b) x (Wm - b), the 120 um cut-out grows to (120 um + b)^2 and each 20 um etch
+        hole to (20 um + b)^2. Only M changes: k and kl follow Wf and wl (as without it), the
+        latch mass m follows wl (as without it), and the footprint stays the drawn one.
+        The as-built M is in :meth:`lumped`; :meth:`fabricated` holds only the thinned lines
+        (hole size and cut-out are layout constants, not fields).
     """
 
     t: float = 20e-6
@@ -150,6 +164,7 @@ class SensorDesign:
     contact_length: float = 20e-6
     contact_load: float = 5e-3
     etch_bias: float = 0.0
+    etch_mass: bool = False
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -259,12 +274,14 @@ class SensorDesign:
         d = dataclasses.asdict(self)
         if not self.etch_bias:
             del d["etch_bias"]
+        if not self.etch_mass:
+            del d["etch_mass"]
         return d
 
     def to_toml(self) -> str:
         lines = ["[design]"]
         for key, value in self.to_dict().items():
-            lines.append(f"{key} = {value!r}")
+            lines.append(f"{key} = {str(value).lower() if isinstance(value, bool) else repr(value)}")
         return "\n".join(lines) + "\n"
 
     def replace(self, **changes: Any) -> "SensorDesign":
@@ -283,7 +300,7 @@ class SensorDesign:
         def thinned(width: float) -> float:
             return float(Decimal(repr(width)) - Decimal(repr(self.etch_bias)))
 
-        return dataclasses.replace(self, Wf=thinned(self.Wf), wl=thinned(self.wl), etch_bias=0.0)
+        return dataclasses.replace(self, Wf=thinned(self.Wf), wl=thinned(self.wl), etch_bias=0.0, etch_mass=False)
 
     # ---- geometry -----------------------------------------------------------------------
     @property
@@ -317,6 +334,16 @@ class SensorDesign:
         return self.Hm * self.mass_width - _CUTOUT**2 - self.etch_holes * _HOLE_SIZE**2
 
     @property
+    def etched_proof_mass_area(self) -> float:
+        """Proof-mass area (m^2) of the etch_mass variant: outline less etch_bias, cut-out and
+        holes more (see the class docstring); the drawn area when etch_mass is off."""
+        if not self.etch_mass:
+            return self.proof_mass_area
+        b = self.etch_bias
+        return ((self.Hm - b) * (self.mass_width - b) - (_CUTOUT + b) ** 2
+                - self.etch_holes * (_HOLE_SIZE + b) ** 2)
+
+    @property
     def suspension_band_height(self) -> float:
         """h_s (m) = Ns (Wf + 40.5 um): height of the folded-flexure band on each side."""
         return self.n_series * (self.Wf + _SUSPENSION_BAND_EXTRA)
@@ -333,7 +360,11 @@ class SensorDesign:
         simulations see the as-built widths.
         """
         if self.etch_bias:
-            return self.fabricated().lumped()
+            lp = self.fabricated().lumped()
+            if self.etch_mass:  # the mass' sidewalls recede too (the etch_mass variant)
+                flexures = lp.M - self.density * self.t * self.fabricated().proof_mass_area
+                lp = dataclasses.replace(lp, M=self.density * self.t * self.etched_proof_mass_area + flexures)
+            return lp
         E, rho, t = self.youngs_modulus, self.density, self.t
         k = self.n_parallel * E * t * self.Wf**3 / (self.n_series * self.Lf**3)  # Eq 4.29
         mass_proof = rho * t * self.proof_mass_area
