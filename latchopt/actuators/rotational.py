@@ -47,6 +47,7 @@ from scipy.optimize import brentq
 
 from ..errors import InputError, IntegrationError
 from ..units import check_number, show
+from .materials import air_conductivity, silicon_conductivity, silicon_expansion, silicon_resistivity
 
 __all__ = [
     "RotationalActuator",
@@ -87,25 +88,7 @@ _T_RANGE = (100.0, 950.0)  # K: "within 1 % over the range of 100 K to 950 K" (E
 _RUNAWAY = (50.0, 1e4)  # K: an iterate outside this is diverging (silicon melts at 1687 K)
 
 
-# ---- material laws ----------------------------------------------------------------------------
-def silicon_conductivity(T: Any) -> Any:
-    """k_s (W/m K) = exp(-1.28 ln T + 12.28), Eq 4.59 (A.2.1 ``ks``); T in K."""
-    return np.exp(-1.28 * np.log(T) + 12.28)
-
-
-def air_conductivity(T: Any) -> Any:
-    """k_a (W/m K) = -3.06e-8 T^2 + 9.62e-5 T + 1.05e-4, Eq 4.60 (A.2.1 ``ka``); 100-950 K."""
-    return -3.06e-8 * T**2 + 9.62e-5 * T + 1.05e-4
-
-
-def silicon_resistivity(T: Any, rho0: float = 5.0e-5, slope: float = 4.7e-8, T0: float = 298.0) -> Any:
-    """rho (Ohm m) = rho0 + slope (T - T0): A.2.1 ``rho = p + 4.7e-8*(T - T_inf)``, Section 4.8."""
-    return rho0 + slope * (T - T0)
-
-
-def silicon_expansion(T: Any) -> Any:
-    """alpha (1/K) = (3.725 (1 - exp(-5.88e-3 (T - 124))) + 5.548e-4 T) 1e-6, Eq 4.63 (A.2.1)."""
-    return (3.725 * (1.0 - np.exp(-5.88e-3 * (T - 124.0))) + 5.548e-4 * T) * 1e-6
+# (material laws: .materials)
 
 
 # ---- the design -------------------------------------------------------------------------------

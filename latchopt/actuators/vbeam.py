@@ -54,6 +54,7 @@ from scipy.optimize import brentq
 
 from ..errors import DesignError, InputError
 from ..units import check_number, show
+from .materials import air_conductivity, shape_factor, silicon_conductivity, silicon_expansion
 
 __all__ = [
     "VBeamActuator",
@@ -82,25 +83,7 @@ _MAX_ITERATIONS = 500
 _MAX_COUNT = 1000
 
 
-# ---- material properties of Section 4.8 (T in K) ---------------------------------------------
-def silicon_conductivity(T: Any) -> Any:
-    """k_s (W/m/K) of silicon, Eq 4.59: exp(-1.28 ln T + 12.28) (147 W/m/K at 298 K)."""
-    return np.exp(-1.28 * np.log(T) + 12.28)
-
-
-def air_conductivity(T: Any) -> Any:
-    """k_a (W/m/K) of air, Eq 4.60: -3.06e-8 T^2 + 9.62e-5 T + 1.05e-4 (fit for 100-950 K)."""
-    return -3.06e-8 * T**2 + 9.62e-5 * T + 1.05e-4
-
-
-def silicon_expansion(T: Any) -> Any:
-    """alpha (1/K) of silicon, Eq 4.63: (3.725 (1 - exp(-5.88e-3 (T - 124))) + 5.548e-4 T) 1e-6."""
-    return (3.725 * (1 - np.exp(-5.88e-3 * (T - 124))) + 5.548e-4 * T) * 1e-6
-
-
-def shape_factor(width: float, height: float, gap: float) -> float:
-    """S of Eq 4.58: 4/w (g + h/50) + 1, the thesis' fit (within 5 % for h/g = 7-40; A.2.1)."""
-    return 4 / width * (gap + height / 50) + 1
+# (material laws: .materials)
 
 
 # ---- mechanics --------------------------------------------------------------------------------
