@@ -1,6 +1,7 @@
-"""Command line: ``python -m latchopt {simulate,threshold,curve,identify,calibrate,run,report,list,show,verify}``.
+"""Command line: ``python -m latchopt COMMAND``: simulate, threshold, curve, identify, calibrate, actuator, run, ...
 
-One module per command group: ``model`` (simulate, threshold, curve), ``fab`` (identify, calibrate), ``runs``
+One module per command group: ``model`` (simulate, threshold, curve), ``fab`` (identify, calibrate),
+``actuators`` (actuator), ``runs``
 (run, report, list, show) and ``verify``; ``common`` holds what they share. Errors in user
 input exit with status 2 and one line on stderr, never a traceback.
 """
@@ -13,7 +14,7 @@ import sys
 
 from ..errors import LatchoptError
 from ..units import one_line
-from . import fab, model, runs, verify
+from . import actuators, fab, model, runs, verify
 from .common import OneLineArgumentParser
 
 __all__ = ["build_parser", "main"]
@@ -26,6 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
     runs.add_commands(sub)
     verify.add_commands(sub)
     fab.add_commands(sub)
+    actuators.add_commands(sub)
     return parser
 
 

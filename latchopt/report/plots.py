@@ -92,3 +92,30 @@ def plot_calibration(cal, path, title: str = ""):
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def plot_actuator_curve(kind: str, rows: list[dict], path, title: str = "", fmt: str = "png"):
+    """An actuator against current: its free motion (rotation in degrees or displacement in
+    µm), and the peak temperature and power, as ``actuator --json`` lists them."""
+    current = [r["current_A"] * 1e3 for r in rows]
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    if kind == "rotational":
+        ax[0].plot(current, [r["rotation_deg"] for r in rows], "o-")
+        ax[0].set_ylabel("free rotation (deg)")
+    else:
+        ax[0].plot(current, [r["displacement_m"] * 1e6 for r in rows], "o-")
+        ax[0].set_ylabel("free displacement (µm)")
+    ax[1].plot(current, [r["peak_temperature_K"] for r in rows], "o-", color="C3", label="peak temperature")
+    ax[1].set_ylabel("peak temperature (K)")
+    twin = ax[1].twinx()
+    twin.plot(current, [r["power_W"] * 1e3 for r in rows], "s--", color="C2", label="power")
+    twin.set_ylabel("power (mW)")
+    for a in ax:
+        a.set_xlabel("current (mA)")
+        a.grid(alpha=0.3)
+    fig.legend(loc="upper center", ncol=2, bbox_to_anchor=(0.75, 0.98), fontsize=8)
+    fig.suptitle(title or f"{kind} actuator")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120, format=fmt)
+    plt.close(fig)
+    return path

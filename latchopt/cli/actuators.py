@@ -1,0 +1,156 @@
+"""``actuator``: the reset actuators against current (Sections 4.7, 4.8, A.2.1).
+
+    python -m latchopt actuator vbeam|rotational [--set NAME=VALUE ...] [--current 0:12mA:13]
+                                                  [--variant a2.1|text|conservative] [--ambient air|vacuum]
+                                                  [--plot FILE] [--json]
+
+The defaults are the thesis' designs: A.2.1's inputs for the rotational actuator, the
+§3.2.1 / Table 4.5 V-beam. ``--current`` is one current or START:STOP:NUM (a unit on any of
+START and STOP, mA when bare); ``--json`` prints a list of points with ``current_A``,
+``rotation_deg`` (rotational) or ``displacement_m`` (V-beam), ``peak_temperature_K`` and
+``power_W``.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import sys
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from ..units import check_number, one_line, show, split_assignment
+from .common import UserError, check_plot_path, emit
+
+__all__ = ["add_commands", "parse_currents", "ACTUATOR_KINDS"]
+
+ACTUATOR_KINDS = ("vbeam", "rotational")
+#: most points of one current sweep
+MAX_CURRENT_POINTS = 10_000
+_MAX_CURRENT = 10.0  # A: far beyond any MEMS actuator (they melt at tens of mA)
+
+
+def _current(option: str, text: str) -> float:
+    """A current, mA when bare (the thesis' unit), A with a unit."""
+    text = text.strip()
+    if text and (text[-1].isdigit() or text[-1] == "."):
+        text += "mA"
+    return check_number(option, text, lo=0.0, hi=_MAX_CURRENT, dimension="current", error=UserError)
+
+
+def parse_currents(option: str, text: str) -> list[float]:
+    """``"5mA"`` or ``"0:12mA:13"`` (START:STOP:NUM; STOP's unit applies to a bare START)."""
+    if not isinstance(text, str) or not text.strip():
+        raise UserError(f"{option} = {show(text)} must be a current (5mA) or START:STOP:NUM (0:12mA:13)")
+    parts = text.split(":")
+    if len(parts) == 1:
+        return [_current(option, parts[0])]
+    if len(parts) != 3:
+        raise UserError(f"{option} = {show(text)} must be a current (5mA) or START:STOP:NUM (0:12mA:13)")
+    start, stop, num = parts
+    unit = stop.strip().lstrip("0123456789.eE+-")
+    lo = _current(option, start + unit if start.strip() and (start.strip()[-1].isdigit()) else start)
+    hi = _current(option, stop)
+    n = check_number(f"{option} NUM", num, lo=1, hi=MAX_CURRENT_POINTS, integer=True, error=UserError)
+    if n > 1 and not lo < hi:
+        raise UserError(f"{option} = {show(text)}: START must be below STOP")
+    return [float(c) for c in np.linspace(lo, hi, n)]
+
+
+def _actuator(kind: str, sets: list[str] | None):
+    from ..actuators.rotational import RotationalActuator
+    from ..actuators.vbeam import VBeamActuator
+
+    changes: dict[str, Any] = {}
+    for text in sets or []:
+        try:
+            field, value = split_assignment(text)
+        except InputError as exc:
+            raise UserError(one_line(f"--set {text}: {exc}")) from None
+        changes[field] = value
+    try:
+        if kind == "vbeam":
+            degrees = changes.pop("angle_degrees", None)
+            base = VBeamActuator() if degrees is None else VBeamActuator.from_degrees(degrees)
+            return base.replace(**changes)
+        return RotationalActuator().replace(**changes)
+    except InputError as exc:
+        raise UserError(one_line(f"--set {' '.join(sets or [])}: {exc}")) from None
+
+
+def _points(kind: str, actuator, currents: list[float], args) -> list[dict]:
+    rows = []
+    if kind == "rotational":
+        from ..actuators.rotational import rotation_curve
+
+        curve = rotation_curve(actuator, currents, variant=args.variant, ambient=args.ambient)
+        for p in curve.points:
+            rows.append({"current_A": p.current, "rotation_deg": p.rotation_deg, "rotation_rad": p.rotation,
+                         "torque_Nm": p.torque, "blocked_force_N": p.blocked_force,
+                         "peak_temperature_K": p.peak_temperature, "resistance_ohm": p.resistance,
+                         "power_W": p.power, "voltage_V": p.voltage})
+        return rows
+    for i, c in enumerate(currents):
+        print(f"[actuator] {i + 1}/{len(currents)}: {c * 1e3:.4g} mA", file=sys.stderr, flush=True)
+        p = actuator.operate(c)
+        rows.append({"current_A": p.current, "displacement_m": p.displacement, "blocked_force_N": p.blocked_force,
+                     "stiffness_N_per_m": p.stiffness, "peak_temperature_K": p.max_temperature,
+                     "resistance_ohm": p.resistance, "power_W": p.power, "voltage_V": p.voltage})
+    return rows
+
+
+def _plot(kind: str, rows: list[dict], path, title: str) -> None:
+    from ..archive.atomic import atomic_write_bytes
+    from ..report.plots import plot_actuator_curve
+
+    png = io.BytesIO()
+    plot_actuator_curve(kind, rows, png, title=title, fmt=path.suffix.lstrip(".").lower())
+    atomic_write_bytes(path, png.getvalue())
+
+
+def cmd_actuator(args) -> int:
+    if args.kind not in ACTUATOR_KINDS:
+        raise UserError(f"actuator = {show(args.kind)}: choose one of {', '.join(ACTUATOR_KINDS)}")
+    plot = check_plot_path("--plot", args.plot) if args.plot is not None else None
+    if args.kind == "vbeam" and (args.variant != "a2.1" or args.ambient != "air"):
+        raise UserError("--variant and --ambient are options of the rotational actuator's model")
+    currents = parse_currents("--current", args.current)
+    actuator = _actuator(args.kind, args.set)
+    try:
+        rows = _points(args.kind, actuator, currents, args)
+    except InputError as exc:  # e.g. a current past the model's range (thermal runaway)
+        raise UserError(one_line(str(exc))) from None
+    if plot is not None:
+        _plot(args.kind, rows, plot, f"{args.kind} actuator" + (f" ({' '.join(args.set)})" if args.set else ""))
+    if args.json:
+        emit(json.dumps(rows))
+        return 0
+    what = "rotation" if args.kind == "rotational" else "displacement"
+    lines = [f"{args.kind} actuator, {len(rows)} currents" + (f" ({args.variant}, {args.ambient})"
+                                                           if args.kind == "rotational" else "")]
+    for r in rows:
+        move = (f"{r['rotation_deg']:.4f} deg" if args.kind == "rotational" else f"{r['displacement_m'] * 1e6:.4f} um")
+        lines.append(f"  {r['current_A'] * 1e3:7.3f} mA: {what} {move}, blocked force {r['blocked_force_N'] * 1e6:.1f} "
+                     f"uN, peak {r['peak_temperature_K']:.1f} K, {r['power_W'] * 1e3:.3f} mW, "
+                     f"{r['resistance_ohm']:.1f} ohm")
+    if plot is not None:
+        lines.append(f"  plot: {plot}")
+    emit(*lines)
+    return 0
+
+
+def add_commands(sub) -> None:
+    p = sub.add_parser("actuator", help="a reset actuator against current: V-beam (4.7) or rotational (4.8, A.2.1)")
+    p.add_argument("kind", metavar="vbeam|rotational", help="which actuator")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="override an actuator field, SI or with units: width=5um (repeatable); "
+                        "V-beam angle as angle_degrees=3")
+    p.add_argument("--current", default="0:12mA:13", help="one current or START:STOP:NUM, mA when bare [0:12mA:13]")
+    p.add_argument("--variant", default="a2.1", choices=("a2.1", "text", "conservative"),
+                   help="rotational model variant [a2.1, the printed MATLAB]")
+    p.add_argument("--ambient", default="air", choices=("air", "vacuum"), help="rotational: air or vacuum [air]")
+    p.add_argument("--plot", metavar="FILE", help="write the curve (PNG, PDF, SVG, ...)")
+    p.add_argument("--json", action="store_true", help="print a JSON list of points")
+    p.set_defaults(func=cmd_actuator)

@@ -1,0 +1,78 @@
+"""``python -m latchopt actuator``: the actuator curves on the command line (issue 15)."""
+
+import json
+
+import pytest
+from conftest import cli
+
+from latchopt.actuators.rotational import RotationalActuator, rotation_curve
+from latchopt.actuators.vbeam import VBeamActuator
+from latchopt.cli import main
+from latchopt.cli.actuators import parse_currents
+from latchopt.cli.common import UserError
+
+
+def test_rotational_json_is_the_a21_curve():
+    r = cli("actuator", "rotational", "--json")
+    assert r.returncode == 0, r.stderr
+    rows = json.loads(r.stdout)
+    curve = rotation_curve(RotationalActuator())
+    assert [p["current_A"] for p in rows] == pytest.approx(list(curve.current), abs=1e-15)
+    assert [p["rotation_deg"] for p in rows] == list(curve.rotation_deg)
+    for key in ("current_A", "rotation_deg", "peak_temperature_K", "power_W"):
+        assert all(key in p for p in rows)
+    assert rows[0]["rotation_deg"] == 0 and rows[-1]["rotation_deg"] > 1  # 1.77 deg at 12 mA (A.2.1)
+
+
+def test_vbeam_with_set_and_plot(tmp_path):
+    plot = tmp_path / "v.png"
+    r = cli("actuator", "vbeam", "--set", "angle_degrees=2", "--set", "width=4um", "--current", "0:8:3", "--json",
+            "--plot", str(plot))
+    assert r.returncode == 0, r.stderr
+    rows = json.loads(r.stdout)
+    a = VBeamActuator.from_degrees(2.0, width=4e-6)
+    assert [p["current_A"] for p in rows] == pytest.approx([0.0, 4e-3, 8e-3])
+    assert rows[-1]["displacement_m"] == a.operate(8e-3).displacement
+    assert plot.stat().st_size > 1000
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("5", [5e-3]), ("5mA", [5e-3]), ("0.002A", [2e-3]), ("0:12mA:13", [i * 1e-3 for i in range(13)]),
+    ("1:3:3", [1e-3, 2e-3, 3e-3]), ("0:0.01A:3", [0.0, 5e-3, 1e-2]),
+])
+def test_current_sweeps(text, expected):
+    assert parse_currents("--current", text) == pytest.approx(expected)
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["rotational", "--current=-1mA"], "--current"),
+    (["rotational", "--current", "0:12mA:0"], "NUM"),
+    (["rotational", "--current", "5V"], "'5V'"),
+    (["rotational", "--current", "12:1:3"], "START must be below STOP"),
+    (["rotational", "--current", "1:2"], "START:STOP:NUM"),
+    (["rotational", "--set", "width=0"], "width"),
+    (["rotational", "--set", "gap=-2um"], "gap"),
+    (["rotational", "--set", "length=2ms"], "length"),
+    (["rotational", "--set", "bogus=1"], "bogus"),
+    (["vbeam", "--set", "angle_degrees=95"], "angle_degrees"),
+    (["vbeam", "--set", "angle_degrees=0"], "angle_degrees"),
+    (["vbeam", "--variant", "text"], "rotational"),
+    (["linear"], "'linear'"),
+    (["rotational", "--plot", "x.unknown"], "--plot"),
+])
+def test_bad_actuator_input_is_one_line(argv, fragment, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    try:
+        code = main(["actuator", *argv])
+    except SystemExit as exc:  # argparse's own errors
+        code = exc.code
+    out, err = capsys.readouterr()
+    assert code == 2 and out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and fragment in lines[0] and "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []  # nothing written
+
+
+def test_parse_currents_refuses_text():
+    with pytest.raises(UserError):
+        parse_currents("--current", "")
