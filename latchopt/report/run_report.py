@@ -108,6 +108,8 @@ def write_report(spec: RunSpec, path: Path) -> list[Path]:
         fig.savefig(path / "front.png", dpi=120)
         plt.close(fig)
         written.append(path / "front.png")
+        if len(objectives) >= 3:
+            written.append(_front_3d(spec, ev, res, path / "front3d.png"))
         fig, ax = plt.subplots(figsize=(6, 3.5))
         g = gens[gens.stage != "local"]
         ax.plot(g.generation, g.hypervolume, "o-", ms=3)
@@ -123,8 +125,9 @@ def write_report(spec: RunSpec, path: Path) -> list[Path]:
         fig, ax = plt.subplots(figsize=(6, 3.5))
         for stage, g in gens.groupby("stage", sort=False):
             ax.plot(g.generation, g[col], "o-", ms=3, label=stage)
-        ax.set_yscale("log")
-        ax.set_xlabel("generation / gradient step")
+        if obj.name != "yield":  # a yield loss may be 0
+            ax.set_yscale("log")
+        ax.set_xlabel("generation / local step")
         ax.set_ylabel(f"best feasible {obj.axis_label}")
         ax.legend()
         fig.tight_layout()
@@ -157,6 +160,37 @@ def write_report(spec: RunSpec, path: Path) -> list[Path]:
     meta["report"] = {"files": [p.name for p in written], "command": f"python -m latchopt report {spec.name}"}
     rd.write_meta(meta)
     return written
+
+
+def _front_3d(spec: RunSpec, ev: pd.DataFrame, res: pd.DataFrame, out: Path) -> Path:
+    """The front of the first three objectives in 3-D, and its three pairwise projections
+    over the feasible evaluations."""
+    names = list(spec.problem.objectives)[:3]
+    objs = [OBJECTIVES[n] for n in names]
+    feas = ev[ev.feasible]
+    fig = plt.figure(figsize=(12, 9))
+    ax3 = fig.add_subplot(2, 2, 1, projection="3d")
+    ax3.scatter(*(res[o.column] for o in objs), c=res[objs[2].column], cmap="viridis", s=18)
+    for setter, o in zip((ax3.set_xlabel, ax3.set_ylabel, ax3.set_zlabel), objs, strict=True):
+        setter(o.axis_label, fontsize=8)
+    ax3.set_title(f"non-dominated front ({len(res)})", fontsize=9)
+    for k, (i, j) in enumerate(((0, 1), (0, 2), (1, 2))):
+        ax = fig.add_subplot(2, 2, k + 2)
+        ax.scatter(feas[objs[i].column], feas[objs[j].column], s=4, c="0.8", label="feasible evaluations")
+        sc = ax.scatter(res[objs[i].column], res[objs[j].column], s=16, c=res[objs[3 - i - j].column],
+                        cmap="viridis", label="front")
+        fig.colorbar(sc, ax=ax, label=objs[3 - i - j].axis_label)
+        ax.set_xlabel(objs[i].axis_label, fontsize=8)
+        ax.set_ylabel(objs[j].axis_label, fontsize=8)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    p = spec.problem
+    window = f"|T({p.mu[0]:g}) − {p.target_g:g} g| ≤ {p.window_g:g} g, " if p.window_g > 0 else ""
+    fig.suptitle(f"{spec.name}: {window}criterion {p.criterion}", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
 
 
 def _sweep_plot(spec: RunSpec, ev: pd.DataFrame, path: Path) -> list[Path]:
