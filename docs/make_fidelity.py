@@ -262,10 +262,18 @@ def fabricated_section() -> list[str]:
         "  (2.5-2.8 um); Section 5.1's shock-test fit used about 1 um for both (Table 5.1, reproduced above with",
         "  `etch_bias=1e-6`: kl 2.98 N/m at E 169 GPa, m 97 ng). Table 5.1's Design 1 k = 0.529 N/m is not Eq 4.29 at",
         "  11 um for either modulus (it is 11.5 um at 160 GPa); Table 5.1's Design 2 k is missing from the text.",
-        "* **Proof mass left as drawn.** `etch_bias` thins Wf and wl only. Etching the mass would shrink its outline",
-        f"  and grow its 20 um holes ({d2.etch_holes} on Design 2): -{per_um * 100:.2f} % of Mm per um of bias; at"
-        f" the identified {u(b, 2)} that would",
-        f"  lower the identified Wf by {shift * 1e9:.0f} nm. Not modelled: a SensorDesign has no field for hole size.",
+        "* **Proof mass left as drawn by default.** `etch_bias` thins Wf and wl only. Etching the mass too shrinks",
+        f"  its outline and grows its 20 um holes ({d2.etch_holes} on Design 2): -{per_um * 100:.2f} % of Mm per um of"
+        f" bias; at the identified {u(b, 2)} that would",
+        f"  lower the identified Wf by {shift * 1e9:.0f} nm. That is the opt-in `etch_mass=True` variant of"
+        " SensorDesign (its lumped() M); identify keeps the default.",
+        "",
+        "## See also",
+        "",
+        "* [Shock-test fit: Section 5.1](calibration-5.1.md) (issue 14; `python docs/fit_section_5_1.py`).",
+        "* [V-beam actuator: every thesis number](actuators-vbeam.md) (Section 4.7, Table 3.4, Fig 3.33).",
+        "* [Rotational actuator: every thesis number](actuators-rotational.md) (Section 4.8, A.2.1, Figs 3.36-5.8).",
+        "* [Robustness to the fab](robustness.md) (issue 14; `python docs/make_robustness.py`).",
     ]
     return out
 

@@ -107,3 +107,23 @@ def test_a_bias_beyond_the_narrowest_line_is_refused(tmp_path):
     out = tmp_path / "cal.png"
     r = cli("calibrate", str(data), "--bias", "8um", "--plot", str(out))
     assert r.returncode == 2 and "narrowest drawn line (8 um)" in r.stderr and not out.exists()
+
+
+def test_a_negative_bias_is_refused_before_any_fit(tmp_path):
+    data = tmp_path / "d.csv"
+    data.write_text("design,condition,threshold_g\ndesign2,a,90\n")
+    r = cli("calibrate", str(data), "--bias=-0.5um")
+    assert r.returncode == 2 and "--bias" in r.stderr and r.stderr.count("\n") == 1
+    with pytest.raises(CalibrationError, match="bias"):
+        calibrate([Measurement("design2", SensorDesign.named("design2"), "a", 90.0)], bias=-0.5e-6)
+
+
+def test_a_joint_fit_never_steps_to_a_negative_bias():
+    """Thresholds above the drawn designs' pull the fitted bias towards and below 0: the fit
+    stops at the bound 0 (as-drawn lines), never at an impossible design."""
+    rows = []
+    for name in ("design1", "design2"):
+        d = SensorDesign.named(name)
+        rows.append(Measurement(name, d, "c", 1.05 * latch_threshold(d, 0.3, criterion="first-stop").threshold_g))
+    cal = calibrate(rows, criterion="first-stop")
+    assert cal.etch_bias >= 0.0

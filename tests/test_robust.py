@@ -257,3 +257,32 @@ def test_shifted_bias_changes_only_the_thinned_widths(bias, step):
     assert (built.Lf, built.Hm, built.ll, built.t) == (DESIGN2.Lf, DESIGN2.Hm, DESIGN2.ll, DESIGN2.t)
     lp, lp2 = d.lumped(), d.replace(etch_bias=bias + step).lumped()
     assert lp2.k < lp.k and lp2.kl < lp.kl and lp2.M < lp.M  # thinner flexures: softer and lighter
+
+
+# ---- the archived robust runs ----------------------------------------------------------------
+ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.skipif(not (ROOT / "runs" / "yield-100g" / "result.csv").is_file(), reason="no yield-100g archive")
+def test_the_archived_yield_is_reproduced_to_the_last_digit():
+    import pandas as pd
+
+    spec = load_run("yield-100g", ROOT).problem
+    row = pd.read_csv(ROOT / "runs" / "yield-100g" / "result.csv").iloc[0]
+    design = SensorDesign.from_dict({v: float(row[v]) for v in spec.variables}, base=spec.base_design())
+    y = latch_yield(design, spec.scatter, spec.target_g, spec.yield_window_g, pulse=spec.pulses()[0],
+                    criterion=spec.criterion)
+    assert y.value == row["yield"] and y.stderr == row["yield_stderr"]
+
+
+@pytest.mark.skipif(not (ROOT / "runs" / "nsga2-robust" / "result.csv").is_file(), reason="no nsga2-robust archive")
+def test_the_archived_bias_sensitivity_follows_from_its_thresholds():
+    import pandas as pd
+
+    spec = load_run("nsga2-robust", ROOT).problem
+    front = pd.read_csv(ROOT / "runs" / "nsga2-robust" / "result.csv")
+    b0, h, mu = spec.base_design().etch_bias, spec.bias_step, spec.mu[0]
+    lo, hi = (bias_threshold_column(b, mu) for b in (b0 - h, b0 + h))
+    again = (front[lo] - front[hi]).abs() / (2 * h * 1e6) / front["threshold_g_mu0.3"]
+    assert (again - front["bias_sensitivity_per_um"]).abs().max() < 1e-12
+    assert (front["bias_sensitivity_per_um"] > 0).all() and front.feasible.all()

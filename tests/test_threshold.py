@@ -91,3 +91,15 @@ def test_the_default_search_brackets_the_threshold_anywhere_in_table_4_3(u, mu):
     lo, hi = r.bracket
     assert 0 < hi - lo <= 0.01 and r.threshold_g == hi
     assert simulate(design, hi, mu=mu).latched and not simulate(design, lo, mu=mu).latched
+
+
+def test_a_self_locking_friction_does_not_break_the_1dof_start():
+    """Near mu ~ 1 the single-factor 1DOF force (divided by cos th - mu sin th) cannot be
+    integrated; the search then starts at A.2.5's 100 g and says what simulate says at max_g."""
+    from latchopt import SensorDesign, simulate
+
+    d = SensorDesign.named("design2")
+    for criterion in ("first-stop", "full"):
+        r = latch_threshold(d, 0.99, criterion=criterion)
+        assert r.latches == simulate(d, 1000.0, 0.99, criterion=criterion).latched
+        assert r.guess_g == 100.0

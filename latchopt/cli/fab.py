@@ -87,7 +87,7 @@ def cmd_calibrate(args) -> int:
     from .common import check_plot_path, read_criterion
 
     plot = check_plot_path("--plot", args.plot) if args.plot is not None else None
-    bias = None if args.bias is None else check_number("--bias", args.bias, lo=-1e-6, hi=1e-4, dimension="length",
+    bias = None if args.bias is None else check_number("--bias", args.bias, lo=0.0, hi=1e-4, dimension="length",
                                                        error=UserError)
     args.model = "2dof"
     criterion = read_criterion(args) if args.criterion is not None else "full"

@@ -8,7 +8,8 @@ squares problem over every measurement i (design d_i, condition c_i, pulse p_i):
     r_i = (T(d_i.replace(etch_bias=b), mu_{c_i}, p_i) - T_i) / sigma_i
 
 with unknowns b (shared) and one mu per condition, solved by scipy's ``least_squares``
-(trust region, bounds b in [-1 um, narrowest width - 0.5 um], mu in [0, 2]). T is
+(trust region, bounds b in [0, narrowest width - 0.5 um], mu in [0, 2]; a design's etch bias is
+never negative). T is
 ``latch_threshold`` at 0.002 g under the chosen criterion. Each threshold depends on b and
 on its own condition's mu only, so the Jacobian is assembled row by row from two forward
 differences (0.02 um, 0.01: some 0.7 g and 1 g on Design 2, far above the 0.002 g search
@@ -202,7 +203,7 @@ def calibrate(measurements: list[Measurement], *, criterion: str = "full", bias:
     conditions = sorted({m.condition for m in measurements})
     limit = _width_limit(measurements)
     if bias is not None:
-        bias = check_number("bias", bias, lo=-1e-6, error=CalibrationError)
+        bias = check_number("bias", bias, lo=0.0, error=CalibrationError)
         if bias > limit:
             narrowest = limit + _MIN_LINE
             raise CalibrationError(f"bias = {bias * 1e6:g} um leaves less than {_MIN_LINE * 1e6:g} um of the "
@@ -227,7 +228,7 @@ def calibrate(measurements: list[Measurement], *, criterion: str = "full", bias:
         if key not in cache:
             m = measurements[i]
             try:
-                built = m.design.replace(etch_bias=b)
+                built = m.design.replace(etch_bias=float(b))
             except DesignError as exc:
                 raise CalibrationError(f"etch bias {b * 1e6:.4g} um is impossible for {m.design_name}: {exc}") from None
             r = latch_threshold(built, mu, pulse=m.pulse, criterion=criterion, xtol_g=_XTOL_G)
@@ -265,7 +266,7 @@ def calibrate(measurements: list[Measurement], *, criterion: str = "full", bias:
         return jac
 
     x0 = np.array(([] if bias is not None else [min(start_bias, 0.5 * limit) * 1e6]) + [start_mu] * len(conditions))
-    lo = ([] if bias is not None else [-1.0]) + [_MU_BOUNDS[0]] * len(conditions)
+    lo = ([] if bias is not None else [0.0]) + [_MU_BOUNDS[0]] * len(conditions)
     hi = ([] if bias is not None else [limit * 1e6]) + [_MU_BOUNDS[1]] * len(conditions)
     fit = least_squares(residuals, x0, jac=jacobian, bounds=(lo, hi), x_scale="jac", xtol=1e-6, ftol=1e-8)
     jac = jacobian(fit.x)

@@ -166,7 +166,12 @@ def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *,
         guess_g = 100.0
         if model == "2dof" and method == "margin":
             first_step = 0.002  # the 1DOF threshold is 0.01-0.4 % low
-            guess_g, slope = _one_dof_start(design, mu, pulse, xtol_g, max_g, tolerances, damping)
+            try:
+                guess_g, slope = _one_dof_start(design, mu, pulse, xtol_g, max_g, tolerances, damping)
+            except IntegrationError:
+                # the single-factor 1DOF force divides by cos th - mu sin th, which vanishes
+                # near mu ~ 1 (a self-locking latch): start where A.2.5 does instead
+                guess_g, slope, first_step = 100.0, None, 0.02
             if criterion == "full":
                 # "full" is at most the first-stop threshold, and near the quasi-static one
                 # for long pulses; the 1DOF slope belongs to the first-stop margin
