@@ -63,6 +63,15 @@ def test_design2_numbers():
     assert req.latched_travel < D2.ybar
 
 
+def test_latch_euler_ratio_is_preload_over_the_fixed_free_column():
+    for name in NAMED_DESIGNS:
+        d = SensorDesign.named(name)
+        req = reset_requirement(d, 0.3)
+        inertia = d.t * d.wl**3 / 12
+        assert req.latch_buckling_ratio == pytest.approx(
+            req.preload / (math.pi**2 * d.youngs_modulus * inertia / (4 * d.ll**2)), rel=1e-12)
+
+
 def test_mu_zero_has_no_friction_term():
     req = reset_requirement(D2, 0.0)
     assert req.friction_force == 0.0

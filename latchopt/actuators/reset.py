@@ -104,6 +104,10 @@ class ResetRequirement:
     mu : friction coefficient of the catch on the latch's flat back (-)
     latched_travel : y_l = 2 kaxial ybar / (k + 2 kaxial), the mass at rest on the latches (m)
     kl : latch tip stiffness (N/m), of the as-built design (etch_bias respected)
+    latch_buckling_ratio : preload over the Euler load of the latch as a fixed-free column,
+        pi^2 E I / (4 ll^2) = pi^2 kl ll / 12 (-). Not in the thesis and not part of any verdict:
+        A.2.5 ``shock_final`` loads the latch axially (kaxial) in the latched state; if that load
+        is compressive, a ratio above 1 says the latch cannot hold the mass as modelled
     """
 
     deflection: float
@@ -116,6 +120,7 @@ class ResetRequirement:
     mu: float
     latched_travel: float
     kl: float
+    latch_buckling_ratio: float
 
 
 def _check_mu(mu: Any) -> float:
@@ -142,6 +147,7 @@ def reset_requirement(design: SensorDesign, mu: Any = 0.3, *, gap: Any = RESET_G
     return ResetRequirement(
         deflection=deflection, gap=gap, travel=gap + deflection, latch_force=latch_force, preload=preload,
         friction_force=friction, force=latch_force + friction, mu=mu, latched_travel=latched, kl=lp.kl,
+        latch_buckling_ratio=preload / (math.pi**2 * lp.kl * design.ll / 12),  # kl = 3 E I / ll^3
     )
 
 

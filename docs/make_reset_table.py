@@ -1,0 +1,67 @@
+"""Print the reset tables of docs/actuators-reset.md (Markdown) from latchopt.actuators.reset.
+
+    python docs/make_reset_table.py
+
+Every named design (NAMED_DESIGNS) with both thesis actuators, mu = 0.3 and 0.8, the default
+limits (550 C, buckling checked), and the verdict with the temperature limit at the melting point
+and buckling ignored; then the two thesis numbers the requirement can be compared with.
+"""
+
+from __future__ import annotations
+
+from latchopt.actuators.reset import ACTUATORS, reset_check, reset_requirement
+from latchopt.model.design import NAMED_DESIGNS, SensorDesign
+
+MELT = 1686.0  # K, just below the melting point: the electro-thermal models' own edge
+
+
+def verdict(check) -> str:
+    return "yes" if check.resettable else f"no ({check.limited_by})"
+
+
+def table(mu: float) -> None:
+    print(f"\nmu = {mu}\n")
+    print("| design | need: travel, force (kl δ + μN) | actuator | min current | voltage | power | peak T "
+          "| buckling ratio | resettable (defaults) | reset_margin | current_margin | resettable (T < melt, "
+          "no buckling check) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for name in NAMED_DESIGNS:
+        design = SensorDesign.named(name)
+        req = reset_requirement(design, mu)
+        need = (f"{req.travel * 1e6:.0f} µm, {req.force * 1e6:.1f} µN "
+                f"({req.latch_force * 1e6:.1f} + {req.friction_force * 1e6:.1f})")
+        for act in ACTUATORS:
+            c = reset_check(design, act, mu=mu)
+            free = reset_check(design, act, mu=mu, peak_temperature_limit=MELT, check_buckling=False)
+            print(f"| {name} | {need} | {act} | {c.min_current * 1e3:.2f} mA | {c.min_voltage:.2f} V "
+                  f"| {c.min_power * 1e3:.0f} mW | {c.min_peak_temperature:.0f} K | {c.buckling_ratio:.2f} "
+                  f"| {verdict(c)} | {c.reset_margin:+.2f} | {c.current_margin:+.3f} | {verdict(free)} |")
+
+
+def requirements(mu: float) -> None:
+    print(f"\nrequirement per latch, mu = {mu}\n")
+    print("| design | kl | deflection r − di | travel | kl δ | preload k y_l / 2 | μ N | force | latch Euler ratio |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for name in NAMED_DESIGNS:
+        r = reset_requirement(SensorDesign.named(name), mu)
+        print(f"| {name} | {r.kl:.3f} N/m | {r.deflection * 1e6:.1f} µm | {r.travel * 1e6:.1f} µm "
+              f"| {r.latch_force * 1e6:.1f} µN | {r.preload * 1e6:.1f} µN | {r.friction_force * 1e6:.1f} µN "
+              f"| {r.force * 1e6:.1f} µN | {r.latch_buckling_ratio:.2f} |")
+
+
+def main() -> None:
+    requirements(0.3)
+    for mu in (0.3, 0.8):
+        table(mu)
+    d1 = SensorDesign.named("design1")
+    lp = d1.lumped()
+    req = reset_requirement(d1, 0.3)
+    print(f"\nDesign 1 latched preload on the mass 2 N = {2 * req.preload * 1e6:.1f} µN = "
+          f"{2 * req.preload / lp.M / 9.81:.1f} g of acceleration away from the latch (Section 3.1.4: 53.7 g)")
+    c = reset_check(SensorDesign.named("design2"), "vbeam-thesis", mu=0.3)
+    print(f"Design 2, vbeam-thesis, mu 0.3: {c.min_current * 1e3:.1f} mA, {c.min_voltage:.1f} V, "
+          f"{c.min_peak_temperature:.0f} K (Section 2.4: resets at 108 mA / 15 V in air)")
+
+
+if __name__ == "__main__":
+    main()
