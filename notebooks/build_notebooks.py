@@ -1,4 +1,4 @@
-"""Write the four notebooks (kept as code here so they review as text): python notebooks/build_notebooks.py"""
+"""Write the notebooks (kept as code here so they review as text): python notebooks/build_notebooks.py"""
 
 from pathlib import Path
 
@@ -202,7 +202,78 @@ pd.DataFrame(rows).T
 """,
 ]
 
+fab = [
+    "md:# Designs that survive the fab, and the actuators that reset them (issues 14 and 15)\n"
+    "The thesis measured lines 1-2.5 µm narrower than drawn. `nsga2-robust` trades friction sensitivity, etch-bias "
+    "sensitivity |dT/db|/T and footprint at the expected 1 µm bias; `yield-100g` maximises the fraction of a "
+    "simulated wafer (b ~ N(1 µm, 0.3 µm), µ ~ U(0.55, 0.8)) that lands in 100 ± 5 g. Then the reset actuators "
+    "of Sections 4.7-4.8 against current, with the thesis' measured stiffnesses.",
+    SETUP,
+    """
+front = pd.read_parquet(RUNS / "nsga2-robust" / "result.parquet")
+evals = pd.read_parquet(RUNS / "nsga2-robust" / "evaluations.parquet")
+print(f"{len(evals)} evaluations, {int(evals.feasible.sum())} feasible, front of {len(front)} designs")
+feas = evals[evals.feasible]
+fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+for a, (x, y) in zip(ax, [("friction_sensitivity", "bias_sensitivity_per_um"), ("footprint_mm2", "bias_sensitivity_per_um")]):
+    a.scatter(feas[x], feas[y], s=5, c="0.8", label="feasible evaluations")
+    sc = a.scatter(front[x], front[y], s=20, c=front.wl * 1e6, cmap="viridis", label="front")
+    a.set_xlabel(x); a.set_ylabel(y); a.grid(alpha=0.3)
+plt.colorbar(sc, ax=ax[1], label="drawn latch width wl (µm)"); ax[0].legend(); fig.tight_layout()
+""",
+    """
+# the yield optimum on its own 32 wafer samples and on 256 fresh ones (common random numbers)
+from dataclasses import replace
+from latchopt.fab.robust import latch_yield
+from latchopt.optimize.specs import load_problem
+problem = load_problem(Path("..") / "problems" / "yield-100g.toml" if (Path("..") / "problems").is_dir()
+                       else Path("problems") / "yield-100g.toml")
+best = pd.read_parquet(RUNS / "yield-100g" / "result.parquet").iloc[0]
+design = SensorDesign.named("design2").replace(**{v: float(best[v]) for v in ["Lf", "Wf", "Hm", "wl", "ll"]},
+                                               etch_bias=1e-6)
+fresh = latch_yield(design, replace(problem.scatter, samples=256, seed=2), 100.0, problem.yield_window_g)
+print(f"archived yield {best['yield']:.3f} ± {best['yield_stderr']:.3f} on 32 samples; "
+      f"{fresh.value:.3f} ± {fresh.stderr:.3f} on 256 fresh ones")
+""",
+    """
+# threshold against the etch bias for the yield optimum and Design 2, at the wafer's friction range
+import numpy as np
+biases = np.linspace(0, 2e-6, 9)
+fig, ax = plt.subplots(figsize=(6, 4))
+for label, d in (("Design 2", SensorDesign.named("design2")), ("yield-100g optimum", design)):
+    for mu, ls in ((0.55, "-"), (0.8, "--")):
+        ax.plot(biases * 1e6, [latch_threshold(d.replace(etch_bias=b), mu).threshold_g for b in biases], ls,
+                label=f"{label}, µ {mu}")
+ax.axhspan(95, 105, color="C2", alpha=0.15, label="100 ± 5 g"); ax.set_xlabel("etch bias (µm)")
+ax.set_ylabel("threshold (g)"); ax.legend(fontsize=8); ax.grid(alpha=0.3)
+""",
+    """
+# the rotational actuator of A.2.1 and the V-beam against current
+from latchopt.actuators.rotational import RotationalActuator, rotation_curve
+from latchopt.actuators.vbeam import VBeamActuator
+fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+for w in (5e-6, 7e-6, 10e-6):
+    c = rotation_curve(RotationalActuator(length=400e-6, width=w), np.linspace(0, 12e-3, 13))
+    ax[0].plot(c.current * 1e3, c.rotation_deg, "o-", ms=3, label=f"L 400 µm, w {w * 1e6:g} µm (Fig 5.6)")
+c = rotation_curve(RotationalActuator())
+ax[0].plot(c.current * 1e3, c.rotation_deg, "k--", label="A.2.1 inputs (L 600, w 7 µm)")
+ax[0].set_xlabel("current (mA)"); ax[0].set_ylabel("free rotation (deg)"); ax[0].legend(fontsize=8)
+v = VBeamActuator()
+pts = [v.operate(i) for i in np.linspace(0, 10e-3, 11)]
+ax[1].plot([p.current * 1e3 for p in pts], [p.displacement * 1e6 for p in pts], "o-")
+ax[1].set_xlabel("current (mA)"); ax[1].set_ylabel("V-beam free displacement (µm)"); fig.tight_layout()
+""",
+    """
+# k_theta against the thesis' measured values (Fig 3.36, L = 400 µm): the measured points beside the model
+measured = {5e-6: 3.03e-6, 7e-6: 4.94e-6, 10e-6: 8.59e-6}
+pd.DataFrame([{"w (µm)": w * 1e6, "k_theta measured (N m/rad)": k,
+               "k_theta model (Eq 4.67)": RotationalActuator(length=400e-6, width=w).rotational_stiffness,
+               "difference %": (RotationalActuator(length=400e-6, width=w).rotational_stiffness / k - 1) * 100}
+              for w, k in measured.items()])
+""",
+]
+
 for name, cells in (("pareto-front", pareto), ("thesis-figures", figures), ("resume-and-compare", compare),
-                    ("latch-criterion", criterion)):
+                    ("latch-criterion", criterion), ("fab-and-reset", fab)):
     nbf.write(nb(cells), HERE / f"{name}.ipynb")
     print("wrote", HERE / f"{name}.ipynb")

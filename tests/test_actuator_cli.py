@@ -76,3 +76,50 @@ def test_bad_actuator_input_is_one_line(argv, fragment, tmp_path, monkeypatch, c
 def test_parse_currents_refuses_text():
     with pytest.raises(UserError):
         parse_currents("--current", "")
+
+
+def test_reset_json_is_the_reset_check():
+    from latchopt import SensorDesign
+    from latchopt.actuators.reset import actuator_named, reset_check
+
+    r = cli("reset", "--design", "table4.4", "--actuator", "rotational-thesis", "--mu", "0.5", "--json")
+    assert r.returncode == 0, r.stderr
+    (row,) = json.loads(r.stdout)
+    c = reset_check(SensorDesign.named("table4.4"), actuator_named("rotational-thesis"), mu=0.5)
+    assert row["resettable"] == c.resettable and row["limited_by"] == c.limited_by
+    assert row["min_current_A"] == c.min_current and row["requirement"]["force"] == c.requirement.force
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["--actuator", "frob"], "'frob'"),
+    (["--mu=-1"], "--mu"),
+    (["--peak-temperature-limit", "5000"], "--peak-temperature-limit"),
+    (["--design", "nosuch"], "nosuch"),
+    (["--set", "wl=0"], "wl"),
+])
+def test_bad_reset_input_is_one_line(argv, fragment, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    code = main(["reset", *argv])
+    out, err = capsys.readouterr()
+    assert code == 2 and out == "" and len(err.strip().splitlines()) == 1 and fragment in err
+
+
+def test_a_reset_objective_in_a_problem(tmp_path):
+    from latchopt import SensorDesign
+    from latchopt.actuators.reset import actuator_named, reset_check
+    from latchopt.optimize.problem import constraint_vector, evaluate_design
+    from latchopt.optimize.specs import load_problem
+
+    p = tmp_path / "p.toml"
+    p.write_text('objectives = ["friction_sensitivity", "reset_margin"]\ncriterion = "first-stop"\n'
+                 '[variables]\nwl = ["3um", "8um"]\n[reset]\nactuator = "rotational-thesis"\nrequired = true\n'
+                 'check_buckling = false\n[constraint]\nwindow_g = 0\n')
+    spec = load_problem(p)
+    assert spec.reset["mu"] == 0.6  # the larger friction coefficient: friction adds to the reset force
+    rec = evaluate_design(spec, (8e-6,))
+    c = reset_check(SensorDesign.named("design2"), actuator_named("rotational-thesis"), mu=0.6, check_buckling=False)
+    assert rec["resettable"] == c.resettable and rec["reset_shortfall"] == -c.current_margin
+    assert constraint_vector(spec, rec)[0] == (-1.0 if c.resettable else 1.0)
+    p.write_text(p.read_text().replace('actuator = "rotational-thesis"', 'actuator = "piezo"'))
+    with pytest.raises(Exception, match="reset.actuator"):
+        load_problem(p)

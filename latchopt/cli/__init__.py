@@ -1,7 +1,7 @@
-"""Command line: ``python -m latchopt COMMAND``: simulate, threshold, curve, identify, calibrate, actuator, run, ...
+"""Command line: ``python -m latchopt COMMAND``: simulate, threshold, curve, identify, calibrate, run, ...
 
 One module per command group: ``model`` (simulate, threshold, curve), ``fab`` (identify, calibrate),
-``actuators`` (actuator), ``runs``
+``actuators`` (actuator, reset), ``runs``
 (run, report, list, show) and ``verify``; ``common`` holds what they share. Errors in user
 input exit with status 2 and one line on stderr, never a traceback.
 """

@@ -1,4 +1,7 @@
-"""``actuator``: the reset actuators against current (Sections 4.7, 4.8, A.2.1).
+"""``actuator`` and ``reset``: the reset actuators against current (Sections 4.7, 4.8, A.2.1), and
+whether one of them resets a sensor design (Sections 2.1-2.2).
+
+    python -m latchopt reset --design table4.4 --actuator rotational-thesis [--mu 0.3] [--json]
 
     python -m latchopt actuator vbeam|rotational [--set NAME=VALUE ...] [--current 0:12mA:13]
                                                   [--variant a2.1|text|conservative] [--ambient air|vacuum]
@@ -141,6 +144,42 @@ def cmd_actuator(args) -> int:
     return 0
 
 
+def cmd_reset(args) -> int:
+    from dataclasses import asdict
+
+    from ..actuators.reset import ACTUATORS, PLASTIC_LIMIT, actuator_named, reset_check
+    from .common import read_design
+
+    names = args.actuator or list(ACTUATORS)
+    for name in names:
+        if name not in ACTUATORS:
+            raise UserError(f"--actuator = {show(name)}: choose one of {', '.join(ACTUATORS)}")
+    mu = check_number("--mu", args.mu, lo=0.0, hi=5.0, error=UserError)
+    limit = check_number("--peak-temperature-limit", args.peak_temperature_limit or PLASTIC_LIMIT, lo=300.0,
+                         hi=1687.0, error=UserError)
+    design = read_design(args)
+    checks = [reset_check(design, actuator_named(n), mu=mu, peak_temperature_limit=limit,
+                          check_buckling=not args.no_buckling_check) for n in names]
+    if args.json:
+        emit(json.dumps([{"design": args.design, "actuator": n, "resettable": c.resettable,
+                          "limited_by": c.limited_by, "reset_margin": c.reset_margin,
+                          "current_margin": c.current_margin, "min_current_A": c.min_current,
+                          "min_power_W": c.min_power, "min_voltage_V": c.min_voltage,
+                          "min_peak_temperature_K": c.min_peak_temperature, "buckling_ratio": c.buckling_ratio,
+                          "requirement": asdict(c.requirement)}
+                         for n, c in zip(names, checks, strict=True)], default=float))
+        return 0
+    req = checks[0].requirement
+    lines = [f"{args.design} at mu {mu:g}: a reset pushes each latch {req.travel * 1e6:.1f} um (the "
+             f"{req.gap * 1e6:g} um gap + {req.deflection * 1e6:.1f} um deflection) with {req.force * 1e6:.1f} uN "
+             f"(latch {req.latch_force * 1e6:.1f} uN + friction {req.friction_force * 1e6:.1f} uN on a "
+             f"{req.preload * 1e6:.1f} uN preload)",
+             f"  limits: peak temperature {limit:g} K" + ("" if args.no_buckling_check else ", Euler buckling")]
+    lines += [f"  {n}: {c.summary()}" for n, c in zip(names, checks, strict=True)]
+    emit(*lines)
+    return 0
+
+
 def add_commands(sub) -> None:
     p = sub.add_parser("actuator", help="a reset actuator against current: V-beam (4.7) or rotational (4.8, A.2.1)")
     p.add_argument("kind", metavar="vbeam|rotational", help="which actuator")
@@ -154,3 +193,17 @@ def add_commands(sub) -> None:
     p.add_argument("--plot", metavar="FILE", help="write the curve (PNG, PDF, SVG, ...)")
     p.add_argument("--json", action="store_true", help="print a JSON list of points")
     p.set_defaults(func=cmd_actuator)
+
+    p = sub.add_parser("reset", help="can the thesis' reset actuators reset this sensor? (Sections 2.1-2.2)")
+    p.add_argument("--design", default="design2",
+                   help="named design (design1, design2, table4.4, ga-best, hybrid-friction) or a TOML file")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a design field (repeatable)")
+    p.add_argument("--actuator", action="append", metavar="NAME",
+                   help="rotational-thesis or vbeam-thesis (repeatable) [both]")
+    p.add_argument("--mu", default="0.3", help="friction at the latch during the reset [0.3]")
+    p.add_argument("--peak-temperature-limit", default=None, metavar="K",
+                   help="hottest the actuator may get, K [823.15: 550 C, plastic deformation, Section 4.8]")
+    p.add_argument("--no-buckling-check", action="store_true",
+                   help="do not require the actuator beams to stay below their Euler load")
+    p.add_argument("--json", action="store_true", help="print a JSON list, one object per actuator")
+    p.set_defaults(func=cmd_reset)

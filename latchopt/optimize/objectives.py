@@ -13,6 +13,9 @@ comes from here, so the problem (F and G), the runner (progress, best values), t
   the expected bias (per um, at mu1 and the nominal pulse), ``threshold_spread`` max - min of
   T over the [fab] biases x friction coefficients x pulse durations, and ``yield``, minimised
   as the yield loss 1 - Y (the table also keeps ``yield`` and its ``yield_stderr``).
+* The reset objective (:mod:`latchopt.actuators.reset`): ``reset_margin``, minimised as the
+  shortfall 1 - I_allowed / I_min of the [reset] actuator's drive (< 0: headroom), with the
+  columns ``resettable``, ``reset_current_mA``, ``reset_power_mW`` and ``reset_limited_by``.
 * Threshold columns: ``threshold_g_mu<mu>``, one per friction coefficient, at the nominal
   (first) pulse duration and the design's own bias; with several durations also
   ``threshold_g_T<ms>ms_mu<mu>``; at other biases ``threshold_g_b<um>um_mu<mu>`` (and
@@ -92,7 +95,7 @@ def _bias_sensitivity_penalty(problem) -> float:
 
 
 def _yield_penalty(problem) -> float:
-    # the yield loss of a latching design is at most 1
+    # the yield loss of a latching design is at most 1, and so is a reset shortfall 1 - I_allowed / I_min
     return 2.0
 
 
@@ -116,6 +119,8 @@ OBJECTIVES: Mapping[str, Objective] = {
         Objective("threshold_spread", "threshold_spread_g", "threshold spread over etch bias × µ", "g",
                   _spread_penalty),
         Objective("yield", "yield_loss", "yield loss 1 − Y", "", _yield_penalty),
+        Objective("reset_margin", "reset_shortfall", "reset shortfall 1 − I_allowed / I_min", "",
+                  _yield_penalty),
     )
 }
 

@@ -70,6 +70,8 @@ def evaluate_design(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | Non
     robust_sims, robust_latch = _fab_objectives(spec, design, pulses, table, nominal, xtol, rec)
     sims += robust_sims
     latches_all = latches_all and robust_latch
+    if spec.reset:
+        _reset_objective(spec, design, rec)
     for mu, t in zip(spec.mu, table[0], strict=True):
         rec[threshold_column(mu)] = t  # the nominal (first) duration
     # several durations: the worst case of each objective over them
@@ -83,7 +85,7 @@ def evaluate_design(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | Non
     if spec.criterion != "first-stop":  # archives predating the criterion ran first-stop
         rec["criterion"] = spec.criterion
     rec["footprint_mm2"] = design.footprint_area * 1e6
-    rec[WINDOW_CONSTRAINT_COLUMN] = _constraint(spec, err, latches_all)
+    rec[WINDOW_CONSTRAINT_COLUMN] = _constraint(spec, err, latches_all, rec.get("resettable", True))
     rec["latches"] = latches_all
     rec["feasible"] = bool(latches_all and rec[WINDOW_CONSTRAINT_COLUMN] <= 0)
     rec["simulations"] = sims
@@ -131,12 +133,31 @@ def _fab_objectives(spec: ProblemSpec, design: SensorDesign, pulses, table, nomi
     return sims, latches
 
 
+def _reset_objective(spec: ProblemSpec, design: SensorDesign, rec: dict) -> None:
+    """The [reset] check of the as-built design against the named thesis actuator, into ``rec``."""
+    from ..actuators.reset import actuator_named, reset_check
+
+    r = spec.reset
+    check = reset_check(design, actuator_named(r["actuator"]), mu=r["mu"],
+                        peak_temperature_limit=r["peak_temperature_limit"], check_buckling=r["check_buckling"])
+    margin = check.current_margin
+    rec.update({
+        "resettable": bool(check.resettable),
+        "reset_limited_by": check.limited_by,
+        "reset_shortfall": -margin if math.isfinite(margin) else OBJECTIVES["reset_margin"].penalty(spec),
+        "reset_current_mA": check.min_current * 1e3,
+        "reset_power_mW": check.min_power * 1e3,
+    })
+
+
 #: g of a design that does not latch: infeasible, whatever the window
 NON_LATCHING_VIOLATION = 1.0
 
 
-def _constraint(spec: ProblemSpec, threshold_error_g: float, latches: bool) -> float:
+def _constraint(spec: ProblemSpec, threshold_error_g: float, latches: bool, resettable: bool = True) -> float:
     g = threshold_error_g - spec.window_g if spec.window_g > 0 else -1.0
+    if spec.reset.get("required") and not resettable:  # [reset] required = true: as bad as not latching
+        g = max(g, NON_LATCHING_VIOLATION)
     return g if latches else max(g, NON_LATCHING_VIOLATION)
 
 
@@ -149,7 +170,7 @@ def objective_vector(spec: ProblemSpec, rec: dict) -> list[float]:
 
 def constraint_vector(spec: ProblemSpec, rec: dict) -> list[float]:
     """pymoo's G row of one record."""
-    return [_constraint(spec, rec["threshold_error_g"], rec["latches"])]
+    return [_constraint(spec, rec["threshold_error_g"], rec["latches"], rec.get("resettable", True))]
 
 
 class LatchProblem(Problem):

@@ -167,6 +167,7 @@ class ProblemSpec:
     spread_biases: tuple[float, ...] = ()  # m, the biases of threshold_spread ([fab] spread_bias)
     scatter: WaferScatter | None = None  # the wafer of the yield objective ([fab.yield])
     yield_window_g: float = 0.0  # g, the yield's window around target_g
+    reset: dict = field(default_factory=dict)  # [reset]: actuator, mu, peak_temperature_limit (K), ...
 
     def base_design(self) -> SensorDesign:
         return SensorDesign.from_dict(self.base)
@@ -196,9 +197,9 @@ class ProblemSpec:
         # fingerprints stay as they were: an archive without "criterion" ran "first-stop"
         legacy: dict[str, Any] = {"criterion": "first-stop", "pulse_kind": "half-sine", "pulse_durations": (),
                                   "pulse_samples": (), "bias_step": DEFAULT_BIAS_STEP, "spread_biases": (),
-                                  "scatter": None, "yield_window_g": 0.0}
+                                  "scatter": None, "yield_window_g": 0.0, "reset": {}}
         for key, value in legacy.items():
-            if d[key] == value or isinstance(value, tuple) and d[key] == list(value):
+            if d[key] == value or isinstance(value, tuple) and d[key] == list(value):  # also {} == {}
                 del d[key]
         return d
 
@@ -246,7 +247,7 @@ class RunSpec:
 
 
 _PROBLEM_KEYS = {"name", "description", "variables", "fixed", "pulse", "friction", "objectives", "constraint",
-                 "search", "criterion", "fab"}
+                 "search", "criterion", "fab", "reset"}
 #: what [variables] may search: the Table 4.3 variables and the etch bias (a process variable)
 SPEC_VARIABLES = (*DESIGN_VARIABLES, "etch_bias")
 #: most pulse durations one problem evaluates thresholds at
@@ -365,6 +366,7 @@ def load_problem(path: str | Path) -> ProblemSpec:
         raise SpecError(f"{where}: friction_sensitivity needs two friction coefficients in friction.mu")
 
     fab = _fab(where, data, objectives, base_design, names)
+    reset = _reset(where, data, objectives, mu)
 
     constraint = _table(where, data, "constraint")
     _check_keys(f"{where} [constraint]", constraint, {"target_g", "window_g"})
@@ -393,7 +395,37 @@ def load_problem(path: str | Path) -> ProblemSpec:
         base=base, pulse_duration=duration, mu=mu, objectives=objectives,
         target_g=target_g, window_g=window_g, max_g=max_g, xtol_g=xtol_g, description=description,
         criterion=criterion, pulse_kind=kind, pulse_durations=durations, pulse_samples=samples, **fab,
+        reset=reset,
     )
+
+
+_RESET_KEYS = {"actuator", "mu", "peak_temperature_limit", "check_buckling", "required"}
+
+
+def _reset(where: str, data: dict, objectives: tuple[str, ...], mu: tuple[float, ...]) -> dict:
+    """The [reset] table of the reset_margin objective: which thesis actuator, at which mu
+    (default the largest of friction.mu: friction adds to the reset force), under which limits."""
+    from ..actuators.reset import ACTUATORS, PLASTIC_LIMIT
+
+    table = _table(where, data, "reset")
+    _check_keys(f"{where} [reset]", table, _RESET_KEYS)
+    if not table and "reset_margin" not in objectives:
+        return {}
+    actuator = _text(where, "reset.actuator", table.get("actuator", "rotational-thesis"), choices=tuple(ACTUATORS))
+    out = {
+        "actuator": actuator,
+        "mu": check_number("reset.mu", table.get("mu", max(mu)), lo=0.0, hi=MAX_FRICTION, where=where,
+                           error=SpecError),
+        "peak_temperature_limit": check_number("reset.peak_temperature_limit",
+                                               table.get("peak_temperature_limit", PLASTIC_LIMIT), lo=300.0,
+                                               hi=1687.0, where=where, error=SpecError),
+    }
+    for key, default in (("check_buckling", True), ("required", False)):
+        value = table.get(key, default)
+        if not isinstance(value, bool):
+            raise SpecError(f"{where}: reset.{key} = {show(value)} must be true or false")
+        out[key] = value
+    return out
 
 
 _FAB_KEYS = {"bias_step", "spread_bias", "yield"}
