@@ -61,6 +61,7 @@ DIMENSIONS: dict[str, tuple[str, tuple[str, ...]]] = {
     "force": ("N", ("N", "mN", "uN")),
     "frequency": ("Hz", ("Hz", "kHz")),
     "current": ("A", ("A", "mA", "uA")),
+    "power": ("W", ("W", "mW", "uW")),
     "dimensionless": ("", ()),
 }
 
@@ -74,11 +75,13 @@ UNITS: dict[str, tuple[str, int]] = {
     "n": ("force", 0), "mn": ("force", -3), "un": ("force", -6), "µn": ("force", -6), "μn": ("force", -6),
     "hz": ("frequency", 0), "khz": ("frequency", 3),  # no MHz: unit case is ignored, and mHz is not MHz
     "a": ("current", 0), "ma": ("current", -3), "ua": ("current", -6), "µa": ("current", -6), "μa": ("current", -6),
+    "w": ("power", 0), "mw": ("power", -3), "uw": ("power", -6), "µw": ("power", -6), "μw": ("power", -6),
 }
 
 _RE = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([a-zA-Zµμ/0-9]*)\s*$")
 _INT_RE = re.compile(r"^\s*[-+]?\d{1,30}\s*$")
-_ALL_UNITS = "m, mm, um (or µm), nm, s, ms, us, Pa, kPa, MPa, GPa, kg/m3, g/cm3, N, mN, uN, Hz, kHz, A, mA or uA"
+_ALL_UNITS = ("m, mm, um (or µm), nm, s, ms, us, Pa, kPa, MPa, GPa, kg/m3, g/cm3, N, mN, uN, Hz, kHz, A, mA, uA, "
+              "W, mW or uW")
 _MAX_SHOWN = 60  # characters of a value quoted in a message
 
 

@@ -123,3 +123,38 @@ def test_a_reset_objective_in_a_problem(tmp_path):
     p.write_text(p.read_text().replace('actuator = "rotational-thesis"', 'actuator = "piezo"'))
     with pytest.raises(Exception, match="reset.actuator"):
         load_problem(p)
+
+
+def test_a_sweep_study_writes_its_table_and_plot(tmp_path, capsys):
+    import pandas as pd
+
+    from latchopt.actuators.rotational import current_for_power
+
+    out = tmp_path / "study"
+    assert main(["actuator", "rotational", "--sweep", "offset=2um:6um:3", "--power", "50mW", "--out", str(out)]) == 0
+    df = pd.read_csv(out / "study.csv")
+    assert list(df.offset_m) == pytest.approx([2e-6, 4e-6, 6e-6])
+    p = current_for_power(RotationalActuator(offset=4e-6), 0.05)
+    assert df.rotation_deg[1] == pytest.approx(p.rotation_deg, rel=1e-12) and df.power_W[1] == pytest.approx(0.05)
+    assert (out / "study.png").stat().st_size > 1000
+    capsys.readouterr()
+    # nothing is overwritten
+    assert main(["actuator", "rotational", "--sweep", "offset=2um:6um:3", "--power", "50mW", "--out", str(out)]) == 2
+    assert "exists" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["--sweep", "bogus=1:2:3"], "bogus"),
+    (["--sweep", "length=1um:2um"], "START:STOP:NUM"),
+    (["--sweep", "length=3ms:4ms:2", "--power", "1mW"], "time"),
+    (["--sweep", "length=400um:100um:3", "--power", "1mW"], "START must be below STOP"),
+    (["--sweep", "length=100um:400um:3", "--power", "5mA"], "--power"),
+    (["--power", "50mW"], "--sweep"),
+    (["--sweep", "length=100um:400um:3"], "--current"),
+])
+def test_bad_sweeps_are_one_line(argv, fragment, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    code = main(["actuator", "rotational", *argv])
+    out, err = capsys.readouterr()
+    assert code == 2 and out == "" and len(err.strip().splitlines()) == 1 and fragment in err, err
+    assert list(tmp_path.iterdir()) == []

@@ -83,6 +83,72 @@ def _actuator(kind: str, sets: list[str] | None):
         raise UserError(one_line(f"--set {' '.join(sets or [])}: {exc}")) from None
 
 
+#: the fields a --sweep may vary, with their dimension
+SWEEP_FIELDS = {"length": "length", "width": "length", "height": "length", "gap": "length", "offset": "length",
+                "yoke_length": "length"}
+
+
+def parse_sweep(text: str) -> tuple[str, list[float]]:
+    """``FIELD=START:STOP:NUM`` (START and STOP with units, or SI) of a rotational actuator field."""
+    try:
+        field, spec = split_assignment(text, "--sweep")
+    except InputError as exc:
+        raise UserError(one_line(str(exc))) from None
+    if field not in SWEEP_FIELDS:
+        raise UserError(f"--sweep {show(text)}: {show(field)} is not a sweepable field; use one of "
+                        f"{', '.join(SWEEP_FIELDS)}")
+    parts = spec.split(":")
+    if len(parts) != 3:
+        raise UserError(f"--sweep {show(text)} must be FIELD=START:STOP:NUM (length=100um:800um:8)")
+    lo, hi = (check_number(f"--sweep {field}", v, lo=0.0, lo_open=True, hi=1.0, dimension=SWEEP_FIELDS[field],
+                           error=UserError) for v in parts[:2])
+    n = check_number(f"--sweep {field} NUM", parts[2], lo=1, hi=1000, integer=True, error=UserError)
+    if n > 1 and not lo < hi:
+        raise UserError(f"--sweep {show(text)}: START must be below STOP")
+    return field, [float(v) for v in np.linspace(lo, hi, n)]
+
+
+def _study(actuator, sweeps: list[tuple[str, list[float]]], power: float | None, current: float | None,
+           args) -> list[dict]:
+    """Section 4.8.1: the actuator over a grid of one or two fields at a constant power (or current)."""
+    import itertools
+
+    from ..actuators.rotational import current_for_power, solve
+
+    grid = list(itertools.product(*[values for _, values in sweeps]))
+    names = [f for f, _ in sweeps]
+    rows = []
+    for k, point in enumerate(grid):
+        print(f"[actuator] {k + 1}/{len(grid)}: " + ", ".join(f"{n} {v * 1e6:.4g} um" for n, v in zip(names, point,
+                                                                                                     strict=True)),
+              file=sys.stderr, flush=True)
+        try:
+            a = actuator.replace(**dict(zip(names, point, strict=True)))
+        except InputError as exc:
+            raise UserError(one_line(f"--sweep at {dict(zip(names, point, strict=True))}: {exc}")) from None
+        kw = dict(variant=args.variant, ambient=args.ambient)
+        p = current_for_power(a, power, **kw) if power is not None else solve(a, current, **kw)
+        rows.append({**{f"{n}_m": v for n, v in zip(names, point, strict=True)}, "current_A": p.current,
+                     "rotation_deg": p.rotation_deg, "torque_Nm": p.torque, "blocked_force_N": p.blocked_force,
+                     "peak_temperature_K": p.peak_temperature, "power_W": p.power, "resistance_ohm": p.resistance,
+                     "k_theta_Nm_per_rad": a.rotational_stiffness})
+    return rows
+
+
+def _write_study(rows: list[dict], sweeps, out, title: str) -> list:
+    import pandas as pd
+
+    from ..archive.atomic import atomic_write_bytes
+    from ..report.plots import plot_actuator_study
+
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(out / "study.csv", pd.DataFrame(rows).to_csv(index=False).encode())
+    png = io.BytesIO()
+    plot_actuator_study(rows, [f for f, _ in sweeps], png, title=title)
+    atomic_write_bytes(out / "study.png", png.getvalue())
+    return [out / "study.csv", out / "study.png"]
+
+
 def _points(kind: str, actuator, currents: list[float], args) -> list[dict]:
     rows = []
     if kind == "rotational":
@@ -119,12 +185,53 @@ def cmd_actuator(args) -> int:
     plot = check_plot_path("--plot", args.plot) if args.plot is not None else None
     if args.kind == "vbeam" and (args.variant != "a2.1" or args.ambient != "air"):
         raise UserError("--variant and --ambient are options of the rotational actuator's model")
+    sweeps = [parse_sweep(t) for t in args.sweep or []]
+    if len(sweeps) > 2 or len({f for f, _ in sweeps}) != len(sweeps):
+        raise UserError("--sweep takes one or two different fields")
+    if sweeps and args.kind != "rotational":
+        raise UserError("--sweep (the Section 4.8.1 studies) is for the rotational actuator")
+    power = (check_number("--power", args.power, lo=0.0, lo_open=True, hi=10.0, dimension="power", error=UserError)
+             if args.power is not None else None)
+    if power is not None and not sweeps:
+        raise UserError("--power sets the constant power of a --sweep study")
+    out = None
+    if args.out is not None:
+        from .common import check_run_dir
+
+        if not sweeps:
+            raise UserError("--out is where a --sweep study writes study.csv and study.png")
+        out = check_run_dir("--out", args.out)
+        for name in ("study.csv", "study.png"):
+            if (out / name).exists():
+                raise UserError(f"--out {one_line(str(out))}: {name} exists; choose another directory (nothing is "
+                                "overwritten)")
     currents = parse_currents("--current", args.current)
+    if sweeps and power is None and len(currents) != 1:
+        raise UserError("a --sweep study runs at one --current (5mA) or at --power (50mW)")
     actuator = _actuator(args.kind, args.set)
     try:
-        rows = _points(args.kind, actuator, currents, args)
+        if sweeps:
+            rows = _study(actuator, sweeps, power, currents[0], args)
+        else:
+            rows = _points(args.kind, actuator, currents, args)
     except InputError as exc:  # e.g. a current past the model's range (thermal runaway)
         raise UserError(one_line(str(exc))) from None
+    if sweeps:
+        at = f"{power * 1e3:g} mW" if power is not None else f"{currents[0] * 1e3:g} mA"
+        title = f"rotational actuator at {at}" + (f" ({' '.join(args.set)})" if args.set else "")
+        written = _write_study(rows, sweeps, out, title) if out is not None else []
+        if args.json:
+            emit(json.dumps(rows))
+            return 0
+        names = [f for f, _ in sweeps]
+        lines = [f"{title}: {len(rows)} designs"]
+        for r in rows:
+            lines.append("  " + ", ".join(f"{n} {r[f'{n}_m'] * 1e6:.4g} um" for n in names)
+                         + f": {r['current_A'] * 1e3:.3f} mA, rotation {r['rotation_deg']:.4f} deg, blocked moment "
+                           f"{r['torque_Nm']:.3e} N m, peak {r['peak_temperature_K']:.1f} K")
+        lines += [f"  wrote {p}" for p in written]
+        emit(*lines)
+        return 0
     if plot is not None:
         _plot(args.kind, rows, plot, f"{args.kind} actuator" + (f" ({' '.join(args.set)})" if args.set else ""))
     if args.json:
@@ -191,6 +298,11 @@ def add_commands(sub) -> None:
                    help="rotational model variant [a2.1, the printed MATLAB]")
     p.add_argument("--ambient", default="air", choices=("air", "vacuum"), help="rotational: air or vacuum [air]")
     p.add_argument("--plot", metavar="FILE", help="write the curve (PNG, PDF, SVG, ...)")
+    p.add_argument("--sweep", action="append", metavar="FIELD=START:STOP:NUM",
+                   help="rotational: vary a field (length, width, height, gap, offset, yoke_length) over a grid, "
+                        "at --power or one --current (Section 4.8.1); once or twice")
+    p.add_argument("--power", help="constant power of a --sweep study, e.g. 50mW (Section 4.8.1)")
+    p.add_argument("--out", metavar="DIR", help="a --sweep study writes study.csv and study.png here")
     p.add_argument("--json", action="store_true", help="print a JSON list of points")
     p.set_defaults(func=cmd_actuator)
 

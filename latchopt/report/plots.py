@@ -119,3 +119,30 @@ def plot_actuator_curve(kind: str, rows: list[dict], path, title: str = "", fmt:
     fig.savefig(path, dpi=120, format=fmt)
     plt.close(fig)
     return path
+
+
+def plot_actuator_study(rows: list[dict], fields: list[str], path, title: str = ""):
+    """A Section 4.8.1 study: free rotation and blocked moment against the first swept field,
+    one line per value of the second."""
+    import pandas as pd
+
+    df = pd.DataFrame(rows)
+    x = f"{fields[0]}_m"
+    groups = df.groupby(f"{fields[1]}_m") if len(fields) > 1 else [(None, df)]
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    for value, g in groups:
+        label = f"{fields[1]} {value * 1e6:.4g} µm" if value is not None else None
+        ax[0].plot(g[x] * 1e6, g["rotation_deg"], "o-", ms=3, label=label)
+        ax[1].plot(g[x] * 1e6, g["torque_Nm"], "o-", ms=3, label=label)
+    ax[0].set_ylabel("free rotation (deg)")
+    ax[1].set_ylabel("blocked moment (N m)")
+    for a in ax:
+        a.set_xlabel(f"{fields[0]} (µm)")
+        a.grid(alpha=0.3)
+        if len(fields) > 1:
+            a.legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
