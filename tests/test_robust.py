@@ -220,6 +220,15 @@ def test_the_yield_objective_is_minimised_as_a_loss(tmp_path):
     ('[fab]\nspread_bias = ["1um", "1um"]\n', ["fab.spread_bias", "twice"]),
     ('[fab]\nspread_bias = ["9um"]\n', ["fab.spread_bias", "etch_bias = 9e-06"]),
     ('[fab]\nbogus = 1\n', ["[fab]", "bogus"]),
+    # the search box holds wl = 3 um: a bias of 5 um, or b0 + bias_step past it, etches it away
+    ('objectives = ["threshold_spread"]\n[fab]\nspread_bias = ["1um", "5um"]\n', ["fab.spread_bias", "wl = 3e-06"]),
+    ('objectives = ["bias_sensitivity"]\n[fixed]\netch_bias = "1um"\n[fab]\nbias_step = "2.5um"\n',
+     ["fab.bias_step", "wl = 3e-06"]),
+    ('objectives = ["threshold_spread"]\n[fixed]\netch_bias = "2.8um"\n', ["threshold_spread", "wl = 3e-06"]),
+    ('[fab]\nbias_step = "1nm"\n', ["fab.bias_step"]),
+    ('objectives = ["yield"]\n[fab.yield]\nbias_mean = "20um"\nbias_sigma = "0.3um"\nmu = [0.5, 0.6]\n'
+     'window_g = 5\n', ["fab.yield.bias_mean"]),
+    ('[fixed]\nwl = "5um"\n', ["wl", "both fixed", "variable"]),
     ('[fab]\nyield = 3\n', ["fab.yield", "3"]),
 ])
 def test_bad_fab_tables_are_one_line(tmp_path, body, fragments):
@@ -238,11 +247,28 @@ def test_a_negative_bias_variable_is_refused(tmp_path):
         load_problem(p)
 
 
-def test_local_step_needs_the_pattern_search(tmp_path):
+@pytest.mark.parametrize("algorithm, local, fragment", [
+    ("hybrid", "step = 0.1", "local.step"),
+    ("hybrid", 'method = "pattern"\nstep = 1e-9', "local.step"),
+    ("hybrid", 'method = "pattern"\nfd_step = 1e-3', "local.fd_step"),
+    ("ga", 'method = "pattern"', "[local]"),
+])
+def test_local_settings_are_checked(tmp_path, algorithm, local, fragment):
     (tmp_path / "p.toml").write_text('[variables]\nwl = ["3um", "8um"]\n')
-    (tmp_path / "r.toml").write_text('problem = "p.toml"\n[algorithm]\nname = "hybrid"\n[local]\nstep = 0.1\n')
-    with pytest.raises(SpecError, match="local.step"):
+    (tmp_path / "r.toml").write_text(f'problem = "p.toml"\n[algorithm]\nname = "{algorithm}"\n[local]\n{local}\n')
+    with pytest.raises(SpecError) as err:
         load_run(str(tmp_path / "r.toml"))
+    assert fragment in str(err.value) and "\n" not in str(err.value)
+
+
+def test_a_searched_bias_names_its_columns_by_the_offset(tmp_path):
+    p = tmp_path / "p.toml"
+    p.write_text('objectives = ["bias_sensitivity"]\ncriterion = "first-stop"\n'
+                 '[variables]\netch_bias = ["0.5um", "1.5um"]\n')
+    spec = load_problem(p)
+    a, b = (evaluate_design(spec, (x,)) for x in (0.7e-6, 1.2e-6))
+    extra = {k for k in a if k.startswith("threshold_g_d")}
+    assert extra == {"threshold_g_db-0.1um_mu0.3", "threshold_g_db+0.1um_mu0.3"} and extra <= set(b)
 
 
 @settings(deadline=None, max_examples=25)

@@ -51,7 +51,7 @@ PROBLEM["fab"] = {"bias_step": "0.1um", "spread_bias": ["0um", "1um"],
                   "yield": {"bias_mean": "1um", "bias_sigma": "0.3um", "mu": [0.55, 0.8], "samples": 8, "seed": 1,
                             "window_g": 5.0}}
 RUNDOC = _doc("tiny-nsga2.toml")
-RUNDOC["local"] = {"maxiter": 5, "fd_step": 1e-3, "xtol_g": 0.002}
+# no [local]: nsga2 has no local stage (the local.* cases below add the table they test)
 RUNDOC["algorithm"]["elitism"] = 2
 
 FUZZ = settings(deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
@@ -350,7 +350,7 @@ def _set(doc: dict, path: tuple, value) -> dict:
     doc = copy.deepcopy(doc)
     node = doc
     for k in path[:-1]:
-        node = node[k]
+        node = node.setdefault(k, {})
     node[path[-1]] = value
     return doc
 

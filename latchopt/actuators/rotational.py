@@ -151,6 +151,9 @@ class RotationalActuator:
         if not self.width < self.length:
             raise InputError(f"width = {show(self.width)} m must be smaller than length = {show(self.length)} m: "
                              "the actuator beams are beams, longer than they are wide")
+        if not self.offset < self.length:
+            raise InputError(f"offset = {show(self.offset)} m must be smaller than length = {show(self.length)} m: "
+                             "r1 is a small offset of the beams' axis from the pivot (Fig 4.29)")
 
     def replace(self, **changes: Any) -> "RotationalActuator":
         """A copy with some fields changed (validated like the constructor)."""

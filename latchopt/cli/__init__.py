@@ -39,6 +39,9 @@ def main(argv: list[str] | None = None) -> int:
     except LatchoptError as exc:
         print(f"error: {one_line(str(exc))}", file=sys.stderr)
         return 2
+    except OSError as exc:  # a file the command was pointed at cannot be read or written
+        print(f"error: {one_line(str(exc))}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

@@ -75,6 +75,8 @@ def _actuator(kind: str, sets: list[str] | None):
         changes[field] = value
     try:
         if kind == "vbeam":
+            if "angle_degrees" in changes and "angle" in changes:
+                raise UserError("--set angle_degrees and --set angle give the same angle twice: give one")
             degrees = changes.pop("angle_degrees", None)
             base = VBeamActuator() if degrees is None else VBeamActuator.from_degrees(degrees)
             return base.replace(**changes)
@@ -161,8 +163,7 @@ def _points(kind: str, actuator, currents: list[float], args) -> list[dict]:
                          "peak_temperature_K": p.peak_temperature, "resistance_ohm": p.resistance,
                          "power_W": p.power, "voltage_V": p.voltage})
         return rows
-    for i, c in enumerate(currents):
-        print(f"[actuator] {i + 1}/{len(currents)}: {c * 1e3:.4g} mA", file=sys.stderr, flush=True)
+    for c in currents:  # a few ms each: no progress lines
         p = actuator.operate(c)
         rows.append({"current_A": p.current, "displacement_m": p.displacement, "blocked_force_N": p.blocked_force,
                      "stiffness_N_per_m": p.stiffness, "peak_temperature_K": p.max_temperature,
@@ -176,7 +177,11 @@ def _plot(kind: str, rows: list[dict], path, title: str) -> None:
 
     png = io.BytesIO()
     plot_actuator_curve(kind, rows, png, title=title, fmt=path.suffix.lstrip(".").lower())
-    atomic_write_bytes(path, png.getvalue())
+    try:
+        atomic_write_bytes(path, png.getvalue())
+    except OSError as exc:
+        raise UserError(f"--plot {one_line(str(path))}: cannot write there ({one_line(exc.strerror or str(exc))})") \
+            from None
 
 
 def cmd_actuator(args) -> int:

@@ -153,10 +153,15 @@ def duration_threshold_column(duration: float, mu: float) -> str:
     return f"threshold_g_T{duration * 1e3:.6g}ms_mu{mu:g}"
 
 
-def bias_threshold_column(bias: float, mu: float, duration: float | None = None) -> str:
+def bias_threshold_column(bias: float, mu: float, duration: float | None = None, *,
+                          relative_to: float | None = None) -> str:
     """Column holding the threshold (g) at etch ``bias`` (m), ``mu`` and (when a problem has
-    several) pulse ``duration`` (s)."""
+    several) pulse ``duration`` (s). With ``relative_to`` (the design's own bias, when the bias
+    is a search variable) the column names the offset, ``threshold_g_db+0.1um_mu0.3``, so that
+    the columns are the same for every design."""
     at = f"T{duration * 1e3:.6g}ms_" if duration is not None else ""
+    if relative_to is not None:
+        return f"threshold_g_{at}db{(bias - relative_to) * 1e6:+.6g}um_mu{mu:g}"
     return f"threshold_g_{at}b{bias * 1e6:.6g}um_mu{mu:g}"
 
 

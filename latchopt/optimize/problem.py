@@ -99,12 +99,14 @@ def _fab_objectives(spec: ProblemSpec, design: SensorDesign, pulses, table, nomi
     """The fab objectives the spec asks for, into ``rec``: (simulations, latches at every bias)."""
     sims, latches = 0, True
     kw: dict[str, Any] = dict(criterion=spec.criterion, xtol_g=xtol, max_g=spec.max_g)
+    # a searched bias: name the columns by the offset from the design's own bias
+    relative = design.etch_bias if "etch_bias" in spec.variables else None
     penalty_t = non_latching_threshold(spec.max_g)
     if "bias_sensitivity" in spec.objectives:
         bs = bias_sensitivity(design, spec.mu[0], step=spec.bias_step, pulse=pulses[0], nominal=nominal, **kw)
         sims += bs.simulations
         for b, t in zip(bs.biases, bs.thresholds_g, strict=True):
-            rec[bias_threshold_column(b, spec.mu[0])] = t if math.isfinite(t) else penalty_t
+            rec[bias_threshold_column(b, spec.mu[0], relative_to=relative)] = t if math.isfinite(t) else penalty_t
         latches = latches and math.isfinite(bs.value)
         rec["bias_sensitivity_per_um"] = (bs.value if math.isfinite(bs.value)
                                           else OBJECTIVES["bias_sensitivity"].penalty(spec))
@@ -121,7 +123,8 @@ def _fab_objectives(spec: ProblemSpec, design: SensorDesign, pulses, table, nomi
                         sims += r.simulations
                         t = r.threshold_g if r.latches else penalty_t
                         duration = pulse.duration if len(pulses) > 1 else None
-                        rec[bias_threshold_column(b, mu, duration)] = t
+                        rec[bias_threshold_column(b, mu, duration,
+                                                  relative_to=None if spec.spread_biases else relative)] = t
                     grid.append(t)
         latches = latches and all(t < penalty_t for t in grid)
         rec["threshold_spread_g"] = threshold_spread(grid) if latches else OBJECTIVES["threshold_spread"].penalty(spec)

@@ -25,7 +25,7 @@ from ..model.design import DESIGN_VARIABLES, FIELD_DIMENSIONS, TABLE_4_3_BOUNDS,
 from ..model.dynamics.simulate import CRITERIA, DEFAULT_CRITERION, MAX_FRICTION
 from ..model.pulses import MAX_PULSE_DURATION, MIN_PULSE_DURATION, PULSE_SHAPES, Pulse, read_pulse_csv, sampled
 from ..units import check_address, check_number, one_line, read_toml, show, show_key
-from .algorithms import ALGORITHMS, LOCAL_METHODS
+from .algorithms import ALGORITHMS, LOCAL_METHODS, PATTERN_MIN_STEP
 from .objectives import OBJECTIVES, duration_threshold_column
 
 __all__ = ["SpecError", "ProblemSpec", "RunSpec", "load_problem", "load_run", "project_root", "find_run_spec",
@@ -301,6 +301,9 @@ def load_problem(path: str | Path) -> ProblemSpec:
         if not (0 <= lo if key == "etch_bias" else 0 < lo) or not lo < hi:
             least = "0 <= lower" if key == "etch_bias" else "0 < lower"
             raise SpecError(f"{where}: variables.{key} bounds must satisfy {least} < upper (got {lo:g}, {hi:g})")
+        if key in fixed and key != "base":
+            raise SpecError(f"{where}: {key} is both fixed (fixed.{key} = {show(fixed[key])}) and a variable "
+                            f"(variables.{key}); give it once")
         names.append(key)
         lower.append(lo)
         upper.append(hi)
@@ -365,7 +368,7 @@ def load_problem(path: str | Path) -> ProblemSpec:
     if "friction_sensitivity" in objectives and len(mu) < 2:
         raise SpecError(f"{where}: friction_sensitivity needs two friction coefficients in friction.mu")
 
-    fab = _fab(where, data, objectives, base_design, names)
+    fab = _fab(where, data, objectives, base_design, names, lower, upper)
     reset = _reset(where, data, objectives, mu)
 
     constraint = _table(where, data, "constraint")
@@ -432,29 +435,54 @@ _FAB_KEYS = {"bias_step", "spread_bias", "yield"}
 _YIELD_KEYS = {"bias_mean", "bias_sigma", "mu", "samples", "seed", "window_g"}
 
 
-def _fab(where: str, data: dict, objectives: tuple[str, ...], base: SensorDesign, names: list[str]) -> dict:
+#: smallest bias_step (m): the difference must move a threshold far above the 0.01 g search
+#: noise (10 nm moves a 100 g sensor by ~0.3 g)
+MIN_BIAS_STEP = 10e-9
+
+
+def _check_biases(where: str, key: str, base: SensorDesign, box: list[tuple[str, tuple[float, float]]],
+                  biases) -> None:
+    """Every design of the search box (its corners bound the narrowest line) can be built at
+    each bias ``biases(design)`` asks for: a [fab] bias never etches a line away mid-run."""
+    names = [n for n, _ in box]
+    for corner in itertools.product(*[sorted(set(v)) for _, v in box]):
+        design = SensorDesign.from_dict(dict(zip(names, corner, strict=True)), base=base)
+        for b in biases(design):
+            try:
+                design.replace(etch_bias=b)
+            except DesignError as exc:
+                at = ", ".join(f"{n} = {x:g}" for n, x in zip(names, corner, strict=True)) or "the fixed design"
+                raise SpecError(f"{where}: {key}: {exc} (at {at})") from None
+
+
+def _fab(where: str, data: dict, objectives: tuple[str, ...], base: SensorDesign, names: list[str],
+         lower: list[float], upper: list[float]) -> dict:
     """The [fab] table: bias_step, spread_bias = [...] and [fab.yield] (see the README)."""
     fab = _table(where, data, "fab")
     _check_keys(f"{where} [fab]", fab, _FAB_KEYS)
     out: dict[str, Any] = {"yield_window_g": 0.0}
+    box = [(n, (lo, hi)) for n, lo, hi in zip(names, lower, upper, strict=True)]
 
     def length(key: str, value: Any, *, positive: bool = True) -> float:
         return check_number(key, value, lo=0.0, lo_open=positive, hi=1e-3, dimension="length", where=where,
                             error=SpecError)
 
     if "bias_step" in fab:
-        out["bias_step"] = length("fab.bias_step", fab["bias_step"])
+        out["bias_step"] = check_number("fab.bias_step", fab["bias_step"], lo=MIN_BIAS_STEP, hi=1e-3,
+                                        dimension="length", where=where, error=SpecError)
+    if "bias_sensitivity" in objectives:
+        step = out.get("bias_step", DEFAULT_BIAS_STEP)
+        _check_biases(where, "fab.bias_step", base, box, lambda d: (d.etch_bias + step,))
     if "spread_bias" in fab:
         raw = _list(where, "fab.spread_bias", fab["spread_bias"], max_len=MAX_SPREAD_BIASES, what="etch biases")
         biases = tuple(length(f"fab.spread_bias[{i}]", v, positive=False) for i, v in enumerate(raw))
         if len(set(biases)) != len(biases):
             raise SpecError(f"{where}: fab.spread_bias = {show(raw)} lists a bias twice")
-        for b in biases:
-            try:
-                base.replace(etch_bias=b)
-            except DesignError as exc:
-                raise SpecError(f"{where}: fab.spread_bias: {exc}") from None
+        _check_biases(where, "fab.spread_bias", base, box, lambda d: biases)
         out["spread_biases"] = biases
+    elif "threshold_spread" in objectives:
+        _check_biases(where, "threshold_spread (b0 + 0.5 um; set fab.spread_bias)", base, box,
+                      lambda d: (d.etch_bias + SPREAD_HALF_RANGE,))
     table = fab.get("yield")
     if table is None:
         if "yield" in objectives:
@@ -471,6 +499,8 @@ def _fab(where: str, data: dict, objectives: tuple[str, ...], base: SensorDesign
         raise SpecError(f"{where}: etch_bias is a variable: give the wafer's fab.yield.bias_mean")
     mean = (length("fab.yield.bias_mean", table["bias_mean"], positive=False) if "bias_mean" in table
             else base.etch_bias)
+    _check_biases(where, "fab.yield.bias_mean", base, [(n, v) for n, v in box if n != "etch_bias"],
+                  lambda d: (mean,))
     sigma = length("fab.yield.bias_sigma", table["bias_sigma"])
     mu = _list(where, "fab.yield.mu", table["mu"], max_len=2, what="two friction coefficients [low, high]")
     if len(mu) != 2:
@@ -596,6 +626,10 @@ def load_run(name_or_path: str, root: Path | None = None) -> RunSpec:
     if "step" in local and local_method != "pattern":
         raise SpecError(f"{where}: local.step = {show(local['step'])} is the pattern search's first step; "
                         "it needs local.method = \"pattern\"")
+    if "fd_step" in local and local_method == "pattern":
+        raise SpecError(f"{where}: local.fd_step = {show(local['fd_step'])} is SLSQP's finite-difference step; "
+                        "the pattern search takes local.step")
+
     hv = _table(where, data, "hypervolume")
     _check_keys(f"{where} [hypervolume]", hv, {"ref"})
     n_obj = len(problem.objectives)
@@ -635,7 +669,7 @@ def load_run(name_or_path: str, root: Path | None = None) -> RunSpec:
         if backend != "dask":
             raise SpecError(f"{where}: scheduler = {show(scheduler)} is only used with backend = \"dask\" "
                             f"(backend is {show(backend)})")
-    return RunSpec(
+    spec = RunSpec(
         name=check_run_name(data.get("name", path.stem), where=where), problem=problem, algorithm=alg["name"],
         pop_size=setting("pop_size", alg.get("pop_size", 100), "algorithm.pop_size"),
         generations=setting("generations", term.get("generations", 10), "termination.generations"),
@@ -651,6 +685,10 @@ def load_run(name_or_path: str, root: Path | None = None) -> RunSpec:
                                   hi=problem.max_g, hi_open=True, where=where, error=SpecError),
         hv_ref=hv_ref, description=_text(where, "description", data.get("description", "")), sweep=sweep,
         local_method=local_method,
-        local_step=check_number("local.step", local.get("step", 0.1), lo=0.0, lo_open=True, hi=0.5, where=where,
+        local_step=check_number("local.step", local.get("step", 0.1), lo=PATTERN_MIN_STEP, hi=0.5, where=where,
                                 error=SpecError),
     )
+    if local and "local" not in ALGORITHMS[spec.algorithm].stages:  # after the values: each is named first
+        raise SpecError(f"{where}: [local] is for the local stage of algorithm.name = \"hybrid\" or \"gradient\" "
+                        f"({show(spec.algorithm)} has none)")
+    return spec

@@ -110,15 +110,16 @@ def write_report(spec: RunSpec, path: Path) -> list[Path]:
         written.append(path / "front.png")
         if len(objectives) >= 3:
             written.append(_front_3d(spec, ev, res, path / "front3d.png"))
-        fig, ax = plt.subplots(figsize=(6, 3.5))
-        g = gens[gens.stage != "local"]
-        ax.plot(g.generation, g.hypervolume, "o-", ms=3)
-        ax.set_xlabel("generation")
-        ax.set_ylabel(f"hypervolume (ref {list(spec.hv_ref)})")
-        fig.tight_layout()
-        fig.savefig(path / "hypervolume.png", dpi=120)
-        plt.close(fig)
-        written.append(path / "hypervolume.png")
+        if spec.hv_ref:  # without a reference point there is no hypervolume to plot
+            fig, ax = plt.subplots(figsize=(6, 3.5))
+            g = gens[gens.stage != "local"]
+            ax.plot(g.generation, g.hypervolume, "o-", ms=3)
+            ax.set_xlabel("generation")
+            ax.set_ylabel(f"hypervolume (ref {list(spec.hv_ref)})")
+            fig.tight_layout()
+            fig.savefig(path / "hypervolume.png", dpi=120)
+            plt.close(fig)
+            written.append(path / "hypervolume.png")
     else:
         obj = OBJECTIVES[objectives[0]]
         col = f"best_{obj.column}"

@@ -23,10 +23,11 @@ def run_summary(rd: RunDirectory, meta: dict) -> list[str]:
         pop = gens[gens["stage"] != "local"]
         loc = gens[gens["stage"] == "local"]
         pattern = meta.get("spec", {}).get("local_method") == "pattern"
-        what = ("pattern polls: {} (a compass poll of every variable each)" if pattern
-                else "gradient batches: {} (an SLSQP point and its finite differences each)")
+        steps = int(loc["generation"].max()) if len(loc) else 0
+        what = (f"pattern polls: {steps - 1} after the start (a compass poll of every variable each)" if pattern
+                else f"gradient batches: {steps} (an SLSQP point and its finite differences each)")
         lines.append(f"generations done: {int(pop['generation'].max()) if len(pop) else 0}"
-                     + (", " + what.format(int(loc['generation'].max())) if len(loc) else "")
+                     + (", " + what if len(loc) else "")
                      + (f", evaluations: {len(ev)}" if ev is not None else ""))
         last = gens.iloc[-1]
         if "hypervolume" in gens:
@@ -55,7 +56,8 @@ def run_summary(rd: RunDirectory, meta: dict) -> list[str]:
             th = ", ".join(f"T({m:g}) {r[threshold_column(m)]:.3f} g" for m in mus)
             s = r.get(s_col, math.nan)
             lines.append(f"best design: {geo}")
-            lines.append(f"  {th}, S {s:.4g}, footprint {r[area_col]:.3f} mm^2, feasible {bool(r['feasible'])}")
+            sens = f", S {s:.4g}" if math.isfinite(s) else ""  # one friction coefficient: no S
+            lines.append(f"  {th}{sens}, footprint {r[area_col]:.3f} mm^2, feasible {bool(r['feasible'])}")
             if "yield" in r:
                 lines.append(f"  yield {r['yield']:.4g} +- {r['yield_stderr']:.2g} (Monte-Carlo standard error) of "
                              f"{problem.get('scatter', {}).get('samples', '?')} wafer samples")
