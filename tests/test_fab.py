@@ -208,3 +208,20 @@ def test_cli_identify_exit_status():
     r = cli("identify", "--sensor-frequency", "-1")  # argparse reads -1 as an option: still one line
     assert r.returncode == 2 and r.stdout == ""
     one_line(r.stderr, "--sensor-frequency")
+
+
+def test_the_etch_mass_variant_etches_only_the_proof_mass(design2):
+    """etch_mass: outline (Hm - b) x (Wm - b), cut-out (120 um + b)^2, holes (20 um + b)^2; only M moves."""
+    b = 1e-6
+    lines, both = design2.replace(etch_bias=b), design2.replace(etch_bias=b, etch_mass=True)
+    lp, lq = lines.lumped(), both.lumped()
+    wm = 2 * design2.Lf + 110e-6
+    area = (design2.Hm - b) * (wm - b) - (120e-6 + b) ** 2 - design2.etch_holes * (20e-6 + b) ** 2
+    drawn_area = design2.Hm * wm - 120e-6**2 - design2.etch_holes * 20e-6**2
+    rho_t = design2.density * design2.t
+    assert lq.M - lp.M == pytest.approx(rho_t * (area - drawn_area), rel=1e-9)
+    assert (lq.k, lq.kl, lq.m, lq.kc) == (lp.k, lp.kl, lp.m, lp.kc)
+    assert -0.02 < lq.M / lp.M - 1 < -0.01  # ~1.3 % per um, mostly the holes
+    assert both.footprint_area == design2.footprint_area and design2.replace(etch_mass=True).lumped() == design2.lumped()
+    assert both.to_dict()["etch_mass"] is True and "etch_mass" not in lines.to_dict()
+    assert SensorDesign.from_dict(both.to_dict()) == both
