@@ -9,7 +9,7 @@ cannot have been fitted to. Writes docs/robustness.md and prints it.
 The designs: Design 2 and the Table 4.4 optimum (the thesis), latchopt's friction optimum
 (named "hybrid-friction", first-stop rule) and its full-criterion twin
 (runs/hybrid-friction-full), the nsga2-robust front design with the smallest bias
-sensitivity among those with S <= 0.02, and the yield-100g optimum.
+sensitivity among those with S <= 0.05, and the yield-100g optimum.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ BIASES_UM = (0.0, 0.5, 1.0, 1.5)
 MUS = (0.3, 0.6)
 VARIABLES = ("Lf", "Wf", "Hm", "wl", "ll")
 FRESH_SAMPLES, FRESH_SEED = 256, 2
-ROBUST_MAX_S = 0.02
+ROBUST_MAX_S = 0.05
 
 
 def _from_result(run: str, pick=None) -> tuple[SensorDesign, str]:
