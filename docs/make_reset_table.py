@@ -2,15 +2,52 @@
 
     python docs/make_reset_table.py
 
-Every named design (NAMED_DESIGNS) with both thesis actuators, mu = 0.3 and 0.8, the default
+Every named design (NAMED_DESIGNS) and the archived optima (the full-criterion friction optimum,
+both ends of the friction-footprint fronts, the yield-100g optimum and the nsga2-robust front's
+lowest bias sensitivity) with both thesis actuators, mu = 0.3 and 0.8, the default
 limits (550 C, buckling checked), and the verdict with the temperature limit at the melting point
 and buckling ignored; then the two thesis numbers the requirement can be compared with.
 """
 
 from __future__ import annotations
 
+from pathlib import Path
+
+import pandas as pd
+
 from latchopt.actuators.reset import ACTUATORS, reset_check, reset_requirement
 from latchopt.model.design import NAMED_DESIGNS, SensorDesign
+
+RUNS = Path(__file__).resolve().parents[1] / "runs"
+VARIABLES = ("Lf", "Wf", "Hm", "wl", "ll")
+
+
+def _archived() -> dict[str, SensorDesign]:
+    """The archived optima, as built: each run's own fixed etch bias is kept."""
+    from latchopt.optimize.specs import load_run
+
+    picks = {"hybrid-friction-full": [("", lambda r: r.iloc[0])],
+             "nsga2-footprint": [("lowest S", lambda r: r.loc[r.friction_sensitivity.idxmin()]),
+                                 ("smallest", lambda r: r.loc[r.footprint_mm2.idxmin()])],
+             "nsga2-footprint-full": [("lowest S", lambda r: r.loc[r.friction_sensitivity.idxmin()]),
+                                      ("smallest", lambda r: r.loc[r.footprint_mm2.idxmin()])],
+             "nsga2-robust": [("lowest bias sensitivity", lambda r: r.loc[r.bias_sensitivity_per_um.idxmin()])],
+             "yield-100g": [("", lambda r: r.iloc[0])]}
+    out = {}
+    for run, rules in picks.items():
+        path = RUNS / run / "result.csv"
+        if not path.is_file():
+            continue
+        res = pd.read_csv(path)
+        base = load_run(run, RUNS.parent).problem.base_design()
+        for label, pick in rules:
+            row = pick(res)
+            out[f"{run} {label}".strip()] = base.replace(**{v: float(row[v]) for v in VARIABLES})
+    return out
+
+
+def designs() -> dict[str, SensorDesign]:
+    return {**{name: SensorDesign.named(name) for name in NAMED_DESIGNS}, **_archived()}
 
 MELT = 1686.0  # K, just below the melting point: the electro-thermal models' own edge
 
@@ -25,8 +62,7 @@ def table(mu: float) -> None:
           "| buckling ratio | resettable (defaults) | reset_margin | current_margin | resettable (T < melt, "
           "no buckling check) |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
-    for name in NAMED_DESIGNS:
-        design = SensorDesign.named(name)
+    for name, design in designs().items():
         req = reset_requirement(design, mu)
         need = (f"{req.travel * 1e6:.0f} µm, {req.force * 1e6:.1f} µN "
                 f"({req.latch_force * 1e6:.1f} + {req.friction_force * 1e6:.1f})")
