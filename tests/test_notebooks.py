@@ -9,7 +9,8 @@ from nbclient import NotebookClient
 NB = Path(__file__).parent.parent / "notebooks"
 
 
-@pytest.mark.parametrize("name", ["pareto-front", "thesis-figures", "resume-and-compare", "latch-criterion"])
+@pytest.mark.parametrize("name", ["pareto-front", "thesis-figures", "resume-and-compare", "latch-criterion",
+                                  "fab-and-reset"])
 def test_notebook_executes(name, tmp_path):
     book = nbformat.read(NB / f"{name}.ipynb", as_version=4)
     NotebookClient(book, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(NB)}}).execute()
