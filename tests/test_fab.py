@@ -222,6 +222,7 @@ def test_the_etch_mass_variant_etches_only_the_proof_mass(design2):
     assert lq.M - lp.M == pytest.approx(rho_t * (area - drawn_area), rel=1e-9)
     assert (lq.k, lq.kl, lq.m, lq.kc) == (lp.k, lp.kl, lp.m, lp.kc)
     assert -0.02 < lq.M / lp.M - 1 < -0.01  # ~1.3 % per um, mostly the holes
-    assert both.footprint_area == design2.footprint_area and design2.replace(etch_mass=True).lumped() == design2.lumped()
+    assert both.footprint_area == design2.footprint_area
+    assert design2.replace(etch_mass=True).lumped() == design2.lumped()  # no bias, nothing etched
     assert both.to_dict()["etch_mass"] is True and "etch_mass" not in lines.to_dict()
     assert SensorDesign.from_dict(both.to_dict()) == both
