@@ -143,7 +143,9 @@ def test_every_archived_run_resumes_from_its_journal(name, tmp_path):
     # an archive run for part of its spec's budget (nsga2-footprint-full) resumes to what it holds
     done, budget = meta.get("generations_done"), load_run(name, ROOT).generations
     extra = ["--generations", str(done)] if isinstance(done, int) and 0 < done < budget else []
-    r = cli("run", name, "--out", str(out), *extra)
+    # a key of its own: an archive made on this machine carries a checkpoint signed with this
+    # user's key, which would be trusted and skip the replay under test (a clean clone has none)
+    r = cli("run", name, "--out", str(out), *extra, env={"LATCHOPT_KEY_FILE": str(tmp_path / "key")})
     assert r.returncode == 0, r.stderr
     assert "Rebuilding the search state from the journal" in r.stdout
     for t in ("evaluations", "result"):
