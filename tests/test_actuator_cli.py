@@ -158,3 +158,49 @@ def test_bad_sweeps_are_one_line(argv, fragment, tmp_path, monkeypatch, capsys):
     out, err = capsys.readouterr()
     assert code == 2 and out == "" and len(err.strip().splitlines()) == 1 and fragment in err, err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_free_rotation_balances_the_beams_end_moments():
+    """At the free rotation, the axial forces' moment 2 F_b r1 equals the beams' bending moments
+    2 x 4 E I theta / L (Eq 4.65-4.67): the axial force of score_rotational is the model's own."""
+    from latchopt.optimize.actuator import score_rotational
+
+    a = RotationalActuator(length=400e-6, width=5e-6, offset=3e-6)
+    s = score_rotational(a, 0.05)
+    from latchopt.actuators.rotational import current_for_power
+
+    theta = current_for_power(a, 0.05).rotation
+    assert 2 * s.axial_force * a.offset == pytest.approx(2 * 4 * a.youngs_modulus * a.inertia * theta / a.length,
+                                                         rel=1e-9)
+    assert s.stress == pytest.approx(s.axial_force / a.area + 2 * a.youngs_modulus * a.width * theta / a.length)
+    assert s.buckling_ratio > 1  # Section 4.8.1: free deflection "generally limited by buckling"
+
+
+def test_optimize_writes_its_archive_and_refuses_to_overwrite(tmp_path, capsys):
+    import pandas as pd
+
+    out = tmp_path / "opt"
+    argv = ["actuator", "rotational", "--optimize", "--power", "50mW", "--generations", "2", "--pop-size", "6",
+            "--out", str(out)]
+    assert main(argv) == 0
+    ev, best = pd.read_csv(out / "evaluations.csv"), pd.read_csv(out / "result.csv").iloc[0]
+    assert len(ev) == 12 and best.feasible and best.buckling_ratio <= 1 and best.peak_temperature_K <= 823.15
+    assert best.rotation_per_mW == pytest.approx(best.rotation_deg / 50)
+    assert json.loads((out / "run.json").read_text())["seed"] == 1
+    capsys.readouterr()
+    assert main(argv) == 2 and "exists" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["rotational", "--optimize", "--out", "x"], "--power"),
+    (["rotational", "--optimize", "--power", "50mW"], "--out"),
+    (["vbeam", "--optimize", "--power", "50mW", "--out", "x"], "rotational"),
+    (["rotational", "--optimize", "--power", "50mW", "--out", "x", "--generations", "0"], "--generations"),
+    (["rotational", "--optimize", "--power", "5mA", "--out", "x"], "--power"),
+])
+def test_bad_optimize_input_is_one_line(argv, fragment, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    code = main(["actuator", *argv])
+    out, err = capsys.readouterr()
+    assert code == 2 and len(err.strip().splitlines()) == 1 and fragment in err, err
+    assert list(tmp_path.iterdir()) == []

@@ -184,9 +184,70 @@ def _plot(kind: str, rows: list[dict], path, title: str) -> None:
             from None
 
 
+def _optimise(args) -> int:
+    """``--optimize``: the rotational actuator's rotation per mW at --power, archived in --out."""
+    import datetime as dt
+    import shlex
+
+    import pandas as pd
+
+    from ..archive.atomic import atomic_write_bytes
+    from ..archive.rundir import git_commit
+    from ..optimize.actuator import optimise_rotational
+    from .common import check_run_dir
+
+    if args.kind != "rotational":
+        raise UserError("--optimize is for the rotational actuator")
+    if args.power is None or args.out is None:
+        raise UserError("--optimize needs --power (the constant drive, e.g. 50mW) and --out DIR")
+    if args.set or args.sweep:
+        raise UserError("--optimize searches length, width and offset over fixed bounds; leave out --set and --sweep")
+    power = check_number("--power", args.power, lo=0.0, lo_open=True, hi=10.0, dimension="power", error=UserError)
+    generations = check_number("--generations", args.generations, lo=1, hi=10_000, integer=True, error=UserError)
+    pop = check_number("--pop-size", args.pop_size, lo=2, hi=10_000, integer=True, error=UserError)
+    seed = check_number("--seed", args.seed, lo=0, hi=2**32 - 1, integer=True, error=UserError)
+    out = check_run_dir("--out", args.out)
+    for name in ("evaluations.csv", "result.csv", "run.json", "convergence.png"):
+        if (out / name).exists():
+            raise UserError(f"--out {one_line(str(out))}: {name} exists; choose another directory (nothing is "
+                            "overwritten)")
+    started = dt.datetime.now(dt.timezone.utc).isoformat()
+    rows, best = optimise_rotational(power, pop_size=pop, generations=generations, seed=seed,
+                                     progress=lambda line: print(f"[actuator] {line}", file=sys.stderr, flush=True))
+    out.mkdir(parents=True, exist_ok=True)
+    ev = pd.DataFrame(rows)
+    atomic_write_bytes(out / "evaluations.csv", ev.to_csv(index=False).encode())
+    atomic_write_bytes(out / "result.csv", pd.DataFrame([best]).to_csv(index=False).encode())
+    png = io.BytesIO()
+    from ..report.plots import plot_actuator_optimisation
+
+    plot_actuator_optimisation(ev, png, title=f"rotational actuator, {power * 1e3:g} mW, seed {seed}")
+    atomic_write_bytes(out / "convergence.png", png.getvalue())
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    meta = {"command": "python -m latchopt " + shlex.join(sys.argv[1:]) if sys.argv[1:] else "",
+            "git_commit": git_commit(root), "started": started,
+            "finished": dt.datetime.now(dt.timezone.utc).isoformat(), "power_W": power, "generations": generations,
+            "pop_size": pop, "seed": seed, "evaluations": len(rows)}
+    atomic_write_bytes(out / "run.json", (json.dumps(meta, indent=1) + "\n").encode())
+    if args.json:
+        emit(json.dumps(best))
+        return 0
+    emit(f"rotational actuator at {power * 1e3:g} mW: best L {best['length_m'] * 1e6:.1f} um, w "
+         f"{best['width_m'] * 1e6:.2f} um, r1 {best['offset_m'] * 1e6:.2f} um: {best['rotation_deg']:.4f} deg "
+         f"({best['rotation_per_mW']:.5f} deg/mW) at {best['current_A'] * 1e3:.2f} mA, peak "
+         f"{best['peak_temperature_K']:.0f} K, stress {best['stress_Pa'] / 1e9:.3f} GPa, buckling ratio "
+         f"{best['buckling_ratio']:.3f}, feasible {best['feasible']}",
+         f"  {len(rows)} evaluations; wrote {out}/evaluations.csv, result.csv, convergence.png, run.json")
+    return 0
+
+
 def cmd_actuator(args) -> int:
     if args.kind not in ACTUATOR_KINDS:
         raise UserError(f"actuator = {show(args.kind)}: choose one of {', '.join(ACTUATOR_KINDS)}")
+    if args.optimize:
+        return _optimise(args)
     plot = check_plot_path("--plot", args.plot) if args.plot is not None else None
     if args.kind == "vbeam" and (args.variant != "a2.1" or args.ambient != "air"):
         raise UserError("--variant and --ambient are options of the rotational actuator's model")
@@ -308,6 +369,12 @@ def add_commands(sub) -> None:
                         "at --power or one --current (Section 4.8.1); once or twice")
     p.add_argument("--power", help="constant power of a --sweep study, e.g. 50mW (Section 4.8.1)")
     p.add_argument("--out", metavar="DIR", help="a --sweep study writes study.csv and study.png here")
+    p.add_argument("--optimize", action="store_true",
+                   help="rotational: maximise the free rotation per mW at --power over length, width and offset, "
+                        "with peak temperature, 7 GPa stress and Euler buckling as constraints; writes --out")
+    p.add_argument("--generations", default="30", help="--optimize: GA generations [30]")
+    p.add_argument("--pop-size", default="40", help="--optimize: GA population [40]")
+    p.add_argument("--seed", default="1", help="--optimize: seed [1]")
     p.add_argument("--json", action="store_true", help="print a JSON list of points")
     p.set_defaults(func=cmd_actuator)
 

@@ -146,3 +146,24 @@ def plot_actuator_study(rows: list[dict], fields: list[str], path, title: str = 
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def plot_actuator_optimisation(ev, path, title: str = ""):
+    """The rotational actuator's GA: rotation per mW of every evaluation (feasible or not) and the
+    best feasible so far, against generation."""
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    feas = ev[ev.feasible]
+    ax.scatter(ev.generation, ev.rotation_per_mW, s=5, c="0.8", label="infeasible (buckling, T or stress)")
+    ax.scatter(feas.generation, feas.rotation_per_mW, s=8, c="C0", label="feasible")
+    if len(feas):
+        best = feas.groupby("generation").rotation_per_mW.max().cummax()
+        ax.plot(best.index, best.values, "k-", label="best feasible")
+    ax.set_xlabel("generation")
+    ax.set_ylabel("free rotation per mW (deg/mW)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
