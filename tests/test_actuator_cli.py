@@ -204,3 +204,21 @@ def test_bad_optimize_input_is_one_line(argv, fragment, tmp_path, monkeypatch, c
     out, err = capsys.readouterr()
     assert code == 2 and len(err.strip().splitlines()) == 1 and fragment in err, err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_archived_actuator_optimum_is_reproduced():
+    """runs/rotational-opt: the committed model gives its best design the archived score."""
+    from pathlib import Path
+
+    import pandas as pd
+
+    from latchopt.optimize.actuator import score_rotational
+
+    path = Path(__file__).resolve().parents[1] / "runs" / "rotational-opt"
+    best = pd.read_csv(path / "result.csv").iloc[0]
+    meta = json.loads((path / "run.json").read_text())
+    a = RotationalActuator(length=best.length_m, width=best.width_m, offset=best.offset_m)
+    s = score_rotational(a, meta["power_W"])
+    assert s.rotation_deg == pytest.approx(best.rotation_deg, rel=1e-9)
+    assert s.buckling_ratio == pytest.approx(best.buckling_ratio, rel=1e-9) and best.feasible
+    assert meta["command"].startswith("python -m latchopt actuator rotational --optimize")
