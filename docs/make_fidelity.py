@@ -140,6 +140,7 @@ def main() -> None:
         "   shows the threshold fixed to < 0.001 g once the factor is <= 1.",
     ]
     lines += fabricated_section()
+    lines += actuator_section()
     Path(__file__).with_name("fidelity.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
@@ -267,6 +268,51 @@ def fabricated_section() -> list[str]:
         f" bias; at the identified {u(b, 2)} that would",
         f"  lower the identified Wf by {shift * 1e9:.0f} nm. That is the opt-in `etch_mass=True` variant of"
         " SensorDesign (its lumped() M); identify keeps the default.",
+    ]
+    return out
+
+
+def actuator_section() -> list[str]:
+    """The thesis' actuator numbers against latchopt's (issue 15); details in docs/actuators-*.md."""
+    import numpy as np
+
+    from latchopt.actuators.rotational import RotationalActuator, rotation_curve, thermal_cutoff
+    from latchopt.actuators.vbeam import TABLE_4_5, VBeamActuator
+
+    beam = VBeamActuator.table_4_5(3.0)
+    limit = 192 * TABLE_4_5["E"] * TABLE_4_5["b"] * TABLE_4_5["t"] ** 3 / 12 / TABLE_4_5["L"] ** 3
+    near_zero = VBeamActuator.table_4_5(1e-4).stiffness().stiffness
+    worst = max(abs(VBeamActuator.table_4_5(d).stiffness().stiffness / VBeamActuator.table_4_5(d).frame_stiffness()
+                    - 1) for d in np.linspace(0.25, 4.0, 16))
+    t34 = {2: (138.9, 388.0, 648.5, 1014.9), 3: (324.1, 736.1, 1046, 1355.4), 4: (211.5, 313.6, 319.5, 790.3)}
+    ratios = {d: [m / VBeamActuator.table_4_5(d).replace(n_beams=n + 1).total_stiffness for n, m in enumerate(v)]
+              for d, v in t34.items()}
+    k_meas = {5e-6: 3.03e-6, 7e-6: 4.94e-6, 10e-6: 8.59e-6}
+    k_ours = {w: RotationalActuator(length=400e-6, width=w).rotational_stiffness for w in k_meas}
+    cut = {w: thermal_cutoff(RotationalActuator(length=400e-6, width=w)) for w in k_meas}
+    a21 = rotation_curve(RotationalActuator())
+    rows = [
+        ("V-beam k, theta -> 0 (Eq 4.54, Table 4.5)", f"192EI/L^3 = {limit:.3f} N/m", f"{near_zero:.3f} N/m", ""),
+        ("V-beam k at 3 deg (Table 4.5, Fig 4.28)", "0-300 N/m over 0-4 deg (no values printed)",
+         f"{beam.stiffness().stiffness:.2f} N/m", ""),
+        ("Eq 4.53 vs FEA over 0-4 deg (Fig 4.28)", "within 1.2 %", f"within {worst * 100:.2f} % of an exact frame",
+         "our FEA stand-in is a Timoshenko frame"),
+        *[(f"Table 3.4, {d} deg, 1-4 beams: measured / ours", "1", " / ".join(f"{r:.2f}" for r in ratios[d]),
+           "the thesis doubts these itself") for d in t34],
+        *[(f"k_theta, L 400 um, w {w * 1e6:g} um (Fig 3.36)", f"{k:.3g} N m/rad", f"{k_ours[w]:.3g} N m/rad",
+           f"{(k_ours[w] / k - 1) * 100:+.1f} %") for w, k in k_meas.items()],
+        ("A.2.1 run, free rotation at 12 mA", "not printed (A.2.1 reproduced line by line in tests)",
+         f"{a21.rotation_deg[-1]:.4f} deg", ""),
+        *[(f"cutoff, L 400 um, w {w * 1e6:g} um (Fig 3.40)", f"~{c0:g} Hz", f"{cut[w]:.0f} Hz",
+           f"{(cut[w] / c0 - 1) * 100:+.0f} %; handbook specific heat, not a thesis model")
+          for w, c0 in zip(k_meas, (350, 285, 270), strict=True)],
+    ]
+    out = ["", "## Actuators (Sections 3.2, 4.7, 4.8, A.2.1)", "",
+           "Every thesis number with its explanation is in docs/actuators-vbeam.md and docs/actuators-rotational.md;",
+           "the reset check in docs/actuators-reset.md. The headline numbers, computed here:", "",
+           "| case | thesis | latchopt | difference / note |", "|---|---|---|---|"]
+    out += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
+    out += [
         "",
         "## See also",
         "",
