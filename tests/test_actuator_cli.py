@@ -94,6 +94,8 @@ def test_reset_json_is_the_reset_check():
     (["--actuator", "frob"], "'frob'"),
     (["--mu=-1"], "--mu"),
     (["--peak-temperature-limit", "5000"], "--peak-temperature-limit"),
+    (["--peak-temperature-limit", "1687"], "--peak-temperature-limit"),
+    (["--peak-temperature-limit", "298"], "--peak-temperature-limit"),
     (["--design", "nosuch"], "nosuch"),
     (["--set", "wl=0"], "wl"),
 ])
@@ -197,6 +199,11 @@ def test_optimize_writes_its_archive_and_refuses_to_overwrite(tmp_path, capsys):
     (["vbeam", "--optimize", "--power", "50mW", "--out", "x"], "rotational"),
     (["rotational", "--optimize", "--power", "50mW", "--out", "x", "--generations", "0"], "--generations"),
     (["rotational", "--optimize", "--power", "5mA", "--out", "x"], "--power"),
+    (["rotational", "--optimize", "--power", "50mW", "--out", "x", "--current", "5mA"], "--current"),
+    (["rotational", "--optimize", "--power", "50mW", "--out", "x", "--ambient", "vacuum"], "--ambient"),
+    (["rotational", "--seed", "3"], "--seed"),
+    (["rotational", "--sweep", "offset=1um:2um:2", "--power", "50mW", "--current", "5mA"], "--current"),
+    (["rotational", "--sweep", "offset=1um:2um:2", "--power", "50mW", "--plot", "a.png"], "--plot"),
 ])
 def test_bad_optimize_input_is_one_line(argv, fragment, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
@@ -222,3 +229,10 @@ def test_the_archived_actuator_optimum_is_reproduced():
     assert s.rotation_deg == pytest.approx(best.rotation_deg, rel=1e-9)
     assert s.buckling_ratio == pytest.approx(best.buckling_ratio, rel=1e-9) and best.feasible
     assert meta["command"].startswith("python -m latchopt actuator rotational --optimize")
+
+
+def test_a_runaway_point_is_recorded_not_fatal(capsys):
+    """150 mW has no steady state at L = 100 um: the study marks that point and goes on."""
+    assert main(["actuator", "rotational", "--sweep", "length=100um:800um:3", "--power", "150mW", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [r["runaway"] for r in rows] == [True, False, False] and rows[2]["rotation_deg"] > 0

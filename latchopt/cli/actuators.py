@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, IntegrationError
 from ..units import check_number, one_line, show, split_assignment
 from .common import UserError, check_plot_path, emit
 
@@ -129,8 +129,14 @@ def _study(actuator, sweeps: list[tuple[str, list[float]]], power: float | None,
         except InputError as exc:
             raise UserError(one_line(f"--sweep at {dict(zip(names, point, strict=True))}: {exc}")) from None
         kw = dict(variant=args.variant, ambient=args.ambient)
-        p = current_for_power(a, power, **kw) if power is not None else solve(a, current, **kw)
-        rows.append({**{f"{n}_m": v for n, v in zip(names, point, strict=True)}, "current_A": p.current,
+        try:
+            p = current_for_power(a, power, **kw) if power is not None else solve(a, current, **kw)
+        except IntegrationError:  # no steady state (thermal runaway): the point is recorded as such
+            rows.append({**{f"{n}_m": v for n, v in zip(names, point, strict=True)}, "runaway": True,
+                         "k_theta_Nm_per_rad": a.rotational_stiffness})
+            continue
+        rows.append({"runaway": False, **{f"{n}_m": v for n, v in zip(names, point, strict=True)},
+                     "current_A": p.current,
                      "rotation_deg": p.rotation_deg, "torque_Nm": p.torque, "blocked_force_N": p.blocked_force,
                      "peak_temperature_K": p.peak_temperature, "power_W": p.power, "resistance_ohm": p.resistance,
                      "k_theta_Nm_per_rad": a.rotational_stiffness})
@@ -184,6 +190,25 @@ def _plot(kind: str, rows: list[dict], path, title: str) -> None:
             from None
 
 
+def _refuse_unused(args) -> None:
+    """An option the chosen mode does not use is an error, never silently dropped."""
+    optimise, sweep = args.optimize, bool(args.sweep)
+    unused = []
+    if not optimise:
+        unused += [o for o, v in (("--generations", args.generations), ("--pop-size", args.pop_size),
+                                  ("--seed", args.seed)) if v is not None]
+    if optimise:
+        unused += [o for o, v in (("--current", args.current), ("--plot", args.plot)) if v is not None]
+        unused += [o for o, v in (("--variant", args.variant != "a2.1"), ("--ambient", args.ambient != "air")) if v]
+    if sweep and args.power is not None and args.current is not None:
+        unused.append("--current (the study runs at --power)")
+    if sweep and args.plot is not None:
+        unused.append("--plot (a study writes study.png in --out)")
+    if unused:
+        mode = "--optimize" if optimise else "--sweep" if sweep else "a current curve"
+        raise UserError(f"{', '.join(unused)} is not used by {mode}; leave it out (see actuator --help)")
+
+
 def _optimise(args) -> int:
     """``--optimize``: the rotational actuator's rotation per mW at --power, archived in --out."""
     import datetime as dt
@@ -203,9 +228,10 @@ def _optimise(args) -> int:
     if args.set or args.sweep:
         raise UserError("--optimize searches length, width and offset over fixed bounds; leave out --set and --sweep")
     power = check_number("--power", args.power, lo=0.0, lo_open=True, hi=10.0, dimension="power", error=UserError)
-    generations = check_number("--generations", args.generations, lo=1, hi=10_000, integer=True, error=UserError)
-    pop = check_number("--pop-size", args.pop_size, lo=2, hi=10_000, integer=True, error=UserError)
-    seed = check_number("--seed", args.seed, lo=0, hi=2**32 - 1, integer=True, error=UserError)
+    generations = check_number("--generations", args.generations or "30", lo=1, hi=10_000, integer=True,
+                               error=UserError)
+    pop = check_number("--pop-size", args.pop_size or "40", lo=2, hi=10_000, integer=True, error=UserError)
+    seed = check_number("--seed", args.seed or "1", lo=0, hi=2**32 - 1, integer=True, error=UserError)
     out = check_run_dir("--out", args.out)
     for name in ("evaluations.csv", "result.csv", "run.json", "convergence.png"):
         if (out / name).exists():
@@ -234,6 +260,10 @@ def _optimise(args) -> int:
     if args.json:
         emit(json.dumps(best))
         return 0
+    if best.get("runaway"):
+        emit(f"rotational actuator at {power * 1e3:g} mW: no design of the search box has a steady state there "
+             f"(thermal runaway); {len(rows)} evaluations written to {out}")
+        return 0
     emit(f"rotational actuator at {power * 1e3:g} mW: best L {best['length_m'] * 1e6:.1f} um, w "
          f"{best['width_m'] * 1e6:.2f} um, r1 {best['offset_m'] * 1e6:.2f} um: {best['rotation_deg']:.4f} deg "
          f"({best['rotation_per_mW']:.5f} deg/mW) at {best['current_A'] * 1e3:.2f} mA, peak "
@@ -246,6 +276,7 @@ def _optimise(args) -> int:
 def cmd_actuator(args) -> int:
     if args.kind not in ACTUATOR_KINDS:
         raise UserError(f"actuator = {show(args.kind)}: choose one of {', '.join(ACTUATOR_KINDS)}")
+    _refuse_unused(args)
     if args.optimize:
         return _optimise(args)
     plot = check_plot_path("--plot", args.plot) if args.plot is not None else None
@@ -271,7 +302,7 @@ def cmd_actuator(args) -> int:
             if (out / name).exists():
                 raise UserError(f"--out {one_line(str(out))}: {name} exists; choose another directory (nothing is "
                                 "overwritten)")
-    currents = parse_currents("--current", args.current)
+    currents = parse_currents("--current", args.current or "0:12mA:13")
     if sweeps and power is None and len(currents) != 1:
         raise UserError("a --sweep study runs at one --current (5mA) or at --power (50mW)")
     actuator = _actuator(args.kind, args.set)
@@ -292,9 +323,12 @@ def cmd_actuator(args) -> int:
         names = [f for f, _ in sweeps]
         lines = [f"{title}: {len(rows)} designs"]
         for r in rows:
-            lines.append("  " + ", ".join(f"{n} {r[f'{n}_m'] * 1e6:.4g} um" for n in names)
-                         + f": {r['current_A'] * 1e3:.3f} mA, rotation {r['rotation_deg']:.4f} deg, blocked moment "
-                           f"{r['torque_Nm']:.3e} N m, peak {r['peak_temperature_K']:.1f} K")
+            at = "  " + ", ".join(f"{n} {r[f'{n}_m'] * 1e6:.4g} um" for n in names)
+            if r["runaway"]:
+                lines.append(at + ": no steady state (thermal runaway)")
+                continue
+            lines.append(at + f": {r['current_A'] * 1e3:.3f} mA, rotation {r['rotation_deg']:.4f} deg, blocked moment "
+                              f"{r['torque_Nm']:.3e} N m, peak {r['peak_temperature_K']:.1f} K")
         lines += [f"  wrote {p}" for p in written]
         emit(*lines)
         return 0
@@ -328,8 +362,9 @@ def cmd_reset(args) -> int:
         if name not in ACTUATORS:
             raise UserError(f"--actuator = {show(name)}: choose one of {', '.join(ACTUATORS)}")
     mu = check_number("--mu", args.mu, lo=0.0, hi=5.0, error=UserError)
-    limit = check_number("--peak-temperature-limit", args.peak_temperature_limit or PLASTIC_LIMIT, lo=300.0,
-                         hi=1687.0, error=UserError)
+    # the reset check's own range: above the 298 K ambient, below silicon's melting point
+    limit = check_number("--peak-temperature-limit", args.peak_temperature_limit or PLASTIC_LIMIT, lo=298.0,
+                         lo_open=True, hi=1687.0, hi_open=True, error=UserError)
     design = read_design(args)
     checks = [reset_check(design, actuator_named(n), mu=mu, peak_temperature_limit=limit,
                           check_buckling=not args.no_buckling_check) for n in names]
@@ -359,7 +394,7 @@ def add_commands(sub) -> None:
     p.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="override an actuator field, SI or with units: width=5um (repeatable); "
                         "V-beam angle as angle_degrees=3")
-    p.add_argument("--current", default="0:12mA:13", help="one current or START:STOP:NUM, mA when bare [0:12mA:13]")
+    p.add_argument("--current", default=None, help="one current or START:STOP:NUM, mA when bare [0:12mA:13]")
     p.add_argument("--variant", default="a2.1", choices=("a2.1", "text", "conservative"),
                    help="rotational model variant [a2.1, the printed MATLAB]")
     p.add_argument("--ambient", default="air", choices=("air", "vacuum"), help="rotational: air or vacuum [air]")
@@ -372,9 +407,9 @@ def add_commands(sub) -> None:
     p.add_argument("--optimize", action="store_true",
                    help="rotational: maximise the free rotation per mW at --power over length, width and offset, "
                         "with peak temperature, 7 GPa stress and Euler buckling as constraints; writes --out")
-    p.add_argument("--generations", default="30", help="--optimize: GA generations [30]")
-    p.add_argument("--pop-size", default="40", help="--optimize: GA population [40]")
-    p.add_argument("--seed", default="1", help="--optimize: seed [1]")
+    p.add_argument("--generations", default=None, help="--optimize: GA generations [30]")
+    p.add_argument("--pop-size", default=None, help="--optimize: GA population [40]")
+    p.add_argument("--seed", default=None, help="--optimize: seed [1]")
     p.add_argument("--json", action="store_true", help="print a JSON list of points")
     p.set_defaults(func=cmd_actuator)
 

@@ -27,10 +27,13 @@ from pymoo.core.problem import ElementwiseProblem
 
 from ..actuators.reset import PLASTIC_LIMIT
 from ..actuators.rotational import RotationalActuator, current_for_power
+from ..errors import IntegrationError
 
 __all__ = ["FRACTURE_STRESS", "ROTATIONAL_VARIABLES", "RotationalScore", "score_rotational", "RotationalProblem",
            "optimise_rotational"]
 
+#: g of a design with no steady state at the power (thermal runaway): every constraint violated
+RUNAWAY_VIOLATION = 10.0
 #: Section 4.8.1: "the fracture strength of silicon is taken to be 7 GPa" (Pa)
 FRACTURE_STRESS = 7e9
 #: the searched fields and their bounds (m): Section 4.8.1's L range, widths from 3 um (the
@@ -85,7 +88,11 @@ class RotationalProblem(ElementwiseProblem):
         return self.base.replace(**{k: float(v) for k, v in zip(ROTATIONAL_VARIABLES, x, strict=True)})
 
     def _evaluate(self, x, out, *args, **kwargs):
-        s = score_rotational(self.actuator(x), self.power)
+        try:
+            s = score_rotational(self.actuator(x), self.power)
+        except IntegrationError:  # no steady state at this power (thermal runaway): infeasible
+            out["F"], out["G"] = [0.0], [RUNAWAY_VIOLATION] * 3
+            return
         out["F"] = [-s.rotation_per_mW]
         out["G"] = s.constraints(self.temperature_limit)
 
@@ -111,15 +118,21 @@ def optimise_rotational(power: float, *, pop_size: int = 40, generations: int = 
 
     res = minimize(problem, GA(pop_size=pop_size, eliminate_duplicates=True), ("n_gen", generations), seed=seed,
                    callback=Record(), verbose=False)
-    best = _row(problem, generations, res.opt[0])
+    # nothing feasible (e.g. a power no design survives): the least infeasible design
+    pick = res.opt[0] if res.opt is not None and len(res.opt) else min(res.pop, key=lambda ind: ind.CV[0])
+    best = _row(problem, generations, pick)
     return rows, best
 
 
 def _row(problem: RotationalProblem, generation: int, ind) -> dict:
     a = problem.actuator(ind.X)
-    s = score_rotational(a, problem.power)
+    try:
+        s = score_rotational(a, problem.power)
+    except IntegrationError:
+        return {"generation": generation, **{f"{k}_m": getattr(a, k) for k in ROTATIONAL_VARIABLES},
+                "runaway": True, "feasible": False}
     return {"generation": generation, **{f"{k}_m": getattr(a, k) for k in ROTATIONAL_VARIABLES},
             "current_A": s.current, "rotation_deg": s.rotation_deg, "rotation_per_mW": s.rotation_per_mW,
             "peak_temperature_K": s.peak_temperature, "stress_Pa": s.stress, "axial_force_N": s.axial_force,
-            "buckling_ratio": s.buckling_ratio, "feasible": bool(np.all(np.array(s.constraints(
+            "buckling_ratio": s.buckling_ratio, "runaway": False, "feasible": bool(np.all(np.array(s.constraints(
                 problem.temperature_limit)) <= 0))}

@@ -420,8 +420,9 @@ def _reset(where: str, data: dict, objectives: tuple[str, ...], mu: tuple[float,
         "mu": check_number("reset.mu", table.get("mu", max(mu)), lo=0.0, hi=MAX_FRICTION, where=where,
                            error=SpecError),
         "peak_temperature_limit": check_number("reset.peak_temperature_limit",
-                                               table.get("peak_temperature_limit", PLASTIC_LIMIT), lo=300.0,
-                                               hi=1687.0, where=where, error=SpecError),
+                                               table.get("peak_temperature_limit", PLASTIC_LIMIT), lo=298.0,
+                                               lo_open=True, hi=1687.0, hi_open=True, where=where,
+                                               error=SpecError),
     }
     for key, default in (("check_buckling", True), ("required", False)):
         value = table.get(key, default)

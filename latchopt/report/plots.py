@@ -127,6 +127,7 @@ def plot_actuator_study(rows: list[dict], fields: list[str], path, title: str = 
     import pandas as pd
 
     df = pd.DataFrame(rows)
+    df = df[~df.runaway] if "runaway" in df else df  # thermal runaway: no point to draw
     x = f"{fields[0]}_m"
     groups = df.groupby(f"{fields[1]}_m") if len(fields) > 1 else [(None, df)]
     fig, ax = plt.subplots(1, 2, figsize=(10, 4))
@@ -153,6 +154,7 @@ def plot_actuator_optimisation(ev, path, title: str = ""):
     best feasible so far, against generation."""
     fig, ax = plt.subplots(figsize=(6.5, 4))
     feas = ev[ev.feasible]
+    ev = ev[~ev.runaway] if "runaway" in ev else ev  # no steady state: no rotation to plot
     ax.scatter(ev.generation, ev.rotation_per_mW, s=5, c="0.8", label="infeasible (buckling, T or stress)")
     ax.scatter(feas.generation, feas.rotation_per_mW, s=8, c="C0", label="feasible")
     if len(feas):
