@@ -188,7 +188,7 @@ def test_optimize_writes_its_archive_and_refuses_to_overwrite(tmp_path, capsys):
     ev, best = pd.read_csv(out / "evaluations.csv"), pd.read_csv(out / "result.csv").iloc[0]
     assert len(ev) == 12 and best.feasible and best.buckling_ratio <= 1 and best.peak_temperature_K <= 823.15
     assert best.rotation_per_mW == pytest.approx(best.rotation_deg / 50)
-    assert json.loads((out / "run.json").read_text())["seed"] == 1
+    assert json.loads((out / "optimisation.json").read_text())["seed"] == 1
     capsys.readouterr()
     assert main(argv) == 2 and "exists" in capsys.readouterr().err
 
@@ -214,16 +214,16 @@ def test_bad_optimize_input_is_one_line(argv, fragment, tmp_path, monkeypatch, c
 
 
 def test_the_archived_actuator_optimum_is_reproduced():
-    """runs/rotational-opt: the committed model gives its best design the archived score."""
+    """runs/actuator-studies/rotational-opt-50mW: the committed model gives its best design the archived score."""
     from pathlib import Path
 
     import pandas as pd
 
     from latchopt.optimize.actuator import score_rotational
 
-    path = Path(__file__).resolve().parents[1] / "runs" / "rotational-opt"
+    path = Path(__file__).resolve().parents[1] / "runs" / "actuator-studies" / "rotational-opt-50mW"
     best = pd.read_csv(path / "result.csv").iloc[0]
-    meta = json.loads((path / "run.json").read_text())
+    meta = json.loads((path / "optimisation.json").read_text())
     a = RotationalActuator(length=best.length_m, width=best.width_m, offset=best.offset_m)
     s = score_rotational(a, meta["power_W"])
     assert s.rotation_deg == pytest.approx(best.rotation_deg, rel=1e-9)

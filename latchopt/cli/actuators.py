@@ -233,7 +233,7 @@ def _optimise(args) -> int:
     pop = check_number("--pop-size", args.pop_size or "40", lo=2, hi=10_000, integer=True, error=UserError)
     seed = check_number("--seed", args.seed or "1", lo=0, hi=2**32 - 1, integer=True, error=UserError)
     out = check_run_dir("--out", args.out)
-    for name in ("evaluations.csv", "result.csv", "run.json", "convergence.png"):
+    for name in ("evaluations.csv", "result.csv", "optimisation.json", "convergence.png"):
         if (out / name).exists():
             raise UserError(f"--out {one_line(str(out))}: {name} exists; choose another directory (nothing is "
                             "overwritten)")
@@ -256,7 +256,7 @@ def _optimise(args) -> int:
             "git_commit": git_commit(root), "started": started,
             "finished": dt.datetime.now(dt.timezone.utc).isoformat(), "power_W": power, "generations": generations,
             "pop_size": pop, "seed": seed, "evaluations": len(rows)}
-    atomic_write_bytes(out / "run.json", (json.dumps(meta, indent=1) + "\n").encode())
+    atomic_write_bytes(out / "optimisation.json", (json.dumps(meta, indent=1) + "\n").encode())
     if args.json:
         emit(json.dumps(best))
         return 0
@@ -269,7 +269,7 @@ def _optimise(args) -> int:
          f"({best['rotation_per_mW']:.5f} deg/mW) at {best['current_A'] * 1e3:.2f} mA, peak "
          f"{best['peak_temperature_K']:.0f} K, stress {best['stress_Pa'] / 1e9:.3f} GPa, buckling ratio "
          f"{best['buckling_ratio']:.3f}, feasible {best['feasible']}",
-         f"  {len(rows)} evaluations; wrote {out}/evaluations.csv, result.csv, convergence.png, run.json")
+         f"  {len(rows)} evaluations; wrote {out}/evaluations.csv, result.csv, convergence.png, optimisation.json")
     return 0
 
 
@@ -406,7 +406,8 @@ def add_commands(sub) -> None:
     p.add_argument("--out", metavar="DIR", help="a --sweep study writes study.csv and study.png here")
     p.add_argument("--optimize", action="store_true",
                    help="rotational: maximise the free rotation per mW at --power over length, width and offset, "
-                        "with peak temperature, 7 GPa stress and Euler buckling as constraints; writes --out")
+                        "with peak temperature, 7 GPa stress and Euler buckling as constraints; writes --out "
+                        "(evaluations.csv, result.csv, convergence.png, optimisation.json)")
     p.add_argument("--generations", default=None, help="--optimize: GA generations [30]")
     p.add_argument("--pop-size", default=None, help="--optimize: GA population [40]")
     p.add_argument("--seed", default=None, help="--optimize: seed [1]")
