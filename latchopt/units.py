@@ -50,6 +50,7 @@ __all__ = [
     "show",
     "show_key",
     "one_line",
+    "replace_fields",
 ]
 
 #: dimension -> (SI unit, the units it takes, as shown in messages)
@@ -366,3 +367,15 @@ def read_toml(path: str | Path, *, what: str = "TOML file", error: type[InputErr
 
 def _reason(exc: BaseException) -> str:
     return one_line(exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc))
+
+
+def replace_fields(obj: Any, changes: dict, *, what: str, error: type[InputError] = InputError) -> Any:
+    """A copy of the frozen dataclass ``obj`` with ``changes``, validated by its constructor; an
+    unknown field is one line naming it and the known ones ("unknown <what> field(s) ...")."""
+    import dataclasses
+
+    known = {f.name for f in dataclasses.fields(obj)}
+    unknown = sorted(set(changes) - known)
+    if unknown:
+        raise error(f"unknown {what} field(s) {', '.join(unknown)}; known fields: {', '.join(sorted(known))}")
+    return dataclasses.replace(obj, **changes)

@@ -36,7 +36,6 @@ SI units throughout: m, A, K, W, Ohm, N, N m, rad (``*_deg`` properties give deg
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, fields
 from typing import Any, Iterable, Literal
@@ -46,8 +45,8 @@ from scipy.linalg import solve_banded
 from scipy.optimize import brentq
 
 from ..errors import InputError, IntegrationError
-from ..units import check_number, show
-from .materials import air_conductivity, silicon_conductivity, silicon_expansion, silicon_resistivity
+from ..units import check_number, replace_fields, show
+from .materials import air_conductivity, shape_factor, silicon_conductivity, silicon_expansion, silicon_resistivity
 
 __all__ = [
     "RotationalActuator",
@@ -157,12 +156,7 @@ class RotationalActuator:
 
     def replace(self, **changes: Any) -> "RotationalActuator":
         """A copy with some fields changed (validated like the constructor)."""
-        known = {f.name for f in fields(self)}
-        unknown = sorted(set(changes) - known)
-        if unknown:
-            raise InputError(f"unknown actuator field(s) {', '.join(unknown)}; "
-                             f"known fields: {', '.join(sorted(known))}")
-        return dataclasses.replace(self, **changes)
+        return replace_fields(self, changes, what="actuator")
 
     # ---- geometry and stiffness ---------------------------------------------------------------
     @property
@@ -180,7 +174,7 @@ class RotationalActuator:
         """S: Eq 4.58 (A.2.1) ``4/w*(g+h/50)+1``, or Eq 4.57 ``4/w*(1e-6+g)+1`` (Maloney)."""
         if self.shape_factor_model == "maloney":
             return 4.0 / self.width * (1e-6 + self.gap) + 1.0
-        return 4.0 / self.width * (self.gap + self.height / 50.0) + 1.0
+        return shape_factor(self.width, self.height, self.gap)
 
     @property
     def clamped_pinned_stiffness(self) -> float:

@@ -53,7 +53,7 @@ from scipy.linalg import solve_banded
 from scipy.optimize import brentq
 
 from ..errors import DesignError, InputError
-from ..units import check_number, show
+from ..units import check_number, replace_fields, show
 from .materials import air_conductivity, shape_factor, silicon_conductivity, silicon_expansion
 
 __all__ = [
@@ -348,11 +348,7 @@ class VBeamActuator:
 
     def replace(self, **changes: Any) -> "VBeamActuator":
         """A copy with some fields changed (validated like the constructor)."""
-        known = {f.name for f in fields(self)}
-        unknown = sorted(set(changes) - known)
-        if unknown:
-            raise DesignError(f"unknown V-beam field(s) {', '.join(unknown)}; known fields: {', '.join(sorted(known))}")
-        return dataclasses.replace(self, **changes)
+        return replace_fields(self, changes, what="V-beam", error=DesignError)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

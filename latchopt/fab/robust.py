@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -108,10 +109,6 @@ class BiasSensitivity:
     simulations: int
 
 
-def _threshold(design: SensorDesign, mu: float, **kw) -> ThresholdResult:
-    return latch_threshold(design, mu, **kw)
-
-
 def bias_sensitivity(design: SensorDesign, mu: float, *, step: float = DEFAULT_BIAS_STEP, pulse: Pulse | None = None,
                      criterion: str | None = None, xtol_g: float = 0.01, max_g: float = 1000.0,
                      nominal: ThresholdResult | None = None) -> BiasSensitivity:
@@ -122,9 +119,9 @@ def bias_sensitivity(design: SensorDesign, mu: float, *, step: float = DEFAULT_B
     design that does not latch gives ``inf``.
     """
     h = check_number("bias_step", step, lo=0.0, lo_open=True, hi=_MAX_BIAS, dimension="length")
-    kw = dict(pulse=pulse, criterion=criterion, xtol_g=xtol_g, max_g=max_g)
+    kw: dict[str, Any] = dict(pulse=pulse, criterion=criterion, xtol_g=xtol_g, max_g=max_g)
     b0 = design.etch_bias
-    t0 = nominal if nominal is not None else _threshold(design, mu, **kw)
+    t0 = nominal if nominal is not None else latch_threshold(design, mu, **kw)
     sims = 0 if nominal is not None else t0.simulations
     biases = (b0 - h, b0 + h) if b0 >= h else (b0, b0 + h)
     values = []
@@ -137,7 +134,7 @@ def bias_sensitivity(design: SensorDesign, mu: float, *, step: float = DEFAULT_B
         except DesignError:
             values.append(math.inf)  # the line is gone: no sensor to differentiate
             continue
-        r = _threshold(shifted, mu, **kw)
+        r = latch_threshold(shifted, mu, **kw)
         sims += r.simulations
         values.append(r.threshold_g)
     if not (t0.latches and all(math.isfinite(v) for v in values)):
