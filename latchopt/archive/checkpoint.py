@@ -1,155 +1,231 @@
-"""``checkpoint.pkl``: the pymoo algorithm after the last completed generation, and its trust.
+"""``checkpoint.json``: the search state after a completed generation, as data.
 
-A checkpoint is a cache of the search state, written atomically after each generation: a dill
-pickle of ``{"format", "latchopt", "fingerprint", "generation", "algorithm"}``. Unpickling
-runs code, so a checkpoint is only ever unpickled when this installation wrote it:
+A checkpoint is a cache of what a population search needs to continue. It is plain JSON
+(format :data:`CHECKPOINT_FORMAT`), never code, so loading it needs no trust: it is
+validated against the journal, which stays the truth, and then used.
 
-* Trust model. Beside ``checkpoint.pkl`` lies ``checkpoint.pkl.hmac``, the HMAC-SHA256 of the
-  checkpoint's bytes under a key that never leaves this user's account (32 random bytes in
-  ``$LATCHOPT_KEY_FILE``, else ``$XDG_CONFIG_HOME/latchopt/checkpoint.key``, else
-  ``~/.config/latchopt/checkpoint.key``; created 0600 on first use). A checkpoint whose digest
-  is missing or wrong (written elsewhere, copied from someone else's run, or tampered with)
-  is never unpickled: the runner rebuilds the search state by replaying the journal through
-  the seeded algorithm instead (:mod:`latchopt.optimize.runner`).
-* A trusted checkpoint must also agree with the journal: same spec fingerprint, and a
-  generation the journal has completed (one behind when the process died while writing it;
-  the runner replays the rest). A checkpoint ahead of the journal is refused.
+Format 2, one object::
 
-Checkpoints written before they were signed (the archives in ``runs/``, which also name
-classes by the module paths of before the package was regrouped) are never unpickled: their
-runs resume by replaying the journal, which reproduces the archived state exactly.
+    {"kind": "latchopt-checkpoint", "format": 2, "latchopt": "<version>",
+     "run_id": "...", "fingerprint": "...", "seed": 7,
+     "stage": "ga" | "nsga2", "generation": 7, "n_eval": 700, "elapsed_s": 123.4,
+     "journal": {"lines": 707, "head": "<_chain of line 707>"},
+     "rng": {"bit_generator": "PCG64", "state": {"state": int, "inc": int},
+             "has_uint32": int, "uinteger": int},
+     "population": [{"line": 695, "X": [...], "F": [...], "G": [...], "H": [],
+                     "CV": [...], "evaluated": ["F", "G", "H"],
+                     "data": {"n_gen": 7, "n_iter": 7, "rank": 0, "crowding": 1.5}}, ...],
+     "platform": {...}}
+
+Floats are JSON numbers as Python writes them (the shortest repr, which reads back bit for
+bit; ``Infinity``/``NaN`` for IEEE specials, as Python's json module writes and reads them).
+``rng`` is numpy's ``bit_generator.state``: plain integers.
+
+What is checked before a checkpoint is used (:func:`check_against_journal`):
+
+* its kind, format, field types and sizes;
+* the run identity: same ``run_id`` as the journal's identity line, same spec fingerprint
+  and seed;
+* the journal prefix it was written after: journal line ``journal.lines`` exists and has
+  chain value ``journal.head``;
+* every population member is a journal row of that stage: the line it names holds an
+  evaluation record of the generation the member says it was born in, with exactly the
+  member's X (F and G are then taken from that record by the caller, and compared).
+
+Format 1 was a dill pickle (``checkpoint.pkl``) trusted through a per-user HMAC. It is
+never unpickled: ``python -m latchopt migrate DIR`` writes the format-2 checkpoint of such a
+run by replaying its journal, where replay still reproduces it.
 """
 
 from __future__ import annotations
 
-import hashlib
-import hmac
-import os
-import secrets
+import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
 from ..errors import RunError
 from .atomic import atomic_write_bytes
+from .journal import JournalContents
 
-__all__ = ["CHECKPOINT_FORMAT", "save_checkpoint", "load_checkpoint", "checkpoint_trust", "key_path", "Trust"]
+__all__ = ["CHECKPOINT_FORMAT", "CHECKPOINT_NAME", "LEGACY_CHECKPOINT_NAME", "MAX_CHECKPOINT_BYTES", "Checkpoint",
+           "CheckpointError", "save_checkpoint", "read_checkpoint", "check_against_journal"]
 
-CHECKPOINT_FORMAT = 1
-
-_KEY_BYTES = 32
-
-
-def key_path() -> Path:
-    """Where this user's checkpoint key lives (see the module docstring)."""
-    explicit = os.environ.get("LATCHOPT_KEY_FILE")
-    if explicit:
-        return Path(explicit)
-    config = os.environ.get("XDG_CONFIG_HOME") or os.path.join(os.path.expanduser("~"), ".config")
-    return Path(config) / "latchopt" / "checkpoint.key"
-
-
-def _key(create: bool) -> bytes | None:
-    path = key_path()
-    try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        if not create:
-            return None
-        path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
-        try:
-            fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
-        except FileExistsError:  # another process made it first
-            return path.read_bytes()
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(secrets.token_bytes(_KEY_BYTES))
-        data = path.read_bytes()
-    if len(data) < _KEY_BYTES:
-        raise RunError(f"the checkpoint key {path} is shorter than {_KEY_BYTES} bytes; move it away to make a new one")
-    return data
+CHECKPOINT_FORMAT = 2
+CHECKPOINT_NAME = "checkpoint.json"
+#: format 1 (a pickle): never loaded
+LEGACY_CHECKPOINT_NAME = "checkpoint.pkl"
+#: a checkpoint is a population of a few hundred designs: anything much larger is not one
+MAX_CHECKPOINT_BYTES = 64 * 1024**2
+_KIND = "latchopt-checkpoint"
+_MAX_POPULATION = 100_000
+_MAX_VECTOR = 1_000
 
 
-def _digest(key: bytes, data: bytes) -> str:
-    return hmac.new(key, data, hashlib.sha256).hexdigest()
-
-
-def _digest_path(path: Path) -> Path:
-    return path.with_name(path.name + ".hmac")
+class CheckpointError(RunError):
+    """A checkpoint that cannot be used: the message says why, in one line; nothing was changed."""
 
 
 @dataclass(frozen=True)
-class Trust:
-    """Whether a checkpoint may be unpickled, and why not."""
+class Checkpoint:
+    """The state of a population search after ``generation`` (see the module docstring)."""
 
-    trusted: bool
-    reason: str  # "" when trusted
+    run_id: str
+    fingerprint: str
+    seed: int
+    stage: str
+    generation: int
+    n_eval: int
+    elapsed_s: float
+    journal_lines: int
+    journal_head: str
+    rng: dict
+    population: tuple[dict, ...]
+    latchopt: str = ""
+    platform: dict | None = None
+
+    def to_json(self) -> bytes:
+        payload = {"kind": _KIND, "format": CHECKPOINT_FORMAT, "latchopt": self.latchopt, "run_id": self.run_id,
+                   "fingerprint": self.fingerprint, "seed": self.seed, "stage": self.stage,
+                   "generation": self.generation, "n_eval": self.n_eval, "elapsed_s": self.elapsed_s,
+                   "journal": {"lines": self.journal_lines, "head": self.journal_head}, "rng": self.rng,
+                   "population": list(self.population), "platform": self.platform or {}}
+        return (json.dumps(payload, indent=None, separators=(",", ":")) + "\n").encode()
 
 
-def checkpoint_trust(path: Path) -> Trust:
-    """Check ``path`` against its digest without unpickling anything."""
+def save_checkpoint(path: Path, checkpoint: Checkpoint, fault: Callable[[str], None] | None = None) -> None:
+    """Write ``checkpoint`` to ``path`` atomically (a crash leaves the previous one whole)."""
+    atomic_write_bytes(Path(path), checkpoint.to_json(), fault=fault)
+
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _is_num(v: Any) -> bool:
+    return (isinstance(v, (int, float)) and not isinstance(v, bool))
+
+
+def _vector(v: Any, what: str, *, finite: bool = False) -> list[float]:
+    if not isinstance(v, list) or len(v) > _MAX_VECTOR or not all(_is_num(x) for x in v):
+        raise ValueError(f"{what} is not a list of numbers")
+    if finite and not all(math.isfinite(x) for x in v):
+        raise ValueError(f"{what} holds a value that is not finite")
+    return [float(x) for x in v]
+
+
+def _member(m: Any, i: int) -> dict:
+    if not isinstance(m, dict):
+        raise ValueError(f"population member {i} is not an object")
+    if not (_is_int(m.get("line")) and m["line"] > 0):
+        raise ValueError(f"population member {i} has no journal line")
+    out = {"line": m["line"], "X": _vector(m.get("X"), f"member {i} X", finite=True)}
+    for key in ("F", "G", "H", "CV"):
+        out[key] = _vector(m.get(key, []), f"member {i} {key}")
+    evaluated = m.get("evaluated", [])
+    if not (isinstance(evaluated, list) and all(isinstance(e, str) and len(e) < 8 for e in evaluated)):
+        raise ValueError(f"member {i} evaluated is not a list of short names")
+    data = m.get("data", {})
+    if not (isinstance(data, dict) and len(data) < 32 and all(isinstance(k, str) and len(k) < 32 and _is_num(v)
+                                                              for k, v in data.items())):
+        raise ValueError(f"member {i} data is not a small object of numbers")
+    if not (_is_int(data.get("n_gen")) and data["n_gen"] > 0):
+        raise ValueError(f"member {i} data has no generation (n_gen) it was born in")
+    out["evaluated"] = list(evaluated)
+    out["data"] = dict(data)
+    return out
+
+
+def _rng(v: Any) -> dict:
+    state = v.get("state") if isinstance(v, dict) else None
+    if not (isinstance(v, dict) and v.get("bit_generator") == "PCG64" and isinstance(state, dict)
+            and _is_int(state.get("state")) and _is_int(state.get("inc"))
+            and _is_int(v.get("has_uint32")) and _is_int(v.get("uinteger"))
+            and 0 <= state["state"] < 2**128 and 0 <= state["inc"] < 2**128 and 0 <= v["uinteger"] < 2**32):
+        raise ValueError("rng is not a PCG64 state of plain integers")
+    return {"bit_generator": "PCG64", "state": {"state": state["state"], "inc": state["inc"]},
+            "has_uint32": v["has_uint32"], "uinteger": v["uinteger"]}
+
+
+def read_checkpoint(path: Path) -> Checkpoint:
+    """Parse and type-check ``path`` (CheckpointError, one line, when it is not a checkpoint)."""
     path = Path(path)
-    sig = _digest_path(path)
-    if not sig.is_file():
-        return Trust(False, f"{path} has no digest ({sig.name}): not written by this installation")
-    key = _key(create=False)
-    if key is None:
-        return Trust(False, f"there is no checkpoint key ({key_path()}): {path} was not written by this installation")
-    expected = sig.read_bytes().strip()[:256]  # whatever it holds: compared as bytes, never decoded
-    if not hmac.compare_digest(expected, _digest(key, path.read_bytes()).encode()):
-        return Trust(False, f"{path} does not match its digest: written elsewhere or changed since")
-    return Trust(True, "")
-
-
-def save_checkpoint(path: Path, *, fingerprint: str, generation: int, algorithm: Any, version: str,
-                    fault: Callable[[str], None] | None = None) -> None:
-    """Write the checkpoint of ``algorithm`` after ``generation`` and its digest, each atomically.
-
-    A crash between the two leaves a checkpoint that fails its digest: it is then ignored,
-    never trusted.
-    """
-    import dill
-
-    payload = {"format": CHECKPOINT_FORMAT, "latchopt": version, "fingerprint": fingerprint,
-               "generation": generation, "algorithm": algorithm}
-    data = dill.dumps(payload)
-    key = _key(create=True)
-    assert key is not None
-    atomic_write_bytes(path, data, fault=fault)
-    atomic_write_bytes(_digest_path(path), (_digest(key, data) + "\n").encode())
-
-
-def load_checkpoint(path: Path, *, fingerprint: str, version: str,
-                    journal_generation: int | None = None) -> tuple[Any, int] | None:
-    """(algorithm, completed generation) from a trusted checkpoint, or None.
-
-    None: there is no checkpoint, or it is not trusted (never unpickled; see
-    :func:`checkpoint_trust`). Raises RunError (nothing changed on disk) when a trusted
-    checkpoint is unreadable, of another format or spec, or ahead of the journal's last
-    completed generation (``journal_generation``).
-    """
-    path = Path(path)
-    if not path.is_file() or not checkpoint_trust(path).trusted:
-        return None
     try:
-        import dill
+        if not path.is_file():
+            raise ValueError("it is not a regular file")
+        size = path.stat().st_size
+        if size > MAX_CHECKPOINT_BYTES:
+            raise ValueError(f"it is {size} bytes, more than a checkpoint's {MAX_CHECKPOINT_BYTES}")
+        payload = json.loads(path.read_bytes())
+        if not isinstance(payload, dict) or payload.get("kind") != _KIND:
+            raise ValueError("it is not a latchopt checkpoint")
+        if payload.get("format") != CHECKPOINT_FORMAT:
+            raise ValueError(f"it has checkpoint format {str(payload.get('format'))[:20]}, this latchopt reads "
+                             f"format {CHECKPOINT_FORMAT}")
+        for key, ok in (("run_id", lambda v: isinstance(v, str) and 0 < len(v) <= 64),
+                        ("fingerprint", lambda v: isinstance(v, str) and len(v) <= 128),
+                        ("seed", _is_int), ("stage", lambda v: isinstance(v, str) and len(v) <= 32),
+                        ("generation", lambda v: _is_int(v) and v > 0), ("n_eval", lambda v: _is_int(v) and v >= 0),
+                        ("elapsed_s", _is_num)):
+            if not ok(payload.get(key)):
+                raise ValueError(f"its {key} = {str(payload.get(key))[:40]!r} is not valid")
+        journal = payload.get("journal")
+        if not (isinstance(journal, dict) and _is_int(journal.get("lines")) and journal["lines"] > 0
+                and isinstance(journal.get("head"), str) and len(journal["head"]) == 32):
+            raise ValueError("its journal position (lines, head) is not valid")
+        population = payload.get("population")
+        if not isinstance(population, list) or not 0 < len(population) <= _MAX_POPULATION:
+            raise ValueError("its population is not a non-empty list")
+        members = tuple(_member(m, i) for i, m in enumerate(population))
+        platform = payload.get("platform")
+        return Checkpoint(run_id=payload["run_id"], fingerprint=payload["fingerprint"], seed=payload["seed"],
+                          stage=payload["stage"], generation=payload["generation"], n_eval=payload["n_eval"],
+                          elapsed_s=float(payload["elapsed_s"]), journal_lines=journal["lines"],
+                          journal_head=journal["head"], rng=_rng(payload.get("rng")), population=members,
+                          latchopt=str(payload.get("latchopt", ""))[:40],
+                          platform=platform if isinstance(platform, dict) else None)
+    except (ValueError, RecursionError, UnicodeDecodeError, OSError) as exc:
+        raise CheckpointError(f"{path} cannot be used: {str(exc)[:200]}. Nothing was changed; move it aside "
+                              "and the run resumes from the journal where it can be replayed") from None
 
-        payload = dill.loads(path.read_bytes())  # trusted: this installation signed these bytes
-        if not isinstance(payload, dict) or "algorithm" not in payload:
-            raise ValueError("not a latchopt checkpoint")
-    except Exception as exc:  # noqa: BLE001 - whatever unpickling raises, the file is unusable
-        raise RunError(
-            f"{path} is corrupt or was written by an incompatible version ({type(exc).__name__}: "
-            f"{exc}). Nothing was changed. Run with --fresh to start over (the old directory is moved aside, "
-            "not deleted), or --out DIR to run elsewhere.") from None
-    if payload.get("format") != CHECKPOINT_FORMAT:
-        raise RunError(f"{path} has checkpoint format {payload.get('format')!r}, this latchopt "
-                       f"({version}) reads format {CHECKPOINT_FORMAT}: use --fresh or --out DIR")
-    if payload.get("fingerprint") != fingerprint:
-        raise RunError(f"{path} belongs to a different spec (fingerprint {payload.get('fingerprint')}"
-                       f" != {fingerprint}): use --fresh to start over or --out DIR")
-    generation = int(payload["generation"])
-    if journal_generation is not None and generation > journal_generation:
-        raise RunError(f"{path} is the state after generation {generation}, but the journal's last completed "
-                       f"generation is {journal_generation}: the checkpoint is not this run's. Nothing was changed; "
-                       f"move {path.name} aside to resume from the journal")
-    return payload["algorithm"], generation
+
+def check_against_journal(checkpoint: Checkpoint, contents: JournalContents, *, fingerprint: str, seed: int,
+                          variables: tuple[str, ...] | list[str], completed: int) -> list[int]:
+    """The journal row indices of the checkpoint's population, once the checkpoint agrees with the
+    journal (module docstring); CheckpointError otherwise.
+
+    ``completed`` is the journal's last completed generation of the checkpoint's stage: the
+    checkpoint may be of that generation, or of the next one when the process died between
+    writing the checkpoint and journaling the generation's completion.
+    """
+    def refuse(why: str) -> CheckpointError:
+        return CheckpointError(f"the checkpoint {why}. Nothing was changed; move {CHECKPOINT_NAME} aside to "
+                               "resume from the journal (where it can be replayed)")
+
+    if not contents.chained or contents.run is None:
+        raise refuse("belongs to a chained journal, but this journal is a legacy one")
+    if checkpoint.run_id != contents.run_id:
+        raise refuse(f"is of run {checkpoint.run_id}, the journal of run {contents.run_id}: it is another run's")
+    if checkpoint.fingerprint != fingerprint or checkpoint.seed != seed:
+        raise refuse(f"is of another spec or seed (fingerprint {checkpoint.fingerprint[:16]}, seed {checkpoint.seed}; "
+                     f"this run: {fingerprint[:16]}, seed {seed})")
+    if contents.chain.get(checkpoint.journal_lines) != checkpoint.journal_head:
+        raise refuse(f"was written after journal line {checkpoint.journal_lines}, whose chain value this journal "
+                     "does not have: the journal was changed or replaced since")
+    if checkpoint.generation not in (completed, completed + 1):
+        raise refuse(f"is of generation {checkpoint.generation}, but the journal has completed {completed}")
+    by_line = {line: i for i, line in enumerate(contents.row_lines)}
+    indices = []
+    for k, m in enumerate(checkpoint.population):
+        i = by_line.get(m["line"], -1)
+        row = contents.rows[i] if i >= 0 else None
+        if (row is None or row.get("stage") != checkpoint.stage or row.get("generation") != m["data"]["n_gen"]
+                or m["line"] > checkpoint.journal_lines
+                or [row.get(v) for v in variables] != m["X"]):
+            raise refuse(f"names, as population member {k}, journal line {m['line']}, which does not hold that "
+                         "design: the population is not this journal's")
+        indices.append(i)
+    if len(set(indices)) != len(indices):
+        raise refuse("names one journal row twice in its population")
+    return indices

@@ -10,8 +10,9 @@ Layout of ``runs/<name>/``::
                          (:mod:`latchopt.archive.tables`)
     run.json             resolved spec, seed, versions, git commit, times, status, command,
                          and one record per session
-    checkpoint.pkl       the pymoo algorithm after the last completed generation
-                         (:mod:`latchopt.archive.checkpoint`)
+    checkpoint.json      the search state after the last completed generation, as data
+                         (:mod:`latchopt.archive.checkpoint`); older runs may hold a
+                         checkpoint.pkl, which is never loaded
     .lock                who runs this directory: JSON {"pid", "start", "clock", "host", "since"}
                          (:meth:`RunDirectory.owner`); older versions wrote a bare pid
 
@@ -23,6 +24,7 @@ from __future__ import annotations
 import datetime as _dt
 import json
 import os
+import platform
 import re
 import socket
 import subprocess
@@ -31,10 +33,11 @@ from pathlib import Path
 
 from ..errors import RunError
 from .atomic import atomic_write_bytes, dated_name
+from .checkpoint import CHECKPOINT_NAME, LEGACY_CHECKPOINT_NAME
 from .journal import Journal
 from .tables import Tables
 
-__all__ = ["RunDirectory", "RunError", "git_commit", "package_versions"]
+__all__ = ["RunDirectory", "RunError", "git_commit", "package_versions", "machine"]
 
 
 def _pid_alive(pid: int) -> bool:
@@ -85,6 +88,7 @@ def _probe(pid: int) -> tuple[bool, dict]:
 _META_TYPES: dict[str, type | tuple[type, ...]] = {
     "name": str, "fingerprint": str, "status": str, "command": str, "spec": dict, "sessions": list,
     "resumed": list, "generations_done": int, "evaluations": int, "pid": int, "seed": int, "criterion": str,
+    "run_id": str, "journal": dict, "signature": dict,
 }
 
 
@@ -151,12 +155,33 @@ def package_versions() -> dict:
     import importlib.metadata as md
 
     out = {"python": sys.version.split()[0]}
-    for name in ("latchopt", "numpy", "scipy", "numba", "pymoo", "pandas", "joblib", "dill"):
+    for name in ("latchopt", "numpy", "scipy", "numba", "pymoo", "pandas", "pyarrow", "joblib"):
         try:
             out[name] = md.version(name)
         except md.PackageNotFoundError:
             pass
     return out
+
+
+def machine() -> dict:
+    """Where this process runs: CPU model, the vector flags that change floating point, OS."""
+    cpu, flags = "", list[str]()
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as fh:
+            for line in fh:
+                key, _, value = line.partition(":")
+                if key.strip() == "model name" and not cpu:
+                    cpu = value.strip()
+                elif key.strip() in ("flags", "Features") and not flags:
+                    flags = sorted(set(value.split()) & _FP_FLAGS)
+    except OSError:
+        pass
+    return {"machine": platform.machine(), "cpu": cpu or platform.processor(), "flags": flags,
+            "system": platform.system(), "python": platform.python_version()}
+
+
+#: CPU features that change which floating-point code paths numpy and numba take
+_FP_FLAGS = frozenset({"sse4_2", "avx", "avx2", "fma", "avx512f", "avx512dq", "asimd", "sve"})
 
 
 class RunDirectory:
@@ -170,7 +195,12 @@ class RunDirectory:
     # ---- paths --------------------------------------------------------------------------
     @property
     def checkpoint(self) -> Path:
-        return self.path / "checkpoint.pkl"
+        return self.path / CHECKPOINT_NAME
+
+    @property
+    def legacy_checkpoint(self) -> Path:
+        """A format-1 (pickle) checkpoint of an older run: never loaded."""
+        return self.path / LEGACY_CHECKPOINT_NAME
 
     @property
     def run_json(self) -> Path:
@@ -181,7 +211,8 @@ class RunDirectory:
         return self.path / ".lock"
 
     def exists(self) -> bool:
-        return self.run_json.is_file() or self.journal.path.is_file() or self.checkpoint.is_file()
+        return (self.run_json.is_file() or self.journal.path.is_file() or self.checkpoint.is_file()
+                or self.legacy_checkpoint.is_file())
 
     # ---- lock ---------------------------------------------------------------------------
     def owner(self) -> dict | None:
@@ -318,9 +349,11 @@ class RunDirectory:
                                  "git_commit": meta.get("git_commit"), "from_generation": None,
                                  "note": "last session before per-session records"}]
         commit = git_commit(_CHECKOUT)
+        versions = package_versions()
         meta.setdefault("sessions", []).append({"started": now, "command": command, "git_commit": commit,
-                                                "from_generation": from_generation})
-        meta.update(identity, versions=package_versions(), git_commit=commit, status="running", command=command,
+                                                "from_generation": from_generation, "platform": machine(),
+                                                "versions": versions})
+        meta.update(identity, versions=versions, git_commit=commit, status="running", command=command,
                     pid=os.getpid())
         return meta
 
@@ -380,7 +413,7 @@ class RunDirectory:
 
 
 #: temp names of atomic_write_* (``<file>.<random>.tmp``) and Tables.write's CSV (``.<table>.csv.tmp``)
-_TEMP = re.compile(r"^((run\.json|checkpoint\.pkl(\.hmac)?|(evaluations|generations|result)\.parquet)\.[^.]+"
-                   r"|\.(evaluations|generations|result)\.csv)\.tmp$")
+_TEMP = re.compile(r"^((run\.json|checkpoint\.json|checkpoint\.pkl(\.hmac)?|(evaluations|generations|result)\.parquet)"
+                   r"\.[^.]+|\.(evaluations|generations|result)\.csv)\.tmp$")
 
 

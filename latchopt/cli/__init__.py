@@ -2,7 +2,7 @@
 
 One module per command group: ``model`` (simulate, threshold, curve), ``fab`` (identify, calibrate),
 ``actuators`` (actuator, reset), ``runs``
-(run, report, list, show) and ``verify``; ``common`` holds what they share. Errors in user
+(run, report, list, show), ``verify`` and ``migrate``; ``common`` holds what they share. Errors in user
 input exit with status 2 and one line on stderr, never a traceback.
 """
 
@@ -14,7 +14,7 @@ import sys
 
 from ..errors import LatchoptError
 from ..units import one_line
-from . import actuators, fab, model, runs, verify
+from . import actuators, fab, migrate, model, runs, verify
 from .common import OneLineArgumentParser
 
 __all__ = ["build_parser", "main"]
@@ -26,6 +26,7 @@ def build_parser() -> argparse.ArgumentParser:
     model.add_commands(sub)
     runs.add_commands(sub)
     verify.add_commands(sub)
+    migrate.add_commands(sub)
     fab.add_commands(sub)
     actuators.add_commands(sub)
     return parser

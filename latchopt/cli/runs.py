@@ -101,16 +101,17 @@ def _print_summary(rd: RunDirectory, meta: dict) -> None:
 
 
 def cmd_run(args) -> int:
-    from ..optimize.runner import run
+    from ..optimize.runner import journal_state, run
 
     spec = _spec_with_overrides(args)
     path = _run_dir(spec, args.out, args.name)
     rd = RunDirectory(path)
     meta = rd.read_meta()
+    # the journal, not run.json, says how far the run is (run.json is checked against it)
+    done = journal_state(rd, meta)[0] if meta and meta.get("fingerprint") == spec.fingerprint() else 0
     if (not args.fresh and meta.get("status") == "finished" and meta.get("fingerprint") == spec.fingerprint()
-            and (spec.algorithm == "gradient" or spec.generations <= meta.get("generations_done", 0))):
+            and (spec.algorithm == "gradient" or 0 < spec.generations <= done)):
         _print_summary(rd, meta)
-        done = meta.get("generations_done", 0)
         extend = ("" if spec.algorithm in ("gradient", "sweep") else
                   f"To extend it to {done + 10} generations: {_command_line(args, generations=done + 10)}\n")
         print(f"\nThis run is finished ({done} generations; --generations N only adds generations beyond {done})."

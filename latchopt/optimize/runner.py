@@ -1,16 +1,22 @@
 """Run a spec to completion in a run directory, resumably.
 
 Order of work per generation: ``algorithm.next()`` (evaluations journaled as they complete)
--> a completion event journaled -> tables rebuilt from the journal -> checkpoint written
-atomically and signed. The checkpoint is taken only after ``next()`` returns (pymoo >= 0.6.2
-keeps its Generator on the algorithm, so a dill of it resumes the identical sequence); a kill
-at any point loses at most the generation in flight, and the journal's memo makes its re-run
-free of new simulations.
+-> the checkpoint written atomically (:mod:`latchopt.archive.checkpoint`, data, never code)
+-> the generation's completion event journaled -> tables rebuilt from the journal. A kill at
+any point loses at most the generation in flight, and the journal's memo makes its re-run
+free of new simulations. A checkpoint written just before a kill whose completion event is
+missing is the state after that generation: the event is journaled from it on resume.
 
-The checkpoint is only a cache. Without a trusted one (see :mod:`latchopt.archive.checkpoint`)
-the search state is rebuilt by replaying the journal: the seeded algorithm is set up afresh
-and each completed generation is run again with every design answered from the journal, so
-no simulation runs; each replayed design must be the journal's, else the run stops.
+Resume is the normal path: a fresh algorithm is set up with the run's seed, and the
+checkpoint's population, counters and random state are put in place after checking them
+against the journal (:mod:`latchopt.optimize.state`). It works on any machine; on another
+CPU the new generations are that machine's (run.json records each session's platform).
+
+Without a checkpoint (runs of older versions) the search state is rebuilt by replaying the
+journal: the seeded algorithm runs each completed generation again with every design
+answered from the journal, and each replayed design must be the journal's bit for bit. That
+holds only on a machine whose floating point reproduces the run's, so replay is a check
+(``verify``) and the one-time migration of older archives (``migrate``), not a requirement.
 """
 
 from __future__ import annotations
@@ -19,6 +25,7 @@ import contextlib
 import itertools
 import math
 import os
+import secrets
 import signal
 import sys
 import time
@@ -30,9 +37,17 @@ import numpy as np
 import pandas as pd
 
 from .. import __version__
-from ..archive.checkpoint import checkpoint_trust, load_checkpoint, save_checkpoint
-from ..archive.journal import row_key
+from ..archive.checkpoint import (
+    CHECKPOINT_NAME,
+    Checkpoint,
+    CheckpointError,
+    check_against_journal,
+    read_checkpoint,
+    save_checkpoint,
+)
+from ..archive.journal import JournalContents, row_key
 from ..archive.rundir import RunDirectory, RunError
+from ..archive.signature import check_key, sign
 from ..archive.tables import TableError, evaluations_table
 from ..model.design import SensorDesign
 from .algorithms import ALGORITHMS, POPULATION_STAGES, STAGES, local_search, pattern_search, population_algorithm
@@ -42,8 +57,9 @@ from .objectives import WINDOW_CONSTRAINT_COLUMN, objective_columns, threshold_c
 from .parallel import Evaluator, design_key
 from .problem import LatchProblem, constraint_vector, objective_vector
 from .specs import RunSpec, project_root
+from .state import capture, restore
 
-__all__ = ["run", "RunSummary", "evaluations_frame"]
+__all__ = ["run", "RunSummary", "evaluations_frame", "journal_state", "journal_progress", "check_meta"]
 
 
 @dataclass
@@ -100,7 +116,13 @@ class _Run:
         self.obj_cols = objective_columns(spec.problem.objectives)
         self.t_start = time.time()
         self.first_gen = 1
-        self.checkpoint_state: tuple = (None, 0)  # (algorithm, generation) of a trusted checkpoint
+        self.run_id = self.contents.run_id or secrets.token_hex(8)
+        # (generation born, X) -> journal line of its record: how a checkpoint names its population
+        self.lines_of = {(r["generation"], tuple(r.get(v) for v in spec.problem.variables)): line
+                         for r, line in zip(self.rows, self.contents.row_lines, strict=True)
+                         if r["stage"] in POPULATION_STAGES}
+        self.checkpoint: Checkpoint | None = None  # checked against the journal (load_checkpoint)
+        self.checkpoint_rows: tuple[list, list] = ([], [])  # its members' F and G, from the journal
 
     # ---- journal ------------------------------------------------------------------------
     def check_records(self) -> None:
@@ -136,27 +158,50 @@ class _Run:
             row = row | {"simulations": 0}
         self.rows.append(row)
         self.written[where] = row
-        self.rd.journal.append(row)
+        line = self.rd.journal.append(row)
+        if where[0] in POPULATION_STAGES:
+            self.lines_of[(where[1], tuple(row.get(v) for v in p.variables))] = line
         self.fault("after-evaluation")
 
     def frame(self) -> pd.DataFrame:
         return evaluations_frame(self.rows)
 
     # ---- checkpoint ---------------------------------------------------------------------
-    def load_checkpoint(self, completed: int):
-        """(algorithm, generation) of a trusted checkpoint that agrees with the journal, or (None, 0)."""
-        loaded = load_checkpoint(self.rd.checkpoint, fingerprint=self.spec.fingerprint(), version=__version__,
-                                 journal_generation=completed)
-        return loaded if loaded is not None else (None, 0)
+    def load_checkpoint(self, gens: list[dict]) -> None:
+        """Read checkpoint.json and check it against the journal (CheckpointError, nothing changed).
 
-    def save_checkpoint(self, algorithm, generation):
-        save_checkpoint(self.rd.checkpoint, fingerprint=self.spec.fingerprint(), generation=generation,
-                        algorithm=algorithm, version=__version__, fault=lambda p: self.fault(p))
+        Its members' F and G are the journal's records mapped as the problem maps them; the
+        checkpoint's own copies must equal them.
+        """
+        path = self.rd.checkpoint
+        if not path.is_file():
+            return
+        ck = read_checkpoint(path)
+        p = self.spec.problem
+        completed = max((g["generation"] for g in gens if g["stage"] == ck.stage), default=0)
+        indices = check_against_journal(ck, self.contents, fingerprint=self.spec.fingerprint(), seed=self.spec.seed,
+                                        variables=p.variables, completed=completed)
+        F = [objective_vector(p, self.rows[i]) for i in indices]
+        G = [constraint_vector(p, self.rows[i]) for i in indices]
+        for k, (m, f, g) in enumerate(zip(ck.population, F, G, strict=True)):
+            if [float(v) for v in f] != m["F"] or [float(v) for v in g] != m["G"]:
+                raise CheckpointError(
+                    f"{path}: population member {k} has objectives or constraints that its journal record "
+                    f"(line {m['line']}) does not give. Nothing was changed; move the checkpoint aside to resume "
+                    "from the journal")
+        self.checkpoint, self.checkpoint_rows = ck, (F, G)
+
+    def save_checkpoint(self, algorithm, stage: str, generation: int, elapsed: float) -> None:
+        lines, head = self.rd.journal.position()
+        ck = capture(algorithm, run_id=self.run_id, fingerprint=self.spec.fingerprint(), seed=self.spec.seed,
+                     stage=stage, generation=generation, elapsed_s=elapsed, journal_lines=lines,
+                     journal_head=head, lines_of=self.lines_of, version=__version__)
+        save_checkpoint(self.rd.checkpoint, ck, fault=lambda p: self.fault(p))
 
     # ---- tables -------------------------------------------------------------------------
-    def finish_generation(self, gens: list[dict], stage: str, generation: int) -> dict:
+    def finish_generation(self, gens: list[dict], stage: str, generation: int, elapsed: float | None = None) -> dict:
         """Journal the completion of (stage, generation), then rebuild the tables from the journal."""
-        elapsed = time.time() - self.t_start
+        elapsed = time.time() - self.t_start if elapsed is None else elapsed
         self.rd.journal.append_event(GENERATION_EVENT, stage=stage, generation=generation, elapsed_s=elapsed)
         df = evaluations_frame(rows_upto(self.rows, stage, generation))
         row = generation_row(stage, generation, df, self.obj_cols, self.spec.hv_ref, elapsed)
@@ -194,23 +239,23 @@ class _Run:
         spec = self.spec
         problem = LatchProblem(spec.problem, evaluator)
         done = max((g["generation"] for g in gens if g["stage"] == stage), default=0)
-        algorithm, completed = self.checkpoint_state
-        if algorithm is None:
-            algorithm = population_algorithm(stage, spec.pop_size)
-            # pymoo's n_gen runs one ahead of completed generations: its own termination
-            # is set one further and our loop counts generations (== algorithm.next() calls)
-            algorithm.setup(problem, termination=MaximumGenerationTermination(max(spec.generations, done) + 1),
-                            seed=spec.seed, verbose=False)
-            if done:
-                self.replay(algorithm, problem, stage, 0, done)
-                completed = done
-        else:
-            algorithm.problem = problem  # the evaluator (pool, journal) is never pickled
+        algorithm = population_algorithm(stage, spec.pop_size)
+        # pymoo's n_gen runs one ahead of completed generations: its own termination is set
+        # one further and our loop counts generations (== algorithm.next() calls)
+        algorithm.setup(problem, termination=MaximumGenerationTermination(max(spec.generations, done) + 1),
+                        seed=spec.seed, verbose=False)
+        ck = self.checkpoint if self.checkpoint is not None and self.checkpoint.stage == stage else None
+        if ck is not None:
+            restore(algorithm, ck, *self.checkpoint_rows)
+            completed = ck.generation
             self.progress(f"[{spec.name}] resuming after generation {completed} from {self.rd.checkpoint}")
-            if completed < done:  # killed while writing the checkpoint of a journaled generation
-                algorithm.termination = MaximumGenerationTermination(max(spec.generations, done) + 1)
-                self.replay(algorithm, problem, stage, completed, done)
-                completed = done
+            if completed > done:  # killed after the checkpoint, before the completion event
+                self.finish_generation(gens, stage, completed, elapsed=ck.elapsed_s)
+        elif done:
+            self.replay(algorithm, problem, stage, done)
+            completed = done
+        else:
+            completed = 0
         # absolute, not "N more" (minimize() would ignore it on a loaded algorithm)
         algorithm.termination = MaximumGenerationTermination(spec.generations + 1)
         self.first_gen = completed + 1
@@ -220,23 +265,22 @@ class _Run:
             self.fault("generation-start", gen)
             algorithm.next()
             self.fault("after-generation", gen)
-            row = self.finish_generation(gens, stage, gen)
-            self.save_checkpoint(algorithm, gen)
-            completed = gen
+            elapsed = time.time() - self.t_start
+            self.save_checkpoint(algorithm, stage, gen, elapsed)
             self.fault("after-checkpoint", gen)
+            row = self.finish_generation(gens, stage, gen, elapsed)
+            completed = gen
             self.progress(self.progress_line(row, spec.generations))
         return algorithm
 
-    def replay(self, algorithm, problem, stage: str, start: int, generations: int) -> None:
-        """Bring the search state from after ``start`` to after ``generations`` by running those
-        generations again on the journal's answers."""
-        trust = checkpoint_trust(self.rd.checkpoint) if self.rd.checkpoint.is_file() else None
-        if start:
-            why = f"the checkpoint is of generation {start}"
-        else:
-            why = f"{trust.reason}; it was not loaded" if trust is not None else "there is no checkpoint"
+    def replay(self, algorithm, problem, stage: str, generations: int) -> None:
+        """Bring the search state to after ``generations`` by running them again on the journal's
+        answers (no checkpoint: a run of an older version); RunError if this machine's search
+        does not reproduce the journal's designs."""
+        why = (f"{self.rd.legacy_checkpoint.name} (format 1, a pickle) is never loaded"
+               if self.rd.legacy_checkpoint.is_file() else "there is no checkpoint")
         self.progress(f"[{self.spec.name}] {why}. Rebuilding the search state from the journal "
-                      f"(generations {start + 1}-{generations}, no new simulations)")
+                      f"(generations 1-{generations}, no new simulations)")
         memo = self.memo()
         p = self.spec.problem
         context = {"generation": 0, "offset": 0}
@@ -252,9 +296,9 @@ class _Run:
                                                                                                strict=True)):
                     raise RunError(
                         f"{self.rd.journal.path}: replaying generation {where[1]} with seed {self.spec.seed} does not "
-                        f"give the journal's design {where[2]}, so the search state cannot be rebuilt without a "
-                        "trusted checkpoint. Nothing was changed. The evaluations are intact: start a new search "
-                        "with --out DIR (or --fresh; the old directory is moved aside)")
+                        f"give the journal's design {where[2]} on this machine, and there is no {CHECKPOINT_NAME} "
+                        "to resume from. Nothing was changed. Migrate the run where it was made (python -m latchopt "
+                        "migrate DIR), or start a new search with --out DIR")
                 recs.append(rec)
             context["offset"] += len(recs)
             return recs
@@ -262,15 +306,14 @@ class _Run:
         real = problem.evaluator
         problem.evaluator = answer
         try:
-            for gen in range(start + 1, generations + 1):
+            for gen in range(1, generations + 1):
                 context.update(generation=gen, offset=0)
                 algorithm.next()
         finally:
             problem.evaluator = real
-        if self.rd.checkpoint.is_file() and not start:
-            aside = self.rd.set_aside(self.rd.checkpoint, "untrusted")
-            self.progress(f"[{self.spec.name}] the untrusted checkpoint was moved to {aside}")
-        self.save_checkpoint(algorithm, generations)
+        if not self.contents.chained:
+            return  # a legacy journal is only replayed to check or migrate it, never appended to
+        self.save_checkpoint(algorithm, stage, generations, time.time() - self.t_start)
 
     def local_stage(self, stage, evaluator, gens):
         spec = self.spec
@@ -345,6 +388,74 @@ class _Run:
         return pool.sort_values(col).head(1).reset_index(drop=True)
 
 
+def _provenance(r: "_Run | None") -> dict:
+    """run.json's record of the journal's chain head, and its signature (where a key can be used)."""
+    if r is None or not r.rd.journal.is_file():
+        return {}
+    lines, head = r.rd.journal.position()
+    if not lines:
+        return {}
+    out: dict = {"journal": {"lines": lines, "head": head}}
+    try:
+        out["signature"] = sign(r.run_id, lines, head)
+    except RunError:
+        pass  # unsigned: the key was checked at the start, so only a key made unusable since
+    return out
+
+
+def journal_progress(contents: JournalContents) -> tuple[int, int]:
+    """(generations done, evaluations) as the journal holds them: what run.json may claim.
+
+    A chained journal counts what its completion events settle (rows after the last one are a
+    generation in flight); a legacy journal, which has no events for its older part, counts
+    its rows.
+    """
+    counted = POPULATION_STAGES + ("sweep",)
+    events = [e for e in contents.events if e.get("_event") == GENERATION_EVENT]
+    if contents.chained:
+        done = max((e["generation"] for e in events if e["stage"] in counted), default=0)
+        rows = contents.rows[: events[-1]["_rows"]] if events else []
+    else:
+        done = max((r["generation"] for r in contents.rows if r["stage"] in counted), default=0)
+        done = max([done] + [e["generation"] for e in events if e["stage"] in counted])
+        rows = contents.rows
+    return int(done), len({row_key(x) for x in rows})
+
+
+def journal_state(rd: RunDirectory, meta: dict) -> tuple[int, int]:
+    """(generations done, evaluations) of the run in ``rd``, from its journal, after checking
+    run.json against it (RunError: the journal is damaged or run.json disagrees)."""
+    contents = rd.journal.read(warn=False)
+    check_meta(rd, meta, contents)
+    return journal_progress(contents)
+
+
+def check_meta(rd: RunDirectory, meta: dict, contents: JournalContents) -> None:
+    """run.json against the journal: its run identity and counts are never trusted over it (RunError)."""
+    if not meta:
+        return
+    if meta.get("run_id") and contents.run_id and meta["run_id"] != contents.run_id:
+        raise RunError(f"{rd.journal.path} is the journal of run {contents.run_id}, but {rd.run_json} is of run "
+                       f"{meta['run_id']}: the journal was swapped for another run's. Nothing was changed; restore "
+                       "this run's journal from a copy")
+    if meta.get("run_id") and contents.lines and not contents.run_id:
+        raise RunError(f"{rd.journal.path} is a legacy journal, but {rd.run_json} names the chained run "
+                       f"{meta['run_id']}: the journal was swapped. Nothing was changed; restore it from a copy")
+    done, evaluations = journal_progress(contents)
+    for key, have in (("generations_done", done), ("evaluations", evaluations)):
+        claimed = meta.get(key)
+        if isinstance(claimed, int) and claimed > have:
+            raise RunError(f"{rd.run_json} says {key} = {claimed}, but the journal holds {have}: run.json is not "
+                           "this journal's (edited, or copied from another run). Nothing was changed; the journal "
+                           f"is the record: set {key} to {have} or restore run.json from a copy")
+    recorded = meta.get("journal")
+    if isinstance(recorded, dict) and contents.chained and isinstance(recorded.get("lines"), int):
+        if contents.chain.get(recorded["lines"]) != recorded.get("head"):
+            raise RunError(f"{rd.run_json} records journal line {recorded['lines']} with chain value "
+                           f"{str(recorded.get('head'))[:32]}, which {rd.journal.path} does not have: the journal "
+                           "was changed or replaced since. Nothing was changed; restore it from a copy")
+
+
 def _generations_done(gens: list[dict]) -> int:
     return int(max((g["generation"] for g in gens if g["stage"] in POPULATION_STAGES + ("sweep",)), default=0))
 
@@ -414,6 +525,7 @@ def run(spec: RunSpec, out: str | Path | None = None, *, fresh: bool = False, pr
         moved = rd.move_aside()
         progress(f"[{spec.name}] --fresh: previous results moved to {moved}")
     rd.acquire()
+    r: _Run | None = None
     try:
         meta = rd.read_meta()
         if meta and meta.get("fingerprint") != spec.fingerprint():
@@ -421,11 +533,18 @@ def run(spec: RunSpec, out: str | Path | None = None, *, fresh: bool = False, pr
                            f"{spec.fingerprint()}); nothing was changed. Use --fresh to start over (old results are "
                            "moved aside) or --out DIR")
         # every refusal comes before anything on disk changes
+        check_key(create=False)  # a key that exists but is unusable (made on first signature otherwise)
         r = _Run(spec, rd, progress)
         r.check_records()
+        if r.contents.lines:
+            if not r.contents.chained:
+                raise RunError(f"{rd.journal.path} is a legacy journal (format 1, lines not chained), which is never "
+                               "appended to. Nothing was changed. Chain it once, after a full verification, with: "
+                               f"python -m latchopt migrate {rd.path}")
         damaged, legacy = _check_tables_against_journal(r)
         gens = rebuild_generations(r.contents, r.obj_cols, spec.hv_ref, legacy)
-        r.checkpoint_state = r.load_checkpoint(_generations_done(gens))
+        check_meta(rd, meta, r.contents)
+        r.load_checkpoint(gens)
         for name in damaged:
             aside = rd.set_aside(rd.tables.path(name), "damaged")
             progress(f"[{spec.name}] {rd.tables.path(name)} is damaged (unreadable or failing its checksums); "
@@ -444,24 +563,26 @@ def run(spec: RunSpec, out: str | Path | None = None, *, fresh: bool = False, pr
             meta = rd.begin_session(meta, command=command or " ".join(["python -m latchopt"] + sys.argv[1:]),
                                     from_generation=_generations_done(gens), name=spec.name,
                                     fingerprint=spec.fingerprint(), spec=spec.to_dict(), seed=spec.seed,
-                                    criterion=spec.problem.criterion)
+                                    criterion=spec.problem.criterion, run_id=r.run_id)
             rd.write_meta(meta)
+            if not r.contents.lines:
+                rd.journal.start(run_id=r.run_id, fingerprint=spec.fingerprint(), seed=spec.seed)
             for stage in ALGORITHMS[spec.algorithm].stages:
                 stages[stage](stage, evaluator, gens)
         res = r.result()
         r.write_tables(gens)
         rd.tables.write("result", res, csv=True)
         done, evaluations = _generations_done(gens), len(r.frame())
-        rd.end_session("finished", generations_done=done, evaluations=evaluations)
+        rd.end_session("finished", generations_done=done, evaluations=evaluations, **_provenance(r))
         return RunSummary("finished", rd.path, done, evaluations, res)
     except KeyboardInterrupt:
-        rd.end_session("interrupted")
+        rd.end_session("interrupted", **_provenance(r))
         raise
     except BaseException as exc:
         if _interrupted(exc):
             # Ctrl-C or SIGTERM while compiled code ran in this process (n_jobs 1): numba reports
             # the KeyboardInterrupt raised by the signal handler as a SystemError around it
-            rd.end_session("interrupted")
+            rd.end_session("interrupted", **_provenance(r))
             raise KeyboardInterrupt from None
         rd.end_session("failed")
         raise

@@ -13,8 +13,6 @@ from pathlib import Path
 
 import pandas as pd
 
-from .. import __version__
-from ..archive.checkpoint import checkpoint_trust, load_checkpoint
 from ..archive.journal import row_key
 from ..archive.rundir import RunDirectory
 from ..archive.tables import TableError, evaluations_table
@@ -128,22 +126,11 @@ def verify_run(path: str | Path) -> Finding:
             f.problems.append(f"result.parquet holds {len(stray)} designs the journal does not")
         else:
             f.ok.append(f"result.parquet: {len(res)} designs, all in the journal")
-    done = max((e["generation"] for e in events if e["stage"] in POPULATION_STAGES), default=0)
-    if not events:
-        done = max((r["generation"] for r in contents.rows if r["stage"] in POPULATION_STAGES), default=0)
-    if rd.checkpoint.is_file():
-        trust = checkpoint_trust(rd.checkpoint)
-        if not trust.trusted:
-            f.ok.append(f"checkpoint: {trust.reason}; not loaded (a run rebuilds the state from the journal)")
-        else:
-            try:
-                loaded = load_checkpoint(rd.checkpoint, fingerprint=meta.get("fingerprint", ""), version=__version__,
-                                         journal_generation=done)
-                assert loaded is not None
-                f.ok.append(f"checkpoint: signed by this installation, generation {loaded[1]} of the journal's "
-                            f"{done}, same spec")
-            except RunError as exc:
-                f.problems.append(str(exc))
+    from .run_state import state_findings  # the run's identity, checkpoint, signature and extendability
+
+    state_ok, state_problems = state_findings(rd, meta, contents)
+    f.ok += state_ok
+    f.problems += state_problems
     if finished:
         for key, have_n in (("evaluations", len(table)), ("generations_done", _generations_done(contents))):
             if meta.get(key) is not None and meta.get(key) != have_n:

@@ -1,0 +1,189 @@
+"""``python -m latchopt migrate DIR``: chain a legacy run once, after a full verification.
+
+A run written before format 2 has a legacy journal (lines with CRC-32s, or none) and, for a
+population search, a pickled checkpoint that is never loaded. Such a run can be read but not
+extended: its state could only be rebuilt by replaying the journal through the seeded
+search, which reproduces it only where the floating point matches. ``migrate`` does that
+replay once, here, and writes what any machine can resume from:
+
+1. verification: the legacy journal reads without damage, its evaluations and generations
+   tables rebuilt from it equal the stored ones value for value, and replaying every
+   population generation here gives the journal's designs bit for bit;
+2. a new chained journal (:mod:`latchopt.archive.journal`): the run's identity line, then
+   the same records and completion events, value for value. Generations of the oldest
+   journals have no completion event; one is written for each, with the elapsed time of the
+   stored generations table, at the place that makes the rebuilt table the stored one (this
+   is checked before anything is written);
+3. ``checkpoint.json`` (:mod:`latchopt.archive.checkpoint`) of the replayed state.
+
+Nothing is deleted: the legacy journal is kept as ``evaluations.jsonl.legacy-<time>`` and a
+pickled checkpoint is set aside as ``checkpoint.pkl.legacy-<time>``. The tables are not
+rewritten (they were checked equal). ``run.json`` records the migration, with its command.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import secrets
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+import pandas as pd
+
+from .. import __version__
+from ..archive.atomic import atomic_write_bytes, dated_name
+from ..archive.checkpoint import save_checkpoint
+from ..archive.journal import RUN_EVENT, Journal, JournalContents
+from ..archive.rundir import RunDirectory
+from ..archive.signature import sign
+from ..errors import RunError
+from .algorithms import ALGORITHMS, POPULATION_STAGES, STAGES, population_algorithm
+from .history import GENERATION_EVENT, rebuild_generations
+from .objectives import objective_columns
+from .specs import RunSpec, load_run
+
+__all__ = ["migrate", "chained_lines"]
+
+
+def chained_lines(contents: JournalContents, legacy_generations: pd.DataFrame | None, *, run_id: str,
+                  fingerprint: str, seed: int) -> list[dict]:
+    """The lines of the chained journal of a legacy one (without ``_seq``/``_chain``)."""
+    rows = contents.rows
+    placed: dict[int, list[dict]] = {}  # position (rows before it) -> events there
+    for e in contents.events:
+        if e.get("_event") == "torn":
+            continue  # bookkeeping of the old line numbers: the torn line is not carried over
+        placed.setdefault(e["_rows"], []).append({k: v for k, v in e.items() if k not in ("_rows", "_line")})
+    with_events = {(e["stage"], e["generation"]) for e in contents.events if e.get("_event") == GENERATION_EVENT}
+    before = rows[: contents.legacy_rows]
+
+    def order(stage: str, generation: int) -> tuple[int, int]:
+        return STAGES.get(stage, len(STAGES)), generation
+
+    if legacy_generations is not None and len(legacy_generations):
+        for g in legacy_generations.to_dict("records"):
+            key = (g["stage"], int(g["generation"]))
+            if key in with_events:
+                continue
+            at = max((i + 1 for i, r in enumerate(before) if order(r["stage"], r["generation"]) <= order(*key)),
+                     default=0)
+            if at == 0:
+                continue
+            placed.setdefault(at, []).append({"_event": GENERATION_EVENT, "stage": key[0], "generation": key[1],
+                                              "elapsed_s": float(g.get("elapsed_s", float("nan")))})
+    out: list[dict] = [{"_event": RUN_EVENT, "run_id": run_id, "fingerprint": fingerprint, "seed": int(seed),
+                        "format": 2}]
+    for i in range(len(rows) + 1):
+        out += placed.get(i, [])
+        if i < len(rows):
+            out.append(dict(rows[i]))
+    return out
+
+
+def _same(a: pd.DataFrame | None, b: pd.DataFrame, what: str) -> None:
+    if a is None:
+        raise RunError(f"migrate: {what} is missing, so the journal cannot be checked against it; run the legacy "
+                       "version's command to rebuild it first. Nothing was changed")
+    try:
+        pd.testing.assert_frame_equal(a.reset_index(drop=True), b.reset_index(drop=True), check_exact=True,
+                                      check_dtype=False)
+    except AssertionError as exc:
+        diff = " ".join(str(exc).split())[:160]
+        raise RunError(f"migrate: {what} differs from the table the journal rebuilds ({diff})"
+                       "; nothing was changed") from None
+
+
+def migrate(path: str | Path, spec: RunSpec | None = None, *, progress=print) -> dict:
+    """Migrate the legacy run in ``path`` (module docstring); returns the migration record."""
+    from .problem import LatchProblem
+    from .runner import _Run  # the runner's replay, answered from the journal
+
+    rd = RunDirectory(path)
+    rd.check_no_links()
+    if not rd.journal.is_file():
+        raise RunError(f"{rd.path} holds no journal (evaluations.jsonl): it is not a run directory")
+    rd.acquire()
+    try:
+        meta = rd.read_meta()
+        contents = rd.journal.read(warn=False)
+        if contents.chained:
+            raise RunError(f"{rd.journal.path} is already chained (format 2): there is nothing to migrate")
+        if contents.torn_line is not None:
+            raise RunError(f"{rd.journal.path} ends in a torn line: resume it with the version that wrote it, or "
+                           "copy the journal without that line, then migrate")
+        if spec is None:
+            if not meta.get("name"):
+                raise RunError(f"{rd.run_json} names no run: give the spec with --spec NAME")
+            spec = load_run(meta["name"])
+        if meta.get("fingerprint") != spec.fingerprint():
+            raise RunError(f"{rd.path} holds a run of fingerprint {meta.get('fingerprint')}, the spec {spec.name} "
+                           f"has {spec.fingerprint()}: give the run's own spec with --spec. Nothing was changed")
+        obj_cols = objective_columns(spec.problem.objectives)
+        old_gens = rd.tables.read("generations")
+        old_ev = rd.tables.read("evaluations")
+        run_id = secrets.token_hex(8)
+        lines = chained_lines(contents, old_gens, run_id=run_id, fingerprint=spec.fingerprint(), seed=spec.seed)
+        data = rd.journal.write_lines(lines)
+        with tempfile.TemporaryDirectory(dir=rd.path, prefix=".migrate-") as tmp:
+            new = Journal(Path(tmp) / "evaluations.jsonl")
+            new.path.write_bytes(data)
+            chained = new.read(warn=False)
+        from .runner import evaluations_frame
+
+        _same(old_ev, evaluations_frame(chained.rows), "evaluations.parquet")
+        gens = rebuild_generations(chained, obj_cols, spec.hv_ref)
+        _same(old_gens, pd.DataFrame(gens), "generations.parquet")
+        progress(f"[{spec.name}] the chained journal rebuilds both tables value for value")
+        checkpoint = None
+        stages = [s for s in ALGORITHMS[spec.algorithm].stages if s in POPULATION_STAGES]
+        if stages:
+            from pymoo.termination.max_gen import MaximumGenerationTermination
+
+            stage = stages[0]
+            done = max((g["generation"] for g in gens if g["stage"] == stage), default=0)
+            r = _Run(spec, rd, progress)
+            algorithm = population_algorithm(stage, spec.pop_size)
+            problem = LatchProblem(spec.problem, None)
+            algorithm.setup(problem, termination=MaximumGenerationTermination(done + 1), seed=spec.seed,
+                            verbose=False)
+            r.replay(algorithm, problem, stage, done)  # RunError if this machine does not reproduce it
+            r.run_id = run_id
+            r.lines_of = {(row["generation"], tuple(row.get(v) for v in spec.problem.variables)): line
+                          for row, line in zip(chained.rows, chained.row_lines, strict=True)
+                          if row["stage"] in POPULATION_STAGES}
+            from .state import capture
+
+            last = [e for e in chained.events if e.get("_event") == GENERATION_EVENT and e["stage"] == stage][-1]
+            checkpoint = capture(algorithm, run_id=run_id, fingerprint=spec.fingerprint(), seed=spec.seed,
+                                 stage=stage, generation=done, elapsed_s=float(last.get("elapsed_s", 0.0)),
+                                 journal_lines=chained.lines, journal_head=chained.head, lines_of=r.lines_of,
+                                 version=__version__)
+            progress(f"[{spec.name}] replayed generations 1-{done} here: every design is the journal's")
+        # everything checked: write (nothing deleted; the legacy files are kept beside)
+        copy = dated_name(rd.journal.path, "legacy")
+        shutil.copy2(rd.journal.path, copy)
+        if checkpoint is not None:
+            save_checkpoint(rd.checkpoint, checkpoint)
+        atomic_write_bytes(rd.journal.path, data)
+        moved = rd.set_aside(rd.legacy_checkpoint, "legacy") if rd.legacy_checkpoint.is_file() else None
+        record = {"time": _dt.datetime.now(_dt.timezone.utc).isoformat(), "latchopt": __version__,
+                  "command": " ".join(["python -m latchopt"] + sys.argv[1:]) if sys.argv[1:2] == ["migrate"]
+                  else f"python -m latchopt migrate {rd.path}",
+                  "from_format": 1, "to_format": 2, "legacy_journal": copy.name,
+                  "legacy_checkpoint": moved.name if moved else None, "checkpoint": checkpoint is not None}
+        meta = dict(meta)
+        meta.setdefault("migrations", []).append(record)
+        meta["run_id"] = run_id
+        meta["journal"] = {"lines": chained.lines, "head": chained.head}
+        try:
+            meta["signature"] = sign(run_id, chained.lines, chained.head)
+        except RunError:
+            pass
+        rd.write_meta(meta)
+        progress(f"[{spec.name}] migrated: run {run_id}, {chained.lines} chained lines; the legacy journal is kept "
+                 f"as {copy.name}" + (f", the pickle as {moved.name}" if moved else ""))
+        return record
+    finally:
+        rd.release()
