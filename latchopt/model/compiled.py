@@ -14,6 +14,12 @@
   driver hands even its inlined helpers unowned views. The caller must keep the owning buffer
   alive past the views' last use (the driver reads its buffers once after the loop for that
   reason: see ``keep_alive``).
+
+``cache=True`` alone would load a kernel's machine code stale after an edit of a file it
+calls into (numba stamps a cache with the function's own file only), so every compiled
+function of latchopt is cached by :mod:`latchopt.model.compiled_cache`, under a digest of all
+the latchopt sources its module imports; ``compiled_cache.install()`` runs here, before the
+decorators are used.
 """
 
 from __future__ import annotations
@@ -21,7 +27,12 @@ from __future__ import annotations
 from numba import carray, njit, types
 from numba.extending import intrinsic
 
+from . import compiled_cache
+
 __all__ = ["compiled", "compiled_inline", "unowned", "unowned2", "keep_alive"]
+
+# before any decorator below runs: numba picks a function's cache locator when it is decorated
+compiled_cache.install()
 
 compiled = njit(cache=True, error_model="numpy")
 compiled_inline = njit(cache=True, inline="always", error_model="numpy")
