@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..optimize.specs import load_run, project_root
+from ..optimize.specs import check_run_setting, load_run, project_root
 from ..report.verify import verify_run
+from .common import UserError
 
 __all__ = ["add_commands"]
 
@@ -13,6 +14,12 @@ __all__ = ["add_commands"]
 def add_commands(sub) -> None:
     p = sub.add_parser("verify", help="check a run directory: journal, tables, checkpoint and run.json agree")
     p.add_argument("name", help="run directory, or a run name (runs/NAME/)")
+    p.add_argument("--replay", action="store_true",
+                   help="also replay the journal through the seeded search: is the run reproducible from its seed "
+                        "here? (informational: runs are extended from their checkpoint)")
+    p.add_argument("--resimulate", metavar="N",
+                   help="also re-simulate N sampled designs per generation with this model and machine, and report "
+                        "the largest difference from the journal (rounding level, search precision, or a problem)")
     p.set_defaults(func=cmd_verify)
 
 
@@ -20,7 +27,22 @@ def cmd_verify(args) -> int:
     path = Path(args.name)
     if not path.is_dir():
         path = project_root() / "runs" / load_run(args.name).name
+    per_generation = None
+    if args.resimulate is not None:
+        per_generation = check_run_setting("pop_size", args.resimulate, name="--resimulate", error=UserError)
     found = verify_run(path)
+    if args.replay or per_generation:
+        from ..archive.rundir import RunDirectory
+        from ..report.run_state import replay_findings, resimulate_findings
+
+        rd = RunDirectory(path)
+        meta, contents = rd.read_meta(), rd.journal.read(warn=False)
+        for wanted, check in ((args.replay, lambda: replay_findings(rd, meta, contents)),
+                              (per_generation, lambda: resimulate_findings(rd, meta, contents, per_generation))):
+            if wanted:
+                ok, problems = check()
+                found.ok += ok
+                found.problems += problems
     print(f"{path}:")
     print("\n".join(found.lines()))
     print(f"{len(found.problems)} problem(s)" if found.problems else "everything agrees")

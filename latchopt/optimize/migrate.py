@@ -8,7 +8,14 @@ replay once, here, and writes what any machine can resume from:
 
 1. verification: the legacy journal reads without damage, its evaluations and generations
    tables rebuilt from it equal the stored ones value for value, and replaying every
-   population generation here gives the journal's designs bit for bit;
+   population generation here gives the journal's designs. Replay reruns pymoo's operators,
+   whose rounding differs between CPUs: an offspring up to :data:`ADOPT_ULPS` rounding steps
+   from the journal's design in every variable is given the journal's bits (the journal is
+   the record of what was evaluated), so the parents of every later generation are the
+   journal's; any larger difference (a flipped tournament gives a different design, not a
+   nearby one) stops the migration. The count and size of such adoptions are reported and
+   kept in run.json. This is the one place designs are matched within a tolerance, and only
+   to rebuild a state that every later generation then confirms: a resume never does it;
 2. a new chained journal (:mod:`latchopt.archive.journal`): the run's identity line, then
    the same records and completion events, value for value. Generations of the oldest
    journals have no completion event; one is written for each, with the elapsed time of the
@@ -36,7 +43,7 @@ from .. import __version__
 from ..archive.atomic import atomic_write_bytes, dated_name
 from ..archive.checkpoint import save_checkpoint
 from ..archive.journal import RUN_EVENT, Journal, JournalContents
-from ..archive.rundir import RunDirectory
+from ..archive.rundir import RunDirectory, machine
 from ..archive.signature import sign
 from ..errors import RunError
 from .algorithms import ALGORITHMS, POPULATION_STAGES, STAGES, population_algorithm
@@ -44,7 +51,14 @@ from .history import GENERATION_EVENT, rebuild_generations
 from .objectives import objective_columns
 from .specs import RunSpec, load_run
 
-__all__ = ["migrate", "chained_lines"]
+__all__ = ["migrate", "chained_lines", "ADOPT_ULPS"]
+
+#: how far (rounding steps per variable, at the scale of its upper bound) a replayed offspring may
+#: be from the journal's design for the journal's to be kept. Another CPU's np.power in pymoo's SBX
+#: moves offspring by 1-2 steps (issue 20: 1.2e-16 to 2.9e-16 relative; migrating the archives
+#: here: at most 1.5 steps, in 899 of 14,000 nsga2-footprint designs); a flipped tournament or a
+#: different mutation gives a different design, millions of steps away
+ADOPT_ULPS = 4
 
 
 def chained_lines(contents: JournalContents, legacy_generations: pd.DataFrame | None, *, run_id: str,
@@ -137,6 +151,7 @@ def migrate(path: str | Path, spec: RunSpec | None = None, *, progress=print) ->
         _same(old_gens, pd.DataFrame(gens), "generations.parquet")
         progress(f"[{spec.name}] the chained journal rebuilds both tables value for value")
         checkpoint = None
+        adopted: dict = {"designs": 0, "max_ulps": 0, "generations": []}
         stages = [s for s in ALGORITHMS[spec.algorithm].stages if s in POPULATION_STAGES]
         if stages:
             from pymoo.termination.max_gen import MaximumGenerationTermination
@@ -148,7 +163,8 @@ def migrate(path: str | Path, spec: RunSpec | None = None, *, progress=print) ->
             problem = LatchProblem(spec.problem, None)
             algorithm.setup(problem, termination=MaximumGenerationTermination(done + 1), seed=spec.seed,
                             verbose=False)
-            r.replay(algorithm, problem, stage, done)  # RunError if this machine does not reproduce it
+            # RunError if this machine does not reproduce it to within ADOPT_ULPS rounding steps
+            adopted = r.replay(algorithm, problem, stage, done, adopt_ulps=ADOPT_ULPS)
             r.run_id = run_id
             r.lines_of = {(row["generation"], tuple(row.get(v) for v in spec.problem.variables)): line
                           for row, line in zip(chained.rows, chained.row_lines, strict=True)
@@ -160,7 +176,13 @@ def migrate(path: str | Path, spec: RunSpec | None = None, *, progress=print) ->
                                  stage=stage, generation=done, elapsed_s=float(last.get("elapsed_s", 0.0)),
                                  journal_lines=chained.lines, journal_head=chained.head, lines_of=r.lines_of,
                                  version=__version__)
-            progress(f"[{spec.name}] replayed generations 1-{done} here: every design is the journal's")
+            if adopted["designs"]:
+                where = ", ".join(map(str, adopted["generations"]))
+                progress(f"[{spec.name}] replayed generations 1-{done} here: {adopted['designs']} offspring "
+                         f"(generations {where}) came out up to {adopted['max_ulps']:.3g} rounding steps from the "
+                         "journal's and were given the journal's bits; all others are the journal's")
+            else:
+                progress(f"[{spec.name}] replayed generations 1-{done} here: every design is the journal's bit for bit")
         # everything checked: write (nothing deleted; the legacy files are kept beside)
         copy = dated_name(rd.journal.path, "legacy")
         shutil.copy2(rd.journal.path, copy)
@@ -172,7 +194,8 @@ def migrate(path: str | Path, spec: RunSpec | None = None, *, progress=print) ->
                   "command": " ".join(["python -m latchopt"] + sys.argv[1:]) if sys.argv[1:2] == ["migrate"]
                   else f"python -m latchopt migrate {rd.path}",
                   "from_format": 1, "to_format": 2, "legacy_journal": copy.name,
-                  "legacy_checkpoint": moved.name if moved else None, "checkpoint": checkpoint is not None}
+                  "legacy_checkpoint": moved.name if moved else None, "checkpoint": checkpoint is not None,
+                  "replay_adopted": adopted, "platform": machine()}
         meta = dict(meta)
         meta.setdefault("migrations", []).append(record)
         meta["run_id"] = run_id

@@ -273,10 +273,19 @@ class _Run:
             self.progress(self.progress_line(row, spec.generations))
         return algorithm
 
-    def replay(self, algorithm, problem, stage: str, generations: int) -> None:
+    def replay(self, algorithm, problem, stage: str, generations: int, adopt_ulps: int = 0) -> dict:
         """Bring the search state to after ``generations`` by running them again on the journal's
         answers (no checkpoint: a run of an older version); RunError if this machine's search
-        does not reproduce the journal's designs."""
+        does not reproduce the journal's designs.
+
+        ``adopt_ulps`` > 0 (``migrate`` only): an offspring of the variation operators that
+        differs from the journal's design of the same place by at most that many rounding
+        steps in every variable (steps at the scale of the variable's upper bound, where the
+        operators compute) is given the journal's bits, so that the population, and with
+        it every later generation, is the journal's. Anything further apart (a flipped
+        tournament, a different design) still stops the replay. Returns what was adopted:
+        ``{"designs": n, "max_ulps": u, "generations": [...]}``.
+        """
         why = (f"{self.rd.legacy_checkpoint.name} (format 1, a pickle) is never loaded"
                if self.rd.legacy_checkpoint.is_file() else "there is no checkpoint")
         self.progress(f"[{self.spec.name}] {why}. Rebuilding the search state from the journal "
@@ -303,6 +312,30 @@ class _Run:
             context["offset"] += len(recs)
             return recs
 
+        adopted: dict = {"designs": 0, "max_ulps": 0, "generations": []}
+        if adopt_ulps:
+            mate = algorithm.mating.do
+
+            def adopt(*args, **kwargs):
+                off = mate(*args, **kwargs)
+                for i, ind in enumerate(off):
+                    journaled = self.written.get((stage, context["generation"], i))
+                    if journaled is None:
+                        continue
+                    j = np.array([journaled[v] for v in p.variables], dtype=float)
+                    if np.array_equal(ind.X, j):
+                        continue
+                    # rounding steps at the scale of the variable's range, where the operators work
+                    ulps = np.abs(ind.X - j) / np.spacing(np.maximum(np.abs(j), np.abs(problem.xu)))
+                    if np.all(ulps <= adopt_ulps):
+                        ind.X = j
+                        adopted["designs"] += 1
+                        adopted["max_ulps"] = max(adopted["max_ulps"], float(ulps.max()))
+                        if context["generation"] not in adopted["generations"]:
+                            adopted["generations"].append(context["generation"])
+                return off
+
+            algorithm.mating.do = adopt
         real = problem.evaluator
         problem.evaluator = answer
         try:
@@ -311,9 +344,11 @@ class _Run:
                 algorithm.next()
         finally:
             problem.evaluator = real
-        if not self.contents.chained:
-            return  # a legacy journal is only replayed to check or migrate it, never appended to
-        self.save_checkpoint(algorithm, stage, generations, time.time() - self.t_start)
+            if adopt_ulps:
+                del algorithm.mating.do  # the instance attribute: pymoo's method again
+        if self.contents.chained:  # a legacy journal is only replayed to check or migrate it
+            self.save_checkpoint(algorithm, stage, generations, time.time() - self.t_start)
+        return adopted
 
     def local_stage(self, stage, evaluator, gens):
         spec = self.spec
