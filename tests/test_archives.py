@@ -7,8 +7,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from latchopt import SensorDesign, __version__, latch_threshold, simulate
-from latchopt.archive.checkpoint import checkpoint_trust, load_checkpoint
+from latchopt import SensorDesign, latch_threshold, simulate
 from latchopt.model.pulses import half_sine
 from latchopt.optimize.objectives import NON_LATCHING_FACTOR, threshold_column
 from latchopt.optimize.specs import load_run
@@ -97,21 +96,26 @@ def test_archived_objectives_follow_from_the_archived_thresholds():
         assert row["footprint_mm2"] == pytest.approx(design.footprint_area * 1e6, rel=1e-12), name
 
 
-CHECKPOINTED = [n for n in ARCHIVED if (ROOT / "runs" / n / "checkpoint.pkl").is_file()]
+CHECKPOINTED = [n for n in ARCHIVED if (ROOT / "runs" / n / "checkpoint.json").is_file()]
 
 
-@pytest.mark.parametrize("name", CHECKPOINTED)
-def test_archived_checkpoints_are_never_unpickled_here(name, tmp_path, monkeypatch):
-    """The archives' checkpoints were not signed with this user's key: load_checkpoint refuses to trust them."""
-    monkeypatch.setenv("LATCHOPT_KEY_FILE", str(tmp_path / "key"))
-    path = ROOT / "runs" / name / "checkpoint.pkl"
-    assert not checkpoint_trust(path).trusted
-    spec = load_run(name, ROOT)
-    assert load_checkpoint(path, fingerprint=spec.fingerprint(), version=__version__) is None
+def test_every_population_archive_has_a_data_checkpoint_and_no_pickle():
+    population = [n for n in ARCHIVED if load_run(n, ROOT).algorithm in ("ga", "nsga2", "hybrid")]
+    assert population and sorted(population) == CHECKPOINTED
+    assert not list((ROOT / "runs").glob("*/checkpoint.pkl"))
+
+
+@pytest.mark.parametrize("name", ARCHIVED)
+def test_every_archive_is_chained_and_verifies(name):
+    from latchopt.report.verify import verify_run
+
+    found = verify_run(ROOT / "runs" / name)
+    assert not found.problems, found.problems
+    assert any("journal format 2 (chained)" in m for m in found.ok)
 
 
 def test_an_archived_run_resumes_and_keeps_its_table(tmp_path):
-    """Extend ga-friction by a generation: its state is rebuilt from the journal, the archived rows stay bit for bit."""
+    """Extend ga-friction by a generation from its checkpoint: the archived rows stay bit for bit."""
     import shutil
 
     from conftest import cli
@@ -119,18 +123,19 @@ def test_an_archived_run_resumes_and_keeps_its_table(tmp_path):
     out = tmp_path / "ga-friction"
     shutil.copytree(ROOT / "runs" / "ga-friction", out)
     archived = pd.read_parquet(out / "evaluations.parquet")
-    r = cli("run", "ga-friction", "--out", str(out), "--generations", "8")
+    r = cli("run", "ga-friction", "--out", str(out), "--generations", "8",
+            env={"LATCHOPT_KEY_FILE": str(tmp_path / "key")})
     assert r.returncode == 0, r.stderr
-    assert "Rebuilding the search state from the journal (generations 1-7" in r.stdout
+    assert "resuming after generation 7 from" in r.stdout
     ev = pd.read_parquet(out / "evaluations.parquet")
     assert sorted(ev.generation.unique()) == list(range(1, 9))
     pd.testing.assert_frame_equal(ev[ev.generation <= 7].reset_index(drop=True), archived)
 
 
 @pytest.mark.parametrize("name", CHECKPOINTED)
-def test_every_archived_run_resumes_from_its_journal(name, tmp_path):
-    """Interrupted copies of the archived runs resume: the state is replayed from the journal (each design
-    checked against it, no simulation), and the rebuilt tables equal the archived ones bit for bit."""
+def test_every_archived_run_resumes_from_its_checkpoint(name, tmp_path):
+    """Interrupted copies of the archived runs resume from their data checkpoint (no replay, no
+    simulation), and the rebuilt tables equal the archived ones bit for bit."""
     import shutil
 
     from conftest import cli
@@ -143,11 +148,9 @@ def test_every_archived_run_resumes_from_its_journal(name, tmp_path):
     # an archive run for part of its spec's budget (nsga2-footprint-full) resumes to what it holds
     done, budget = meta.get("generations_done"), load_run(name, ROOT).generations
     extra = ["--generations", str(done)] if isinstance(done, int) and 0 < done < budget else []
-    # a key of its own: an archive made on this machine carries a checkpoint signed with this
-    # user's key, which would be trusted and skip the replay under test (a clean clone has none)
     r = cli("run", name, "--out", str(out), *extra, env={"LATCHOPT_KEY_FILE": str(tmp_path / "key")})
     assert r.returncode == 0, r.stderr
-    assert "Rebuilding the search state from the journal" in r.stdout
+    assert "resuming after generation" in r.stdout and "Rebuilding" not in r.stdout
     for t in ("evaluations", "result"):
         pd.testing.assert_frame_equal(pd.read_parquet(out / f"{t}.parquet"),
                                       pd.read_parquet(ROOT / "runs" / name / f"{t}.parquet"))

@@ -4,13 +4,13 @@ import json
 import os
 import pickle
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 from conftest import TIMING, cli, table
 
-from latchopt.archive.checkpoint import checkpoint_trust
 from latchopt.archive.journal import Journal
 from latchopt.cli import main
 from latchopt.optimize.objectives import OBJECTIVES
@@ -52,11 +52,18 @@ def _run(specs, out, *extra):
 
 
 # ---- the journal ---------------------------------------------------------------------------------
-def test_new_journal_lines_are_numbered_and_checksummed(reference):
+def test_new_journal_lines_are_numbered_and_chained(reference):
+    from latchopt.archive.journal import CHAIN_SEED, chain_digest
+
     lines = (reference[0] / "evaluations.jsonl").read_text().splitlines()
     objs = [json.loads(x) for x in lines]
     assert [o["_seq"] for o in objs] == list(range(1, len(lines) + 1))
-    assert all(len(o["_crc32"]) == 8 for o in objs)
+    assert objs[0]["_event"] == "run" and objs[0]["run_id"] == json.loads((reference[0] / "run.json").read_text())[
+        "run_id"]
+    previous = CHAIN_SEED
+    for o in objs:  # each line's checksum covers the one before it
+        assert o["_chain"] == chain_digest(previous, o) and "_crc32" not in o
+        previous = o["_chain"]
     assert [o["generation"] for o in objs if o.get("_event") == "generation"] == [1, 2, 3]
 
 
@@ -105,8 +112,9 @@ def test_damaged_journal_line_stops_the_run_and_changes_nothing(reference, specs
         assert len(table(out)) >= len(table(reference[0]))
     else:
         assert code == 2 and len(err.strip().splitlines()) == 1 and "journal" in err, err
-        # it names the damaged line, or (the last line removed: no gap to see) the disagreement it left
-        assert f"{journal}: line" in err or "journal's last completed generation" in err, err
+        # it names the damaged line, or (the last line removed: no gap to see) the chain head run.json and
+        # the checkpoint recorded, or the count run.json claims
+        assert f"{journal}: line" in err or "was changed or replaced" in err or "holds" in err, err
         assert _snapshot(out) == before
 
 
@@ -117,15 +125,15 @@ def test_damaged_journal_line_stops_the_run_and_changes_nothing(reference, specs
     b'{"stage": "nsga2", "generation": 1, "index": 4, "_seq": 5}',  # a record without its fields
 ])
 def test_crafted_journal_lines_stop_the_run_with_one_line(reference, specs, tmp_path, line, capsys):
-    """A CRC proves a line unchanged, not well formed (anyone can compute one): the content is checked too."""
-    from latchopt.archive.journal import _crc
+    """A checksum proves a line unchanged, not well formed (anyone can compute one): the content is checked too."""
+    from latchopt.archive.journal import chain_digest
 
     out = _interrupted_copy(reference, tmp_path)
     journal = out / "evaluations.jsonl"
     lines = journal.read_bytes().split(b"\n")[:-1]
     if line.startswith(b"{"):
         obj = json.loads(line)
-        obj["_crc32"] = _crc(obj)
+        obj["_chain"] = chain_digest(json.loads(lines[3])["_chain"], obj)
         line = json.dumps(obj).encode()
     lines[4] = line
     journal.write_bytes(b"\n".join(lines) + b"\n")
@@ -187,48 +195,49 @@ class _Payload:
         return (os.system, (f"touch {self.marker}",))
 
 
-@pytest.mark.parametrize("path", ["extend", "interrupted", "no-run-json", "not-a-dict", "forged-digest",
-                                  "binary-digest", "verify"])
-def test_a_crafted_checkpoint_never_executes(reference, specs, tmp_path, path, capsys):
+@pytest.mark.parametrize("path", ["extend", "interrupted", "no-run-json", "verify"])
+def test_a_pickled_checkpoint_is_never_loaded(reference, specs, tmp_path, path, capsys):
+    """A checkpoint.pkl (the format-1 name) holding code lies beside the data checkpoint: nothing reads it."""
     out = _interrupted_copy(reference, tmp_path)
     marker = tmp_path / "executed"
-    payload = _Payload(marker) if path == "not-a-dict" else {"format": 1, "algorithm": _Payload(marker)}
-    (out / "checkpoint.pkl").write_bytes(pickle.dumps(payload))
-    sig = out / "checkpoint.pkl.hmac"
-    if path == "forged-digest":
-        sig.write_text("0" * 64 + "\n")
-    elif path == "binary-digest":
-        sig.write_bytes(b"\xff\xfe\x00" * 30)
-    else:
-        sig.unlink()
+    (out / "checkpoint.pkl").write_bytes(pickle.dumps({"format": 1, "algorithm": _Payload(marker)}))
     if path == "no-run-json":
         (out / "run.json").unlink()
     if path == "verify":
         found = verify_run(out)
-        assert any("not loaded" in m for m in found.ok)
+        assert any("never loaded" in m for m in found.ok)
     elif path == "extend":
         assert _run(specs, out, "--generations", "4") == 0
     else:
         assert _run(specs, out) == 0
     assert not marker.exists()
     if path != "verify":
-        assert "Rebuilding the search state from the journal" in capsys.readouterr().out
-        assert checkpoint_trust(out / "checkpoint.pkl").trusted  # replaced by a signed one; the crafted one set aside
-        assert list(out.glob("checkpoint.pkl.untrusted-*"))
+        assert "resuming after generation 3 from" in capsys.readouterr().out
+        assert (out / "checkpoint.pkl").is_file()  # left as it was
 
 
-def test_a_signed_checkpoint_from_a_longer_run_is_refused(reference, specs, tmp_path, capsys):
+def test_the_package_never_unpickles():
+    """No pickle, dill or joblib load anywhere in latchopt: checkpoints are data."""
+    import re
+
+    root = Path(__file__).parent.parent / "latchopt"
+    pattern = re.compile(r"\b(pickle|dill|cloudpickle)\.loads?\b|joblib\.load\b|allow_pickle\s*=\s*True")
+    hits = [f"{p}:{n}" for p in root.rglob("*.py") for n, line in enumerate(p.read_text().splitlines(), 1)
+            if pattern.search(line)]
+    assert not hits, hits
+
+
+def test_a_checkpoint_from_a_longer_run_is_refused(reference, specs, tmp_path, capsys):
     longer = tmp_path / "longer"
     shutil.copytree(reference[0], longer)
     assert _run(specs, longer, "--generations", "4") == 0
     out = _interrupted_copy(reference, tmp_path)
-    for name in ("checkpoint.pkl", "checkpoint.pkl.hmac"):
-        shutil.copy(longer / name, out / name)
+    shutil.copy(longer / "checkpoint.json", out / "checkpoint.json")
     before = _snapshot(out)
     capsys.readouterr()
     assert _run(specs, out, "--generations", "5") == 2
     err = capsys.readouterr().err
-    assert "generation 4" in err and "last completed generation is 3" in err
+    assert "checkpoint" in err and "journal line" in err and len(err.strip().splitlines()) == 1, err
     assert _snapshot(out) == before
 
 
@@ -371,11 +380,11 @@ def test_an_unnumbered_line_among_numbered_ones_is_damage(reference, specs, tmp_
     journal = out / "evaluations.jsonl"
     lines = journal.read_bytes().split(b"\n")[:-1]
     obj = json.loads(lines[9])
-    del obj["_seq"], obj["_crc32"]
+    del obj["_seq"], obj["_chain"]
     obj["friction_sensitivity"] = 1e-9
     lines[9] = json.dumps(obj).encode()
     journal.write_bytes(b"\n".join(lines) + b"\n")
     before = _snapshot(out)
     assert _run(specs, out, "--generations", "4") == 2
-    assert "line 10 has no line number" in capsys.readouterr().err
+    assert "line 10 has no checksum" in capsys.readouterr().err
     assert _snapshot(out) == before

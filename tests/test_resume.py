@@ -59,24 +59,27 @@ def test_finished_run_is_shown_and_can_be_extended(reference, specs, tmp_path):
     assert all("git_commit" in s and "--generations" in sessions[1]["command"] for s in sessions)
 
 
-def test_foreign_spec_is_refused_and_an_unsigned_checkpoint_never_loaded(reference, specs, tmp_path):
+def test_foreign_spec_is_refused_and_a_bad_checkpoint_stops_with_one_line(reference, specs, tmp_path):
     out = tmp_path / "run"
     shutil.copytree(reference[0], out)
     other = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out), "--seed", "4")
     assert other.returncode == 2 and "different spec" in other.stderr and "--fresh" in other.stderr
     assert "Traceback" not in other.stderr
     (out / "run.json").unlink()  # only the journal and the checkpoint are left to tell
-    ck = out / "checkpoint.pkl"
+    ck = out / "checkpoint.json"
     ck.write_bytes(b"garbage")
-    (out / "checkpoint.pkl.hmac").unlink()
+    r = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out), "--generations", "4")
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "checkpoint.json" in r.stderr, r.stderr
+    assert ck.read_bytes() == b"garbage"  # nothing changed
+    # moved aside, the run replays its journal (it was made on this machine) and goes on
+    ck.rename(out / "garbage.json")
     r = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out), "--generations", "4")
     assert r.returncode == 0, r.stderr
-    assert "not written by this installation" in r.stdout and "Rebuilding the search state from the journal" in r.stdout
-    aside = list(out.glob("checkpoint.pkl.untrusted-*"))
-    assert len(aside) == 1 and aside[0].read_bytes() == b"garbage"  # set aside, never deleted
+    assert "Rebuilding the search state from the journal" in r.stdout
     ev = pd.read_parquet(out / "evaluations.parquet")
     assert sorted(ev.generation.unique()) == [1, 2, 3, 4]
     pd.testing.assert_frame_equal(ev[ev.generation <= 3].drop(columns=TIMING), table(reference[0]))
+    assert json.loads(ck.read_text())["generation"] == 4
 
 
 def test_fresh_moves_old_results_aside(reference, specs, tmp_path):

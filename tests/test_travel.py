@@ -233,9 +233,45 @@ def test_an_archived_run_extends_on_another_machine(tmp_path, monkeypatch):
     found = verify_run(out)
     assert not found.problems, found.problems
     assert any("can be rebuilt here" in s for s in found.ok)
-    monkeypatch.chdir(root)  # the run's spec is found by its name
     from latchopt.archive.rundir import RunDirectory
 
-    ok, problems = resimulate_findings(RunDirectory(out), json.loads((out / "run.json").read_text()),
-                                       Journal(out / "evaluations.jsonl").read(), 1)
-    assert not problems and "rounding level" in ok[0], (ok, problems)
+    # generation 8 came from "the other machine"; re-simulated as on this one, it differs by the 1e-12
+    monkeypatch.undo()
+    monkeypatch.chdir(root)  # the run's spec is found by its name
+    meta = json.loads((out / "run.json").read_text())
+    ok, problems = resimulate_findings(RunDirectory(out), meta, Journal(out / "evaluations.jsonl").read(), 3,
+                                       generations=(8,))
+    assert not problems and "rounding level 1e-12" in ok[0] and "search precision" not in ok[0], (ok, problems)
+
+
+def test_show_names_the_generation_where_the_machine_changed(reference, tmp_path):
+    out = _copy(reference, tmp_path)
+    meta = json.loads((out / "run.json").read_text())
+    later = dict(meta["sessions"][-1], from_generation=3,
+                 platform=dict(meta["sessions"][-1]["platform"], cpu="Another CPU", flags=["avx512f"]))
+    meta["sessions"].append(later)
+    (out / "run.json").write_text(json.dumps(meta))
+    r = cli("show", str(out))
+    assert r.returncode == 0 and "machine changed after generation 3" in r.stdout, r.stdout
+    assert "no longer reproducible from its seed alone" in r.stdout
+
+
+@pytest.mark.parametrize("key", ["directory", "dev-null", "short", "open"])
+def test_an_unusable_key_is_refused_before_anything_runs(reference, specs, tmp_path, key):
+    out = _copy(reference, tmp_path)
+    path = tmp_path / "key"
+    if key == "directory":
+        path.mkdir()
+    elif key == "dev-null":
+        path = Path("/dev/null")
+    elif key == "short":
+        path.write_bytes(b"x" * 5)
+        path.chmod(0o600)
+    else:
+        path.write_bytes(b"x" * 32)
+        path.chmod(0o644)
+    before = snapshot(out)
+    r = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out), "--generations", "4",
+            env={"LATCHOPT_KEY_FILE": str(path)})
+    refused(r, "signing key")
+    assert snapshot(out) == before

@@ -460,6 +460,7 @@ def journal_progress(contents: JournalContents) -> tuple[int, int]:
 def journal_state(rd: RunDirectory, meta: dict) -> tuple[int, int]:
     """(generations done, evaluations) of the run in ``rd``, from its journal, after checking
     run.json against it (RunError: the journal is damaged or run.json disagrees)."""
+    rd.check_no_links()
     contents = rd.journal.read(warn=False)
     check_meta(rd, meta, contents)
     return journal_progress(contents)
@@ -479,6 +480,10 @@ def check_meta(rd: RunDirectory, meta: dict, contents: JournalContents) -> None:
     done, evaluations = journal_progress(contents)
     for key, have in (("generations_done", done), ("evaluations", evaluations)):
         claimed = meta.get(key)
+        if isinstance(claimed, int) and claimed > 0 and not contents.lines:
+            raise RunError(f"{rd.journal.path} is missing or empty, but {rd.run_json} says {key} = {claimed}: the "
+                           "journal lost lines. Nothing was changed; restore the journal from a copy (the tables are "
+                           "rebuilt from it, never the reverse)")
         if isinstance(claimed, int) and claimed > have:
             raise RunError(f"{rd.run_json} says {key} = {claimed}, but the journal holds {have}: run.json is not "
                            "this journal's (edited, or copied from another run). Nothing was changed; the journal "

@@ -106,13 +106,16 @@ def replay_findings(rd: RunDirectory, meta: dict, contents: JournalContents) -> 
 
 
 def resimulate_findings(rd: RunDirectory, meta: dict, contents: JournalContents, per_generation: int,
-                        ) -> tuple[list[str], list[str]]:
-    """Re-simulate ``per_generation`` sampled designs of each generation with the committed model
-    and report the largest difference from the journal's numbers.
+                        generations: tuple[int, ...] | None = None) -> tuple[list[str], list[str]]:
+    """Re-simulate ``per_generation`` sampled designs of each generation (or of ``generations``)
+    with the committed model and report the largest difference from the journal's numbers.
 
-    Rounding level (relative difference <= :data:`ROUNDING_LEVEL`) is fine; so is a threshold
-    within its search precision (the record's ``xtol_g``: a bracketing search's answer moves in
-    steps of it); anything larger is a problem (the model or the machine differs materially).
+    Per design: thresholds that differ by at most :data:`ROUNDING_LEVEL` relative are rounding
+    level; a threshold further off but within its search precision (the record's ``xtol_g``: a
+    bracketing search's answer moves in steps of it, so one rounding step can move it a step) is
+    "search precision", and then the objectives computed from the thresholds may move as much.
+    Otherwise the objectives must agree to rounding level. Anything else is a problem: the model
+    or the machine differs materially.
     """
     import numpy as np
 
@@ -126,30 +129,58 @@ def resimulate_findings(rd: RunDirectory, meta: dict, contents: JournalContents,
     rng = np.random.default_rng(0)  # the same sample every time
     by_gen: dict[tuple, list[dict]] = {}
     for row in contents.rows:
-        by_gen.setdefault((row["stage"], row["generation"]), []).append(row)
-    worst_rel, worst_where, beyond = 0.0, "", []
+        if generations is None or row["generation"] in generations:
+            by_gen.setdefault((row["stage"], row["generation"]), []).append(row)
+
+    def rel(a: float, b: float) -> float:
+        return 0.0 if a == b else abs(a - b) / max(abs(a), abs(b), 1e-300)
+
+    worst = {"rounding": (0.0, ""), "search": (0.0, "")}
+    beyond: list[str] = []
     n = 0
     for (stage, gen), rows in sorted(by_gen.items(), key=lambda kv: (str(kv[0][0]), kv[0][1])):
         pick = rng.choice(len(rows), size=min(per_generation, len(rows)), replace=False)
         for i in sorted(pick):
             row = rows[i]
-            new = evaluate_design(p, tuple(row[v] for v in p.variables), row.get("xtol_g", p.xtol_g))
+            xtol = float(row.get("xtol_g", p.xtol_g))
+            new = evaluate_design(p, tuple(row[v] for v in p.variables), xtol)
             n += 1
-            cols = [c for c in (*threshold_columns(row), *objective_columns(p.objectives)) if c in new and c in row]
-            for c in cols:
-                a, b = float(row[c]), float(new[c])
-                if a == b:
-                    continue
-                rel = abs(a - b) / max(abs(a), abs(b), 1e-300)
-                if rel > worst_rel:
-                    worst_rel, worst_where = rel, f"{c} of {stage} generation {gen} index {row['index']}"
-                threshold = c in threshold_columns(row)
-                if rel > ROUNDING_LEVEL and not (threshold and abs(a - b) <= float(row.get("xtol_g", p.xtol_g))):
-                    beyond.append(f"{c} of {stage} {gen}/{row['index']}: {a:.10g} here {b:.10g}")
-    level = ("identical" if worst_rel == 0 else
-             "rounding level" if worst_rel <= ROUNDING_LEVEL else "within the threshold search precision")
+            where = f"{stage} generation {gen} index {row['index']}"
+            t_cols = [c for c in threshold_columns(row) if c in new]
+            o_cols = [c for c in objective_columns(p.objectives) if c in new and c in row and c not in t_cols]
+            t_rel = {c: rel(float(row[c]), float(new[c])) for c in t_cols}
+            far = [c for c in t_cols if t_rel[c] > ROUNDING_LEVEL and abs(float(row[c]) - float(new[c])) > xtol]
+            level = "search" if any(v > ROUNDING_LEVEL for v in t_rel.values()) else "rounding"
+            for c in far:
+                beyond.append(f"{c} of {where}: {row[c]:.10g} here {new[c]:.10g} (search precision {xtol:g} g)")
+            for c in t_cols + o_cols:
+                r = rel(float(row[c]), float(new[c]))
+                if c in o_cols and level == "rounding" and r > ROUNDING_LEVEL:
+                    beyond.append(f"{c} of {where}: {row[c]:.10g} here {new[c]:.10g} with its thresholds identical")
+                if r > worst[level][0]:
+                    worst[level] = (r, f"{c} of {where}")
     if beyond:
         return [], [f"re-simulation of {n} designs: {len(beyond)} values differ beyond rounding and the search "
                     f"precision (first: {beyond[0]})"]
-    return [f"re-simulation of {n} designs ({per_generation} per generation): largest relative difference "
-            f"{worst_rel:.3g} ({level}{', ' + worst_where if worst_where else ''})"], []
+    parts = [f"rounding level {worst['rounding'][0]:.3g}" + (f" ({worst['rounding'][1]})" if worst["rounding"][1]
+                                                              else "")]
+    if worst["search"][1]:
+        parts.append(f"within the threshold search precision {worst['search'][0]:.3g} ({worst['search'][1]})")
+    return [f"re-simulation of {n} designs ({per_generation} per generation): largest relative differences: "
+            + "; ".join(parts)], []
+
+
+def machine_changes(meta: dict) -> list[str]:
+    """One line per session that ran on another kind of machine than the session before it."""
+    from ..optimize.state import same_machine
+
+    out = []
+    sessions = [s for s in meta.get("sessions", []) if isinstance(s, dict)]
+    for before, after in zip(sessions, sessions[1:], strict=False):
+        a, b = before.get("platform"), after.get("platform")
+        if a and b and not same_machine(a, b):
+            gen = after.get("from_generation")
+            out.append(f"machine changed after generation {gen}: {a.get('cpu')} {'/'.join(a.get('flags', []))} -> "
+                       f"{b.get('cpu')} {'/'.join(b.get('flags', []))}; from there on the run is this machine's "
+                       "and no longer reproducible from its seed alone")
+    return out

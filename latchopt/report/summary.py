@@ -86,6 +86,9 @@ def run_summary(rd: RunDirectory, meta: dict) -> list[str]:
         mus = meta["spec"]["problem"].get("mu", [0.3, 0.6])
         lines.append(f"  (S = T({mus[-1]:g})/T({mus[0]:g}) - 1, the friction sensitivity of Eq 4.34: how much the "
                      "threshold moves between the two friction coefficients; 0 is insensitive)")
+    from .run_state import machine_changes
+
+    lines += machine_changes(meta)
     parquet = [p.name for p in sorted(rd.path.glob("*.parquet"))]
     csv = [p.name for p in sorted(rd.path.glob("*.csv"))]
     if parquet or csv:
