@@ -1,6 +1,8 @@
 import json
+import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -52,3 +54,25 @@ def test_errors_are_one_line(args, fragment):
     r = cli(*args)
     assert r.returncode == 2
     assert fragment in r.stderr and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("name", ["/etc", "", "empty directory"])
+def test_show_refuses_what_is_not_a_run_directory(tmp_path, name):
+    if name == "empty directory":
+        name = str(tmp_path)
+    before = sorted(tmp_path.rglob("*"))
+    r = cli("show", name)
+    assert r.returncode == 2, r.stdout
+    assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert "not started" not in r.stdout and ("not a run directory" in r.stderr or "neither" in r.stderr)
+    assert sorted(tmp_path.rglob("*")) == before
+
+
+def test_show_of_a_run_that_has_not_started(tmp_path):
+    """A run named by its spec, whose directory does not exist yet, is "not started"."""
+    data = Path(__file__).parent / "data"
+    for name in ("tiny-nsga2.toml", "tiny-problem.toml"):
+        shutil.copy(data / name, tmp_path / name)
+    r = cli("show", str(tmp_path / "tiny-nsga2.toml"))
+    assert r.returncode == 0 and "not started" in r.stdout and r.stderr == "", r.stderr
+    assert not (tmp_path / "tiny-nsga2").exists()

@@ -1,4 +1,5 @@
-"""verify checks every value users read (the tables and result.csv) against the journal."""
+"""verify checks every value users read (the tables and result.csv) against the journal, and show
+warns when a run does not verify."""
 
 import dataclasses
 import json
@@ -182,3 +183,17 @@ def test_journal_generations_is_rebuild_generations(reference):
     rows[6]["footprint_mm2"] = True
     fast, slow = _generations(contents, meta)
     pd.testing.assert_frame_equal(fast, slow, check_exact=True)
+
+
+# ---- show ----------------------------------------------------------------------------------------
+def test_show_warns_in_one_line_when_the_run_does_not_verify(reference, other, tmp_path):
+    r = cli("show", str(reference[0]))
+    assert r.returncode == 0 and r.stderr == "", r.stderr
+    out = _copy(reference, tmp_path)
+    shutil.copy(other / "result.parquet", out / "result.parquet")
+    r = cli("show", str(out))
+    assert r.returncode == 0 and "front:" in r.stdout
+    err = r.stderr.strip().splitlines()
+    assert len(err) == 1, err
+    assert err[0].startswith(f"warning: {out} does not verify: result.parquet differs")
+    assert err[0].endswith(f"; run python -m latchopt verify {out}")

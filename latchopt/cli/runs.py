@@ -11,9 +11,9 @@ from pathlib import Path
 
 from ..archive.rundir import RunDirectory
 from ..errors import LatchoptError
-from ..optimize.specs import BACKENDS, check_run_setting, find_run_spec, load_problem, load_run, project_root
+from ..optimize.specs import BACKENDS, RunSpec, check_run_setting, find_run_spec, load_problem, load_run, project_root
 from ..report.summary import generations_done, run_summary
-from ..units import show
+from ..units import one_line, show
 from .common import UserError, check_run_dir
 
 __all__ = ["add_commands"]
@@ -222,14 +222,51 @@ def cmd_list(args) -> int:
     return 0
 
 
+def _archived_run(name: str) -> tuple[Path, RunSpec | None]:
+    """The run directory ``show`` and ``report`` read, and the run spec ``name`` names (None
+    when it names the directory).
+
+    A directory is taken as it is, and must hold a run (run.json, a journal or a checkpoint;
+    a lock: a run that is starting). Otherwise ``name`` is a run name or spec, whose directory
+    is the one ``run`` uses, ``runs/NAME/`` beside the spec; it may not exist yet.
+    """
+    if not name or "\x00" in name:
+        raise UserError(f"{show(name)} is neither a run name nor a run directory")
+    path = Path(name)
+    if path.is_dir():
+        rd = RunDirectory(path)
+        if not (rd.exists() or rd.lock_path.is_file()):
+            raise UserError(f"{one_line(str(path))} is not a run directory (it holds no run.json, evaluations.jsonl "
+                            "or checkpoint); give a run name or the directory a run wrote")
+        return path, None
+    spec = load_run(name)
+    return _run_dir(spec, None, name), spec
+
+
+def _warn_unless_verified(rd: RunDirectory) -> None:
+    """One line on stderr when ``verify`` would find a problem in ``rd`` (not while a process runs
+    the directory: its tables and journal are being written)."""
+    from ..report.verify import verify_run
+
+    if rd.is_live():
+        return
+    try:
+        problems = verify_run(rd.path).problems
+    except (LatchoptError, OSError) as exc:  # a file verify cannot read: show has shown what it could
+        problems = [str(exc)]
+    if problems:
+        print(f"warning: {rd.path} does not verify: {one_line(problems[0])}; run python -m latchopt verify "
+              f"{rd.path}", file=sys.stderr)
+
+
 def cmd_show(args) -> int:
-    p = Path(args.name)
-    if not p.is_dir():
-        p = project_root() / "runs" / load_run(args.name).name
+    p, _ = _archived_run(args.name)
     rd = RunDirectory(p)
     meta = rd.read_meta()
     if not meta and not rd.exists():
         print(f"{args.name}: not started ({p} has no results); start it with python -m latchopt run {args.name}")
         return 0
     _print_summary(rd, {**meta, "status": _status(rd, meta)} if meta else meta)
+    sys.stdout.flush()
+    _warn_unless_verified(rd)
     return 0
