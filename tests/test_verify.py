@@ -1,9 +1,12 @@
-"""verify checks every value users read (the tables and result.csv) against the journal, and show
-warns when a run does not verify."""
+"""verify checks every value users read (the tables and result.csv) against the journal, and what
+show and report do with it: a warning when a run does not verify, a report that never overwrites."""
 
 import dataclasses
+import errno
 import json
+import os
 import shutil
+import subprocess
 
 import numpy as np
 import pandas as pd
@@ -14,6 +17,7 @@ from latchopt.archive.journal import Journal
 from latchopt.cli import main
 from latchopt.optimize.history import rebuild_generations
 from latchopt.optimize.objectives import objective_columns
+from latchopt.report import run_report
 from latchopt.report.verify import journal_generations, verify_run
 
 
@@ -197,3 +201,129 @@ def test_show_warns_in_one_line_when_the_run_does_not_verify(reference, other, t
     assert len(err) == 1, err
     assert err[0].startswith(f"warning: {out} does not verify: result.parquet differs")
     assert err[0].endswith(f"; run python -m latchopt verify {out}")
+
+
+# ---- report --------------------------------------------------------------------------------------
+def _report(*args):
+    return main(["report", *map(str, args)])
+
+
+def test_report_of_a_run_directory_with_the_spec_it_recorded(reference, tmp_path, capsys):
+    out = _copy(reference, tmp_path)
+    meta = json.loads((out / "run.json").read_text())
+    assert _report(out) == 0
+    said = capsys.readouterr()
+    assert said.out.splitlines() == [f"wrote {out / 'front.png'}", f"wrote {out / 'hypervolume.png'}"]
+    assert said.err == ""
+    after = json.loads((out / "run.json").read_text())
+    assert after["report"] == {"files": ["front.png", "hypervolume.png"], "command": f"python -m latchopt report {out}"}
+    assert {k: v for k, v in after.items() if k != "report"} == meta
+    # the spec is the one run.json recorded, not one looked up by name
+    assert run_report.recorded_spec(meta).fingerprint() == meta["fingerprint"]
+    assert json.loads(json.dumps(run_report.recorded_spec(meta).to_dict())) == meta["spec"]
+
+
+def test_report_never_overwrites_a_file(reference, tmp_path, capsys):
+    out = _copy(reference, tmp_path)
+    assert _report(out) == 0
+    front, hv = (out / "front.png").read_bytes(), out / "hypervolume.png"
+    (out / "front.png").write_bytes(b"an archived figure")
+    os.utime(hv, (1_000_000_000, 1_000_000_000))
+    capsys.readouterr()
+    assert _report(out) == 0
+    said = capsys.readouterr().out.splitlines()
+    assert (out / "front.png").read_bytes() == b"an archived figure"  # kept
+    dated = sorted(out.glob("front.report-*.png"))
+    assert len(dated) == 1 and dated[0].read_bytes() == front
+    assert said[0] == f"wrote {dated[0]} (front.png holds another version and is kept)"
+    assert said[1].startswith(f"unchanged {hv}") and hv.stat().st_mtime == 1_000_000_000  # same bytes: untouched
+    assert json.loads((out / "run.json").read_text())["report"]["files"] == [dated[0].name, "hypervolume.png"]
+    before = _snapshot(out)
+    assert _report(out) == 0  # the same report again: nothing new
+    assert capsys.readouterr().out.splitlines()[0].startswith(f"unchanged {dated[0]}")
+    assert _snapshot(out) == before
+
+
+def test_report_into_another_directory_leaves_the_run_alone(reference, tmp_path, capsys):
+    out = _copy(reference, tmp_path)
+    before = _snapshot(out)
+    dest = tmp_path / "figures" / "tiny"
+    assert _report(out, "--out", dest) == 0
+    assert sorted(p.name for p in dest.iterdir()) == ["front.png", "hypervolume.png"]
+    assert _snapshot(out) == before
+    other_run = _copy(reference, tmp_path, "other-run")
+    assert _report(out, "--out", other_run) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "holds another run" in err[0]
+
+
+def test_report_spec_out_rundir_reports_that_run(reference, specs, tmp_path, capsys):
+    """``report SPEC --out DIR`` names the run ``run SPEC --out DIR`` made, as it did before."""
+    out = _copy(reference, tmp_path)
+    assert _report(specs / "tiny-nsga2.toml", "--out", out) == 0
+    assert (out / "front.png").is_file()
+    assert _report(specs / "tiny-sweep.toml", "--out", out) == 2  # another spec than the run's
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "is not the spec" in err[0]
+
+
+@pytest.mark.parametrize("name", ["/etc", "", "empty"])
+def test_report_of_what_is_not_a_run_is_one_line(tmp_path, capsys, name):
+    if name == "empty":
+        name = str(tmp_path / "empty")
+        os.mkdir(name)
+    assert _report(name) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and ("not a run directory" in err[0] or "neither a run name" in err[0]), err
+
+
+def test_report_warns_when_the_run_does_not_verify(reference, other, tmp_path, capsys):
+    out = _copy(reference, tmp_path)
+    shutil.copy(other / "result.csv", out / "result.csv")
+    assert _report(out, "--out", tmp_path / "figures") == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"warning: {out} does not verify: result.csv differs")
+
+
+def _read_only_mount(path):
+    """Make ``path`` a read-only bind mount of itself (root), or return False."""
+    ok = subprocess.run(["mount", "--bind", str(path), str(path)], capture_output=True).returncode == 0
+    if ok and subprocess.run(["mount", "-o", "remount,bind,ro", str(path)], capture_output=True).returncode == 0:
+        return True
+    if ok:
+        subprocess.run(["umount", str(path)], capture_output=True)
+    return False
+
+
+@pytest.mark.parametrize("how", ["chmod", "mount", "write fails"])
+@pytest.mark.parametrize("where", ["run directory", "--out"])
+def test_report_into_a_read_only_directory_is_one_line(reference, tmp_path, capsys, monkeypatch, how, where):
+    out = _copy(reference, tmp_path)
+    target = out if where == "run directory" else tmp_path / "figures"
+    target.mkdir(exist_ok=True)
+    args = [out] + (["--out", target] if where == "--out" else [])
+    mounted = False
+    if how == "chmod":
+        if os.geteuid() == 0:
+            pytest.skip("root writes into a directory without write permission")
+        target.chmod(0o555)
+    elif how == "mount":
+        if os.geteuid() != 0 or not shutil.which("mount") or not _read_only_mount(target):
+            pytest.skip("a read-only bind mount needs root and mount")
+        mounted = True
+    else:  # the directory looks writable, but writing fails (a read-only file system found late)
+        def fail(path, data, **kw):
+            raise OSError(errno.EROFS, "Read-only file system", str(path))
+
+        monkeypatch.setattr(run_report, "atomic_write_bytes", fail)
+    before = _snapshot(out) | (_snapshot(target) if target != out else {})
+    try:
+        assert _report(*args) == 2
+    finally:
+        if mounted:
+            subprocess.run(["umount", str(target)], check=True)
+        target.chmod(0o755)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "Traceback" not in err[0], err
+    assert ("not writable" in err[0] if how != "write fails" else "read-only file system" in err[0]), err
+    assert (_snapshot(out) | (_snapshot(target) if target != out else {})) == before

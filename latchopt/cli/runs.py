@@ -33,9 +33,10 @@ def add_commands(sub) -> None:
     p.add_argument("--fresh", action="store_true", help="start over; the old directory is moved aside, never deleted")
     p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("report", help="figures and comparison tables of a finished run (PNG/CSV in its directory)")
-    p.add_argument("name", help="run name (runs/NAME.toml) or path to a run spec")
-    p.add_argument("--out", help="run directory [runs/NAME/]")
+    p = sub.add_parser("report", help="figures and comparison tables of a finished run (PNG/CSV); never overwrites")
+    p.add_argument("name", help="run name (runs/NAME.toml), path to a run spec, or run directory")
+    p.add_argument("--out", metavar="DIR", help="report directory [the run directory]; a file there with other "
+                                                "content is kept and the new one written beside it, dated")
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("list", help="problems and runs with their status")
@@ -184,16 +185,32 @@ def _status(rd: RunDirectory, meta: dict) -> str:
 
 
 def cmd_report(args) -> int:
-    from ..report.run_report import write_report
+    from ..report.run_report import recorded_spec, write_report
 
-    spec = load_run(args.name)
-    rd = RunDirectory(_run_dir(spec, args.out, args.name))
+    out = check_run_dir("--out", args.out) if args.out is not None else None
+    given: RunSpec | None
+    if args.name and not Path(args.name).is_dir() and out is not None and RunDirectory(out).exists():
+        # report SPEC --out DIR names the run as run SPEC --out DIR made it; the report goes into it
+        path, given, out = out, load_run(args.name), None
+    else:
+        path, given = _archived_run(args.name)
+    rd = RunDirectory(path)
     meta = rd.read_meta()
     if meta.get("status") != "finished":
-        raise UserError(f"{rd.path}: the run is not finished (status {meta.get('status', 'not started')!r}); "
-                          f"run python -m latchopt run {args.name} first")
-    for p in write_report(spec, rd.path):
-        print(f"wrote {p}")
+        how = (f"run python -m latchopt run {args.name} first" if given is not None else
+               f"finish it first ({meta['command']})" if meta.get("command") else "finish it first")
+        raise UserError(f"{rd.path}: the run is not finished (status {meta.get('status', 'not started')!r}); {how}")
+    if out is not None and RunDirectory(out).exists() and out.resolve() != rd.path.resolve():
+        raise UserError(f"--out {one_line(str(out))} holds another run; a report is not written into another run's "
+                        "directory: choose a new or empty directory")
+    if given is not None and given.fingerprint() != meta.get("fingerprint"):
+        raise UserError(f"{args.name} is not the spec {rd.path} ran (fingerprint {given.fingerprint()}, run.json "
+                        f"{meta.get('fingerprint')}): report the directory itself, python -m latchopt report "
+                        f"{rd.path}, with the spec it recorded")
+    spec = recorded_spec(meta, rd.run_json, given)
+    _warn_unless_verified(rd)
+    command = " ".join(["python -m latchopt report", args.name] + (["--out", args.out] if args.out else []))
+    write_report(spec, rd.path, out, say=print, command=command)
     return 0
 
 
