@@ -51,11 +51,11 @@ from ..archive.signature import check_key, sign
 from ..archive.tables import TableError, evaluations_table
 from ..model.design import SensorDesign
 from .algorithms import ALGORITHMS, POPULATION_STAGES, STAGES, local_search, pattern_search, population_algorithm
-from .front import pareto_front
 from .history import GENERATION_EVENT, apply_generation, generation_row, rebuild_generations, rows_upto
 from .objectives import WINDOW_CONSTRAINT_COLUMN, objective_columns, threshold_column
 from .parallel import Evaluator, design_key
 from .problem import LatchProblem, constraint_vector, objective_vector
+from .result import result_table
 from .specs import RunSpec, project_root
 from .state import capture, restore
 
@@ -410,17 +410,7 @@ class _Run:
         self.progress(self.progress_line(self.finish_generation(gens, stage, 1), 1))
 
     def result(self) -> pd.DataFrame:
-        df = self.frame()
-        if df.empty:
-            return df
-        if self.spec.algorithm == "sweep":
-            return df
-        if len(self.obj_cols) > 1:
-            return pareto_front(df, self.obj_cols)
-        feas = df[df["feasible"]]
-        col = self.obj_cols[0]
-        pool = feas if len(feas) else df.sort_values(WINDOW_CONSTRAINT_COLUMN).head(1)
-        return pool.sort_values(col).head(1).reset_index(drop=True)
+        return result_table(self.frame(), self.spec.algorithm, self.obj_cols)
 
 
 def _provenance(r: "_Run | None") -> dict:
