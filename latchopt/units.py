@@ -7,7 +7,9 @@ values, design TOML files, and the problem and run specs.
   SI in decimal (so ``"5.9ms"`` is the float nearest 5.9e-3, to the bit). Each unit carries a
   dimension (:data:`UNITS`); asked for a ``dimension``, a quantity of another one is refused
   (``'1.6ms'`` is a time, not a length). A bare number is SI in whatever dimension is asked.
-  Unit names match case-insensitively (``"2MM"`` is 2 mm; no two units differ by case only).
+  Unit names are case-sensitive, as SI prefixes are (``m`` milli, ``M`` mega): ``"2MM"`` is
+  refused (with a hint, ``'mm'?``), not read as 2 mm; ``µ`` and ``μ`` both spell micro, and
+  ``u`` stands in for them.
 * :func:`check_number` checks one field: a number (never a bool) or a unit string of the
   field's dimension, finite, integral when asked, inside ``[lo, hi]``.
 * :func:`check_address` checks a Dask scheduler address, :func:`read_toml` reads a TOML file.
@@ -66,24 +68,34 @@ DIMENSIONS: dict[str, tuple[str, tuple[str, ...]]] = {
     "dimensionless": ("", ()),
 }
 
-#: unit (lower case) -> (dimension, decimal exponent of its SI scale)
+#: unit, spelt exactly (case matters: m is milli, M mega) -> (dimension, decimal exponent of its SI scale)
 UNITS: dict[str, tuple[str, int]] = {
     "m": ("length", 0), "mm": ("length", -3), "um": ("length", -6), "µm": ("length", -6), "μm": ("length", -6),
     "nm": ("length", -9),
     "s": ("time", 0), "ms": ("time", -3), "us": ("time", -6), "µs": ("time", -6), "μs": ("time", -6),
-    "pa": ("pressure", 0), "kpa": ("pressure", 3), "mpa": ("pressure", 6), "gpa": ("pressure", 9),
+    "Pa": ("pressure", 0), "kPa": ("pressure", 3), "MPa": ("pressure", 6), "GPa": ("pressure", 9),
     "kg/m3": ("density", 0), "g/cm3": ("density", 3),
-    "n": ("force", 0), "mn": ("force", -3), "un": ("force", -6), "µn": ("force", -6), "μn": ("force", -6),
-    "hz": ("frequency", 0), "khz": ("frequency", 3),  # no MHz: unit case is ignored, and mHz is not MHz
-    "a": ("current", 0), "ma": ("current", -3), "ua": ("current", -6), "µa": ("current", -6), "μa": ("current", -6),
-    "w": ("power", 0), "mw": ("power", -3), "uw": ("power", -6), "µw": ("power", -6), "μw": ("power", -6),
+    "N": ("force", 0), "mN": ("force", -3), "uN": ("force", -6), "µN": ("force", -6), "μN": ("force", -6),
+    "Hz": ("frequency", 0), "kHz": ("frequency", 3),
+    "A": ("current", 0), "mA": ("current", -3), "uA": ("current", -6), "µA": ("current", -6), "μA": ("current", -6),
+    "W": ("power", 0), "mW": ("power", -3), "uW": ("power", -6), "µW": ("power", -6), "μW": ("power", -6),
 }
 
-_RE = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([a-zA-Zµμ/0-9]*)\s*$")
-_INT_RE = re.compile(r"^\s*[-+]?\d{1,30}\s*$")
+# a number and an optional unit, matched against the stripped text: every part is unambiguous
+# (a unit starts with a letter), so a long string that does not match fails in linear time
+_RE = re.compile(r"([-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?)\s*([a-zA-Zµμ][a-zA-Zµμ/0-9]*)?")
+_INT_RE = re.compile(r"[-+]?\d{1,30}")
 _ALL_UNITS = ("m, mm, um (or µm), nm, s, ms, us, Pa, kPa, MPa, GPa, kg/m3, g/cm3, N, mN, uN, Hz, kHz, A, mA, uA, "
-              "W, mW or uW")
+              "W, mW or uW; case matters")
 _MAX_SHOWN = 60  # characters of a value quoted in a message
+#: longest text read as a quantity: any real one is a few dozen characters
+MAX_QUANTITY_CHARS = 100
+
+
+def _match(text: str) -> re.Match | None:
+    """The number and unit of ``text`` (surrounding blanks ignored), or None."""
+    text = text.strip()
+    return _RE.fullmatch(text) if len(text) <= MAX_QUANTITY_CHARS else None
 
 
 # ---- showing values in one-line messages -------------------------------------------------
@@ -142,17 +154,23 @@ def read_quantity(text: str) -> Quantity:
     """'2mm' -> Quantity(0.002, 'length', '2mm'); '7' -> Quantity(7.0, None, '7'). Raises InputError."""
     if not isinstance(text, str):
         raise InputError(f"expected text, got {show(text)}")
-    m = _RE.match(text)
+    m = _match(text)
     if not m:
         raise InputError(f"cannot read {show(text)} as a number with an optional unit ({_ALL_UNITS})")
-    number, unit = m.group(1), m.group(2)
-    if unit and unit.lower() not in UNITS:
-        raise InputError(f"unknown unit {show(unit)} in {show(text)}; use {_ALL_UNITS}")
-    dimension, exponent = UNITS[unit.lower()] if unit else (None, 0)
+    number, unit = m.group(1), m.group(2) or ""
+    if unit and unit not in UNITS:
+        raise InputError(f"unknown unit {show(unit)} in {show(text)}{_case_hint(unit)}; use {_ALL_UNITS}")
+    dimension, exponent = UNITS[unit] if unit else (None, 0)
     value = _scale(number, exponent)
     if not math.isfinite(value):
         raise InputError(f"{show(text)} is not finite")
     return Quantity(value, dimension, text)
+
+
+def _case_hint(unit: str) -> str:
+    """' (unit names are case-sensitive: 'mm'?)' for a unit known in another case, else ''."""
+    near = [u for u in UNITS if u.lower() == unit.lower()]
+    return f" (unit names are case-sensitive: {' or '.join(map(repr, near))}?)" if near else ""
 
 
 def _article(dimension: str) -> str:
@@ -227,12 +245,14 @@ def _as_real(value: Any) -> float | int | None:
 def check_number(name: str, value: Any, *, lo: float | None = None, hi: float | None = None,
                  lo_open: bool = False, hi_open: bool = False, integer: bool = False,
                  dimension: str = "dimensionless", where: str | None = None,
-                 error: type[InputError] = InputError) -> Any:
+                 error: type[InputError] = InputError, text: bool = True) -> Any:
     """``value`` of the field ``name`` checked and converted: a float (an int with ``integer``).
 
     Accepts numbers (not bools) and text: ``"2mm"`` for a length, ``"7"`` anywhere. Refuses
     other types, a unit of another ``dimension``, NaN and infinities, non-integral values of
     ``integer`` fields, and values outside ``lo``/``hi`` (open with ``lo_open``/``hi_open``).
+    With ``text=False`` (a value read from a TOML file, which has real numbers) a string must
+    carry a unit: ``"2mm"`` is taken, ``"3"`` is refused as a quoted number.
     The message names ``where`` (a file or an option), the field and the value.
     """
     si, units = DIMENSIONS[dimension]
@@ -245,23 +265,27 @@ def check_number(name: str, value: Any, *, lo: float | None = None, hi: float | 
         return f"; allowed range {_range(name, lo, hi, lo_open, hi_open, si)}"
 
     if isinstance(value, str):
-        m = _RE.match(value)
+        m = _match(value)
         if not m and value.strip().lower().lstrip("+-") in ("nan", "inf", "infinity"):
             raise error(_named(where, f"{name} must be finite (got {show(value)}){allowed()}"))
         if not m:
             hint = f"; {_article(dimension)} may carry a unit: {', '.join(units)}" if units else ""
             raise error(_named(where, f"{name} must be {kind} (got {show(value)}){hint}"))
-        unit = m.group(2)
-        if unit and unit.lower() not in UNITS:
+        unit = m.group(2) or ""
+        if not text and not unit:
+            raise error(_named(where, f"{name} = {show(value)} is text, not {kind}: write it without quotes "
+                                      f"({name} = {m.group(1)}){allowed()}"))
+        if unit and unit not in UNITS:
             hint = f"{_article(dimension)} takes {', '.join(units)}" if units else f"{name} is a plain number"
-            raise error(_named(where, f"{name} = {show(value)} has an unknown unit {show(unit)}; {hint}"))
-        if unit and UNITS[unit.lower()][0] != dimension:
-            raise error(_named(where, f"{name} = {show(value)} is {_article(UNITS[unit.lower()][0])}, "
+            raise error(_named(where, f"{name} = {show(value)} has an unknown unit {show(unit)}{_case_hint(unit)}; "
+                                      f"{hint}"))
+        if unit and UNITS[unit][0] != dimension:
+            raise error(_named(where, f"{name} = {show(value)} is {_article(UNITS[unit][0])}, "
                                       f"{name} needs {_article(dimension)}"))
-        if integer and not unit and _INT_RE.match(value):
+        if integer and not unit and _INT_RE.fullmatch(value.strip()):
             x = int(value)
         else:
-            x = _scale(m.group(1), UNITS[unit.lower()][1] if unit else 0)
+            x = _scale(m.group(1), UNITS[unit][1] if unit else 0)
     else:
         x = _as_real(value)
         if x is None:
@@ -313,31 +337,18 @@ def check_address(name: str, value: Any, *, where: str | None = None, error: typ
 
 
 # ---- files -------------------------------------------------------------------------------
+#: largest TOML file read (a design, problem or run spec is a few kB)
 MAX_TOML_BYTES = 1_000_000
+#: deepest nesting of tables and arrays in a TOML file: a spec's deepest is 4 ([fab.yield] mu)
+MAX_TOML_DEPTH = 16
+#: largest CSV file read (a pulse trace or a measurement file): MAX_PULSE_SAMPLES (1e6) rows of
+#: two full-precision numbers ("0.0012345678901234567,-123.45678901234567" is 41 bytes) with room
+MAX_CSV_BYTES = 50_000_000
 
 
-def read_csv_lines(path: str | Path, *, what: str = "CSV file") -> list[tuple[int, list[str]]]:
-    """(line number, cells) of every non-blank line of a CSV file (UTF-8, a byte-order mark
-    ignored). Raises InputError naming the file for a directory, a missing or unreadable file."""
-    import csv
-
-    path = Path(path)
-    where = one_line(str(path))
-    if path.is_dir():
-        raise InputError(f"{where}: is a directory, not a {what}")
-    try:
-        with open(path, newline="", encoding="utf-8-sig") as fh:  # a spreadsheet's byte-order mark is no data
-            lines = list(csv.reader(fh))
-    except FileNotFoundError:
-        raise InputError(f"{where}: {what} not found") from None
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
-        raise InputError(f"{where}: {what} cannot be read ({one_line(str(exc))})") from None
-    return [(i + 1, r) for i, r in enumerate(lines) if any(c.strip() for c in r)]
-
-
-def read_toml(path: str | Path, *, what: str = "TOML file", error: type[InputError] = InputError) -> dict:
-    """The table of a TOML file; any problem (missing, a directory, binary, bad TOML) is one line."""
-    path = Path(path)
+def _regular_file(path: Path, what: str, limit: int, error: type[InputError]) -> None:
+    """Refuse, before reading, a missing path, a directory, anything but a regular file (a
+    device such as /dev/zero, a FIFO: they never end) and a file larger than ``limit`` bytes."""
     where = one_line(str(path))
     try:
         st = path.stat()
@@ -347,22 +358,76 @@ def read_toml(path: str | Path, *, what: str = "TOML file", error: type[InputErr
     if stat.S_ISDIR(st.st_mode):
         raise error(f"{where}: is a directory, not a {what}")
     if not stat.S_ISREG(st.st_mode):
-        raise error(f"{where}: is not a regular file (a {what} is a TOML text file)")
-    if st.st_size > MAX_TOML_BYTES:
-        raise error(f"{where}: {st.st_size} bytes is too large for a {what} (at most {MAX_TOML_BYTES} bytes)")
+        raise error(f"{where}: is not a regular file (a {what} is a text file)")
+    if st.st_size > limit:
+        raise error(f"{where}: {st.st_size} bytes is too large for a {what} (at most {limit} bytes)")
+
+
+def _read_bounded(path: Path, what: str, limit: int, error: type[InputError]) -> bytes:
+    """The bytes of a regular file of at most ``limit`` bytes (checked again while reading: it may grow)."""
+    _regular_file(path, what, limit, error)
+    where = one_line(str(path))
     try:
-        raw = path.read_bytes()
+        with open(path, "rb") as fh:
+            raw = fh.read(limit + 1)
     except OSError as exc:
         raise error(f"{where}: {what} cannot be read ({_reason(exc)})") from None
+    if len(raw) > limit:
+        raise error(f"{where}: more than {limit} bytes is too large for a {what}")
+    return raw
+
+
+def read_csv_lines(path: str | Path, *, what: str = "CSV file") -> list[tuple[int, list[str]]]:
+    """(line number, cells) of every non-blank line of a CSV file (UTF-8, a byte-order mark
+    ignored). Raises InputError naming the file for a directory, a missing or unreadable file,
+    a device or FIFO, and a file of more than MAX_CSV_BYTES."""
+    import csv
+    import io
+
+    path = Path(path)
+    where = one_line(str(path))
+    raw = _read_bounded(path, what, MAX_CSV_BYTES, InputError)
+    try:
+        # a spreadsheet's byte-order mark is no data
+        lines = list(csv.reader(io.StringIO(raw.decode("utf-8-sig"), newline="")))
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise InputError(f"{where}: {what} cannot be read ({one_line(str(exc))})") from None
+    return [(i + 1, r) for i, r in enumerate(lines) if any(c.strip() for c in r)]
+
+
+def _too_deep(data: Any, limit: int) -> bool:
+    """Whether tables and arrays nest deeper than ``limit`` (walked without recursion)."""
+    stack = [(data, 1)]
+    while stack:
+        node, depth = stack.pop()
+        if depth > limit:
+            return True
+        children = node.values() if isinstance(node, dict) else node
+        stack.extend((c, depth + 1) for c in children if isinstance(c, (dict, list)))
+    return False
+
+
+def read_toml(path: str | Path, *, what: str = "TOML file", error: type[InputError] = InputError) -> dict:
+    """The table of a TOML file; any problem (missing, a directory, a device, too large, binary,
+    bad TOML, nested deeper than MAX_TOML_DEPTH) is one line."""
+    path = Path(path)
+    where = one_line(str(path))
+    raw = _read_bounded(path, what, MAX_TOML_BYTES, error)
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise error(f"{where}: not a text file (byte 0x{raw[exc.start]:02x} at offset {exc.start} is not UTF-8); "
                     f"a {what} is TOML text") from None
+    too_deep = f"{where}: tables and arrays nested more than {MAX_TOML_DEPTH} deep; a {what} needs a few levels"
     try:
-        return tomllib.loads(text)
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise error(f"{where}: not valid TOML ({one_line(str(exc))})") from None
+    except RecursionError:  # the parser recurses into nested arrays and inline tables
+        raise error(too_deep) from None
+    if _too_deep(data, MAX_TOML_DEPTH):
+        raise error(too_deep)
+    return data
 
 
 def _reason(exc: BaseException) -> str:
