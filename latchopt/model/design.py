@@ -76,34 +76,50 @@ _UPPER_FIELD = {"contact_poisson": 0.5}
 _FLOOR = {"length": (1e-9, "1 nm"), "pressure": (1.0, "1 Pa"), "density": (1e-3, "1e-3 kg/m3"),
           "force": (1e-12, "1e-12 N")}
 _MAX_COUNT = 1000  # flexures in parallel / beams in series
+#: Fields with a narrower physical range than their dimension's: (lo, hi, the range and its reason).
+#: t is the device layer of an SOI wafer that DRIE etches through: below 1 um (the Table 4.3
+#: box's own lower bound; the thesis' devices are 20 um) no through-etched, released structure
+#: of this kind is made, and 1 mm is a whole wafer's thickness.
+_FIELD_RANGE: dict[str, tuple[float, float, str]] = {
+    "t": (1e-6, 1e-3, "1 um <= t <= 1 mm: the thickness of an SOI device layer etched through by DRIE "
+                      "(thinner is no released structure; 1 mm is a whole wafer)"),
+}
 
 
 def check_field(name: str, value: Any, *, label: str | None = None, where: str | None = None,
-                error: type[InputError] = DesignError) -> Any:
+                error: type[InputError] = DesignError, text: bool = True) -> Any:
     """One design field checked and converted to SI: a number or a unit string of its dimension.
 
     ``label`` is how the message names it (``"variables.Lf[0]"``; default ``name``), ``where``
-    the file. The allowed range is the field's (e.g. 0 < Lf <= 1 m, at least 1 nm); relations
-    between fields (wl < ll, ...) are checked when a design is built.
+    the file. The allowed range is the field's (e.g. 0 < Lf <= 1 m, at least 1 nm; the
+    thickness t 1 um to 1 mm); relations between fields (wl < ll, ...) are checked when a
+    design is built. ``text=False`` (a value from a TOML file) refuses a quoted number such as
+    ``"5"``: a string there must carry a unit.
     """
     label = label or name
     dim = FIELD_DIMENSIONS[name]
     if dim == "flag":  # a switch: true/false (also "true"/"false" from --set)
-        if isinstance(value, str) and value.strip().lower() in ("true", "false"):
+        if text and isinstance(value, str) and value.strip().lower() in ("true", "false"):
             return value.strip().lower() == "true"
         if not isinstance(value, bool):
-            message = f"{label} = {show(value)} must be true or false"
+            message = f"{label} = {show(value)} must be true or false" + ("" if text else " (unquoted)")
             raise error(f"{where}: {message}" if where else message)
         return value
     if name == "etch_bias":  # zero (as drawn) allowed; its bound by the widths is a relation
-        return check_number(label, value, lo=0.0, hi=_UPPER[dim], dimension=dim, where=where, error=error)
+        return check_number(label, value, lo=0.0, hi=_UPPER[dim], dimension=dim, where=where, error=error,
+                            text=text)
     if name in _INTEGER_FIELDS:
-        return check_number(label, value, lo=1, hi=_MAX_COUNT, integer=True, where=where, error=error)
+        return check_number(label, value, lo=1, hi=_MAX_COUNT, integer=True, where=where, error=error, text=text)
     hi = _UPPER_FIELD.get(name, _UPPER.get(dim))
-    x = check_number(label, value, lo=0.0, lo_open=True, hi=hi, dimension=dim, where=where, error=error)
+    x = check_number(label, value, lo=0.0, lo_open=True, hi=hi, dimension=dim, where=where, error=error, text=text)
     if dim in _FLOOR and x < _FLOOR[dim][0]:
         message = f"{label} = {show(value)} is below the smallest {dim} the model takes ({_FLOOR[dim][1]})"
         raise error(f"{where}: {message}" if where else message)
+    if name in _FIELD_RANGE:
+        lo, hi, reason = _FIELD_RANGE[name]
+        if not lo <= x <= hi:
+            message = f"{label} = {show(value)} is outside {reason}"
+            raise error(f"{where}: {message}" if where else message)
     return x
 
 
@@ -239,9 +255,10 @@ class SensorDesign:
     def from_toml(cls, path: str | Path) -> "SensorDesign":
         """Load a design from a TOML file: a flat table or a ``[design]`` table of fields.
 
-        Values are SI numbers or unit strings of the field's dimension (``Lf = "2mm"``);
-        ``base = "design2"`` takes the other fields from a named design. Any problem is a
-        :class:`DesignError` naming the file.
+        Values are SI numbers or unit strings of the field's dimension (``Lf = "2mm"``; a
+        quoted number such as ``"5"`` is refused); ``base = "design2"`` takes the other fields
+        from a named design. An empty file is refused (it is not Design 2 by default). Any
+        problem is a :class:`DesignError` naming the file.
         """
         where = one_line(str(path))
         data = read_toml(path, what="design file", error=DesignError)
@@ -253,6 +270,9 @@ class SensorDesign:
                 others = ", ".join(sorted(show_key(k) for k in data if k != "design"))
                 raise DesignError(f"{where}: unknown key(s) {others} beside the [design] table")
             data = data["design"]
+        if not data:  # an empty file (or [design] table) would silently be Design 2
+            raise DesignError(f"{where}: no design fields: give base = \"design2\" (or another named design) "
+                              f"and/or fields such as Lf = \"2mm\"")
         data = dict(data)
         named = data.pop("base", None)
         try:
@@ -260,6 +280,9 @@ class SensorDesign:
                 raise DesignError(f"base must be the name of a design (got {show(named)}); "
                                   f"known designs: {', '.join(NAMED_DESIGNS)}")
             base = cls.named(named) if named else None
+            for key, value in data.items():  # TOML has numbers: a quoted one ("5") is a mistake
+                if key in FIELD_DIMENSIONS:
+                    check_field(key, value, text=False)
             return cls.from_dict(data, base=base)
         except DesignError as exc:
             raise DesignError(f"{where}: {exc}") from None
