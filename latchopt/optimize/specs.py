@@ -14,6 +14,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import os
 import re
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -29,7 +30,7 @@ from .algorithms import ALGORITHMS, LOCAL_METHODS, PATTERN_MIN_STEP
 from .objectives import OBJECTIVES, duration_threshold_column
 
 __all__ = ["SpecError", "ProblemSpec", "RunSpec", "load_problem", "load_run", "project_root", "find_run_spec",
-           "check_run_setting", "check_run_name", "BACKENDS", "MAX_G", "MAX_PULSE_DURATION"]
+           "check_run_setting", "check_run_name", "machine_jobs", "BACKENDS", "MAX_G", "MAX_PULSE_DURATION"]
 
 #: the repository holding this package (problems/ and runs/ live beside latchopt/)
 _REPO = Path(__file__).resolve().parents[2]
@@ -61,10 +62,17 @@ def project_root() -> Path:
 
 
 def check_run_setting(setting: str, value: Any, *, name: str | None = None, where: str | None = None,
-                      error: type[InputError] = SpecError) -> Any:
+                      error: type[InputError] = SpecError, text: bool | None = None) -> Any:
     """A run setting (pop_size, generations, seed, n_jobs, elitism, local_maxiter, backend,
-    scheduler) checked against the one set of limits the specs and the command line share."""
+    scheduler) checked against the one set of limits the specs and the command line share.
+
+    ``where`` names the file a value comes from; without one it is the command line's. A value
+    from a file must be a TOML number (``"3"`` is refused; ``text`` overrides), and the command
+    line's ``n_jobs`` must also fit this machine (:func:`machine_jobs`: its cores and memory). A
+    spec's n_jobs is only capped to the machine when the run starts (it may be written for another).
+    """
     name = name or setting
+    text = where is None if text is None else text
     if setting == "backend":
         if not (isinstance(value, str) and value in BACKENDS):
             message = f"{name} = {show(value)} is not a backend; choose one of {', '.join(BACKENDS)}"
@@ -73,7 +81,37 @@ def check_run_setting(setting: str, value: Any, *, name: str | None = None, wher
     if setting == "scheduler":
         return check_address(name, value, where=where, error=error)
     lo, hi = _RUN_SETTINGS[setting]
-    return check_number(name, value, lo=lo, hi=hi, integer=True, where=where, error=error)
+    x = check_number(name, value, lo=lo, hi=hi, integer=True, where=where, error=error, text=text)
+    if setting == "n_jobs" and where is None:
+        most, why = machine_jobs()
+        if x > most:
+            raise error(f"{name} = {show(value)} is more workers than this machine runs at once: at most {most} "
+                        f"({why})")
+    return x
+
+
+#: memory one loky worker needs (bytes): the interpreter, numpy/scipy/pymoo and the compiled
+#: kernel (~0.3 GB resident when measured), with room for a simulation's trajectory
+WORKER_MEMORY = 500 * 2**20
+
+
+def machine_jobs() -> tuple[int, str]:
+    """The most parallel workers this machine can run, and why: its usable cores
+    (``sched_getaffinity``, else ``cpu_count``) and its memory at WORKER_MEMORY per worker."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # not Linux
+        cores = os.cpu_count() or 1
+    why = f"{cores} usable core{'s' if cores != 1 else ''}"
+    try:
+        memory = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, ValueError, OSError):  # not POSIX: the cores alone
+        return max(1, cores), why
+    by_memory = max(1, memory // WORKER_MEMORY)
+    if by_memory < cores:
+        return by_memory, (f"{memory / 2**30:.1f} GB of memory at {WORKER_MEMORY / 2**30:.1f} GB per worker, "
+                           f"of {why}")
+    return max(1, cores), why
 
 
 
@@ -277,7 +315,7 @@ def load_problem(path: str | Path) -> ProblemSpec:
         if k not in FIELD_DIMENSIONS:  # not base: to_dict() leaves out a zero etch_bias
             raise SpecError(f"{where}: fixed.{show_key(k)} is not a design field; "
                             f"known fields: {', '.join(FIELD_DIMENSIONS)}")
-        base[k] = check_field(k, v, label=f"fixed.{k}", where=where, error=SpecError)
+        base[k] = check_field(k, v, label=f"fixed.{k}", where=where, error=SpecError, text=False)
     try:
         base_design = SensorDesign.from_dict(base)
     except DesignError as exc:
@@ -294,7 +332,7 @@ def load_problem(path: str | Path) -> ProblemSpec:
         if isinstance(bounds, str) and bounds == "table4.3" and key in TABLE_4_3_BOUNDS:
             lo, hi = TABLE_4_3_BOUNDS[key]
         elif isinstance(bounds, list) and len(bounds) == 2:
-            lo, hi = (check_field(key, b, label=f"variables.{key}[{i}]", where=where, error=SpecError)
+            lo, hi = (check_field(key, b, label=f"variables.{key}[{i}]", where=where, error=SpecError, text=False)
                       for i, b in enumerate(bounds))
         else:
             raise SpecError(f"{where}: variables.{key} must be [lower, upper] or \"table4.3\" (got {show(bounds)})")
@@ -340,7 +378,7 @@ def load_problem(path: str | Path) -> ProblemSpec:
             _list(where, "pulse.duration", raw, max_len=MAX_PULSE_DURATIONS, what="durations")
         values = tuple(check_number(f"pulse.duration{f'[{i}]' if isinstance(raw, list) else ''}", v,
                                     lo=MIN_PULSE_DURATION, hi=MAX_PULSE_DURATION, dimension="time", where=where,
-                                    error=SpecError) for i, v in enumerate(listed))
+                                    error=SpecError, text=False) for i, v in enumerate(listed))
         if len({duration_threshold_column(d, 0.0) for d in values}) != len(values):
             raise SpecError(f"{where}: pulse.duration = {show(raw)} lists a duration twice")
         duration = values[0]
@@ -350,10 +388,12 @@ def load_problem(path: str | Path) -> ProblemSpec:
     _check_keys(f"{where} [friction]", friction, {"mu"})
     mu_list = _list(where, "friction.mu", friction.get("mu", [0.3, 0.6]), max_len=MAX_FRICTION_VALUES,
                     what=f"friction coefficients in [0, {MAX_FRICTION:g}]")
-    mu = tuple(check_number(f"friction.mu[{i}]", m, lo=0.0, hi=MAX_FRICTION, where=where, error=SpecError)
+    mu = tuple(check_number(f"friction.mu[{i}]", m, lo=0.0, hi=MAX_FRICTION, where=where, error=SpecError, text=False)
                for i, m in enumerate(mu_list))
-    if len(set(mu)) != len(mu):
-        raise SpecError(f"{where}: friction.mu = {show(mu_list)} lists a coefficient twice")
+    twice = next((m for i, m in enumerate(mu) if m in mu[:i]), None)
+    if twice is not None:
+        raise SpecError(f"{where}: friction.mu = {show(mu_list)} lists a coefficient twice ({twice:g}); "
+                        "give each once")
 
     objectives = tuple(_list(where, "objectives", data.get("objectives", ["friction_sensitivity"]),
                              max_len=len(OBJECTIVES), what=f"objectives ({', '.join(OBJECTIVES)})"))
@@ -377,7 +417,7 @@ def load_problem(path: str | Path) -> ProblemSpec:
     _check_keys(f"{where} [search]", search, {"max_g", "xtol_g"})
 
     def g_value(key: str, value: Any, *, positive: bool = True) -> float:
-        return check_number(key, value, lo=0.0, lo_open=positive, hi=MAX_G, where=where, error=SpecError)
+        return check_number(key, value, lo=0.0, lo_open=positive, hi=MAX_G, where=where, error=SpecError, text=False)
 
     target_g = g_value("constraint.target_g", constraint.get("target_g", 100.0))
     window_g = g_value("constraint.window_g", constraint.get("window_g", 3.0), positive=False)
@@ -418,11 +458,11 @@ def _reset(where: str, data: dict, objectives: tuple[str, ...], mu: tuple[float,
     out = {
         "actuator": actuator,
         "mu": check_number("reset.mu", table.get("mu", max(mu)), lo=0.0, hi=MAX_FRICTION, where=where,
-                           error=SpecError),
+                           error=SpecError, text=False),
         "peak_temperature_limit": check_number("reset.peak_temperature_limit",
                                                table.get("peak_temperature_limit", PLASTIC_LIMIT), lo=298.0,
                                                lo_open=True, hi=1687.0, hi_open=True, where=where,
-                                               error=SpecError),
+                                               error=SpecError, text=False),
     }
     for key, default in (("check_buckling", True), ("required", False)):
         value = table.get(key, default)
@@ -466,11 +506,11 @@ def _fab(where: str, data: dict, objectives: tuple[str, ...], base: SensorDesign
 
     def length(key: str, value: Any, *, positive: bool = True) -> float:
         return check_number(key, value, lo=0.0, lo_open=positive, hi=1e-3, dimension="length", where=where,
-                            error=SpecError)
+                            error=SpecError, text=False)
 
     if "bias_step" in fab:
         out["bias_step"] = check_number("fab.bias_step", fab["bias_step"], lo=MIN_BIAS_STEP, hi=1e-3,
-                                        dimension="length", where=where, error=SpecError)
+                                        dimension="length", where=where, error=SpecError, text=False)
     if "bias_sensitivity" in objectives:
         step = out.get("bias_step", DEFAULT_BIAS_STEP)
         _check_biases(where, "fab.bias_step", base, box, lambda d: (d.etch_bias + step,))
@@ -506,20 +546,20 @@ def _fab(where: str, data: dict, objectives: tuple[str, ...], base: SensorDesign
     mu = _list(where, "fab.yield.mu", table["mu"], max_len=2, what="two friction coefficients [low, high]")
     if len(mu) != 2:
         raise SpecError(f"{where}: fab.yield.mu = {show(mu)} must be [low, high]")
-    mu_lo, mu_hi = (check_number(f"fab.yield.mu[{i}]", m, lo=0.0, hi=MAX_FRICTION, where=where, error=SpecError)
-                    for i, m in enumerate(mu))
+    mu_lo, mu_hi = (check_number(f"fab.yield.mu[{i}]", m, lo=0.0, hi=MAX_FRICTION, where=where, error=SpecError,
+                                 text=False) for i, m in enumerate(mu))
     if not mu_lo <= mu_hi:
         raise SpecError(f"{where}: fab.yield.mu = {show(mu)} must be [low, high] with low <= high")
     samples = check_number("fab.yield.samples", table.get("samples", 64), lo=2, hi=MAX_YIELD_SAMPLES, integer=True,
-                           where=where, error=SpecError)
+                           where=where, error=SpecError, text=False)
     if samples & (samples - 1):
         raise SpecError(f"{where}: fab.yield.samples = {show(samples)} must be a power of two (a balanced Sobol "
                         "sample)")
     seed = check_number("fab.yield.seed", table.get("seed", 1), lo=0, hi=2**32 - 1, integer=True, where=where,
-                        error=SpecError)
+                        error=SpecError, text=False)
     if "window_g" in table:
         out["yield_window_g"] = check_number("fab.yield.window_g", table["window_g"], lo=0.0, lo_open=True,
-                                             hi=MAX_G, where=where, error=SpecError)
+                                             hi=MAX_G, where=where, error=SpecError, text=False)
     out["scatter"] = WaferScatter(mean, sigma, mu_lo, mu_hi, samples, seed)
     return out
 
@@ -528,18 +568,27 @@ _RUN_KEYS = {"name", "description", "problem", "algorithm", "termination", "seed
              "scheduler", "hypervolume", "local", "sweep"}
 
 
+def _a_file(path: Path) -> bool:
+    """Whether ``path`` is there and no directory (read_toml refuses a device or a FIFO). A name
+    the system cannot look up (too long, a NUL in it) is not there."""
+    try:
+        return os.path.exists(path) and not os.path.isdir(path)
+    except (OSError, ValueError):
+        return False
+
+
 def find_run_spec(name_or_path: str, root: Path | None = None) -> Path:
     if not isinstance(name_or_path, str) or not name_or_path:
         raise SpecError(f"a run is named by a runs/NAME.toml name or a spec path (got {show(name_or_path)})")
     p = Path(name_or_path)
     if p.suffix == ".toml":
-        if not p.is_file():
-            what = "is a directory, not a run spec" if p.is_dir() else "run spec not found"
+        if not _a_file(p):  # anything else, even a device or a FIFO, is refused by read_toml
+            what = "is a directory, not a run spec" if os.path.isdir(p) else "run spec not found"
             raise SpecError(f"{one_line(str(p))}: {what}")
         return p
     root = root or project_root()
     candidate = root / "runs" / f"{name_or_path}.toml"
-    if not candidate.is_file():
+    if not _a_file(candidate):
         known = sorted(q.stem for q in (root / "runs").glob("*.toml"))
         raise SpecError(f"no run named {show(name_or_path)} ({one_line(str(candidate))} not found); "
                         f"known runs: {', '.join(known)}")
@@ -554,34 +603,48 @@ def _find_problem(where: str, path: Path, ref: str, root: Path | None) -> Path:
                       (root or project_root()) / "problems" / name]
     else:
         candidates = [prob_path if prob_path.is_absolute() else path.parent / prob_path]
-    found = [c for c in candidates if c.is_file()]
+    found = [c for c in candidates if _a_file(c)]
     if not found:
         raise SpecError(f"{where}: problem: {show(ref)} not found (looked for "
                         f"{', '.join(one_line(str(c)) for c in candidates)})")
     return found[0]
 
 
-def _sweep(where: str, table: dict, problem: ProblemSpec) -> tuple:
+def _sweep(where: str, table: dict, problem: ProblemSpec, problem_path: Path | None = None) -> tuple:
     sweep = []
     for key, val in table.items():
         if key not in problem.variables:
             raise SpecError(f"{where}: sweep.{show_key(key)} must be one of the problem's variables "
                             f"({', '.join(problem.variables)})")
+        k = problem.variables.index(key)
+        bound_lo, bound_hi = problem.lower[k], problem.upper[k]
+
+        def inside(label: str, raw: Any, x: float, key: str = key, lo: float = bound_lo,
+                   hi: float = bound_hi) -> float:
+            """A swept value inside the problem's bounds of its variable (what its search box allows)."""
+            if not lo <= x <= hi:
+                side = f"below the lower bound {lo:g} m" if x < lo else f"above the upper bound {hi:g} m"
+                source = f" of {one_line(str(problem_path))}" if problem_path is not None else ""
+                raise SpecError(f"{where}: {label} = {show(raw)} ({x:g} m) is {side}: the problem's variables.{key} "
+                                f"= [{lo:g}, {hi:g}]{source}")
+            return x
         if isinstance(val, dict):
             _check_keys(f"{where} [sweep.{key}]", val, {"start", "stop", "num"})
             if "start" not in val or "stop" not in val:
                 raise SpecError(f"{where}: sweep.{key} needs start and stop (and num, 11 by default)")
-            lo, hi = (check_field(key, val[b], label=f"sweep.{key}.{b}", where=where, error=SpecError)
+            lo, hi = (inside(f"sweep.{key}.{b}", val[b], check_field(key, val[b], label=f"sweep.{key}.{b}",
+                                                                    where=where, error=SpecError, text=False))
                       for b in ("start", "stop"))
             num = check_number(f"sweep.{key}.num", val.get("num", 11), lo=1, hi=MAX_SWEEP_POINTS, integer=True,
-                               where=where, error=SpecError)
+                               where=where, error=SpecError, text=False)
             import numpy as np
 
             values = tuple(float(v) for v in np.linspace(lo, hi, num))
         elif isinstance(val, list) and val:
             if len(val) > MAX_SWEEP_POINTS:
                 raise SpecError(f"{where}: sweep.{key} has {len(val)} values; at most {MAX_SWEEP_POINTS}")
-            values = tuple(check_field(key, v, label=f"sweep.{key}[{i}]", where=where, error=SpecError)
+            values = tuple(inside(f"sweep.{key}[{i}]", v, check_field(key, v, label=f"sweep.{key}[{i}]",
+                                                                    where=where, error=SpecError, text=False))
                            for i, v in enumerate(val))
         else:
             raise SpecError(f"{where}: sweep.{key} must be a list of values or {{start, stop, num}} "
@@ -611,7 +674,8 @@ def load_run(name_or_path: str, root: Path | None = None) -> RunSpec:
     if not isinstance(ref, str) or not ref:
         raise SpecError(f"{where}: problem must be the name of a problems/*.toml file or a path to one "
                         f"(got {show(ref)})")
-    problem = load_problem(_find_problem(where, path, ref, root))
+    problem_path = _find_problem(where, path, ref, root)
+    problem = load_problem(problem_path)
     alg = data.get("algorithm", {})
     if not isinstance(alg, dict) or "name" not in alg:
         raise SpecError(f"{where}: [algorithm] needs name = one of {', '.join(ALGORITHMS)}")
@@ -637,7 +701,7 @@ def load_run(name_or_path: str, root: Path | None = None) -> RunSpec:
     hv_ref: tuple[float, ...] = ()
     if "ref" in hv:
         ref_list = _list(where, "hypervolume.ref", hv["ref"], max_len=16, what="numbers (one per objective)")
-        hv_ref = tuple(check_number(f"hypervolume.ref[{i}]", v, where=where, error=SpecError)
+        hv_ref = tuple(check_number(f"hypervolume.ref[{i}]", v, where=where, error=SpecError, text=False)
                        for i, v in enumerate(ref_list))
         if len(hv_ref) != n_obj:
             raise SpecError(f"{where}: hypervolume.ref needs {n_obj} values (one per objective)")
@@ -646,7 +710,7 @@ def load_run(name_or_path: str, root: Path | None = None) -> RunSpec:
         need = "a single-objective problem" if algorithm.objectives == "single" else "two or more objectives"
         raise SpecError(f"{where}: {algorithm.name} needs {need} ({problem.name} has {n_obj})")
     sweep_table = _table(where, data, "sweep")
-    sweep = _sweep(where, sweep_table, problem)
+    sweep = _sweep(where, sweep_table, problem, problem_path)
     if alg["name"] == "sweep" and not 1 <= len(sweep) <= 2:
         raise SpecError(f"{where}: a sweep run needs a [sweep] table with one or two variables")
     if alg["name"] != "sweep" and sweep:
@@ -681,13 +745,13 @@ def load_run(name_or_path: str, root: Path | None = None) -> RunSpec:
         local_maxiter=setting("local_maxiter", local.get("maxiter", 50), "local.maxiter"),
         local_start=start,
         fd_step=check_number("local.fd_step", local.get("fd_step", 1e-3), lo=0.0, lo_open=True, hi=0.5,
-                             where=where, error=SpecError),
+                             where=where, error=SpecError, text=False),
         local_xtol_g=check_number("local.xtol_g", local.get("xtol_g", 0.002), lo=0.0, lo_open=True,
-                                  hi=problem.max_g, hi_open=True, where=where, error=SpecError),
+                                  hi=problem.max_g, hi_open=True, where=where, error=SpecError, text=False),
         hv_ref=hv_ref, description=_text(where, "description", data.get("description", "")), sweep=sweep,
         local_method=local_method,
         local_step=check_number("local.step", local.get("step", 0.1), lo=PATTERN_MIN_STEP, hi=0.5, where=where,
-                                error=SpecError),
+                                error=SpecError, text=False),
     )
     if local and "local" not in ALGORITHMS[spec.algorithm].stages:  # after the values: each is named first
         raise SpecError(f"{where}: [local] is for the local stage of algorithm.name = \"hybrid\" or \"gradient\" "
