@@ -16,6 +16,12 @@ came, and every design's record depends only on the design, so the results are t
 undisturbed run). After :attr:`Evaluator.max_restarts` broken pools in one batch the run stops
 with one line (:class:`WorkersLostError`); the same command resumes it.
 
+Workers: never more than ``n_jobs``, than this machine runs at once (its cores and memory,
+:func:`~latchopt.optimize.specs.machine_jobs`; a spec written for a bigger machine is capped,
+with one line on stderr) and, for loky, than the designs of the largest batch so far (but
+two at least): the pool is started at the first batch and grown if a later batch is larger (a
+population of 2 starts 2 workers, whatever n_jobs says).
+
 loky workers outlive a main process that is killed (they wait for work that never comes, and
 keep loky's resource trackers alive). Each worker therefore watches its parent and exits
 within a second of its death; a main process that ends normally or by an exception
@@ -38,7 +44,7 @@ import numpy as np
 
 from ..errors import RunError
 from .problem import evaluate_design
-from .specs import ProblemSpec
+from .specs import ProblemSpec, machine_jobs
 
 __all__ = ["Evaluator", "WorkersLostError", "design_key", "dask_client"]
 
@@ -154,6 +160,10 @@ class Evaluator:
                  on_record: Callable | None = None, memo: dict | None = None):
         self.spec = spec
         self.n_jobs = n_jobs
+        #: the most workers started: n_jobs, capped to the machine (a remote Dask cluster is its own)
+        self.workers = (n_jobs if backend == "sequential" or backend == "dask" and scheduler
+                        else self._machine_cap(n_jobs))
+        self._pool_size = 0  # workers of the loky pool in use (0: none started yet)
         self.backend = backend
         self.scheduler = scheduler
         self.on_record = on_record
@@ -169,15 +179,39 @@ class Evaluator:
         from joblib import Parallel, parallel_config
 
         if self.backend == "dask":
-            self._client = self._stack.enter_context(dask_client(self.scheduler, self.n_jobs))
+            self._client = self._stack.enter_context(dask_client(self.scheduler, self.workers))
             self._stack.enter_context(parallel_config(backend="dask"))
             self._parallel = self._stack.enter_context(Parallel(n_jobs=-1, return_as="generator_unordered"))
-        elif self.backend == "sequential" or self.n_jobs == 1:
-            self._parallel = None
         else:
-            self._parallel = self._open_loky()
-            self._stack.callback(self._close_loky)
+            self._parallel = None  # loky: the pool starts with the first batch, sized to it
+            if self._uses_loky:
+                self._stack.callback(self._close_loky)
         return self
+
+    @property
+    def _uses_loky(self) -> bool:
+        return self.backend == "loky" and self.n_jobs > 1
+
+    @staticmethod
+    def _machine_cap(n_jobs: int) -> int:
+        most, why = machine_jobs()
+        if n_jobs <= most:
+            return n_jobs
+        _log.warning("latchopt: n_jobs = %d is more workers than this machine runs at once (%s): using %d",
+                     n_jobs, why, most)
+        return most
+
+    def _size_pool(self, designs: int) -> None:
+        """A loky pool of min(workers, the largest batch so far) workers, started or grown. At
+        least two (a population has two or more designs): joblib runs a pool of one in this
+        process, and a batch of one design must not run there when workers were asked for."""
+        size = max(min(2, self.workers), min(self.workers, designs))
+        if self._parallel is not None and size <= self._pool_size:
+            return
+        if self._parallel is not None:
+            self._close_loky(shutdown=False)  # joblib resizes its reusable pool for the new one
+        self._pool_size = max(size, self._pool_size)
+        self._parallel = self._open_loky()
 
     def __exit__(self, exc_type, exc, tb):
         self._failed = exc_type is not None
@@ -188,7 +222,7 @@ class Evaluator:
     def _open_loky(self):
         from joblib import Parallel
 
-        parallel = Parallel(n_jobs=self.n_jobs, backend="loky", return_as="generator_unordered", batch_size=1,
+        parallel = Parallel(n_jobs=self._pool_size, backend="loky", return_as="generator_unordered", batch_size=1,
                             initializer=_worker_init, initargs=(os.getpid(),))
         parallel.__enter__()
         return parallel
@@ -231,6 +265,8 @@ class Evaluator:
     def _run(self, jobs, xtol):
         if not jobs:
             return
+        if self._uses_loky:
+            self._size_pool(len(jobs))
         if self._parallel is None:
             for x, ids in jobs:
                 yield ids, _evaluate_task(self.spec, x, xtol)
