@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from ..errors import DesignError, InputError
-from ..model.design import FIELD_DIMENSIONS, SensorDesign, check_field
+from ..model.design import FIELD_DIMENSIONS, NAMED_DESIGNS, SensorDesign, check_field
 from ..model.dynamics.simulate import CRITERIA, MAX_FRICTION, MODELS
 from ..model.pulses import PULSE_SHAPES, Pulse, duration_from_text, pulse_from_text
 from ..optimize.specs import MAX_G, MAX_PULSE_DURATION
@@ -62,7 +62,9 @@ def read_design(args) -> SensorDesign:
     """The design of ``--design`` (a named design or a TOML file) with the ``--set`` changes."""
     name = args.design
     try:
-        if name.endswith(".toml") or Path(name).is_file():
+        # a path (even of a device, a FIFO or a missing file) is a file: read_toml says what is wrong
+        if (name.endswith(".toml") or os.sep in name or Path(name).is_file()
+                or (os.path.lexists(name) and name.lower() not in NAMED_DESIGNS)):
             design = SensorDesign.from_toml(name)  # a DesignError naming the file
         else:
             design = SensorDesign.named(name)

@@ -7,7 +7,7 @@ import math
 import os
 
 from ..model.dynamics.simulate import MAX_FRICTION
-from ..optimize.specs import MAX_G
+from ..optimize.specs import MAX_FRICTION_VALUES, MAX_G
 from ..units import one_line, show
 from .common import (
     ACCEL_LIMITS,
@@ -99,13 +99,27 @@ def cmd_simulate(args) -> int:
              f" {r.contact_losses} losses of contact",
              *([f"  trajectory plot: {plot}"] if plot is not None else []),
              *([f"  trajectory table (t s, y m, v m/s, x m, u m/s, F_N N, phase): {csv}"] if csv is not None else []))
+        if args.trajectory and r.trajectory is not None:  # the table itself, after the summary
+            import io
+
+            text = io.StringIO()
+            r.trajectory.to_csv(text, index=False)
+            emit(f"  trajectory, {len(r.trajectory)} rows (SI: t s, y m, v m/s, x m, u m/s, F_N N, phase), as CSV:",
+                 text.getvalue().rstrip("\n"))
     return 0
 
 
 def cmd_threshold(args) -> int:
     from ..model.threshold import friction_sensitivity, latch_threshold
 
+    if len(args.mu) > MAX_FRICTION_VALUES:
+        raise UserError(f"--mu takes at most {MAX_FRICTION_VALUES} friction coefficients (got {len(args.mu)})")
     mus = [number("--mu", m, **MU_LIMITS) for m in args.mu]
+    for i, mu in enumerate(mus):
+        if mu in mus[:i]:  # the same coefficient twice (also 0.3 and 0.30) would be searched twice, shown once
+            first = args.mu[mus.index(mu)]
+            raise UserError(f"--mu = {show(args.mu[i])} is given twice (as {show(first)} before); give each "
+                            "friction coefficient once")
     max_g = number("--max-g", args.max_g, lo=0.0, lo_open=True, hi=MAX_G)
     xtol = None if args.xtol is None else number("--xtol", args.xtol, lo=0.0, lo_open=True, hi=max_g, hi_open=True)
     # None: each search starts from the single-factor 1DOF threshold
@@ -220,7 +234,9 @@ def add_commands(sub) -> None:
     p.add_argument("--plot", metavar="PNG",
                    help="write a trajectory plot (mass, latch, contact force) to a .png, .pdf or .svg file")
     p.add_argument("--csv", metavar="CSV", help="write the trajectory (t, y, v, x, u, F_N, phase; SI) to a .csv file")
-    p.add_argument("--trajectory", action="store_true", help="with --json: include the trajectory columns (SI)")
+    p.add_argument("--trajectory", action="store_true",
+                   help="print the trajectory (t, y, v, x, u, F_N, phase; SI): as CSV rows after the summary, or "
+                        "with --json as columns of the JSON object (--csv FILE writes it to a file instead)")
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("threshold", help="smallest latching amplitude per friction coefficient")
