@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import sys
+import warnings
 
 from ..units import check_number, one_line
 from .common import OneLineArgumentParser, UserError, emit, read_design
@@ -21,7 +23,7 @@ def _optional(option: str, value: str | None, **limits) -> float | None:
 
 
 def cmd_identify(args) -> int:
-    from ..fab.identify import identify
+    from ..fab.identify import IdentificationWarning, identify
 
     # every option checked first, each error naming its option
     sensor_f = _frequency("--sensor-frequency", args.sensor_frequency)
@@ -39,11 +41,17 @@ def cmd_identify(args) -> int:
     if (latch_q is not None or reference is not None or latch_e is not None) and latch_f is None:
         raise UserError("--latch-q, --latch-reference-frequency and --latch-youngs-modulus need --latch-frequency")
     design = read_design(args)
-    ident = identify(design, sensor_frequency=sensor_f, q=q, latch_frequency=latch_f, latch_q=latch_q,
-                     youngs_modulus=e, latch_youngs_modulus=latch_e, density=rho,
-                     latch_reference_frequency=reference)
+    with warnings.catch_warnings(record=True) as caught:  # implausible inputs: one line each, on stderr
+        warnings.simplefilter("always", IdentificationWarning)
+        ident = identify(design, sensor_frequency=sensor_f, q=q, latch_frequency=latch_f, latch_q=latch_q,
+                         youngs_modulus=e, latch_youngs_modulus=latch_e, density=rho,
+                         latch_reference_frequency=reference)
+    notes = list(dict.fromkeys(one_line(str(w.message)) for w in caught
+                               if issubclass(w.category, IdentificationWarning)))
+    for note in notes:
+        print(f"warning: {note}", file=sys.stderr, flush=True)
     if args.json:
-        emit(json.dumps({"design": args.design, **ident.to_dict()}))
+        emit(json.dumps({"design": args.design, **ident.to_dict(), **({"warnings": notes} if notes else {})}))
         return 0
     lines = [f"{args.design}:"]
     s = ident.sensor
@@ -79,7 +87,6 @@ def cmd_identify(args) -> int:
 
 def cmd_calibrate(args) -> int:
     import io
-    import sys
 
     from ..archive.atomic import atomic_write_bytes
     from ..errors import InputError
@@ -127,7 +134,11 @@ def cmd_calibrate(args) -> int:
 
 def add_commands(sub) -> None:
     p: OneLineArgumentParser = sub.add_parser(
-        "identify", help="effective spring/latch widths and etch bias from measured resonances (Section 3.1.5)")
+        "identify", help="effective spring/latch widths and etch bias from measured resonances (Section 3.1.5)",
+        description="Effective spring/latch widths and etch bias from measured resonances (Section 3.1.5). "
+                    "Implausible inputs (a sensor outside 10 Hz-10 kHz, a latch outside 100 Hz-1 MHz, an implied "
+                    "etch bias above 3 um or below -1 um, E or density far from silicon's) are still identified, "
+                    "with one warning line per measurement on stderr.")
     p.add_argument("--design", default="design2",
                    help="the drawn design: named (design1, design2, table4.4, ga-best) or a TOML file [design2]")
     p.add_argument("--set", action="append", metavar="NAME=VALUE",

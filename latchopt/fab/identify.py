@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -39,10 +40,13 @@ from scipy.optimize import brentq
 
 from ..errors import InputError
 from ..model.design import SensorDesign, check_field
+from ..model.pulses import G
 from ..units import check_number, show
 
 __all__ = [
     "IdentificationError",
+    "IdentificationWarning",
+    "PLAUSIBLE",
     "SensorIdentification",
     "LatchIdentification",
     "Identification",
@@ -60,6 +64,55 @@ _MAX_Q = 1e9
 
 class IdentificationError(InputError):
     """A measurement that cannot be identified: bad value, or no positive width gives it."""
+
+
+class IdentificationWarning(UserWarning):
+    """A measurement that can be identified but is implausible for a sensor of this kind (one line)."""
+
+
+#: Plausible measurements: (lowest, highest, unit, why). Outside, :func:`identify_sensor` and
+#: :func:`identify_latch` still answer but warn (IdentificationWarning), since a typo (1Hz for
+#: 1kHz) or the wrong mode is likelier than such a device.
+#: * sensor frequency: the Table 4.3 box resonates at 20.7 Hz - 2.36 kHz and the thesis' designs
+#:   at 211-427 Hz (Table 3.2 measured 174.8 and 294.8 Hz). At 10 Hz a 150 um travel latches
+#:   quasi-statically at (2 pi f)^2 ybar / g = 0.06 g (it would latch when handled); at 10 kHz at
+#:   60 000 g. * latch frequency: the box's latches resonate at 5.6-373 kHz (Table 3.3 measured
+#:   18.79 kHz), its narrowest (3 um) at 0.43 kHz after a 2.5 um bias: 100 Hz and 1 MHz lie beyond.
+#: * etch bias (implied, um): the thesis measured 1.4 um (springs) and 2.5-2.8 um (latches);
+#:   more than 3 um narrower, or more than 1 um wider, than drawn is a wrong design or mode.
+#: * E and density: of silicon, 130-188 GPa by crystal direction and 2329 kg/m3.
+#: * Q: Eq 3.1's half-power Q of such a sensor in air is ~5-300 (Tables 3.2-3.3); even in
+#:   vacuum a silicon resonator stays below ~1e6.
+PLAUSIBLE: dict[str, tuple[float, float, str, str]] = {
+    "sensor frequency": (10.0, 10e3, "Hz", "the Table 4.3 box's sensors resonate at 20.7 Hz-2.36 kHz, the thesis' "
+                                           "at 175-427 Hz"),
+    "latch frequency": (100.0, 1e6, "Hz", "the Table 4.3 box's latches resonate at 5.6-373 kHz as drawn (its "
+                                          "narrowest, 3 um, at 0.43 kHz after a 2.5 um bias), the thesis' measured "
+                                          "one at 18.79 kHz"),
+    "etch bias": (-1.0, 3.0, "um", "the thesis measured 1.4 um on springs and 2.5-2.8 um on latches (Tables "
+                                   "3.2-3.3), Section 5.1 fits ~1 um; DRIE does not widen lines by more than ~1 um"),
+    "youngs_modulus": (100e9, 250e9, "Pa", "silicon's is 130-188 GPa by crystal direction"),
+    "density": (2000.0, 3000.0, "kg/m3", "silicon's is 2329 kg/m3"),
+    "Q": (0.5, 1e6, "", "even a vacuum-packaged silicon resonator stays below ~1e6"),
+}
+
+
+def _implausible(name: str, value: float | None, kind: str | None = None) -> str | None:
+    """'name = value is below lo (why)' when ``value`` is outside PLAUSIBLE[kind or name], else None."""
+    if value is None:
+        return None
+    lo, hi, unit, why = PLAUSIBLE[kind or name]
+    if lo <= value <= hi:
+        return None
+    u = f" {unit}" if unit else ""
+    return f"{name} = {value:.4g}{u} is {f'below {lo:g}{u}' if value < lo else f'above {hi:g}{u}'} ({why})"
+
+
+def _warn(reasons: list[str | None], consequence: str = "") -> None:
+    found = [r for r in reasons if r]
+    if found:
+        warnings.warn(f"implausible for a sensor of this kind: {'; '.join(found)}{consequence}; check the value and "
+                      "its unit", IdentificationWarning, stacklevel=4)
 
 
 @dataclass(frozen=True)
@@ -197,6 +250,26 @@ def _drawn(design: SensorDesign, youngs_modulus: Any, density: Any) -> SensorDes
     return design.replace(**changes)
 
 
+def _plausible_inputs(part: str, measured: float, quality: float | None, youngs_modulus: Any, density: Any,
+                      drawn: SensorDesign, bias: float) -> None:
+    """The warnings of one identification, after it is solved (so a refusal comes alone): one line
+    for the measurement (its frequency, the etch bias it implies, its Q), one each for an E or a
+    density far from silicon's."""
+    width = "Wf" if part == "sensor" else "wl"
+    drawn_width = getattr(drawn, width)
+    consequence = f" ({width} {(drawn_width - bias) * 1e6:.3g} um as built of {drawn_width * 1e6:g} um drawn"
+    if part == "sensor":  # what the frequency means, in the thesis' terms: k = (2 pi f)^2 M, the static threshold
+        omega2 = (2 * math.pi * measured) ** 2
+        consequence += (f", k ~ {omega2 * drawn.lumped().M:.2g} N/m, a quasi-static threshold (2 pi f)^2 ybar / g "
+                        f"~ {omega2 * drawn.ybar / G:.2g} g")
+    _warn([_implausible(f"{part} frequency", measured), _implausible(f"{part} etch bias", bias * 1e6, "etch bias"),
+           _implausible(f"{part} Q", quality, "Q")], consequence + ")")
+    if youngs_modulus is not None:
+        _warn([_implausible("youngs_modulus", drawn.youngs_modulus)])
+    if density is not None:
+        _warn([_implausible("density", drawn.density)])
+
+
 def _solve(what: str, name: str, measured: float, frequency, lo: float, hi: float, limit: str) -> float:
     """The width in [lo, hi] at which the increasing ``frequency(width)`` is ``measured``."""
     f_lo, f_hi = frequency(lo), frequency(hi)
@@ -236,6 +309,7 @@ def identify_sensor(design: SensorDesign, frequency: Any, *, q: Any = None, youn
 
     hi = drawn.Lf * (1 - 1e-9)  # a flexure is narrower than it is long
     width = _solve("sensor", "sensor frequency", measured, f, _MIN_WIDTH, hi, f"Lf = {show(drawn.Lf)} m")
+    _plausible_inputs("sensor", measured, quality, youngs_modulus, density, drawn, drawn.Wf - width)
     lp0, lp = drawn.lumped(), drawn.replace(Wf=width).lumped()
     zeta = None if quality is None else 1 / (2 * quality)
     return SensorIdentification(
@@ -281,6 +355,7 @@ def identify_latch(design: SensorDesign, frequency: Any, *, q: Any = None, young
 
     hi = drawn.ll * (1 - 1e-9)  # a latch is narrower than it is long
     width = _solve("latch", "latch frequency", measured, f, _MIN_WIDTH, hi, f"ll = {show(drawn.ll)} m")
+    _plausible_inputs("latch", measured, quality, youngs_modulus, density, drawn, drawn.wl - width)
     lp = drawn.replace(wl=width).lumped()
     return LatchIdentification(
         measured_frequency=measured, design_frequency=math.sqrt(lp0.kl / (lp0.m + added)) / (2 * math.pi),
