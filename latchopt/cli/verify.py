@@ -24,12 +24,14 @@ def add_commands(sub) -> None:
 
 
 def cmd_verify(args) -> int:
+    if not args.name.strip():
+        raise UserError(f"verify: {args.name!r} is not a run directory or run name")
     path = Path(args.name)
     if not path.is_dir():
         path = project_root() / "runs" / load_run(args.name).name
-    per_generation = None
+    per_generation = 0
     if args.resimulate is not None:
-        per_generation = check_run_setting("pop_size", args.resimulate, name="--resimulate", error=UserError)
+        per_generation = int(check_run_setting("pop_size", args.resimulate, name="--resimulate", error=UserError))
     found = verify_run(path)
     if args.replay or per_generation:
         from ..archive.rundir import RunDirectory
@@ -37,12 +39,14 @@ def cmd_verify(args) -> int:
 
         rd = RunDirectory(path)
         meta, contents = rd.read_meta(), rd.journal.read(warn=False)
-        for wanted, check in ((args.replay, lambda: replay_findings(rd, meta, contents)),
-                              (per_generation, lambda: resimulate_findings(rd, meta, contents, per_generation))):
-            if wanted:
-                ok, problems = check()
-                found.ok += ok
-                found.problems += problems
+        if args.replay:
+            ok, problems = replay_findings(rd, meta, contents)
+            found.ok += ok
+            found.problems += problems
+        if per_generation:
+            ok, problems = resimulate_findings(rd, meta, contents, per_generation)
+            found.ok += ok
+            found.problems += problems
     print(f"{path}:")
     print("\n".join(found.lines()))
     print(f"{len(found.problems)} problem(s)" if found.problems else "everything agrees")
