@@ -15,6 +15,7 @@ import copy
 import itertools
 import json
 import math
+import os
 import shutil
 import subprocess
 import sys
@@ -400,8 +401,8 @@ STRUCTURE_CASES = [  # (run doc changes or raw text, fragments the line must hol
     ({"sweep": {"wl": {"start": "3ms", "stop": "4um"}}}, ["sweep.wl.start", "'3ms'", "is a time"]),
     ({"sweep": {"wl": {"stop": "4um"}}}, ["sweep.wl", "start"]),
     ({"sweep": {"wl": ["3um", True]}}, ["sweep.wl[1]", "True"]),
-    ({"sweep": {"wl": ["3um", "700um"]}}, ["[sweep]", "wl = 0.0007"]),
-    ({"sweep": {"wl": {"start": "3um", "stop": "4um", "num": 10_000}, "ll": {"start": "500um", "stop": "600um",
+    ({"sweep": {"wl": ["3um", "700um"]}}, ["sweep.wl[1] = '700um'", "above the upper bound 4e-06 m"]),
+    ({"sweep": {"wl": {"start": "3um", "stop": "4um", "num": 10_000}, "ll": {"start": "550um", "stop": "600um",
                                                                          "num": 10_000}}}, ["[sweep]", "100000000"]),
     ({"sweep": {"zz": [1]}}, ["sweep.zz"]),
     ({"sweep": 5}, ["sweep", "5"]),
@@ -593,15 +594,18 @@ def test_all_shipped_specs_load():
 
 def test_valid_values_at_the_limits_are_accepted(capsys, specs):
     from latchopt.cli.runs import _spec_with_overrides
+    from latchopt.optimize.specs import machine_jobs
+
+    most = machine_jobs()[0]  # --n-jobs: at most this machine's workers (a spec's n_jobs: 1-256)
 
     class Args:
         name = str(specs / "tiny-nsga2.toml")
-        generations, pop_size, seed, n_jobs, backend, scheduler, out = "100000", "100000", "4294967295", "256", \
+        generations, pop_size, seed, n_jobs, backend, scheduler, out = "100000", "100000", "4294967295", str(most), \
             None, "tcp://[::1]:8786", str(specs / "new" / "dir")
 
     spec = _spec_with_overrides(Args)
     assert (spec.generations, spec.pop_size, spec.seed, spec.n_jobs, spec.backend) == (100_000, 100_000, 2**32 - 1,
-                                                                                         256, "dask")
+                                                                                         most, "dask")
     assert not (specs / "new").exists()
 
 
@@ -652,3 +656,381 @@ def test_broken_pipe_is_quiet(tmp_path):
         err.seek(0)
         text = err.read()
     assert code == 141 and text == "", (code, text)
+
+
+# ---- hardening: case of units, empty and deep files, devices, quoted numbers, bounds, jobs -----
+def test_units_are_case_sensitive(capsys):
+    """'MM' is not 'mm' (m is milli, M mega): refused with a hint, in every reader."""
+    for text, hint in [("1.6MM", "'mm'?"), ("160gpa", "'GPa'?"), ("5KHZ", "'kHz'?"), ("2Mm", "'mm'?"),
+                       ("3MS", "'ms'?"), ("4UN", "'uN'?")]:
+        with pytest.raises(InputError) as err:
+            parse_quantity(text)
+        assert_one_line(str(err.value), "unknown unit", hint, value=text)
+    with pytest.raises(InputError) as err:
+        check_number("Lf", "1.6MM", dimension="length", where="f.toml")
+    assert_one_line(str(err.value), "f.toml: Lf", "'1.6MM'", "case-sensitive")
+    code, out, err = run_main(capsys, SIM + ["--set", "Lf=1.6MM"])
+    assert code == 2 and out == ""
+    assert_one_line(err, "error:", "Lf", "'1.6MM'", "'mm'?")
+    # the documented spellings keep working, exactly scaled
+    for text, value in [("20.5um", 20.5e-6), ("20.5µm", 20.5e-6), ("20.5μm", 20.5e-6), ("12mA", 12e-3),
+                        ("50mW", 50e-3), ("18.79kHz", 18790.0), ("294.8Hz", 294.8), ("160GPa", 160e9),
+                        ("5kPa", 5e3), ("2MPa", 2e6), ("5mN", 5e-3), ("3uN", 3e-6), ("5.9ms", 5.9e-3),
+                        ("2.33g/cm3", 2330.0), ("12us", 12e-6), ("3 nm", 3e-9), ("7uA", 7e-6), ("2uW", 2e-6)]:
+        assert parse_quantity(text) == value, text
+
+
+def test_quantity_parsing_is_linear_time():
+    """A long string that is no number fails fast (the old pattern backtracked cubically: 10 s at 1000 digits)."""
+    import time
+
+    for text in ("1" * 100_000 + "!", "1" + " " * 100_000 + "!", "1." + "1" * 100_000 + "mm", "1" * 5000):
+        start = time.monotonic()
+        with pytest.raises(InputError):
+            parse_quantity(text)
+        with pytest.raises(InputError):
+            check_number("x", text, integer=True, where="f.toml")
+        assert time.monotonic() - start < 1.0
+
+
+@pytest.mark.parametrize("text", ["", "\n\n", "# only a comment\n", "[design]\n", "[design]\n# nothing\n"])
+def test_an_empty_design_file_is_refused(tmp_path, capsys, text):
+    p = tmp_path / "empty.toml"
+    p.write_text(text)
+    with pytest.raises(DesignError) as err:
+        SensorDesign.from_toml(p)
+    assert_one_line(str(err.value), str(p), "no design fields")
+    code, out, err = run_main(capsys, SIM + ["--design", str(p)])
+    assert code == 2 and out == ""
+    assert_one_line(err, "error:", str(p), "no design fields")
+
+
+def test_a_design_file_of_only_a_base_is_that_design(tmp_path):
+    p = tmp_path / "d.toml"
+    p.write_text('base = "table4.4"\n')
+    assert SensorDesign.from_toml(p) == SensorDesign.named("table4.4")
+
+
+def test_simulate_trajectory_without_json_prints_it_as_csv(capsys, tmp_path):
+    """--trajectory without --json is not ignored: the summary, then the trajectory as CSV (as --csv writes it)."""
+    csv = tmp_path / "t.csv"
+    code, out, err = run_main(capsys, ["simulate", "--accel", "120", "--mu", "0.1", "--trajectory", "--csv", str(csv)])
+    assert code == 0 and err == ""
+    lines = out.splitlines()
+    at = next(i for i, line in enumerate(lines) if line.startswith("  trajectory, "))
+    assert "rows (SI: t s, y m" in lines[at]
+    assert "\n".join(lines[at + 1:]) + "\n" == csv.read_text()
+    assert lines[at + 1] == "t,y,v,x,u,F_N,phase" and int(lines[at].split()[1]) == len(lines) - at - 2
+    code, out, _ = run_main(capsys, ["simulate", "--accel", "120", "--mu", "0.1"])
+    assert code == 0 and "t,y,v,x,u,F_N,phase" not in out  # without the option, the summary alone
+    help_text = build_parser()._subparsers._group_actions[0].choices["simulate"].format_help()
+    assert "as CSV rows after the summary" in " ".join(help_text.split())
+
+
+@pytest.mark.parametrize("mus, named", [(["0.3", "0.3"], "'0.3'"), (["0.3", "0.6", "0.30"], "'0.30'"),
+                                        (["0.3", "3e-1"], "'3e-1'")])
+def test_threshold_refuses_a_repeated_mu(capsys, mus, named):
+    code, out, err = run_main(capsys, ["threshold", "--mu", *mus])
+    assert code == 2 and out == ""
+    assert_one_line(err, "error:", "--mu", named, "twice")
+
+
+def test_threshold_refuses_too_many_mu(capsys):
+    code, _, err = run_main(capsys, ["threshold", "--mu", *[f"0.{i:03d}" for i in range(65)]])
+    assert code == 2
+    assert_one_line(err, "error:", "--mu", "at most 64")
+
+
+@pytest.mark.parametrize("mu", [[0.3, 0.3], [0.3, 0.6, 0.30], [0.6, "0.3"]])
+def test_spec_friction_mu_is_each_once(tmp_path, mu):
+    p = tmp_path / "p.toml"
+    p.write_text(f'[variables]\nLf = "table4.3"\n[friction]\nmu = {toml_value(mu)}\n')
+    with pytest.raises(SpecError) as err:
+        load_problem(p)
+    assert_one_line(str(err.value), str(p), "friction.mu")
+
+
+def _identify(capsys, *args):
+    code, out, err = run_main(capsys, ["identify", *args])
+    assert code == 0, err
+    return out, [line for line in err.splitlines() if line.strip()]
+
+
+def test_identify_warns_in_one_line_on_implausible_inputs(capsys):
+    out, err = _identify(capsys, "--sensor-frequency", "1Hz")
+    assert len(err) == 1
+    assert err[0].startswith("warning: implausible for a sensor of this kind: sensor frequency = 1 Hz is below 10 Hz")
+    assert "k ~ 1e-05 N/m" in err[0] and "sensor etch bias = 11.76 um is above 3 um" in err[0]
+    assert "Traceback" not in err[0]
+    assert "k 1.025e-05 N/m" in out  # still answered
+    out, err = _identify(capsys, "--sensor-frequency", "50kHz", "--json")
+    assert len(err) == 1 and "above 10000 Hz" in err[0]
+    assert json.loads(out)["warnings"] == [err[0].removeprefix("warning: ")]
+    _, err = _identify(capsys, "--latch-frequency", "50Hz", "--density", "8000")
+    assert len(err) == 2 and "latch frequency = 50 Hz is below 100 Hz" in err[0] and "density = 8000" in err[1]
+    # the thesis' own measurements (Tables 3.2-3.3) are plausible, and so is a 2.5 um bias (Table 3.3's)
+    out, err = _identify(capsys, "--sensor-frequency", "294.8Hz", "--q", "11.2", "--latch-frequency", "18.79kHz",
+                         "--latch-youngs-modulus", "169GPa", "--json")
+    assert err == [] and "warnings" not in json.loads(out)
+    built = SensorDesign.named("table4.4").replace(etch_bias=2.5e-6).lumped()
+    _, err = _identify(capsys, "--design", "table4.4", "--sensor-frequency", f"{built.natural_frequency}",
+                       "--latch-frequency", f"{built.latch_frequency}")
+    assert err == []
+    # a refusal comes alone, without the warning its value would also earn
+    code, _, err = run_main(capsys, ["identify", "--sensor-frequency", "1e8"])
+    assert code == 2
+    assert_one_line(err, "error:", "1e+08")
+
+
+def test_identify_api_warns_with_identification_warning():
+    from latchopt.fab.identify import PLAUSIBLE, IdentificationWarning, identify_latch, identify_sensor
+
+    d2 = SensorDesign.named("design2")
+    with pytest.warns(IdentificationWarning, match="sensor frequency = 1 Hz"):
+        identify_sensor(d2, "1Hz")
+    with pytest.warns(IdentificationWarning) as caught:  # the E, and the bias a 300 Hz sensor of it implies
+        identify_sensor(d2, 300.0, youngs_modulus=1e12)
+    assert any("youngs_modulus = 1e+12 Pa is above 2.5e+11 Pa" in str(w.message) for w in caught)
+    with pytest.warns(IdentificationWarning, match="latch Q = 1e\\+07"):
+        identify_latch(d2, 18.79e3, q=1e7)
+    lo, hi = PLAUSIBLE["sensor frequency"][:2]
+    for name in NAMED_DESIGNS:  # every thesis design, and the whole Table 4.3 box, is plausible
+        assert lo <= SensorDesign.named(name).lumped().natural_frequency <= hi
+    base = SensorDesign.named("design2")
+    for corner in itertools.product(*[TABLE_4_3_BOUNDS[k] for k in ("Lf", "Wf", "Hm", "wl", "ll")]):
+        lp = base.replace(**dict(zip(("Lf", "Wf", "Hm", "wl", "ll"), corner, strict=True))).lumped()
+        assert lo <= lp.natural_frequency <= hi
+        assert PLAUSIBLE["latch frequency"][0] <= lp.latch_frequency <= PLAUSIBLE["latch frequency"][1]
+
+
+QUOTED_NUMBERS = [  # (document, path, quoted value, field named)
+    ("run", ("termination", "generations"), "3", "termination.generations"),
+    ("run", ("n_jobs",), "2", "n_jobs"),
+    ("run", ("seed",), "1", "seed"),
+    ("run", ("algorithm", "pop_size"), "6", "algorithm.pop_size"),
+    ("run", ("hypervolume", "ref"), ["1.0", 20.0], "hypervolume.ref[0]"),
+    ("problem", ("friction", "mu"), ["0.3", 0.6], "friction.mu[0]"),
+    ("problem", ("constraint", "target_g"), "100", "constraint.target_g"),
+    ("problem", ("search", "xtol_g"), "0.01", "search.xtol_g"),
+    ("problem", ("fixed", "n_series"), "5", "fixed.n_series"),
+    ("problem", ("fixed", "t"), "2e-5", "fixed.t"),
+    ("problem", ("variables", "Lf"), ["0.0019", "2mm"], "variables.Lf[0]"),
+    ("problem", ("pulse", "duration"), "5.9", "pulse.duration"),
+    ("problem", ("fab", "yield", "samples"), "8", "fab.yield.samples"),
+]
+
+
+@pytest.mark.parametrize("which, path, value, label", QUOTED_NUMBERS, ids=[c[3] for c in QUOTED_NUMBERS])
+def test_quoted_numbers_in_spec_files_are_refused(specdir, which, path, value, label):
+    if which == "run":
+        prob, run = _write_spec(specdir, _set(RUNDOC, path, value), PROBLEM)
+    else:
+        prob, run = _write_spec(specdir, RUNDOC, _set(PROBLEM, path, value))
+    with pytest.raises(SpecError) as err:
+        load_run(str(run))
+    assert_one_line(str(err.value), str(run if which == "run" else prob), label, "is text", "without quotes")
+
+
+def test_quoted_numbers_stay_fine_on_the_command_line(specs):
+    from latchopt.cli.common import UserError
+    from latchopt.optimize.specs import check_run_setting
+
+    assert check_run_setting("generations", "3", name="--generations", error=UserError) == 3
+    assert check_run_setting("n_jobs", "1", name="--n-jobs", error=UserError) == 1
+
+
+@pytest.mark.parametrize("text", ['n_series = "5"', 'Lf = "0.002"', 'etch_mass = "true"', 'ybar = "150e-6"'])
+def test_quoted_numbers_in_design_files_are_refused(tmp_path, text):
+    p = tmp_path / "d.toml"
+    p.write_text(f'[design]\nbase = "design2"\n{text}\n')
+    with pytest.raises(DesignError) as err:
+        SensorDesign.from_toml(p)
+    assert_one_line(str(err.value), str(p), text.split(" =")[0])
+
+
+@pytest.mark.parametrize("sweep, fragments", [
+    ({"wl": ["3um", "5um"]}, ["sweep.wl[1] = '5um'", "above the upper bound 4e-06 m", "tiny-single.toml"]),
+    ({"Lf": ["1mm", "2mm"]}, ["sweep.Lf[0] = '1mm'", "below the lower bound 0.0019 m", "variables.Lf"]),
+    ({"Lf": ["1mm", "5mm"]}, ["sweep.Lf[0] = '1mm'", "lower bound"]),
+    ({"Hm": {"start": "2.1mm", "stop": "2.5mm", "num": 3}}, ["sweep.Hm.stop = '2.5mm'", "upper bound 0.0024 m"]),
+    ({"ll": {"start": 1e-4, "stop": "600um"}}, ["sweep.ll.start = 0.0001", "lower bound 0.00055 m"]),
+])
+def test_sweep_values_outside_the_problems_bounds_are_refused(tmp_path, sweep, fragments):
+    shutil.copy(DATA / "tiny-single.toml", tmp_path / "tiny-single.toml")
+    p = tmp_path / "bad.toml"
+    p.write_text(to_toml({**SWEEP, "sweep": sweep}))
+    with pytest.raises(SpecError) as err:
+        load_run(str(p))
+    assert_one_line(str(err.value), str(p), *fragments)
+
+
+def test_sweep_values_at_the_bounds_are_accepted(tmp_path):
+    shutil.copy(DATA / "tiny-single.toml", tmp_path / "tiny-single.toml")
+    p = tmp_path / "ok.toml"
+    p.write_text(to_toml({**SWEEP, "sweep": {"wl": ["3um", "4um"], "ll": {"start": "550um", "stop": "600um",
+                                                                          "num": 3}}}))
+    assert dict(load_run(str(p)).sweep)["ll"] == (550e-6, 575e-6, 600e-6)
+
+
+def test_n_jobs_on_the_command_line_is_limited_by_the_machine(monkeypatch):
+    from latchopt.cli.common import UserError
+    from latchopt.optimize.specs import check_run_setting, machine_jobs
+
+    most, why = machine_jobs()
+    assert 1 <= most <= (os.cpu_count() or 1) and "core" in why
+    assert check_run_setting("n_jobs", str(most), name="--n-jobs", error=UserError) == most
+    with pytest.raises(UserError) as err:
+        check_run_setting("n_jobs", str(most + 1), name="--n-jobs", error=UserError)
+    assert_one_line(str(err.value), f"--n-jobs = '{most + 1}'", f"at most {most}", why)
+    # a spec may be written for a bigger machine: it loads, and the run is capped (below)
+    assert check_run_setting("n_jobs", 256, where="runs/x.toml") == 256
+    # memory: ~0.5 GB a worker
+    pages = {"SC_PHYS_PAGES": 3 * 2**30 // 4096 // 2, "SC_PAGE_SIZE": 4096}  # 1.5 GB
+    monkeypatch.setattr(os, "sysconf", lambda k: pages[k])
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: set(range(64)), raising=False)
+    got, why = machine_jobs()
+    assert got == 3 and "GB of memory" in why and "64 usable cores" in why
+
+
+def _loky_workers() -> set[int]:
+    """Live loky worker processes of this one (their command line runs popen_loky)."""
+    out = set()
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                stat = Path(f"/proc/{d}/stat").read_text()
+                cmd = Path(f"/proc/{d}/cmdline").read_bytes()
+            except OSError:
+                continue
+            fields = stat[stat.rindex(")") + 2:].split()
+            if int(fields[1]) == os.getpid() and fields[0] != "Z" and b"popen_loky" in cmd:
+                out.add(int(d))
+    return out
+
+
+def test_the_pool_never_has_more_workers_than_designs_or_cores(monkeypatch, caplog):
+    import numpy as np
+
+    from latchopt.optimize import parallel
+    from latchopt.optimize.parallel import Evaluator
+
+    spec = load_problem(DATA / "tiny-problem.toml")
+    lo, hi = np.array(spec.lower), np.array(spec.upper)
+    X = lo + np.random.default_rng(5).random((2, len(lo))) * (hi - lo)
+    monkeypatch.setattr(parallel, "machine_jobs", lambda: (16, "16 usable cores"))
+    before = _loky_workers()
+    with Evaluator(spec, n_jobs=16) as ev:
+        assert _loky_workers() == before  # nothing started before the first batch
+        ev(X)
+        started = _loky_workers() - before
+        assert ev._pool_size == 2 and len(started) == 2, started  # a population of 2: two workers, not 16
+    monkeypatch.setattr(parallel, "machine_jobs", lambda: (3, "3 usable cores"))
+    with Evaluator(spec, n_jobs=4) as ev:  # a batch of one starts two workers; a larger batch grows the pool
+        ev(X[:1])
+        assert ev._pool_size == 2 and len(_loky_workers() - before) == 2
+        ev(np.vstack([X, X[:1] * 1.0001]))  # two new designs: still two
+        assert ev._pool_size == 2
+        ev(np.vstack([X * 0.9999, X[:1] * 0.9998]))  # three new: three workers, the machine's most
+        assert ev._pool_size == 3 and len(_loky_workers() - before) == 3
+    monkeypatch.setattr(parallel, "machine_jobs", lambda: (2, "2 usable cores"))
+    with caplog.at_level("WARNING", logger="latchopt"):
+        ev = Evaluator(spec, n_jobs=16)
+    assert ev.workers == 2
+    assert any("n_jobs = 16 is more workers than this machine runs at once (2 usable cores): using 2" in r.message
+               for r in caplog.records)
+    assert Evaluator(spec, n_jobs=16, backend="sequential").workers == 16  # no pool: nothing to cap
+
+
+DEEP = {
+    "arrays": lambda n: "[design]\nLf = " + "[" * n + "]" * n + "\n",
+    "inline tables": lambda n: "[design]\nLf = " + "{a = " * n + "1" + "}" * n + "\n",
+    "dotted keys": lambda n: "[design]\n" + ".".join(["a"] * n) + " = 1\n",
+    "table headers": lambda n: "[" + ".".join(["t"] * n) + "]\nx = 1\n",
+}
+
+
+@pytest.mark.parametrize("depth", [20, 3000, 5000])
+@pytest.mark.parametrize("kind", list(DEEP))
+def test_deeply_nested_toml_is_one_line(tmp_path, capsys, kind, depth):
+    p = tmp_path / "deep.toml"
+    p.write_text(DEEP[kind](depth))
+    with pytest.raises(DesignError) as err:
+        SensorDesign.from_toml(p)
+    assert_one_line(str(err.value), str(p), "nested more than 16 deep")
+    for load in (load_problem, load_run):
+        with pytest.raises(SpecError) as err:
+            load(str(p))
+        assert_one_line(str(err.value), str(p), "nested")
+    code, _, err = run_main(capsys, SIM + ["--design", str(p)])
+    assert code == 2
+    assert_one_line(err, "error:", "nested")
+
+
+def test_large_csv_files_are_refused_before_reading(tmp_path, monkeypatch, capsys):
+    from latchopt import units
+
+    trace = tmp_path / "trace.csv"
+    trace.write_text("t,a\n" + "".join(f"{i * 1e-4},1\n" for i in range(60)))
+    assert units.MAX_TOML_BYTES == 1_000_000 and units.MAX_CSV_BYTES == 50_000_000
+    monkeypatch.setattr(units, "MAX_CSV_BYTES", 100)
+    code, _, err = run_main(capsys, SIM + ["--pulse", str(trace)])
+    assert code == 2
+    assert_one_line(err, "error:", str(trace), "too large", "at most 100 bytes")
+    code, _, err = run_main(capsys, ["calibrate", str(trace)])
+    assert code == 2
+    assert_one_line(err, "error:", str(trace), "too large")
+
+
+@pytest.fixture
+def devices(tmp_path):
+    """A FIFO and symlinks to /dev/zero, named as a design file and a trace would be."""
+    os.mkfifo(tmp_path / "fifo.toml")
+    os.mkfifo(tmp_path / "fifo.csv")
+    (tmp_path / "zero.toml").symlink_to("/dev/zero")
+    (tmp_path / "zero.csv").symlink_to("/dev/zero")
+    return tmp_path
+
+
+DEVICE_CASES = [
+    (["simulate", "--accel", "100", "--design", "/dev/zero"], "/dev/zero"),
+    (["simulate", "--accel", "100", "--design", "{d}/zero.toml"], "zero.toml"),
+    (["simulate", "--accel", "100", "--design", "{d}/fifo.toml"], "fifo.toml"),
+    (["simulate", "--accel", "100", "--pulse", "{d}/zero.csv"], "zero.csv"),
+    (["simulate", "--accel", "100", "--pulse", "{d}/fifo.csv"], "fifo.csv"),
+    (["threshold", "--design", "/dev/stdin"], "/dev/stdin"),
+    (["identify", "--sensor-frequency", "300", "--design", "/dev/zero"], "/dev/zero"),
+    (["calibrate", "{d}/zero.csv"], "zero.csv"),
+    (["run", "{d}/zero.toml"], "zero.toml"),
+]
+
+
+@pytest.mark.parametrize("argv, named", DEVICE_CASES, ids=[" ".join(c[0][:1] + c[0][-1:]) for c in DEVICE_CASES])
+def test_devices_and_fifos_are_refused_before_reading(devices, argv, named):
+    """/dev/zero never ends and a FIFO blocks: refused by what they are, in a subprocess with a timeout."""
+    r = subprocess.run([sys.executable, "-m", "latchopt", *[a.format(d=devices) for a in argv]], cwd=ROOT,
+                       capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL)
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    assert_one_line(r.stderr, "error:", named, "not a regular file")
+
+
+@pytest.mark.parametrize("text, ok", [("1nm", False), ("0.5um", False), ("999nm", False), ("2mm", False),
+                                      ("1um", True), ("20um", True), ("1mm", True), (5e-7, False), (2e-5, True)])
+def test_thickness_is_that_of_an_soi_device_layer(tmp_path, capsys, text, ok):
+    value = toml_value(text)
+    p = tmp_path / "p.toml"
+    p.write_text(f'[variables]\nLf = "table4.3"\n[fixed]\nt = {value}\n')
+    d = tmp_path / "d.toml"
+    d.write_text(f'base = "design2"\nt = {value}\n')
+    if ok:
+        load_problem(p)
+        SensorDesign.from_toml(d)
+        return
+    with pytest.raises(SpecError) as err:
+        load_problem(p)
+    assert_one_line(str(err.value), str(p), "fixed.t", "1 um <= t <= 1 mm", "DRIE", value=text)
+    with pytest.raises(DesignError) as err:
+        SensorDesign.from_toml(d)
+    assert_one_line(str(err.value), str(d), "t = ", "1 um <= t <= 1 mm", value=text)
+    code, _, err = run_main(capsys, SIM + ["--set", f"t={text}"])
+    assert code == 2
+    assert_one_line(err, "error:", "t = ", "SOI")
