@@ -30,7 +30,15 @@ What is checked before a checkpoint is used (:func:`check_against_journal`):
   chain value ``journal.head``;
 * every population member is a journal row of that stage: the line it names holds an
   evaluation record of the generation the member says it was born in, with exactly the
-  member's X (F and G are then taken from that record by the caller, and compared).
+  member's X (F and G are then taken from that record by the caller, and compared);
+* its generation's evaluations lie before the journal position it names, and no later
+  generation's completion does;
+* its digest (SHA-256 of the file) is the one the journal recorded after it: the completion
+  event of its generation carries ``"checkpoint": <digest>`` (or a ``checkpoint`` event
+  does, for a checkpoint written by replay or ``migrate``). So the chain covers the whole
+  checkpoint, its random state and per-individual data included. Only a checkpoint whose
+  generation's completion is not yet journaled (the process died in between) has no digest
+  to match; the completion then journals it.
 
 Format 1 was a dill pickle (``checkpoint.pkl``) trusted through a per-user HMAC. It is
 never unpickled: ``python -m latchopt migrate DIR`` writes the format-2 checkpoint of such a
@@ -39,6 +47,7 @@ run by replaying its journal, where replay still reproduces it.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 from dataclasses import dataclass
@@ -47,10 +56,10 @@ from typing import Any, Callable
 
 from ..errors import RunError
 from .atomic import atomic_write_bytes
-from .journal import JournalContents
+from .journal import CHECKPOINT_EVENT, JournalContents
 
 __all__ = ["CHECKPOINT_FORMAT", "CHECKPOINT_NAME", "LEGACY_CHECKPOINT_NAME", "MAX_CHECKPOINT_BYTES", "Checkpoint",
-           "CheckpointError", "save_checkpoint", "read_checkpoint", "check_against_journal"]
+           "CheckpointError", "save_checkpoint", "read_checkpoint", "check_against_journal", "checkpoint_digest"]
 
 CHECKPOINT_FORMAT = 2
 CHECKPOINT_NAME = "checkpoint.json"
@@ -84,6 +93,7 @@ class Checkpoint:
     population: tuple[dict, ...]
     latchopt: str = ""
     platform: dict | None = None
+    digest: str = ""  # of the file's bytes, when read (:func:`checkpoint_digest`)
 
     def to_json(self) -> bytes:
         payload = {"kind": _KIND, "format": CHECKPOINT_FORMAT, "latchopt": self.latchopt, "run_id": self.run_id,
@@ -94,9 +104,17 @@ class Checkpoint:
         return (json.dumps(payload, indent=None, separators=(",", ":")) + "\n").encode()
 
 
-def save_checkpoint(path: Path, checkpoint: Checkpoint, fault: Callable[[str], None] | None = None) -> None:
-    """Write ``checkpoint`` to ``path`` atomically (a crash leaves the previous one whole)."""
-    atomic_write_bytes(Path(path), checkpoint.to_json(), fault=fault)
+def checkpoint_digest(data: bytes) -> str:
+    """The digest the journal records of a checkpoint's bytes (128 bits of SHA-256, hex)."""
+    return hashlib.sha256(data).hexdigest()[:32]
+
+
+def save_checkpoint(path: Path, checkpoint: Checkpoint, fault: Callable[[str], None] | None = None) -> str:
+    """Write ``checkpoint`` to ``path`` atomically (a crash leaves the previous one whole); returns
+    its digest, which the journal then records (the completion event carries it)."""
+    data = checkpoint.to_json()
+    atomic_write_bytes(Path(path), data, fault=fault)
+    return checkpoint_digest(data)
 
 
 def _is_int(v: Any) -> bool:
@@ -141,7 +159,7 @@ def _rng(v: Any) -> dict:
     state = v.get("state") if isinstance(v, dict) else None
     if not (isinstance(v, dict) and v.get("bit_generator") == "PCG64" and isinstance(state, dict)
             and _is_int(state.get("state")) and _is_int(state.get("inc"))
-            and _is_int(v.get("has_uint32")) and _is_int(v.get("uinteger"))
+            and v.get("has_uint32") in (0, 1) and _is_int(v.get("uinteger"))
             and 0 <= state["state"] < 2**128 and 0 <= state["inc"] < 2**128 and 0 <= v["uinteger"] < 2**32):
         raise ValueError("rng is not a PCG64 state of plain integers")
     return {"bit_generator": "PCG64", "state": {"state": state["state"], "inc": state["inc"]},
@@ -152,12 +170,13 @@ def read_checkpoint(path: Path) -> Checkpoint:
     """Parse and type-check ``path`` (CheckpointError, one line, when it is not a checkpoint)."""
     path = Path(path)
     try:
-        if not path.is_file():
+        if path.is_symlink() or not path.is_file():
             raise ValueError("it is not a regular file")
         size = path.stat().st_size
         if size > MAX_CHECKPOINT_BYTES:
             raise ValueError(f"it is {size} bytes, more than a checkpoint's {MAX_CHECKPOINT_BYTES}")
-        payload = json.loads(path.read_bytes())
+        data = path.read_bytes()
+        payload = json.loads(data)
         if not isinstance(payload, dict) or payload.get("kind") != _KIND:
             raise ValueError("it is not a latchopt checkpoint")
         if payload.get("format") != CHECKPOINT_FORMAT:
@@ -167,7 +186,7 @@ def read_checkpoint(path: Path) -> Checkpoint:
                         ("fingerprint", lambda v: isinstance(v, str) and len(v) <= 128),
                         ("seed", _is_int), ("stage", lambda v: isinstance(v, str) and len(v) <= 32),
                         ("generation", lambda v: _is_int(v) and v > 0), ("n_eval", lambda v: _is_int(v) and v >= 0),
-                        ("elapsed_s", _is_num)):
+                        ("elapsed_s", lambda v: _is_num(v) and math.isfinite(v) and v >= 0)):
             if not ok(payload.get(key)):
                 raise ValueError(f"its {key} = {str(payload.get(key))[:40]!r} is not valid")
         journal = payload.get("journal")
@@ -184,7 +203,7 @@ def read_checkpoint(path: Path) -> Checkpoint:
                           elapsed_s=float(payload["elapsed_s"]), journal_lines=journal["lines"],
                           journal_head=journal["head"], rng=_rng(payload.get("rng")), population=members,
                           latchopt=str(payload.get("latchopt", ""))[:40],
-                          platform=platform if isinstance(platform, dict) else None)
+                          platform=platform if isinstance(platform, dict) else None, digest=checkpoint_digest(data))
     except (ValueError, RecursionError, UnicodeDecodeError, OSError) as exc:
         raise CheckpointError(f"{path} cannot be used: {str(exc)[:200]}. Nothing was changed; move it aside "
                               "and the run resumes from the journal where it can be replayed") from None
@@ -214,7 +233,31 @@ def check_against_journal(checkpoint: Checkpoint, contents: JournalContents, *, 
         raise refuse(f"was written after journal line {checkpoint.journal_lines}, whose chain value this journal "
                      "does not have: the journal was changed or replaced since")
     if checkpoint.generation not in (completed, completed + 1):
-        raise refuse(f"is of generation {checkpoint.generation}, but the journal has completed {completed}")
+        raise refuse(f"is of generation {checkpoint.generation} of stage {checkpoint.stage}, but the journal has "
+                     f"completed {completed} generations of that stage")
+    g = checkpoint.generation
+    born = [line for r, line in zip(contents.rows, contents.row_lines, strict=True)
+            if r.get("stage") == checkpoint.stage and r.get("generation") == g]
+    if not born or max(born) > checkpoint.journal_lines:
+        raise refuse(f"is of generation {g}, but the journal holds no evaluations of that generation before line "
+                     f"{checkpoint.journal_lines}, where the checkpoint says it was written")
+    later = [e["_line"] for e in contents.events if e.get("_event") == "generation" and e.get("stage") ==
+             checkpoint.stage and e.get("generation", 0) > g and e["_line"] <= checkpoint.journal_lines]
+    if later:
+        raise refuse(f"is of generation {g}, but it was written after journal line {later[0]}, which completes a "
+                     "later generation")
+    # the chain covers the checkpoint: the journal records its digest once it is written
+    recorded = [(e["_line"], e.get("checkpoint") if e.get("_event") == "generation" else e.get("sha256"))
+                for e in contents.events if e.get("stage") == checkpoint.stage and e.get("generation") == g
+                and (e.get("_event") == CHECKPOINT_EVENT or (e.get("_event") == "generation" and "checkpoint" in e))
+                and e["_line"] > checkpoint.journal_lines]
+    completes = any(e.get("_event") == "generation" and e.get("stage") == checkpoint.stage and e.get("generation") == g
+                    for e in contents.events)
+    if recorded and recorded[-1][1] != checkpoint.digest:
+        raise refuse(f"is not the checkpoint whose digest journal line {recorded[-1][0]} records: it was changed "
+                     "since it was written")
+    if not recorded and completes:
+        raise refuse(f"is of generation {g}, which the journal completed without recording this checkpoint's digest")
     by_line = {line: i for i, line in enumerate(contents.row_lines)}
     indices = []
     for k, m in enumerate(checkpoint.population):

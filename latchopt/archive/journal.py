@@ -52,7 +52,7 @@ from ..errors import RunError
 from .atomic import dated_name
 
 __all__ = ["Journal", "JournalError", "JournalContents", "row_key", "META_KEYS", "JOURNAL_FORMAT", "CHAIN_SEED",
-           "RUN_EVENT", "chain_digest", "MAX_JOURNAL_BYTES"]
+           "RUN_EVENT", "CHECKPOINT_EVENT", "chain_digest", "MAX_JOURNAL_BYTES"]
 
 #: bookkeeping keys of a journal line; never part of an evaluation record
 META_KEYS = ("_seq", "_crc32", "_chain", "_event")
@@ -62,6 +62,9 @@ JOURNAL_FORMAT = 2
 CHAIN_SEED = "latchopt-journal-2"
 #: the identity line that opens a chained journal
 RUN_EVENT = "run"
+#: a line recording the digest of the checkpoint written for (stage, generation), so that the chain
+#: covers the checkpoint too (generation events carry it as their "checkpoint" field)
+CHECKPOINT_EVENT = "checkpoint"
 #: a journal larger than this is refused before it is read (about 50x the largest archive)
 MAX_JOURNAL_BYTES = 2 * 1024**3
 
@@ -137,12 +140,25 @@ def _malformed(obj: dict) -> str:
         return ""
     if event == "torn":
         return "" if _is_int(obj.get("line")) else "is a torn-line event without a line number"
+    if event == CHECKPOINT_EVENT:
+        if not (isinstance(obj.get("stage"), str) and _is_int(obj.get("generation"))
+                and isinstance(obj.get("sha256"), str) and len(obj["sha256"]) == 32):
+            return "is a checkpoint event without a stage, a generation and a digest"
+        return ""
     if event == RUN_EVENT:
         if not (isinstance(obj.get("run_id"), str) and isinstance(obj.get("fingerprint"), str)
                 and _is_int(obj.get("seed")) and obj.get("format") == JOURNAL_FORMAT):
             return "is a run identity without a run_id, fingerprint, seed and format 2"
         return ""
     return f"is an event of unknown kind {str(event)[:40]!r}"
+
+
+def _unique_keys(pairs: list[tuple[str, object]]) -> dict:
+    """json object hook: a key given twice is damage (one reader would see the first, another the last)."""
+    out = dict(pairs)
+    if len(out) != len(pairs):
+        raise ValueError("a key appears twice")
+    return out
 
 
 def _closes_torn_line(raw: bytes, line: int) -> bool:
@@ -188,7 +204,7 @@ class Journal:
         for n, raw in enumerate(lines, start=1):
             last = n == len(lines)
             try:
-                obj = json.loads(raw)
+                obj = json.loads(raw, object_pairs_hook=_unique_keys)
                 if not isinstance(obj, dict):
                     raise ValueError("not a JSON object")
             except (ValueError, UnicodeDecodeError, RecursionError) as exc:
@@ -284,7 +300,12 @@ class Journal:
         """
         self._refuse_legacy(contents)
         aside = None
-        if contents.torn_line is not None:
+        if contents.torn_line is not None and not contents.lines:
+            # a crash tore the very first line (the identity): the file holds no line at all
+            aside = dated_name(self.path, "torn")
+            os.replace(self.path, aside)
+            self._next_seq, self._head, self._chained = 1, CHAIN_SEED, True
+        elif contents.torn_line is not None:
             aside = dated_name(self.path, "torn")
             shutil.copy2(self.path, aside)
             self._write(b"\n")

@@ -99,6 +99,12 @@ def _meta_problem(meta) -> str:
         v = meta.get(key)
         if v is not None and (not isinstance(v, kind) or (kind is int and isinstance(v, bool))):
             return f"{key} = {str(v)[:40]!r} has the wrong type ({getattr(kind, '__name__', kind)} expected)"
+    for key in ("spec", "sessions"):
+        if key in meta and not isinstance(meta[key], _META_TYPES[key]):  # None included
+            return f"{key} = {str(meta[key])[:40]!r} has the wrong type"
+    sessions = meta.get("sessions") or []
+    if not all(isinstance(x, dict) and isinstance(x.get("platform", {}), dict) for x in sessions):
+        return "sessions holds something other than session records"
     spec = meta.get("spec") or {}
     problem = spec.get("problem", {})
     if not isinstance(problem, dict):
@@ -414,6 +420,6 @@ class RunDirectory:
 
 #: temp names of atomic_write_* (``<file>.<random>.tmp``) and Tables.write's CSV (``.<table>.csv.tmp``)
 _TEMP = re.compile(r"^((run\.json|checkpoint\.json|checkpoint\.pkl(\.hmac)?|(evaluations|generations|result)\.parquet)"
-                   r"\.[^.]+|\.(evaluations|generations|result)\.csv)\.tmp$")
+                   r"\.[a-z0-9_]{8}|\.(evaluations|generations|result)\.csv)\.tmp$")  # mkstemp: 8 of [a-z0-9_]
 
 

@@ -31,7 +31,7 @@ def cmd_verify(args) -> int:
         path = project_root() / "runs" / load_run(args.name).name
     per_generation = 0
     if args.resimulate is not None:
-        per_generation = int(check_run_setting("pop_size", args.resimulate, name="--resimulate", error=UserError))
+        per_generation = int(check_run_setting("generations", args.resimulate, name="--resimulate", error=UserError))
     found = verify_run(path)
     if args.replay or per_generation:
         from ..archive.rundir import RunDirectory

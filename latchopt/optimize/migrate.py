@@ -42,7 +42,7 @@ import pandas as pd
 from .. import __version__
 from ..archive.atomic import atomic_write_bytes, dated_name
 from ..archive.checkpoint import save_checkpoint
-from ..archive.journal import RUN_EVENT, Journal, JournalContents
+from ..archive.journal import CHECKPOINT_EVENT, RUN_EVENT, Journal, JournalContents
 from ..archive.rundir import RunDirectory, machine
 from ..archive.signature import sign
 from ..errors import RunError
@@ -109,6 +109,50 @@ def _same(a: pd.DataFrame | None, b: pd.DataFrame, what: str) -> None:
                        "; nothing was changed") from None
 
 
+def _check_legacy_generations(contents: JournalContents, table: pd.DataFrame | None, rd: RunDirectory) -> None:
+    """The stored generations table must name every generation of the legacy rows (it decides where
+    their completion events go), with elapsed times that are times."""
+    have = set()
+    if table is not None and len(table):
+        for g in table.to_dict("records"):
+            elapsed = g.get("elapsed_s", float("nan"))
+            if not (isinstance(elapsed, (int, float)) and (elapsed != elapsed or 0 <= elapsed < 1e9)):
+                raise RunError(f"migrate: {rd.tables.path('generations')} gives generation {g.get('generation')} the "
+                               f"elapsed time {elapsed!r}, which is not a time; nothing was changed")
+            have.add((g.get("stage"), g.get("generation")))
+    have |= {(e["stage"], e["generation"]) for e in contents.events if e.get("_event") == GENERATION_EVENT}
+    missing = sorted({(r["stage"], r["generation"]) for r in contents.rows[: contents.legacy_rows]} - have,
+                     key=lambda k: (str(k[0]), k[1]))
+    if missing:
+        raise RunError(f"migrate: the journal holds generation {missing[0][1]} of stage {missing[0][0]}, which "
+                       f"{rd.tables.path('generations')} does not list: the table was damaged, and the journal alone "
+                       "cannot say when that generation completed. Nothing was changed")
+
+
+def _finish(rd: RunDirectory, meta: dict, contents: JournalContents, pending: dict, progress, name: str = "") -> dict:
+    """Set the pickle aside and record the migration in run.json (the journal is already chained)."""
+    moved = rd.set_aside(rd.legacy_checkpoint, "legacy") if rd.legacy_checkpoint.is_file() else None
+    record = {"time": _dt.datetime.now(_dt.timezone.utc).isoformat(), "latchopt": __version__,
+              "command": " ".join(["python -m latchopt"] + sys.argv[1:]) if sys.argv[1:2] == ["migrate"]
+              else f"python -m latchopt migrate {rd.path}",
+              "from_format": 1, "to_format": 2, "legacy_journal": pending.get("legacy_journal"),
+              "legacy_checkpoint": moved.name if moved else None, "checkpoint": pending.get("checkpoint"),
+              "replay_adopted": pending.get("adopted"), "platform": machine()}
+    meta = {k: v for k, v in meta.items() if k != "migrating"}
+    meta.setdefault("migrations", []).append(record)
+    meta["run_id"] = contents.run_id
+    meta["journal"] = {"lines": contents.lines, "head": contents.head}
+    try:
+        meta["signature"] = sign(str(contents.run_id), contents.lines, contents.head)
+    except RunError:
+        pass
+    rd.write_meta(meta)
+    progress(f"[{name or meta.get('name')}] migrated: run {contents.run_id}, {contents.lines} chained lines; the "
+             f"legacy journal is kept as {pending.get('legacy_journal')}"
+             + (f", the pickle as {moved.name}" if moved else ""))
+    return record
+
+
 def migrate(path: str | Path, spec: RunSpec | None = None, *, progress=print) -> dict:
     """Migrate the legacy run in ``path`` (module docstring); returns the migration record."""
     from .problem import LatchProblem
@@ -122,8 +166,15 @@ def migrate(path: str | Path, spec: RunSpec | None = None, *, progress=print) ->
     try:
         meta = rd.read_meta()
         contents = rd.journal.read(warn=False)
+        pending = meta.get("migrating") if isinstance(meta.get("migrating"), dict) else None
+        if contents.chained and pending and contents.run_id == pending.get("run_id") and contents.lines:
+            return _finish(rd, meta, contents, pending, progress)  # killed after the journal was replaced
         if contents.chained:
             raise RunError(f"{rd.journal.path} is already chained (format 2): there is nothing to migrate")
+        if meta.get("run_id") or meta.get("journal"):
+            raise RunError(f"{rd.run_json} names the chained run {meta.get('run_id')}, but its journal is a legacy "
+                           "one: the journal was swapped or stripped, and is not migrated. Nothing was changed; "
+                           "restore the run's own journal")
         if contents.torn_line is not None:
             raise RunError(f"{rd.journal.path} ends in a torn line: resume it with the version that wrote it, or "
                            "copy the journal without that line, then migrate")
@@ -137,6 +188,7 @@ def migrate(path: str | Path, spec: RunSpec | None = None, *, progress=print) ->
         obj_cols = objective_columns(spec.problem.objectives)
         old_gens = rd.tables.read("generations")
         old_ev = rd.tables.read("evaluations")
+        _check_legacy_generations(contents, old_gens, rd)
         run_id = secrets.token_hex(8)
         lines = chained_lines(contents, old_gens, run_id=run_id, fingerprint=spec.fingerprint(), seed=spec.seed)
         data = rd.journal.write_lines(lines)
@@ -149,6 +201,11 @@ def migrate(path: str | Path, spec: RunSpec | None = None, *, progress=print) ->
         _same(old_ev, evaluations_frame(chained.rows), "evaluations.parquet")
         gens = rebuild_generations(chained, obj_cols, spec.hv_ref)
         _same(old_gens, pd.DataFrame(gens), "generations.parquet")
+        old_res = rd.tables.read("result")
+        if old_res is not None:
+            from .result import result_table
+
+            _same(old_res, result_table(evaluations_frame(chained.rows), spec.algorithm, obj_cols), "result.parquet")
         progress(f"[{spec.name}] the chained journal rebuilds both tables value for value")
         checkpoint = None
         adopted: dict = {"designs": 0, "max_ulps": 0, "generations": []}
@@ -183,30 +240,20 @@ def migrate(path: str | Path, spec: RunSpec | None = None, *, progress=print) ->
                          "journal's and were given the journal's bits; all others are the journal's")
             else:
                 progress(f"[{spec.name}] replayed generations 1-{done} here: every design is the journal's bit for bit")
-        # everything checked: write (nothing deleted; the legacy files are kept beside)
+        # everything checked: write (nothing deleted; the legacy files are kept beside). run.json
+        # first says a migration to run_id is under way, so that one killed after the journal was
+        # replaced is finished by running migrate again
         copy = dated_name(rd.journal.path, "legacy")
+        pending = {"run_id": run_id, "legacy_journal": copy.name, "adopted": adopted,
+                   "checkpoint": checkpoint is not None}
+        rd.write_meta(dict(meta, migrating=pending))
         shutil.copy2(rd.journal.path, copy)
         if checkpoint is not None:
-            save_checkpoint(rd.checkpoint, checkpoint)
+            digest = save_checkpoint(rd.checkpoint, checkpoint)
+            lines.append({"_event": CHECKPOINT_EVENT, "stage": checkpoint.stage, "generation": checkpoint.generation,
+                          "sha256": digest})
+            data = rd.journal.write_lines(lines)
         atomic_write_bytes(rd.journal.path, data)
-        moved = rd.set_aside(rd.legacy_checkpoint, "legacy") if rd.legacy_checkpoint.is_file() else None
-        record = {"time": _dt.datetime.now(_dt.timezone.utc).isoformat(), "latchopt": __version__,
-                  "command": " ".join(["python -m latchopt"] + sys.argv[1:]) if sys.argv[1:2] == ["migrate"]
-                  else f"python -m latchopt migrate {rd.path}",
-                  "from_format": 1, "to_format": 2, "legacy_journal": copy.name,
-                  "legacy_checkpoint": moved.name if moved else None, "checkpoint": checkpoint is not None,
-                  "replay_adopted": adopted, "platform": machine()}
-        meta = dict(meta)
-        meta.setdefault("migrations", []).append(record)
-        meta["run_id"] = run_id
-        meta["journal"] = {"lines": chained.lines, "head": chained.head}
-        try:
-            meta["signature"] = sign(run_id, chained.lines, chained.head)
-        except RunError:
-            pass
-        rd.write_meta(meta)
-        progress(f"[{spec.name}] migrated: run {run_id}, {chained.lines} chained lines; the legacy journal is kept "
-                 f"as {copy.name}" + (f", the pickle as {moved.name}" if moved else ""))
-        return record
+        return _finish(rd, rd.read_meta(), rd.journal.read(warn=False), pending, progress, spec.name)
     finally:
         rd.release()

@@ -45,7 +45,7 @@ from ..archive.checkpoint import (
     read_checkpoint,
     save_checkpoint,
 )
-from ..archive.journal import JournalContents, row_key
+from ..archive.journal import CHECKPOINT_EVENT, JournalContents, row_key
 from ..archive.rundir import RunDirectory, RunError
 from ..archive.signature import check_key, sign
 from ..archive.tables import TableError, evaluations_table
@@ -174,7 +174,7 @@ class _Run:
         checkpoint's own copies must equal them.
         """
         path = self.rd.checkpoint
-        if not path.is_file():
+        if not (path.exists() or path.is_symlink()):
             return
         ck = read_checkpoint(path)
         p = self.spec.problem
@@ -191,18 +191,21 @@ class _Run:
                     "from the journal")
         self.checkpoint, self.checkpoint_rows = ck, (F, G)
 
-    def save_checkpoint(self, algorithm, stage: str, generation: int, elapsed: float) -> None:
+    def save_checkpoint(self, algorithm, stage: str, generation: int, elapsed: float) -> str:
         lines, head = self.rd.journal.position()
         ck = capture(algorithm, run_id=self.run_id, fingerprint=self.spec.fingerprint(), seed=self.spec.seed,
                      stage=stage, generation=generation, elapsed_s=elapsed, journal_lines=lines,
                      journal_head=head, lines_of=self.lines_of, version=__version__)
-        save_checkpoint(self.rd.checkpoint, ck, fault=lambda p: self.fault(p))
+        return save_checkpoint(self.rd.checkpoint, ck, fault=lambda p: self.fault(p))
 
     # ---- tables -------------------------------------------------------------------------
-    def finish_generation(self, gens: list[dict], stage: str, generation: int, elapsed: float | None = None) -> dict:
-        """Journal the completion of (stage, generation), then rebuild the tables from the journal."""
+    def finish_generation(self, gens: list[dict], stage: str, generation: int, elapsed: float | None = None,
+                          checkpoint: str | None = None) -> dict:
+        """Journal the completion of (stage, generation), with the digest of its ``checkpoint``
+        where there is one, then rebuild the tables from the journal."""
         elapsed = time.time() - self.t_start if elapsed is None else elapsed
-        self.rd.journal.append_event(GENERATION_EVENT, stage=stage, generation=generation, elapsed_s=elapsed)
+        extra = {"checkpoint": checkpoint} if checkpoint else {}
+        self.rd.journal.append_event(GENERATION_EVENT, stage=stage, generation=generation, elapsed_s=elapsed, **extra)
         df = evaluations_frame(rows_upto(self.rows, stage, generation))
         row = generation_row(stage, generation, df, self.obj_cols, self.spec.hv_ref, elapsed)
         apply_generation(gens, row)
@@ -250,7 +253,7 @@ class _Run:
             completed = ck.generation
             self.progress(f"[{spec.name}] resuming after generation {completed} from {self.rd.checkpoint}")
             if completed > done:  # killed after the checkpoint, before the completion event
-                self.finish_generation(gens, stage, completed, elapsed=ck.elapsed_s)
+                self.finish_generation(gens, stage, completed, elapsed=ck.elapsed_s, checkpoint=ck.digest)
         elif done:
             self.replay(algorithm, problem, stage, done)
             completed = done
@@ -266,14 +269,14 @@ class _Run:
             algorithm.next()
             self.fault("after-generation", gen)
             elapsed = time.time() - self.t_start
-            self.save_checkpoint(algorithm, stage, gen, elapsed)
+            digest = self.save_checkpoint(algorithm, stage, gen, elapsed)
             self.fault("after-checkpoint", gen)
-            row = self.finish_generation(gens, stage, gen, elapsed)
+            row = self.finish_generation(gens, stage, gen, elapsed, checkpoint=digest)
             completed = gen
             self.progress(self.progress_line(row, spec.generations))
         return algorithm
 
-    def replay(self, algorithm, problem, stage: str, generations: int, adopt_ulps: int = 0) -> dict:
+    def replay(self, algorithm, problem, stage: str, generations: int, adopt_ulps: int = 0, save: bool = True) -> dict:
         """Bring the search state to after ``generations`` by running them again on the journal's
         answers (no checkpoint: a run of an older version); RunError if this machine's search
         does not reproduce the journal's designs.
@@ -283,7 +286,8 @@ class _Run:
         steps in every variable (steps at the scale of the variable's upper bound, where the
         operators compute) is given the journal's bits, so that the population, and with
         it every later generation, is the journal's. Anything further apart (a flipped
-        tournament, a different design) still stops the replay. Returns what was adopted:
+        tournament, a different design) still stops the replay. ``save`` False (``verify``):
+        nothing is written. Returns what was adopted:
         ``{"designs": n, "max_ulps": u, "generations": [...]}``.
         """
         why = (f"{self.rd.legacy_checkpoint.name} (format 1, a pickle) is never loaded"
@@ -346,8 +350,9 @@ class _Run:
             problem.evaluator = real
             if adopt_ulps:
                 del algorithm.mating.do  # the instance attribute: pymoo's method again
-        if self.contents.chained:  # a legacy journal is only replayed to check or migrate it
-            self.save_checkpoint(algorithm, stage, generations, time.time() - self.t_start)
+        if save and self.contents.chained:  # a legacy journal is only replayed to check or migrate it
+            digest = self.save_checkpoint(algorithm, stage, generations, time.time() - self.t_start)
+            self.rd.journal.append_event(CHECKPOINT_EVENT, stage=stage, generation=generations, sha256=digest)
         return adopted
 
     def local_stage(self, stage, evaluator, gens):
@@ -475,11 +480,16 @@ def check_meta(rd: RunDirectory, meta: dict, contents: JournalContents) -> None:
                            "journal lost lines. Nothing was changed; restore the journal from a copy (the tables are "
                            "rebuilt from it, never the reverse)")
         if isinstance(claimed, int) and claimed > have:
-            raise RunError(f"{rd.run_json} says {key} = {claimed}, but the journal holds {have}: run.json is not "
-                           "this journal's (edited, or copied from another run). Nothing was changed; the journal "
-                           f"is the record: set {key} to {have} or restore run.json from a copy")
+            raise RunError(f"{rd.run_json} says {key} = {claimed}, but the journal holds {have}: the journal lost "
+                           "lines, or run.json was edited or copied from another run. Nothing was changed; restore "
+                           "the one that is wrong from a copy (the journal is the record)")
     recorded = meta.get("journal")
-    if isinstance(recorded, dict) and contents.chained and isinstance(recorded.get("lines"), int):
+    if recorded is not None and not (isinstance(recorded, dict) and isinstance(recorded.get("lines"), int)
+                                     and not isinstance(recorded.get("lines"), bool)
+                                     and isinstance(recorded.get("head"), str)):
+        raise RunError(f"{rd.run_json}: its journal record {str(recorded)[:60]} is not {{lines, head}}: run.json was "
+                       "edited. Nothing was changed; restore it from a copy")
+    if isinstance(recorded, dict) and contents.chained:
         if contents.chain.get(recorded["lines"]) != recorded.get("head"):
             raise RunError(f"{rd.run_json} records journal line {recorded['lines']} with chain value "
                            f"{str(recorded.get('head'))[:32]}, which {rd.journal.path} does not have: the journal "
@@ -566,6 +576,11 @@ def run(spec: RunSpec, out: str | Path | None = None, *, fresh: bool = False, pr
         check_key(create=False)  # a key that exists but is unusable (made on first signature otherwise)
         r = _Run(spec, rd, progress)
         r.check_records()
+        if r.contents.run is not None and (r.contents.run.get("fingerprint") != spec.fingerprint()
+                                           or r.contents.run.get("seed") != spec.seed):
+            raise RunError(f"{rd.journal.path} is the journal of a run of another spec or seed (fingerprint "
+                           f"{r.contents.run.get('fingerprint')}, seed {r.contents.run.get('seed')}; this spec: "
+                           f"{spec.fingerprint()}, seed {spec.seed}); nothing was changed. Use --out DIR")
         if r.contents.lines:
             if not r.contents.chained:
                 raise RunError(f"{rd.journal.path} is a legacy journal (format 1, lines not chained), which is never "

@@ -89,6 +89,6 @@ def restore(algorithm, checkpoint: Checkpoint, F: list[list[float]], G: list[lis
 
 def same_machine(a: dict | None, b: dict | None) -> bool:
     """Whether two :func:`machine` records describe the same kind of machine (None: unknown, taken as same)."""
-    if not a or not b:
+    if not isinstance(a, dict) or not isinstance(b, dict) or not a or not b:
         return True
     return all(a.get(k) == b.get(k) for k in ("machine", "cpu", "flags"))

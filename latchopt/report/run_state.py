@@ -21,6 +21,10 @@ def state_findings(rd: RunDirectory, meta: dict, contents: JournalContents) -> t
 
     ok: list[str] = []
     problems: list[str] = []
+    try:
+        rd.check_no_links()
+    except RunError as exc:
+        problems.append(str(exc))
     if contents.chained and contents.run is not None:
         ok.append(f"identity: run {contents.run_id}, journal format 2 (chained), chain head line {contents.lines}")
     elif contents.lines:
@@ -95,9 +99,10 @@ def replay_findings(rd: RunDirectory, meta: dict, contents: JournalContents) -> 
     algorithm = population_algorithm(stages[0], spec.pop_size)
     problem = LatchProblem(spec.problem, None)
     algorithm.setup(problem, termination=MaximumGenerationTermination(done + 1), seed=spec.seed, verbose=False)
-    r.save_checkpoint = lambda *a, **k: None  # type: ignore[method-assign]  # a check changes nothing
     try:
-        r.replay(algorithm, problem, stages[0], done)
+        r.replay(algorithm, problem, stages[0], done, save=False)  # a check changes nothing
+    except (KeyError, TypeError, ValueError) as exc:  # a legacy record without the fields a replay reads
+        return [], [f"replay: the journal's records cannot be replayed ({type(exc).__name__}: {exc})"]
     except RunError as exc:
         where = str(exc).split(": ", 1)[-1].split(" on this machine")[0]
         return [f"replay: {where} on this machine: the run is reproducible from its seed only where it was made; "

@@ -60,11 +60,22 @@ def _same(a: pd.DataFrame, b: pd.DataFrame, ignore: tuple[str, ...] = ()) -> str
         if lacks:
             return f"it lacks the column {lacks[0]!r}"
         return "its columns are in another order"
+    kinds = [(c, _kind(a[c]), _kind(b[c])) for c in a.columns]
+    retyped = [(c, x, y) for c, x, y in kinds if x != y]
+    if retyped:  # the same numbers in another type (an int column as floats, booleans as 0/1) is damage too
+        c, x, y = retyped[0]
+        return f"its column {str(c)!r} holds {x} values, the journal's {y}"
     try:
         pd.testing.assert_frame_equal(a, b, check_exact=True, check_dtype=False)
     except AssertionError as exc:
         return _difference(a, b) or " ".join(str(exc).split())[:200]
     return None
+
+
+def _kind(column: pd.Series) -> str:
+    """What a column holds, as far as readers care: integers, floats, booleans or other values."""
+    k = column.dtype.kind
+    return {"i": "integer", "u": "integer", "f": "float", "b": "boolean"}.get(k, "other")
 
 
 def _difference(a: pd.DataFrame, b: pd.DataFrame) -> str:
@@ -354,7 +365,11 @@ def verify_run(path: str | Path) -> Finding:
             else:
                 f.problems.append(f"{rd.tables.path(name)} is missing; the next run rebuilds it from the journal")
     rebuilt = {"evaluations": table}
-    obj_cols = objective_columns(problem.get("objectives", []))
+    try:
+        obj_cols = objective_columns(problem.get("objectives", []))
+    except (KeyError, TypeError) as exc:
+        f.problems.append(f"{rd.run_json}: its spec names an objective this latchopt does not know ({exc})")
+        problem, obj_cols = {}, []
     if problem:
         try:
             rebuilt["generations"] = pd.DataFrame(journal_generations(contents, obj_cols, spec.get("hv_ref", ()),
