@@ -527,6 +527,24 @@ def _check_tables_against_journal(r: "_Run") -> tuple[list[str], pd.DataFrame | 
     return damaged, tables["generations"]
 
 
+def _tables_that_disagree(r: "_Run", gens: list[dict], damaged: list[str]) -> list[str]:
+    """The evaluations and generations tables on disk that hold other values than the journal
+    rebuilds (they are rewritten from it, so they are kept aside first)."""
+    events = [e for e in r.contents.events if e.get("_event") == GENERATION_EVENT]
+    settled = r.rows[: events[-1]["_rows"]] if events and r.contents.chained else r.rows
+    out = []
+    for name, expected in (("evaluations", evaluations_frame(settled)), ("generations", pd.DataFrame(gens))):
+        have = None if name in damaged else r.rd.tables.read_or_none(name)
+        if have is None or (have.empty and expected.empty):
+            continue
+        try:
+            pd.testing.assert_frame_equal(have.reset_index(drop=True), expected.reset_index(drop=True),
+                                          check_exact=True, check_dtype=False)
+        except AssertionError:
+            out.append(name)
+    return out
+
+
 @contextlib.contextmanager
 def _start(evaluator: Evaluator):
     """Enter ``evaluator``, turning a scheduler that cannot be reached into one RunError line."""
@@ -594,6 +612,10 @@ def run(spec: RunSpec, out: str | Path | None = None, *, fresh: bool = False, pr
             aside = rd.set_aside(rd.tables.path(name), "damaged")
             progress(f"[{spec.name}] {rd.tables.path(name)} is damaged (unreadable or failing its checksums); "
                      f"moved to {aside}, rebuilding it from the journal")
+        for name in _tables_that_disagree(r, gens, damaged):  # readable, but not what the journal says
+            aside = rd.set_aside(rd.tables.path(name), "damaged")
+            progress(f"[{spec.name}] {rd.tables.path(name)} differs from the table the journal rebuilds; moved to "
+                     f"{aside}, rebuilding it from the journal")
         for stale in rd.stale_temp_files():  # half-written temp copies of derived files
             stale.unlink()
         torn_copy = rd.journal.prepare_append(r.contents)
