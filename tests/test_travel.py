@@ -275,3 +275,141 @@ def test_an_unusable_key_is_refused_before_anything_runs(reference, specs, tmp_p
             env={"LATCHOPT_KEY_FILE": str(path)})
     refused(r, "signing key")
     assert snapshot(out) == before
+
+
+# ---- found by an attack on the archive (each once let damage through) ------------------------------
+@pytest.mark.parametrize("edit", ["generation", "rank", "crowding", "population", "rng", "has_uint32"])
+def test_any_edit_of_the_checkpoint_is_refused(reference, specs, tmp_path, edit):
+    """The journal records the checkpoint's digest: an edit of any field, consistent or not, is refused."""
+    out = _copy(reference, tmp_path)
+    ck = _checkpoint(out)
+    if edit == "generation":  # would pose as "killed between the checkpoint and its completion"
+        ck["generation"] += 1
+    elif edit in ("rank", "crowding"):
+        ck["population"][0]["data"][edit] = 3
+    elif edit == "population":
+        ck["population"] = ck["population"][:3]
+    elif edit == "rng":
+        ck["rng"]["state"]["state"] += 1
+    else:
+        ck["rng"]["has_uint32"] = 2**80
+    (out / "checkpoint.json").write_text(json.dumps(ck))
+    before = snapshot(out)
+    refused(_extend(specs, out), "checkpoint")
+    assert snapshot(out) == before
+    assert cli("verify", str(out)).returncode == 1
+
+
+def test_a_journal_is_never_continued_by_another_spec(reference, specs, tmp_path):
+    out = _copy(reference, tmp_path)
+    (out / "run.json").unlink()
+    (out / "checkpoint.json").unlink()
+    other = tmp_path / "other"
+    shutil.copytree(specs, other)
+    text = (other / "tiny-nsga2.toml").read_text().replace("ref = [1.0, 20.0]", "ref = [1.0, 30.0]")
+    (other / "tiny-nsga2.toml").write_text(text)
+    before = snapshot(out)
+    r = cli("run", str(other / "tiny-nsga2.toml"), "--out", str(out), "--generations", "4")
+    refused(r, "another spec or seed")
+    assert snapshot(out) == before
+
+
+@pytest.mark.parametrize("damage", ["spec-null", "platform-text", "journal-record-text"])
+def test_a_malformed_run_json_is_one_line(reference, specs, tmp_path, damage):
+    out = _copy(reference, tmp_path)
+    meta = json.loads((out / "run.json").read_text())
+    if damage == "spec-null":
+        meta["spec"] = None
+    elif damage == "platform-text":
+        meta["sessions"][0]["platform"] = "x"
+    else:
+        meta["journal"]["lines"] = str(meta["journal"]["lines"])
+    (out / "run.json").write_text(json.dumps(meta))
+    before = snapshot(out)
+    for r in (_extend(specs, out), cli("show", str(out)), cli("verify", str(out))):
+        # show still shows (status 0, or 2 for a run.json it cannot read) and warns in one line
+        assert r.returncode in (0, 1, 2) and "Traceback" not in r.stderr, r.stderr
+        assert len(r.stderr.strip().splitlines()) <= 1, r.stderr
+    refused(_extend(specs, out), "run.json")
+    assert snapshot(out) == before
+
+
+def test_verify_sees_a_column_of_another_type(reference, tmp_path):
+    import pandas as pd
+
+    out = _copy(reference, tmp_path)
+    ev = pd.read_parquet(out / "evaluations.parquet")
+    ev["feasible"] = ev["feasible"].astype(int)
+    ev.to_parquet(out / "evaluations.parquet", index=False)
+    r = cli("verify", str(out))
+    assert r.returncode == 1 and "feasible" in r.stdout
+
+
+def test_a_torn_identity_line_is_set_aside_and_the_run_starts(specs, tmp_path):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "evaluations.jsonl").write_bytes(b'{"_event": "run", "run_id": "0c41')  # a crash in the first write
+    r = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out), "--generations", "1")
+    assert r.returncode == 0, r.stderr
+    assert list(out.glob("evaluations.jsonl.torn-*")) and Journal(out / "evaluations.jsonl").read().run is not None
+
+
+def _legacy_copy(tmp_path):
+    """runs/ga-friction as the previous version left it (commit 87122b2): a format-1 run."""
+    import subprocess
+
+    root = Path(__file__).parent.parent
+    out = tmp_path / "legacy"
+    out.mkdir()
+    for name in ("evaluations.jsonl", "evaluations.parquet", "generations.parquet", "result.parquet", "result.csv",
+                 "run.json"):
+        data = subprocess.run(["git", "show", f"87122b2:runs/ga-friction/{name}"], cwd=root, capture_output=True,
+                              check=True).stdout
+        (out / name).write_bytes(data)
+    return out
+
+
+def test_migrate_refuses_a_legacy_table_without_a_generation(tmp_path):
+    import pandas as pd
+
+    out = _legacy_copy(tmp_path)
+    gens = pd.read_parquet(out / "generations.parquet")
+    gens[gens.generation != 3].to_parquet(out / "generations.parquet", index=False)
+    before = snapshot(out)
+    refused(cli("migrate", str(out)), "generation 3", "does not list")
+    assert snapshot(out) == before
+
+
+def test_migrate_refuses_an_edited_result_and_a_stripped_chained_run(tmp_path):
+    import pandas as pd
+
+    out = _legacy_copy(tmp_path)
+    res = pd.read_parquet(out / "result.parquet")
+    res.loc[0, "footprint_mm2"] = 1.0
+    res.to_parquet(out / "result.parquet", index=False)
+    before = snapshot(out)
+    refused(cli("migrate", str(out)), "result.parquet")
+    assert snapshot(out) == before
+    (tmp_path / "b").mkdir()
+    out = _legacy_copy(tmp_path / "b")
+    meta = json.loads((out / "run.json").read_text())
+    meta["run_id"] = "f8f5aa0000000000"
+    (out / "run.json").write_text(json.dumps(meta))
+    before = snapshot(out)
+    refused(cli("migrate", str(out)), "chained run")
+    assert snapshot(out) == before
+
+
+def test_a_table_that_disagrees_with_the_journal_is_kept_aside_before_it_is_rebuilt(reference, specs, tmp_path):
+    import pandas as pd
+
+    out = _copy(reference, tmp_path)
+    ev = pd.read_parquet(out / "evaluations.parquet")
+    ev.loc[0, "footprint_mm2"] = 1.0  # valid, but not the journal's
+    ev.to_parquet(out / "evaluations.parquet", index=False)
+    edited = (out / "evaluations.parquet").read_bytes()
+    r = _extend(specs, out)
+    assert r.returncode == 0, r.stderr
+    aside = list(out.glob("evaluations.parquet.damaged-*"))
+    assert len(aside) == 1 and aside[0].read_bytes() == edited and "differs from the table" in r.stdout
+    assert cli("verify", str(out)).returncode == 0
