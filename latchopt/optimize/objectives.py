@@ -1,8 +1,8 @@
-"""The vocabulary of an evaluation record, defined once: objectives, threshold columns, penalty.
+"""The objectives, declared once: what each needs, computes, records and shows; the plan.
 
-Every table column, plot label and pymoo objective that names an objective or a threshold
-comes from here, so the problem (F and G), the runner (progress, best values), the report
-(plots) and the CLI (``show``) cannot drift apart.
+Every table column, plot label, pymoo objective and ``show`` line that names an objective or
+a threshold comes from here, so the problem (F and G), the runner (progress, best values), the
+report (plots) and the CLI (``show``) cannot drift apart.
 
 * Objectives (all minimised, as pymoo does): friction sensitivity S = T(mu2)/T(mu1) - 1
   (Eq 4.34), the sensor footprint in mm^2 (Section 6.3), the threshold error
@@ -23,17 +23,78 @@ comes from here, so the problem (F and G), the runner (progress, best values), t
 * The non-latching penalty: a design that does not latch at ``max_g`` is scored as A.2.5 does,
   with its threshold counted as NON_LATCHING_FACTOR x max_g (10 000 g), which keeps F and G
   finite and far worse than any latching design.
+
+The registry
+------------
+An :class:`Objective` declares its spec name, its column (and the other fixed columns it
+records), label, unit and penalty; the evaluations it ``needs`` (:data:`NEEDS`); its
+``compute(plan, results)``, which returns its record columns; when it is recorded although the
+spec does not choose it; and its :class:`Summary` for ``show``. The window constraint is a
+:class:`Constraint` (:data:`WINDOW`), whose quantity is the threshold error.
+
+An evaluation (:func:`latchopt.optimize.problem.evaluate_design`) reads the spec once: it
+resolves the union of the needs of the objectives it records into a frozen :class:`Plan`,
+runs each needed evaluation once (:class:`Results`; the nominal table T(mu) at the design's
+own bias is shared by friction_sensitivity, threshold_error, duration_spread, the grid of
+threshold_spread and the central point of bias_sensitivity), and hands every objective the
+plan and the results, never the spec.
+
+Adding an objective is one declaration and its function::
+
+    from latchopt.optimize.objectives import Objective, non_latching_threshold, register
+
+    def mean_threshold(plan, results):  # plan: Plan, results: Results
+        row = results.thresholds.grid[0]  # T (g) at each plan.mu, nominal pulse
+        return {"mean_threshold_g": sum(row) / len(row)}
+
+    register(Objective("mean_threshold", "mean_threshold_g", "mean threshold over µ", "g",
+                       lambda problem: non_latching_threshold(problem.max_g),
+                       compute=mean_threshold, needs=("thresholds",)))
+
+after which ``objectives = ["mean_threshold", ...]`` is a valid problem spec (``unregister``
+takes it out again). The registry is per process: a run on loky or dask workers needs the
+registration in a module its workers import, as this one is. ``penalty`` bounds the objective
+over the problem (it is given the spec: it is what pymoo's F row of a non-latching design
+holds, :func:`~latchopt.optimize.problem.objective_vector`); the plan carries the penalties of
+the objectives it records.
+
+The record lists the variables, the per-duration thresholds, the columns of the objectives
+with evaluations of their own (registry order), the nominal thresholds, the window's quantity
+and the other objectives of the thresholds alone, ``criterion`` (when not first-stop), the
+objectives of the design alone, then the constraint, ``latches``, ``feasible`` and
+``simulations``: the column order of every archive.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Any, Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping
+
+if TYPE_CHECKING:
+    from ..actuators.reset import ResetCheck
+    from ..fab.robust import BiasSensitivity, WaferScatter, YieldResult
+    from ..model.design import SensorDesign
+    from ..model.pulses import Pulse
+    from ..model.threshold import ThresholdResult
 
 __all__ = [
     "Objective",
+    "Constraint",
+    "Summary",
+    "Plan",
+    "BiasPlan",
+    "SpreadPlan",
+    "WaferPlan",
+    "ResetPlan",
+    "Results",
+    "Thresholds",
+    "SpreadGrid",
+    "NEEDS",
     "OBJECTIVES",
+    "WINDOW",
+    "register",
+    "unregister",
     "objective",
     "objective_columns",
     "THRESHOLD_PREFIX",
@@ -47,6 +108,154 @@ __all__ = [
     "WINDOW_CONSTRAINT_COLUMN",
 ]
 
+#: the evaluations an objective may need, in the order an evaluation runs them (each may reuse
+#: the ones before): the table T(mu) over the plan's pulses at the design's own bias, the
+#: bias difference of bias_sensitivity, the bias grid of threshold_spread, the wafer samples of
+#: the yield and the [reset] check. A plan holds the settings of each (Plan.bias, .spread,
+#: .wafer, .reset), and Results the outcome of each under the same name.
+NEEDS = ("thresholds", "bias", "spread", "wafer", "reset")
+
+
+# ---- the plan: what one evaluation computes, resolved from the spec once ---------------------
+@dataclass(frozen=True)
+class BiasPlan:
+    """bias_sensitivity's difference: half-step ``step`` (m) around the design's bias, at mu1
+    and the nominal pulse; columns named by the offset from ``relative_to`` when it is set."""
+
+    step: float
+    relative_to: float | None = None
+
+
+@dataclass(frozen=True)
+class SpreadPlan:
+    """threshold_spread's grid: ``biases`` (m) x the plan's pulses x its mu; columns named by the
+    offset from ``relative_to`` when it is set (a searched bias without [fab] spread_bias)."""
+
+    biases: tuple[float, ...]
+    relative_to: float | None = None
+
+
+@dataclass(frozen=True)
+class WaferPlan:
+    """The yield's wafer and its window (g) around the plan's target."""
+
+    scatter: WaferScatter
+    window_g: float
+
+
+@dataclass(frozen=True)
+class ResetPlan:
+    """The [reset] check: the named thesis actuator at friction ``mu`` under its limits."""
+
+    actuator: str
+    mu: float
+    peak_temperature_limit: float
+    check_buckling: bool = True
+    required: bool = False
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Everything one evaluation computes, resolved once from the spec and the design vector.
+
+    ``recorded`` are the objectives computed into the record (the spec's and those recorded
+    anyway, registry order), ``needs`` the union of their needs and the window's; the settings
+    of an evaluation that is not needed are None. ``penalties`` are the recorded objectives'
+    penalties under the spec (``Objective.penalty``), for values that cannot be computed.
+    """
+
+    point: tuple[tuple[str, float], ...]  # (variable, SI value) of the design vector
+    design: SensorDesign
+    objectives: tuple[str, ...]  # the spec's, in its order (pymoo's F)
+    mu: tuple[float, ...]
+    pulses: tuple[Pulse, ...]  # the first is the nominal one
+    criterion: str
+    xtol_g: float
+    max_g: float
+    target_g: float
+    window_g: float
+    recorded: tuple[str, ...] = ()
+    needs: frozenset[str] = frozenset()
+    bias: BiasPlan | None = None
+    spread: SpreadPlan | None = None
+    wafer: WaferPlan | None = None
+    reset: ResetPlan | None = None
+    penalties: tuple[tuple[str, float], ...] = ()
+
+    def penalty(self, name: str) -> float:
+        """The penalty of the recorded objective ``name``."""
+        return dict(self.penalties)[name]
+
+    @property
+    def non_latching_g(self) -> float:
+        """The threshold recorded where a design does not latch at max_g."""
+        return non_latching_threshold(self.max_g)
+
+
+# ---- the results of the plan's evaluations -------------------------------------------------
+@dataclass(frozen=True)
+class Thresholds:
+    """The shared table: T (g) per pulse per mu at the design's own bias, the non-latching value
+    where a search finds none; ``nominal`` is the search at the nominal pulse and mu1."""
+
+    grid: tuple[tuple[float, ...], ...]
+    nominal: ThresholdResult | None
+    latches: bool
+    simulations: int
+
+
+@dataclass(frozen=True)
+class SpreadGrid:
+    """threshold_spread's grid: T (g) over bias x pulse x mu, in that order (the table's values
+    at the design's own bias), and the ones searched anew as (bias, pulse index, mu, T)."""
+
+    thresholds: tuple[float, ...]
+    found: tuple[tuple[float, int, float, float], ...]
+    latches: bool
+    simulations: int
+
+
+@dataclass(frozen=True)
+class Results:
+    """The outcome of each evaluation of a plan (None where the plan does not need it)."""
+
+    thresholds: Thresholds
+    bias: BiasSensitivity | None = None
+    spread: SpreadGrid | None = None
+    wafer: YieldResult | None = None
+    reset: ResetCheck | None = None
+
+    @property
+    def latches(self) -> bool:
+        """Whether every threshold the plan asked for latches (a bias difference included)."""
+        return (self.thresholds.latches and (self.bias is None or math.isfinite(self.bias.value))
+                and (self.spread is None or self.spread.latches))
+
+    @property
+    def simulations(self) -> int:
+        return sum(r.simulations for r in (self.thresholds, self.bias, self.spread, self.wafer) if r is not None)
+
+
+# ---- declarations ------------------------------------------------------------------------------
+def _best_line(o: Objective, row: Any, problem: Mapping) -> str | None:
+    return f"  {o.label}: {row[o.column]:.4g} {o.unit}".rstrip() if o.column in row else None
+
+
+def _front_range(o: Objective, lo: float, hi: float) -> str:
+    return f"{o.name.replace('_', ' ')} {lo:.4g}-{hi:.4g} {o.unit}".rstrip()
+
+
+@dataclass(frozen=True)
+class Summary:
+    """How ``show`` summarises an objective: ``best(objective, row, problem)`` is its line under a
+    single best design (None: none, or in the design's headline), ``front(objective, lo, hi)``
+    its range over a front, and ``note(problem)`` a line after the criterion when the spec has
+    it. ``problem`` is the spec's problem as run.json records it."""
+
+    best: Callable[[Objective, Any, Mapping], str | None] = _best_line
+    front: Callable[[Objective, float, float], str] = _front_range
+    note: Callable[[Mapping], str] | None = None
+
 
 @dataclass(frozen=True)
 class Objective:
@@ -54,6 +263,9 @@ class Objective:
 
     ``penalty(problem)`` is the value given to a design that does not latch when the problem
     has no window: larger than the objective of any latching design within its bounds.
+    ``compute(plan, results)`` returns its record columns ``column`` and ``extra`` (and any
+    threshold columns it reports) from the evaluations it ``needs`` (:data:`NEEDS`).
+    ``also_when(plan)``: it is recorded even when the spec does not choose it.
     """
 
     name: str
@@ -61,12 +273,58 @@ class Objective:
     label: str
     unit: str  # "" for dimensionless
     penalty: Callable[[Any], float]
+    compute: Callable[[Plan, Results], Mapping[str, Any]] = field(kw_only=True)
+    needs: tuple[str, ...] = field(default=(), kw_only=True)
+    extra: tuple[str, ...] = field(default=(), kw_only=True)  # other fixed columns it records
+    also_when: Callable[[Plan], bool] | None = field(default=None, kw_only=True)
+    summary: Summary = field(default=Summary(), kw_only=True)
 
     @property
     def axis_label(self) -> str:
         return f"{self.label} ({self.unit})" if self.unit else self.label
 
+    @property
+    def columns(self) -> tuple[str, ...]:
+        return (self.column, *self.extra)
 
+    def recorded(self, plan: Plan) -> bool:
+        """Whether an evaluation of ``plan`` computes this objective into its record."""
+        return self.name in plan.objectives or (self.also_when is not None and self.also_when(plan))
+
+
+#: pymoo's g <= 0 column of the threshold window (Eq 4.33).
+WINDOW_CONSTRAINT_COLUMN = "constraint_threshold_window"
+#: g of a design that does not latch: infeasible, whatever the window
+NON_LATCHING_VIOLATION = 1.0
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """pymoo's g <= 0 constraint: its column, the objective whose value it bounds (recorded
+    always), what it needs, and ``value(quantity, latches, resettable, window_g=...,
+    reset_required=...)``."""
+
+    name: str
+    column: str
+    quantity: str
+    needs: tuple[str, ...]
+    value: Callable[..., float]
+
+
+def _window(threshold_error_g: float, latches: bool, resettable: bool = True, *, window_g: float,
+            reset_required: bool = False) -> float:
+    """g = |T(mu1) - target| - window (Eq 4.33), or -1 without a window; at least 1 for a design
+    that does not latch, or that [reset] required = true finds unresettable."""
+    g = threshold_error_g - window_g if window_g > 0 else -1.0
+    if reset_required and not resettable:  # [reset] required = true: as bad as not latching
+        g = max(g, NON_LATCHING_VIOLATION)
+    return g if latches else max(g, NON_LATCHING_VIOLATION)
+
+
+WINDOW = Constraint("window", WINDOW_CONSTRAINT_COLUMN, "threshold_error", ("thresholds",), _window)
+
+
+# ---- penalties ----------------------------------------------------------------------------------
 def _sensitivity_penalty(problem) -> float:
     # latching thresholds lie in [xtol_g, max_g], so S = T2/T1 - 1 < max_g / xtol_g
     return problem.max_g / problem.xtol_g
@@ -104,28 +362,152 @@ def _threshold_error_penalty(problem) -> float:
     return non_latching_threshold(problem.max_g) - problem.target_g
 
 
-OBJECTIVES: Mapping[str, Objective] = {
-    o.name: o
-    for o in (
-        Objective("friction_sensitivity", "friction_sensitivity", "friction sensitivity S = T(µ2)/T(µ1) − 1", "",
-                  _sensitivity_penalty),
-        Objective("footprint", "footprint_mm2", "sensor footprint", "mm²", _footprint_penalty),
-        Objective("threshold_error", "threshold_error_g", "threshold error |T(µ1) − target|", "g",
-                  _threshold_error_penalty),
-        Objective("duration_spread", "duration_spread_g", "threshold spread over pulse durations at µ1", "g",
-                  _spread_penalty),
-        Objective("bias_sensitivity", "bias_sensitivity_per_um", "etch-bias sensitivity |dT/db| / T", "1/µm",
-                  _bias_sensitivity_penalty),
-        Objective("threshold_spread", "threshold_spread_g", "threshold spread over etch bias × µ", "g",
-                  _spread_penalty),
-        Objective("yield", "yield_loss", "yield loss 1 − Y", "", _yield_penalty),
-        Objective("reset_margin", "reset_shortfall", "reset shortfall 1 − I_allowed / I_min", "",
-                  _yield_penalty),
-    )
-}
+# ---- what each objective computes from the plan and its results -------------------------------
+def _friction_sensitivity(plan: Plan, results: Results) -> dict[str, float]:
+    """S = T(mu2)/T(mu1) - 1 (Eq 4.34), the worst case over the pulses; NaN with one mu."""
+    from ..model.threshold import friction_sensitivity
 
-#: pymoo's g <= 0 column of the threshold window (Eq 4.33).
-WINDOW_CONSTRAINT_COLUMN = "constraint_threshold_window"
+    grid = results.thresholds.grid
+    return {"friction_sensitivity": (max(friction_sensitivity(row[0], row[1]) for row in grid)
+                                     if len(plan.mu) > 1 else float("nan"))}
+
+
+def _footprint(plan: Plan, results: Results) -> dict[str, float]:
+    """The sensor footprint (mm^2, Section 6.3)."""
+    return {"footprint_mm2": plan.design.footprint_area * 1e6}
+
+
+def _threshold_error(plan: Plan, results: Results) -> dict[str, float]:
+    """|T(mu1) - target| (g), the quantity of the window (Eq 4.33); the worst case over the pulses."""
+    return {"threshold_error_g": max(abs(row[0] - plan.target_g) for row in results.thresholds.grid)}
+
+
+def _duration_spread(plan: Plan, results: Results) -> dict[str, float]:
+    """max - min of T(mu1) over the pulse durations (g)."""
+    first = [row[0] for row in results.thresholds.grid]
+    return {"duration_spread_g": max(first) - min(first)}
+
+
+def _bias_sensitivity(plan: Plan, results: Results) -> dict[str, float]:
+    """|dT/db|/T (1/um) at the design's bias, and the thresholds of its difference."""
+    bs, settings = results.bias, plan.bias
+    assert bs is not None and settings is not None  # needs = ("bias", ...)
+    out = {bias_threshold_column(b, plan.mu[0], relative_to=settings.relative_to):
+           t if math.isfinite(t) else plan.non_latching_g for b, t in zip(bs.biases, bs.thresholds_g, strict=True)}
+    out["bias_sensitivity_per_um"] = bs.value if math.isfinite(bs.value) else plan.penalty("bias_sensitivity")
+    return out
+
+
+def _threshold_spread(plan: Plan, results: Results) -> dict[str, float]:
+    """max - min of T over bias x pulse x mu (g), and the thresholds found at other biases."""
+    from ..fab.robust import threshold_spread
+
+    grid, settings = results.spread, plan.spread
+    assert grid is not None and settings is not None  # needs = ("spread", ...)
+    several = len(plan.pulses) > 1
+    out = {bias_threshold_column(b, mu, plan.pulses[i].duration if several else None,
+                                 relative_to=settings.relative_to): t for b, i, mu, t in grid.found}
+    out["threshold_spread_g"] = (threshold_spread(grid.thresholds) if grid.latches
+                                 else plan.penalty("threshold_spread"))
+    return out
+
+
+def _yield(plan: Plan, results: Results) -> dict[str, float]:
+    """The yield Y of the wafer (:func:`latchopt.fab.robust.latch_yield`), minimised as 1 - Y."""
+    y = results.wafer
+    assert y is not None  # needs = ("wafer",)
+    return {"yield": y.value, "yield_loss": 1.0 - y.value, "yield_stderr": y.stderr}
+
+
+def _reset_margin(plan: Plan, results: Results) -> dict[str, Any]:
+    """The [reset] check of the as-built design: the shortfall 1 - I_allowed / I_min and its drive."""
+    check = results.reset
+    assert check is not None  # needs = ("reset",)
+    margin = check.current_margin
+    return {
+        "resettable": bool(check.resettable),
+        "reset_limited_by": check.limited_by,
+        "reset_shortfall": -margin if math.isfinite(margin) else plan.penalty("reset_margin"),
+        "reset_current_mA": check.min_current * 1e3,
+        "reset_power_mW": check.min_power * 1e3,
+    }
+
+
+# ---- how show summarises them ---------------------------------------------------------------
+def _in_headline(o: Objective, row: Any, problem: Mapping) -> None:
+    return None  # the best design's line of thresholds already shows it
+
+
+def _yield_line(o: Objective, row: Any, problem: Mapping) -> str | None:
+    if "yield" not in row:
+        return None
+    return (f"  yield {row['yield']:.4g} +- {row['yield_stderr']:.2g} (Monte-Carlo standard error) of "
+            f"{problem.get('scatter', {}).get('samples', '?')} wafer samples")
+
+
+def _sensitivity_note(problem: Mapping) -> str:
+    mus = problem.get("mu", [0.3, 0.6])
+    return (f"  (S = T({mus[-1]:g})/T({mus[0]:g}) - 1, the friction sensitivity of Eq 4.34: how much the "
+            "threshold moves between the two friction coefficients; 0 is insensitive)")
+
+
+def _always(plan: Plan) -> bool:
+    return True
+
+
+_REGISTRY: dict[str, Objective] = {}
+#: every registered objective by spec name, in registration order (a live view of the registry)
+OBJECTIVES: Mapping[str, Objective] = _REGISTRY
+
+
+def register(o: Objective, *, replace: bool = False) -> Objective:
+    """Add ``o`` to the registry: problem specs may then choose it, and every evaluation that
+    records it computes it. Its name and columns must be new (unless ``replace``), and its needs
+    among :data:`NEEDS`."""
+    unknown = [n for n in o.needs if n not in NEEDS]
+    if unknown:
+        raise ValueError(f"objective {o.name!r} needs {unknown}: choose from {', '.join(NEEDS)}")
+    if not replace and o.name in _REGISTRY:
+        raise ValueError(f"objective {o.name!r} is registered already")
+    taken = {c: other.name for other in _REGISTRY.values() if other.name != o.name for c in other.columns}
+    clash = [c for c in o.columns if c in taken]
+    if clash:
+        raise ValueError(f"objective {o.name!r}: column(s) {clash} belong to {taken[clash[0]]!r}")
+    _REGISTRY[o.name] = o
+    return o
+
+
+def unregister(name: str) -> Objective:
+    """Take the objective ``name`` out of the registry (and return it)."""
+    return _REGISTRY.pop(name)
+
+
+for _o in (
+    Objective("friction_sensitivity", "friction_sensitivity", "friction sensitivity S = T(µ2)/T(µ1) − 1", "",
+              _sensitivity_penalty, compute=_friction_sensitivity, needs=("thresholds",), also_when=_always,
+              summary=Summary(best=_in_headline, front=lambda o, lo, hi: f"S {lo:.4g}-{hi:.4g}",
+                              note=_sensitivity_note)),
+    Objective("footprint", "footprint_mm2", "sensor footprint", "mm²", _footprint_penalty, compute=_footprint,
+              also_when=_always,
+              summary=Summary(best=_in_headline, front=lambda o, lo, hi: f"footprint {lo:.3f}-{hi:.3f} mm^2")),
+    Objective("threshold_error", "threshold_error_g", "threshold error |T(µ1) − target|", "g",
+              _threshold_error_penalty, compute=_threshold_error, needs=("thresholds",),
+              also_when=_always),  # the quantity of the window constraint
+    Objective("duration_spread", "duration_spread_g", "threshold spread over pulse durations at µ1", "g",
+              _spread_penalty, compute=_duration_spread, needs=("thresholds",),
+              also_when=lambda plan: len(plan.pulses) > 1),
+    Objective("bias_sensitivity", "bias_sensitivity_per_um", "etch-bias sensitivity |dT/db| / T", "1/µm",
+              _bias_sensitivity_penalty, compute=_bias_sensitivity, needs=("thresholds", "bias")),
+    Objective("threshold_spread", "threshold_spread_g", "threshold spread over etch bias × µ", "g",
+              _spread_penalty, compute=_threshold_spread, needs=("thresholds", "spread")),
+    Objective("yield", "yield_loss", "yield loss 1 − Y", "", _yield_penalty, compute=_yield, needs=("wafer",),
+              extra=("yield", "yield_stderr"), summary=Summary(best=_yield_line)),
+    Objective("reset_margin", "reset_shortfall", "reset shortfall 1 − I_allowed / I_min", "", _yield_penalty,
+              compute=_reset_margin, needs=("reset",),
+              extra=("resettable", "reset_limited_by", "reset_current_mA", "reset_power_mW"),
+              also_when=lambda plan: plan.reset is not None),  # whenever the spec has a [reset] table
+):
+    register(_o)
 
 
 def objective(name: str) -> Objective:
