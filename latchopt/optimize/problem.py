@@ -6,33 +6,45 @@ g = |T(mu1) - target| - window (Eq 4.33), or, without a window, g = -1. A design
 latch at every friction coefficient is infeasible whatever the window: its g is at least 1.
 Without a window, its objectives are also the registry's penalties (worse than any latching
 design in each objective); with one, they keep A.2.5's 10 000 g values, as the thesis
-scored them. The vocabulary (columns, penalties) is in :mod:`latchopt.optimize.objectives`.
+scored them. The objectives, what they need and compute, the plan and the record's layout
+are declared in :mod:`latchopt.optimize.objectives`; here the spec is resolved into a plan
+(:func:`plan`), the plan's evaluations run (:func:`run`) and the record is laid out.
 """
 
 from __future__ import annotations
 
-import math
+import dataclasses
 import os
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 from pymoo.core.problem import Problem
 
-from ..fab.robust import bias_sensitivity, latch_yield, threshold_spread
+from ..fab.robust import BiasSensitivity, YieldResult, bias_sensitivity, latch_yield
 from ..model.design import SensorDesign
-from ..model.threshold import friction_sensitivity, latch_threshold
+from ..model.threshold import latch_threshold
 from .objectives import (
+    NEEDS,
     OBJECTIVES,
-    WINDOW_CONSTRAINT_COLUMN,
-    bias_threshold_column,
+    WINDOW,
+    BiasPlan,
+    Plan,
+    ResetPlan,
+    Results,
+    SpreadGrid,
+    SpreadPlan,
+    Thresholds,
+    WaferPlan,
     duration_threshold_column,
-    non_latching_threshold,
     threshold_column,
 )
-from .specs import ProblemSpec
+from .specs import SPREAD_HALF_RANGE, ProblemSpec
 
-__all__ = ["evaluate_design", "LatchProblem", "objective_vector", "constraint_vector"]
+if TYPE_CHECKING:
+    from ..actuators.reset import ResetCheck
+
+__all__ = ["evaluate_design", "plan", "run", "record", "LatchProblem", "objective_vector", "constraint_vector"]
 
 
 def evaluate_design(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | None = None) -> dict:
@@ -42,126 +54,161 @@ def evaluate_design(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | Non
     objectives, constraint value, feasibility, simulations, seconds, worker pid.
     """
     start = time.perf_counter()
-    design = SensorDesign.from_dict(dict(zip(spec.variables, x, strict=True)), base=spec.base_design())
-    xtol = xtol_g if xtol_g is not None else spec.xtol_g
-    rec: dict = {k: float(v) for k, v in zip(spec.variables, x, strict=True)}
-    sims = 0
-    latches_all = True
-    pulses = spec.pulses()
-    table = []  # thresholds[duration][mu] (g)
-    nominal = None  # the search at the nominal pulse and mu1
-    for pulse in pulses:
-        row = []
-        for mu in spec.mu:
-            # no guess: the search starts from the (cheap) single-factor 1DOF threshold
-            # (a neighbouring threshold as the start took as many or more simulations)
-            r = latch_threshold(design, mu, pulse=pulse, xtol_g=xtol, max_g=spec.max_g, criterion=spec.criterion)
-            nominal = nominal or r
-            sims += r.simulations
-            if r.latches:
-                t = r.threshold_g
-            else:
-                t = non_latching_threshold(spec.max_g)
-                latches_all = False
-            row.append(t)
-            if len(pulses) > 1:
-                rec[duration_threshold_column(pulse.duration, mu)] = t
-        table.append(row)
-    robust_sims, robust_latch = _fab_objectives(spec, design, pulses, table, nominal, xtol, rec)
-    sims += robust_sims
-    latches_all = latches_all and robust_latch
-    if spec.reset:
-        _reset_objective(spec, design, rec)
-    for mu, t in zip(spec.mu, table[0], strict=True):
-        rec[threshold_column(mu)] = t  # the nominal (first) duration
-    # several durations: the worst case of each objective over them
-    err = max(abs(row[0] - spec.target_g) for row in table)
-    rec["threshold_error_g"] = err
-    rec["friction_sensitivity"] = (max(friction_sensitivity(row[0], row[1]) for row in table)
-                                   if len(spec.mu) > 1 else float("nan"))
-    if len(pulses) > 1:
-        first = [row[0] for row in table]
-        rec["duration_spread_g"] = max(first) - min(first)
-    if spec.criterion != "first-stop":  # archives predating the criterion ran first-stop
-        rec["criterion"] = spec.criterion
-    rec["footprint_mm2"] = design.footprint_area * 1e6
-    rec[WINDOW_CONSTRAINT_COLUMN] = _constraint(spec, err, latches_all, rec.get("resettable", True))
-    rec["latches"] = latches_all
-    rec["feasible"] = bool(latches_all and rec[WINDOW_CONSTRAINT_COLUMN] <= 0)
-    rec["simulations"] = sims
+    p = plan(spec, x, xtol_g)  # the only reading of the spec
+    rec = record(p, run(p))
     rec["seconds"] = time.perf_counter() - start
     rec["worker"] = os.getpid()
     return rec
 
 
-def _fab_objectives(spec: ProblemSpec, design: SensorDesign, pulses, table, nominal, xtol: float,
-                    rec: dict) -> tuple[int, bool]:
-    """The fab objectives the spec asks for, into ``rec``: (simulations, latches at every bias)."""
-    sims, latches = 0, True
-    kw: dict[str, Any] = dict(criterion=spec.criterion, xtol_g=xtol, max_g=spec.max_g)
+def plan(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | None = None) -> Plan:
+    """The frozen plan of one evaluation: the spec's settings at design vector ``x`` (``xtol_g``
+    overrides the spec's search precision), the objectives it records and the union of their
+    needs, with the settings of each needed evaluation."""
+    design = SensorDesign.from_dict(dict(zip(spec.variables, x, strict=True)), base=spec.base_design())
+    base = Plan(point=tuple((v, float(xv)) for v, xv in zip(spec.variables, x, strict=True)), design=design,
+                objectives=tuple(spec.objectives), mu=tuple(spec.mu), pulses=tuple(spec.pulses()),
+                criterion=spec.criterion, xtol_g=xtol_g if xtol_g is not None else spec.xtol_g, max_g=spec.max_g,
+                target_g=spec.target_g, window_g=spec.window_g,
+                reset=ResetPlan(**spec.reset) if spec.reset else None)  # load_problem fills [reset] in
+    recorded = tuple(o.name for o in OBJECTIVES.values() if o.recorded(base))
+    needs = frozenset(WINDOW.needs).union(*(OBJECTIVES[n].needs for n in recorded))
+    if "wafer" in needs and spec.scatter is None:  # load_problem demands [fab.yield]
+        raise ValueError(f"{spec.name}: the yield objective needs a [fab.yield] wafer")
     # a searched bias: name the columns by the offset from the design's own bias
     relative = design.etch_bias if "etch_bias" in spec.variables else None
-    penalty_t = non_latching_threshold(spec.max_g)
-    if "bias_sensitivity" in spec.objectives:
-        bs = bias_sensitivity(design, spec.mu[0], step=spec.bias_step, pulse=pulses[0], nominal=nominal, **kw)
-        sims += bs.simulations
-        for b, t in zip(bs.biases, bs.thresholds_g, strict=True):
-            rec[bias_threshold_column(b, spec.mu[0], relative_to=relative)] = t if math.isfinite(t) else penalty_t
-        latches = latches and math.isfinite(bs.value)
-        rec["bias_sensitivity_per_um"] = (bs.value if math.isfinite(bs.value)
-                                          else OBJECTIVES["bias_sensitivity"].penalty(spec))
-    if "threshold_spread" in spec.objectives:
-        grid = []
-        for b in spec.spread_grid(design):
-            at = design.replace(etch_bias=b) if b != design.etch_bias else None
-            for i, pulse in enumerate(pulses):
-                for j, mu in enumerate(spec.mu):
-                    if at is None:
-                        t = table[i][j]
-                    else:
-                        r = latch_threshold(at, mu, pulse=pulse, **kw)
-                        sims += r.simulations
-                        t = r.threshold_g if r.latches else penalty_t
-                        duration = pulse.duration if len(pulses) > 1 else None
-                        rec[bias_threshold_column(b, mu, duration,
-                                                  relative_to=None if spec.spread_biases else relative)] = t
-                    grid.append(t)
-        latches = latches and all(t < penalty_t for t in grid)
-        rec["threshold_spread_g"] = threshold_spread(grid) if latches else OBJECTIVES["threshold_spread"].penalty(spec)
-    if "yield" in spec.objectives and spec.scatter is not None:  # load_problem demands [fab.yield]
-        y = latch_yield(design, spec.scatter, spec.target_g, spec.yield_window_g, pulse=pulses[0],
-                        criterion=spec.criterion)
-        sims += y.simulations
-        rec.update({"yield": y.value, "yield_loss": 1.0 - y.value, "yield_stderr": y.stderr})
-    return sims, latches
+    return dataclasses.replace(
+        base, recorded=recorded, needs=needs,
+        bias=BiasPlan(spec.bias_step, relative) if "bias" in needs else None,
+        spread=(SpreadPlan(_spread_biases(spec, design), None if spec.spread_biases else relative)
+                if "spread" in needs else None),
+        wafer=WaferPlan(spec.scatter, spec.yield_window_g) if spec.scatter is not None and "wafer" in needs else None,
+        penalties=tuple((n, OBJECTIVES[n].penalty(spec)) for n in recorded))
 
 
-def _reset_objective(spec: ProblemSpec, design: SensorDesign, rec: dict) -> None:
-    """The [reset] check of the as-built design against the named thesis actuator, into ``rec``."""
+def _spread_biases(spec: ProblemSpec, design: SensorDesign) -> tuple[float, ...]:
+    """The biases (m) ``threshold_spread`` takes T at: [fab] spread_bias, else the design's
+    bias b0 and b0 +- 0.5 um (the lower one only when it is >= 0)."""
+    if spec.spread_biases:
+        return spec.spread_biases
+    b0 = design.etch_bias
+    return tuple(b for b in (b0 - SPREAD_HALF_RANGE, b0, b0 + SPREAD_HALF_RANGE) if b >= 0)
+
+
+# ---- the evaluations a plan may need (objectives.NEEDS), each run once ---------------------------
+def _thresholds(p: Plan, done: dict[str, Any]) -> Thresholds:
+    grid: list[tuple[float, ...]] = []
+    nominal = None  # the search at the nominal pulse and mu1
+    latches, sims = True, 0
+    for pulse in p.pulses:
+        row = []
+        for mu in p.mu:
+            # no guess: the search starts from the (cheap) single-factor 1DOF threshold
+            # (a neighbouring threshold as the start took as many or more simulations)
+            r = latch_threshold(p.design, mu, pulse=pulse, xtol_g=p.xtol_g, max_g=p.max_g, criterion=p.criterion)
+            nominal = nominal or r
+            sims += r.simulations
+            latches = latches and r.latches
+            row.append(r.threshold_g if r.latches else p.non_latching_g)
+        grid.append(tuple(row))
+    return Thresholds(tuple(grid), nominal, latches, sims)
+
+
+def _bias(p: Plan, done: dict[str, Any]) -> BiasSensitivity:
+    assert p.bias is not None
+    return bias_sensitivity(p.design, p.mu[0], step=p.bias.step, pulse=p.pulses[0], nominal=done["thresholds"].nominal,
+                            criterion=p.criterion, xtol_g=p.xtol_g, max_g=p.max_g)
+
+
+def _spread(p: Plan, done: dict[str, Any]) -> SpreadGrid:
+    assert p.spread is not None
+    table: Thresholds = done["thresholds"]
+    grid: list[float] = []
+    found: list[tuple[float, int, float, float]] = []
+    sims = 0
+    for b in p.spread.biases:
+        at = p.design.replace(etch_bias=b) if b != p.design.etch_bias else None
+        for i, pulse in enumerate(p.pulses):
+            for j, mu in enumerate(p.mu):
+                if at is None:  # the design's own bias: the shared table
+                    t = table.grid[i][j]
+                else:
+                    r = latch_threshold(at, mu, pulse=pulse, criterion=p.criterion, xtol_g=p.xtol_g, max_g=p.max_g)
+                    sims += r.simulations
+                    t = r.threshold_g if r.latches else p.non_latching_g
+                    found.append((b, i, mu, t))
+                grid.append(t)
+    return SpreadGrid(tuple(grid), tuple(found), all(t < p.non_latching_g for t in grid), sims)
+
+
+def _wafer(p: Plan, done: dict[str, Any]) -> YieldResult:
+    assert p.wafer is not None
+    return latch_yield(p.design, p.wafer.scatter, p.target_g, p.wafer.window_g, pulse=p.pulses[0],
+                       criterion=p.criterion)
+
+
+def _reset(p: Plan, done: dict[str, Any]) -> ResetCheck:
+    """The [reset] check of the as-built design against the named thesis actuator."""
     from ..actuators.reset import actuator_named, reset_check
 
-    r = spec.reset
-    check = reset_check(design, actuator_named(r["actuator"]), mu=r["mu"],
-                        peak_temperature_limit=r["peak_temperature_limit"], check_buckling=r["check_buckling"])
-    margin = check.current_margin
-    rec.update({
-        "resettable": bool(check.resettable),
-        "reset_limited_by": check.limited_by,
-        "reset_shortfall": -margin if math.isfinite(margin) else OBJECTIVES["reset_margin"].penalty(spec),
-        "reset_current_mA": check.min_current * 1e3,
-        "reset_power_mW": check.min_power * 1e3,
-    })
+    r = p.reset
+    assert r is not None
+    return reset_check(p.design, actuator_named(r.actuator), mu=r.mu, peak_temperature_limit=r.peak_temperature_limit,
+                       check_buckling=r.check_buckling)
 
 
-#: g of a design that does not latch: infeasible, whatever the window
-NON_LATCHING_VIOLATION = 1.0
+_EVALUATIONS: dict[str, Callable[[Plan, dict[str, Any]], Any]] = {
+    "thresholds": _thresholds, "bias": _bias, "spread": _spread, "wafer": _wafer, "reset": _reset}
+assert tuple(_EVALUATIONS) == NEEDS
 
 
-def _constraint(spec: ProblemSpec, threshold_error_g: float, latches: bool, resettable: bool = True) -> float:
-    g = threshold_error_g - spec.window_g if spec.window_g > 0 else -1.0
-    if spec.reset.get("required") and not resettable:  # [reset] required = true: as bad as not latching
-        g = max(g, NON_LATCHING_VIOLATION)
-    return g if latches else max(g, NON_LATCHING_VIOLATION)
+def run(p: Plan) -> Results:
+    """Every evaluation ``p`` needs, once each, in the order of :data:`~.objectives.NEEDS`."""
+    done: dict[str, Any] = {}
+    for name, evaluation in _EVALUATIONS.items():
+        if name in p.needs:
+            done[name] = evaluation(p, done)
+    return Results(**done)
+
+
+def record(p: Plan, results: Results) -> dict:
+    """The evaluation record of ``p``: every recorded objective's columns from ``results``, laid
+    out as the archives are (see :mod:`~.objectives`), then the constraint and the verdict."""
+    values = {}
+    for name in p.recorded:
+        o = OBJECTIVES[name]
+        values[name] = dict(o.compute(p, results))
+        missing = [c for c in o.columns if c not in values[name]]
+        if missing:
+            raise TypeError(f"objective {name!r} computed no {', '.join(missing)}")
+    # objectives with evaluations of their own, of the thresholds alone (the window's quantity
+    # first), of the design alone
+    own = [n for n in p.recorded if set(OBJECTIVES[n].needs) - {"thresholds"}]
+    of_thresholds = sorted((n for n in p.recorded if OBJECTIVES[n].needs and n not in own),
+                           key=lambda n: n != WINDOW.quantity)
+    of_design = [n for n in p.recorded if not OBJECTIVES[n].needs]
+    table = results.thresholds.grid
+    rec: dict = dict(p.point)
+    if len(p.pulses) > 1:
+        rec.update({duration_threshold_column(pulse.duration, mu): t for pulse, row in zip(p.pulses, table, strict=True)
+                    for mu, t in zip(p.mu, row, strict=True)})
+    for name in own:
+        rec.update(values[name])
+    rec.update({threshold_column(mu): t for mu, t in zip(p.mu, table[0], strict=True)})  # the nominal pulse
+    for name in of_thresholds:
+        rec.update(values[name])
+    if p.criterion != "first-stop":  # archives predating the criterion ran first-stop
+        rec["criterion"] = p.criterion
+    for name in of_design:
+        rec.update(values[name])
+    latches = results.latches
+    rec[WINDOW.column] = WINDOW.value(values[WINDOW.quantity][OBJECTIVES[WINDOW.quantity].column], latches,
+                                      rec.get("resettable", True), window_g=p.window_g,
+                                      reset_required=p.reset is not None and p.reset.required)
+    rec["latches"] = latches
+    rec["feasible"] = bool(latches and rec[WINDOW.column] <= 0)
+    rec["simulations"] = results.simulations
+    return rec
 
 
 def objective_vector(spec: ProblemSpec, rec: dict) -> list[float]:
@@ -173,7 +220,9 @@ def objective_vector(spec: ProblemSpec, rec: dict) -> list[float]:
 
 def constraint_vector(spec: ProblemSpec, rec: dict) -> list[float]:
     """pymoo's G row of one record."""
-    return [_constraint(spec, rec["threshold_error_g"], rec["latches"], rec.get("resettable", True))]
+    quantity = rec[OBJECTIVES[WINDOW.quantity].column]
+    return [WINDOW.value(quantity, rec["latches"], rec.get("resettable", True), window_g=spec.window_g,
+                         reset_required=bool(spec.reset.get("required")))]
 
 
 class LatchProblem(Problem):

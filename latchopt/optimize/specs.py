@@ -215,14 +215,6 @@ class ProblemSpec:
         """Every pulse duration a threshold is found at (s); the first is the nominal one."""
         return self.pulse_durations or (self.pulse_duration,)
 
-    def spread_grid(self, design: SensorDesign) -> tuple[float, ...]:
-        """The biases (m) ``threshold_spread`` takes T at: [fab] spread_bias, else the design's
-        bias b0 and b0 +- 0.5 um (the lower one only when it is >= 0)."""
-        if self.spread_biases:
-            return self.spread_biases
-        b0 = design.etch_bias
-        return tuple(b for b in (b0 - SPREAD_HALF_RANGE, b0, b0 + SPREAD_HALF_RANGE) if b >= 0)
-
     def pulses(self) -> list[Pulse]:
         """The pulses of the spec, one per duration."""
         if self.pulse_kind == "sampled":
