@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from .objectives import OBJECTIVES
+
 __all__ = ["pareto_front", "hypervolume"]
 
 
@@ -15,7 +17,8 @@ def pareto_front(df: pd.DataFrame, columns: list[str]) -> pd.DataFrame:
     feas = df[df["feasible"]].copy()
     if feas.empty:
         return feas
-    feas = feas.drop_duplicates(subset=columns + ["friction_sensitivity"])
+    # S is in every record: two rows alike in it and in the objectives are one design
+    feas = feas.drop_duplicates(subset=columns + [OBJECTIVES["friction_sensitivity"].column])
     F = feas[columns].to_numpy(float)
     idx = NonDominatedSorting().do(F, only_non_dominated_front=True)
     return feas.iloc[np.sort(idx)].sort_values(columns[-1]).reset_index(drop=True)

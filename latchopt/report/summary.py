@@ -58,34 +58,25 @@ def run_summary(rd: RunDirectory, meta: dict) -> list[str]:
             lines.append(f"best design: {geo}")
             sens = f", S {s:.4g}" if math.isfinite(s) else ""  # one friction coefficient: no S
             lines.append(f"  {th}{sens}, footprint {r[area_col]:.3f} mm^2, feasible {bool(r['feasible'])}")
-            if "yield" in r:
-                lines.append(f"  yield {r['yield']:.4g} +- {r['yield_stderr']:.2g} (Monte-Carlo standard error) of "
-                             f"{problem.get('scatter', {}).get('samples', '?')} wafer samples")
-            for name in problem.get("objectives", []):
+            for name in problem.get("objectives", []):  # each objective as it declares (objectives.Summary)
                 o = OBJECTIVES.get(name)
-                if o is not None and name not in ("friction_sensitivity", "footprint", "yield") and o.column in r:
-                    lines.append(f"  {o.label}: {r[o.column]:.4g} {o.unit}".rstrip())
+                line = o.summary.best(o, r, problem) if o is not None else None
+                if line is not None:
+                    lines.append(line)
         else:
             ranges = []
             for name in problem.get("objectives", ["friction_sensitivity", "footprint"]):
                 o = OBJECTIVES.get(name)
                 if o is None or o.column not in res:
                     continue
-                lo, hi = res[o.column].min(), res[o.column].max()
-                if name == "friction_sensitivity":
-                    ranges.append(f"S {lo:.4g}-{hi:.4g}")
-                elif name == "footprint":
-                    ranges.append(f"footprint {lo:.3f}-{hi:.3f} mm^2")
-                else:
-                    ranges.append(f"{name.replace('_', ' ')} {lo:.4g}-{hi:.4g} {o.unit}".rstrip())
+                ranges.append(o.summary.front(o, res[o.column].min(), res[o.column].max()))
             lines.append(f"front: {len(res)} non-dominated feasible designs, " + ", ".join(ranges))
         # archives made before the criterion existed ran the first-stop rule
         lines.append(f"latch criterion: {problem.get('criterion', 'first-stop')}")
-    if res is not None and len(res) and any(o == "friction_sensitivity"
-                                            for o in meta.get("spec", {}).get("problem", {}).get("objectives", [])):
-        mus = meta["spec"]["problem"].get("mu", [0.3, 0.6])
-        lines.append(f"  (S = T({mus[-1]:g})/T({mus[0]:g}) - 1, the friction sensitivity of Eq 4.34: how much the "
-                     "threshold moves between the two friction coefficients; 0 is insensitive)")
+        for name in problem.get("objectives", []):
+            o = OBJECTIVES.get(name)
+            if o is not None and o.summary.note is not None:
+                lines.append(o.summary.note(problem))
     from .run_state import machine_changes
 
     lines += machine_changes(meta)
