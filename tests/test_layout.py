@@ -124,6 +124,7 @@ def test_readme_layout_matches_the_tree():
     named = set(re.findall(r"([a-z_]+\.py)", block.group(1)))
     files = {p.name for p in PACKAGE.rglob("*.py") if p.name not in ("__init__.py", "__main__.py")}
     assert named == files, f"only in README: {sorted(named - files)}; only in the tree: {sorted(files - named)}"
-    dirs = {p.name for p in PACKAGE.rglob("*") if p.is_dir() and p.name != "__pycache__"}
+    # __pycache__ holds numba's per-digest cache folders (model/compiled_cache.py): not package folders
+    dirs = {p.name for p in PACKAGE.rglob("*") if p.is_dir() and "__pycache__" not in p.relative_to(PACKAGE).parts}
     for d in dirs:
         assert re.search(rf"\b{d}/", block.group(1)), f"README layout does not show the folder {d}/"
