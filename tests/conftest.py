@@ -1,3 +1,16 @@
+"""Shared fixtures, and the test tiers (markers declared in pyproject.toml):
+
+- default (``python -m pytest``): all not marked ``slow`` or ``hours``, on 2 xdist workers (``-n 2``
+  in addopts; ``-n 0`` runs in this process, e.g. for ``--pdb``);
+- ``-m core``: the model and archive unit tests, no CLI subprocess, no optimisation run;
+- ``-m slow``: the scipy transcriptions of the printed equations (tests/test_reference.py) and
+  the long runs (fault injection, calibration fits, Dask). CI runs the default tier, then this;
+- ``-m hours``: beyond CI's budget (a scipy run of half an hour or more), run by hand.
+
+Fixtures that cost a run or a threshold search are session-scoped where nothing mutates what
+they return (each xdist worker builds its own), and nothing heavy runs when a module is imported.
+"""
+
 import os
 import shutil
 import subprocess
@@ -8,7 +21,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from latchopt import SensorDesign
+from latchopt import SensorDesign, latch_threshold
 
 
 @pytest.fixture(scope="session")
@@ -19,6 +32,12 @@ def design2():
 @pytest.fixture(scope="session")
 def optimum():
     return SensorDesign.named("table4.4")
+
+
+@pytest.fixture(scope="session")
+def optimum_threshold(optimum):
+    """The Table 4.4 optimum's first-stop threshold at mu = 0.3 (g), searched once per session."""
+    return latch_threshold(optimum, 0.3, criterion="first-stop").threshold_g
 
 
 DATA = Path(__file__).parent / "data"
@@ -48,10 +67,17 @@ def specs(tmp_path_factory):
     return d
 
 
-@pytest.fixture(scope="module")
-def reference(specs, tmp_path_factory):
-    out = tmp_path_factory.mktemp("ref") / "run"
-    r = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out))
+@pytest.fixture(scope="session")
+def reference(tmp_path_factory):
+    """The tiny NSGA-II run, once per session (per xdist worker): (run directory, CLI result).
+
+    Tests read it or copy it (``shutil.copytree``) before changing anything; its spec is a copy
+    of its own, so a module that edits its ``specs`` cannot touch it."""
+    d = tmp_path_factory.mktemp("ref")
+    for f in DATA.glob("*.toml"):
+        shutil.copy(f, d / f.name)
+    out = d / "run"
+    r = cli("run", str(d / "tiny-nsga2.toml"), "--out", str(out))
     assert r.returncode == 0, r.stderr
     return out, r
 
@@ -60,3 +86,34 @@ def table(path):
     return pd.read_parquet(path / "evaluations.parquet").drop(columns=TIMING)
 
 
+@pytest.hookimpl(trylast=True)  # after the terminal reporter is configured
+def pytest_configure(config):
+    """Before any xdist worker starts (in the controller, once per session):
+
+    - create this user's signing key: two CLI runs that both find it missing at the same moment
+      could otherwise read it half written (without this the first run of the session creates
+      it, in the same place);
+    - load the kernel's machine code, compiling it if the numba cache is cold (a fresh clone,
+      or an edit of a source it depends on: ~1 min of one core). Else every worker, and every
+      CLI run and loky worker they start meanwhile, compiles it at the same time.
+    """
+    if hasattr(config, "workerinput"):  # an xdist worker: the controller did it
+        return
+    from latchopt.archive.signature import check_key
+    from latchopt.errors import RunError
+
+    try:
+        check_key()
+    except RunError:  # an unusable key: the runs of the session report it, one line each
+        pass
+    if getattr(config.option, "numprocesses", None) and not config.option.collectonly:
+        import time
+
+        from latchopt import simulate
+
+        t0 = time.perf_counter()
+        simulate(SensorDesign.named("design2"), 100.0, 0.3)
+        seconds = time.perf_counter() - t0
+        reporter = config.pluginmanager.get_plugin("terminalreporter")
+        if reporter is not None and seconds > 5:
+            reporter.write_line(f"compiled the kernel into the numba cache in {seconds:.0f} s, before the workers")

@@ -12,6 +12,9 @@ from latchopt.optimize.objectives import threshold_column
 from latchopt.optimize.specs import load_run
 from latchopt.report.run_report import write_report
 
+#: its module fixture (the `sweep_run` run) is built once: all its tests on one xdist worker
+pytestmark = pytest.mark.xdist_group("algorithms")
+
 
 @pytest.fixture(scope="module")
 def sweep_run(specs, tmp_path_factory):

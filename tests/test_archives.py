@@ -7,7 +7,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from latchopt import SensorDesign, latch_threshold, simulate
+from latchopt import SensorDesign, simulate
 from latchopt.model.pulses import half_sine
 from latchopt.optimize.objectives import NON_LATCHING_FACTOR, threshold_column
 from latchopt.optimize.specs import load_run
@@ -16,6 +16,7 @@ ROOT = Path(__file__).parent.parent
 ARCHIVED = sorted(p.parent.name for p in (ROOT / "runs").glob("*/run.json"))
 
 
+@pytest.mark.core
 def test_there_are_archives():
     assert "nsga2-footprint" in ARCHIVED
 
@@ -75,13 +76,15 @@ def _threshold_reproduced(design, t, mu, xtol, pulse, name="", criterion="first-
     return False
 
 
-def test_the_archive_check_catches_a_drift(optimum):
-    t = latch_threshold(optimum, 0.3, criterion="first-stop").threshold_g
+@pytest.mark.core
+def test_the_archive_check_catches_a_drift(optimum, optimum_threshold):
+    t = optimum_threshold
     assert _threshold_reproduced(optimum, t, 0.3, 0.01, half_sine())
     with pytest.raises(AssertionError, match="drifted"):
         _threshold_reproduced(optimum, t + 0.05, 0.3, 0.01, half_sine())
 
 
+@pytest.mark.core
 def test_archived_objectives_follow_from_the_archived_thresholds():
     """S, footprint and the window constraint are recomputed from each archive's own columns."""
     for name in ARCHIVED:
@@ -99,6 +102,7 @@ def test_archived_objectives_follow_from_the_archived_thresholds():
 CHECKPOINTED = [n for n in ARCHIVED if (ROOT / "runs" / n / "checkpoint.json").is_file()]
 
 
+@pytest.mark.core
 def test_every_population_archive_has_a_data_checkpoint_and_no_pickle():
     population = [n for n in ARCHIVED if load_run(n, ROOT).algorithm in ("ga", "nsga2", "hybrid")]
     assert population and sorted(population) == CHECKPOINTED

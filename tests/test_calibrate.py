@@ -15,6 +15,9 @@ from conftest import cli
 from latchopt import SensorDesign, latch_threshold
 from latchopt.fab.calibrate import CalibrationError, Measurement, calibrate, read_measurements
 
+#: its module fixture (`model_data`, six threshold searches) is built once: all its tests on one xdist worker
+pytestmark = pytest.mark.xdist_group("calibrate")
+
 TRUE_BIAS = 1.0e-6
 TRUE_MU = {"cycle1": 0.77, "cycle2": 0.58, "cycle3": 0.65}
 
@@ -36,6 +39,7 @@ def _measurements(rows, sigma=None, noise=None):
             for (name, c, t), e in zip(rows, noise, strict=True)]
 
 
+@pytest.mark.slow  # a joint fit over the model's thresholds: a long run (~1-2 min loaded)
 def test_recovers_bias_and_friction_from_noise_free_model_data(model_data):
     cal = calibrate(_measurements(model_data), criterion="first-stop")
     assert cal.etch_bias == pytest.approx(TRUE_BIAS, abs=0.05e-6)
@@ -44,6 +48,7 @@ def test_recovers_bias_and_friction_from_noise_free_model_data(model_data):
     assert max(abs(r) for r in cal.residuals_g) < 0.05
 
 
+@pytest.mark.slow  # a joint fit over the model's thresholds: a long run (~1-2 min loaded)
 def test_with_1g_noise_the_truth_lies_in_the_95_percent_intervals(model_data):
     noise = np.random.default_rng(7).normal(0.0, 1.0, len(model_data))
     cal = calibrate(_measurements(model_data, sigma=1.0, noise=noise), criterion="first-stop")
@@ -63,6 +68,7 @@ def test_one_design_cannot_separate_bias_and_friction(model_data):
     assert cal.bias_fixed and cal.mu["cycle2"] == pytest.approx(0.58, abs=0.01)
 
 
+@pytest.mark.slow  # a joint fit over the model's thresholds: a long run (~1-2 min loaded)
 def test_cli_json_and_plot(tmp_path, model_data):
     data = tmp_path / "shock.csv"
     data.write_text("design,condition,threshold_g,pulse\n" + "".join(

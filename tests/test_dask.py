@@ -1,4 +1,6 @@
-"""Dask backend: a real LocalCluster (2 workers, loopback), same results as loky, survives a dead worker."""
+"""Dask backend: a real LocalCluster (2 workers, loopback), same results as loky, survives a dead worker.
+
+Both start a cluster and run on it: long runs, in the ``slow`` tier (CI runs it)."""
 
 import os
 import signal
@@ -20,6 +22,7 @@ from latchopt.optimize.specs import load_problem  # noqa: E402
 DATA = Path(__file__).parent / "data"
 
 
+@pytest.mark.slow  # a dask LocalCluster of 2 workers and a run on it: a long run (~1 min loaded)
 def test_dask_run_equals_loky_run(reference, specs, tmp_path):
     out = tmp_path / "dask"
     r = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out), "--backend", "dask")
@@ -27,6 +30,7 @@ def test_dask_run_equals_loky_run(reference, specs, tmp_path):
     pd.testing.assert_frame_equal(table(out), table(reference[0]))
 
 
+@pytest.mark.slow  # a dask LocalCluster of 2 workers and a run on it: a long run (~1 min loaded)
 def test_worker_killed_mid_generation_loses_nothing():
     spec = load_problem(DATA / "tiny-problem.toml")
     rng = np.random.default_rng(7)

@@ -5,6 +5,8 @@ import pytest
 from latchopt import DesignError, SensorDesign
 from latchopt.model.design import NAMED_DESIGNS
 
+pytestmark = pytest.mark.core
+
 
 def test_design2_lumped_parameters_match_table_4_1(design2):
     lp = design2.lumped()

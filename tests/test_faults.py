@@ -3,6 +3,7 @@
 Each run is the tiny NSGA-II spec (pop 6, 3 generations, 2 loky workers) and must end with the
 evaluations table of the undisturbed ``reference`` run (timing columns dropped). The processes
 of a run are found by an environment tag that its loky workers and resource trackers inherit.
+The fault runs are long and in the ``slow`` tier (CI runs it); the lock tests are not.
 """
 
 import json
@@ -133,6 +134,7 @@ def _one_error_line(stderr):
 
 
 # ---- a dying loky worker --------------------------------------------------------------------
+@pytest.mark.slow  # a tiny run killed or starved on purpose, then resumed: a long run (~15 s idle, ~1 min loaded)
 def test_worker_killed_mid_design_is_resubmitted():
     spec = load_problem(DATA / "tiny-problem.toml")
     rng = np.random.default_rng(7)
@@ -181,6 +183,7 @@ def _children():
     return out
 
 
+@pytest.mark.slow  # a tiny run killed or starved on purpose, then resumed: a long run (~15 s idle, ~1 min loaded)
 def test_cli_run_survives_a_dead_worker(reference, specs, tmp_path):
     out = tmp_path / "run"
     tag = uuid.uuid4().hex
@@ -196,6 +199,7 @@ def test_cli_run_survives_a_dead_worker(reference, specs, tmp_path):
     assert _meta(out)["status"] == "finished"
 
 
+@pytest.mark.slow  # a tiny run killed or starved on purpose, then resumed: a long run (~15 s idle, ~1 min loaded)
 def test_workers_that_keep_dying_stop_the_run_with_one_line_and_it_resumes(reference, specs, tmp_path):
     out = tmp_path / "run"
     r = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out),
@@ -213,6 +217,7 @@ def test_workers_that_keep_dying_stop_the_run_with_one_line_and_it_resumes(refer
 
 
 # ---- signals to the main process ------------------------------------------------------------
+@pytest.mark.slow  # a tiny run killed or starved on purpose, then resumed: a long run (~15 s idle, ~1 min loaded)
 def test_sigterm_stops_like_ctrl_c_and_ends_the_workers(reference, specs, tmp_path):
     out = tmp_path / "run"
     r, procs = _busy_run(specs, out)
@@ -227,6 +232,7 @@ def test_sigterm_stops_like_ctrl_c_and_ends_the_workers(reference, specs, tmp_pa
     pd.testing.assert_frame_equal(table(out), table(reference[0]))
 
 
+@pytest.mark.slow  # a tiny run killed or starved on purpose, then resumed: a long run (~15 s idle, ~1 min loaded)
 def test_killed_main_process_leaves_no_workers_and_shows_as_interrupted(reference, specs, tmp_path):
     out = tmp_path / "run"
     r, procs = _busy_run(specs, out)
@@ -251,6 +257,7 @@ def sleeper():
     p.wait()
 
 
+@pytest.mark.core
 def test_lock_holds_pid_and_start_time(tmp_path):
     rd = RunDirectory(tmp_path / "run")
     rd.acquire()
@@ -292,6 +299,7 @@ def test_lock_of_a_reused_pid_is_stale_and_taken_over(tmp_path, sleeper):
     rd.release()
 
 
+@pytest.mark.core
 def test_lock_of_a_dead_or_zombie_process_is_stale(tmp_path):
     rd = RunDirectory(tmp_path / "run")
     rd.path.mkdir()
@@ -362,6 +370,7 @@ def _check_disk_full_error(r, out):
                                                                          "resume")
 
 
+@pytest.mark.slow  # a tiny run killed or starved on purpose, then resumed: a long run (~15 s idle, ~1 min loaded)
 @pytest.mark.parametrize("meta_too", [False, True], ids=["journal-full", "run.json-too"])
 def test_full_disk_stops_with_one_line_and_resumes(reference, specs, tmp_path, meta_too):
     out = tmp_path / "run"
@@ -392,6 +401,7 @@ def _mount_tmpfs(path, size):
         pytest.skip(f"cannot mount a tmpfs here: {p.stderr.decode().strip()}")
 
 
+@pytest.mark.slow  # a tiny run killed or starved on purpose, then resumed: a long run (~15 s idle, ~1 min loaded)
 def test_really_full_disk(reference, specs, tmp_path):
     disk = tmp_path / "disk"
     _mount_tmpfs(disk, "48k")  # holds a generation or so of this run, not three

@@ -10,6 +10,9 @@ from latchopt import SensorDesign, friction_sensitivity, latch_threshold, simula
 from latchopt.model.design import LumpedParameters
 from latchopt.model.pulses import half_sine
 
+#: its module fixture (`design2_thresholds`, four threshold searches) is built once: all its tests on one xdist worker
+pytestmark = pytest.mark.xdist_group("fidelity")
+
 
 def fig46_case() -> LumpedParameters:
     """A.2.3 case of Fig 4.6: M = 2.65e-7, m = 5.64e-11, kl = 4.44 (E = 169 GPa), k = 1.324.

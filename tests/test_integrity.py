@@ -216,6 +216,7 @@ def test_a_pickled_checkpoint_is_never_loaded(reference, specs, tmp_path, path, 
         assert (out / "checkpoint.pkl").is_file()  # left as it was
 
 
+@pytest.mark.core
 def test_the_package_never_unpickles():
     """No pickle, dill or joblib load anywhere in latchopt: checkpoints are data."""
     import re

@@ -14,6 +14,8 @@ from latchopt.model.dynamics import kernel as K
 from latchopt.model.dynamics.simulate import parameter_vector
 from latchopt.model.pulses import PULSE_HALF_SINE, G, half_sine
 
+pytestmark = pytest.mark.core
+
 
 def _params(design, mu=0.3, accel_g=100.0):
     return parameter_vector(design.lumped(), accel_g * G, mu, half_sine(), "2dof", Tolerances(), 0.0, None)

@@ -1,22 +1,27 @@
 """Compiled kernel vs the plain scipy solve_ivp transcriptions of the printed equations.
 
+Every comparison here is in the ``slow`` tier (CI runs it after the default tier): the
+scipy runs take 10 s to minutes each, where the kernel takes milliseconds. The designs and
+thresholds they share are session fixtures, drawn on first use, not at import.
+
 Two references (latchopt.model.dynamics.reference):
 - "coulomb": scipy DOP853 with every contact and friction switch a located event and the
   Coulomb stick/slip decision at u = 0. 10-20 s per run on any Table 4.3 design, so all
-  ten random designs are checked (CI runs a representative four, -m slow the rest).
+  ten random designs are checked.
 - "sign": the MATLAB structure as printed, sign(u) and max(delta, 0) stepped across.
   Its stick phases are chatter; scipy needs ~10 s per run on the softest random latch,
   2 min on the next and from half an hour to well over an hour per run at kl ~ 5 N/m
   (random2), where rtol 1e-8 is not converged
-  (test_printed_sign_reference_is_not_converged_on_a_stiff_latch). CI runs the softest
-  random design and Table 4.4; -m slow adds the next.
+  (test_printed_sign_reference_is_not_converged_on_a_stiff_latch, marked ``hours``: beyond
+  CI's budget, run by hand with -m hours). The sign cases are the softest two random
+  designs and Table 4.4.
 Both follow A.2.5's first-stop rule, so the kernel is asked for criterion="first-stop" here.
 
 The "full" criterion (the whole shock event: mass reversal and stick-slip, separation,
 renewed contact, until latched or proven not to latch) is checked against the coulomb
 reference with criterion="full", where the mass's switches are located events too:
-Design 2 at 5.9 ms in CI; Design 2 at 20 ms (where the mass sticks on the latch and is
-pushed on later) and three random designs with -m slow.
+Design 2 at 5.9 ms and at 20 ms (where the mass sticks on the latch and is pushed on
+later), and three random designs.
 """
 
 import numpy as np
@@ -41,14 +46,24 @@ def random_designs(n=10, seed=20101):
     return sorted(out, key=lambda dt: dt[0].lumped().kl)  # softest latch first
 
 
-DESIGNS = random_designs()
+#: how many random designs are drawn (the parametrisations below need it before the draw)
+N_RANDOM = 10
 
 
-def _case(i):
+@pytest.fixture(scope="session")
+def drawn():
+    """The ten random designs with their kernel thresholds, drawn once per session (not at
+    import: the draw runs a threshold search per candidate)."""
+    designs = random_designs(N_RANDOM)
+    assert len(designs) == N_RANDOM
+    return designs
+
+
+def _case(request, i):
+    """(design, kernel threshold) of a case: a random design or the Table 4.4 optimum."""
     if i == "table4.4":
-        d = SensorDesign.named("table4.4")
-        return d, latch_threshold(d, 0.3, criterion="first-stop").threshold_g
-    return DESIGNS[i]
+        return SensorDesign.named("table4.4"), request.getfixturevalue("optimum_threshold")
+    return request.getfixturevalue("drawn")[i]
 
 
 def _check_agreement(design, threshold, friction):
@@ -64,25 +79,23 @@ def _check_agreement(design, threshold, friction):
     assert ours.latch_time == pytest.approx(clear.end_time, rel=1e-3)
 
 
-# CI: the softest and the stiffest random latch, random2 (where the printed reference is not
-# converged at rtol 1e-8) and the Table 4.4 optimum; -m slow: the other seven.
-IN_CI = {0, 2, 9}
-COULOMB_CASES = [pytest.param(i, id=f"random{i}", marks=() if i in IN_CI else pytest.mark.slow)
-                 for i in range(len(DESIGNS))] + ["table4.4"]
+COULOMB_CASES = [pytest.param(i, id=f"random{i}") for i in range(N_RANDOM)] + ["table4.4"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("i", COULOMB_CASES)
-def test_kernel_agrees_with_coulomb_reference(i):
-    _check_agreement(*_case(i), friction="coulomb")
+def test_kernel_agrees_with_coulomb_reference(request, i):
+    _check_agreement(*_case(request, i), friction="coulomb")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("i", COULOMB_CASES)
-def test_remaining_travel_agrees_with_coulomb_reference(i):
+def test_remaining_travel_agrees_with_coulomb_reference(request, i):
     # A continuous check of the whole contact phase: where the mass stops 1 g below the
     # threshold (1-8 um short of ybar). Measured with the kernel's default tolerances:
     # within 3e-6 on the soft latches, up to 1.1e-3 on the stiff ones (within 3e-4 with
     # the kernel's tolerances 100x tighter, so the difference is the kernel's own error).
-    design, threshold = _case(i)
+    design, threshold = _case(request, i)
     ybar = design.lumped().ybar
     ref = reference_simulate(design, threshold - 1.0, 0.3, rtol=1e-8, friction="coulomb")
     ours = simulate(design, threshold - 1.0, 0.3, criterion="first-stop")
@@ -90,14 +103,14 @@ def test_remaining_travel_agrees_with_coulomb_reference(i):
     assert ybar - ours.end_travel == pytest.approx(ybar - ref.end_travel, rel=3e-3)
 
 
-@pytest.mark.parametrize("i", [pytest.param(0, id="random0"), pytest.param(1, id="random1", marks=pytest.mark.slow),
-                               "table4.4"])
-def test_kernel_agrees_with_printed_sign_reference(i):
-    _check_agreement(*_case(i), friction="sign")
-
-
 @pytest.mark.slow
-def test_printed_sign_reference_is_not_converged_on_a_stiff_latch():
+@pytest.mark.parametrize("i", [pytest.param(0, id="random0"), pytest.param(1, id="random1"), "table4.4"])
+def test_kernel_agrees_with_printed_sign_reference(request, i):
+    _check_agreement(*_case(request, i), friction="sign")
+
+
+@pytest.mark.hours  # the printed sign() on random2: from half an hour to well over an hour
+def test_printed_sign_reference_is_not_converged_on_a_stiff_latch(drawn):
     """random2 (kl 4.8 N/m): the printed sign() at rtol 1e-8 latches below the Coulomb limit.
 
     (On the kl = 25 N/m design of docs/criterion.md the cause is the mass' sign(v) at the
@@ -105,12 +118,13 @@ def test_printed_sign_reference_is_not_converged_on_a_stiff_latch():
 
     Recorded so the reason random2 is not among the sign-reference cases stays checkable.
     """
-    design, threshold = DESIGNS[2]
+    design, threshold = drawn[2]
     sign = reference_simulate(design, threshold - 0.05, 0.3, rtol=1e-8, friction="sign")
     coulomb = reference_simulate(design, threshold - 0.05, 0.3, rtol=1e-8, friction="coulomb")
     assert sign.latched and not coulomb.latched
 
 
+@pytest.mark.core
 def test_coulomb_reference_rejects_unknown_friction_model():
     with pytest.raises(ValueError, match="friction must be"):
         reference_simulate(SensorDesign.named("design2"), 100, 0.3, friction="tanh")
@@ -125,20 +139,25 @@ _SAME_PROOF = {"no further contact": "cannot reach the latch again", "energy bel
                "jammed": "stuck in contact"}
 
 
-def _full_case(case):
+@pytest.fixture(scope="session")
+def drawn_three():
+    """The first three designs of the fixed-seed draw (seed 20101, as ``drawn``), softest latch first."""
+    return random_designs(3)
+
+
+def _full_case(request, case):
     """(design, pulse duration) of a full-criterion case."""
     if case.startswith("design2"):
         return SensorDesign.named("design2"), {"design2-5.9ms": 5.9e-3, "design2-20ms": 20e-3}[case]
-    # the first three designs of the fixed-seed draw (seed 20101, as DESIGNS), softest latch first
-    return random_designs(3)[int(case.removeprefix("random"))][0], 5.9e-3
+    return request.getfixturevalue("drawn_three")[int(case.removeprefix("random"))][0], 5.9e-3
 
 
-FULL_CASES = ["design2-5.9ms"] + [pytest.param(c, marks=pytest.mark.slow)
-                                  for c in ("design2-20ms", "random0", "random1", "random2")]
+FULL_CASES = ["design2-5.9ms", "design2-20ms", "random0", "random1", "random2"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", FULL_CASES)
-def test_full_threshold_agrees_with_reference(case):
+def test_full_threshold_agrees_with_reference(request, case):
     """The kernel's full-criterion threshold (mu 0.3) brackets the reference's within +-0.05 g.
 
     Measured: the reference's own threshold, bracketed to 0.003 g by bisection at rtol 1e-8
@@ -151,7 +170,7 @@ def test_full_threshold_agrees_with_reference(case):
     on random1 and random2 the run just below the threshold ends with mass and latch jammed
     at the pulse end, so the release of the stuck mass near the pulse peak decides it.
     """
-    design, duration = _full_case(case)
+    design, duration = _full_case(request, case)
     pulse = half_sine(duration)
     threshold = latch_threshold(design, 0.3, pulse=pulse, criterion="full").threshold_g
     below = reference_simulate(design, threshold - 0.05, 0.3, pulse=pulse, **FULL)
@@ -160,6 +179,7 @@ def test_full_threshold_agrees_with_reference(case):
     assert above.latched, f"scipy {above.outcome} ({above.reason}) 0.05 g above the kernel threshold {threshold} g"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("accel_g", "latched"), [(200, True), (100, False)])
 def test_full_outcome_agrees_with_reference(accel_g, latched):
     """Design 2, 20 ms pulse: 200 g latches (the first-stop rule says stopped: the mass stops
@@ -179,6 +199,7 @@ def test_full_outcome_agrees_with_reference(accel_g, latched):
         assert ours.end_time == ref.end_time == pulse.duration  # both prove it at the pulse end
 
 
+@pytest.mark.core
 def test_full_reference_needs_coulomb_friction():
     design = SensorDesign.named("design2")
     with pytest.raises(ValueError, match="needs friction='coulomb'"):

@@ -24,6 +24,9 @@ from latchopt.optimize.objectives import OBJECTIVES, bias_threshold_column
 from latchopt.optimize.problem import evaluate_design
 from latchopt.optimize.specs import load_problem, load_run
 
+#: its module fixture (`design2_yield`, a yield of 16 samples) is built once: all its tests on one xdist worker
+pytestmark = pytest.mark.xdist_group("robust")
+
 FS = "first-stop"
 DESIGN2 = SensorDesign.named("design2")
 

@@ -11,6 +11,7 @@ from latchopt.model.threshold import _one_dof_start
 from latchopt.optimize.specs import load_problem
 
 
+@pytest.mark.core
 def test_thesis_search_agrees_with_margin_search(optimum):
     fast = latch_threshold(optimum, 0.3, criterion="first-stop")
     thesis = latch_threshold(optimum, 0.3, method="thesis", guess_g=100, criterion="first-stop")
@@ -19,6 +20,7 @@ def test_thesis_search_agrees_with_margin_search(optimum):
     assert fast.simulations < thesis.simulations
 
 
+@pytest.mark.core
 def test_result_fields(optimum):
     r = latch_threshold(optimum, 0.6, guess_g=99)
     lo, hi = r.bracket
@@ -27,6 +29,7 @@ def test_result_fields(optimum):
     assert r.to_dict()["threshold_g"] == r.threshold_g
 
 
+@pytest.mark.core
 def test_design_that_does_not_latch_at_1000g_says_so():
     stiff = SensorDesign.named("design2").replace(wl=18e-6, ll=200e-6, Wf=20e-6, Lf=1e-3)
     r = latch_threshold(stiff, 0.6)
@@ -36,18 +39,21 @@ def test_design_that_does_not_latch_at_1000g_says_so():
     assert not simulate(stiff, 1000, 0.6).latched
 
 
+@pytest.mark.core
 def test_guess_far_off_still_brackets(optimum):
     a = latch_threshold(optimum, 0.3, guess_g=5)
     b = latch_threshold(optimum, 0.3, guess_g=900)
     assert a.threshold_g == pytest.approx(b.threshold_g, abs=0.01)
 
 
+@pytest.mark.core
 @pytest.mark.parametrize("kw", [{"method": "golden"}, {"xtol_g": 0}, {"max_g": math.nan}])
 def test_bad_arguments(optimum, kw):
     with pytest.raises(ValueError):
         latch_threshold(optimum, 0.3, **kw)
 
 
+@pytest.mark.core
 def test_default_search_starts_from_the_1dof_threshold(design2):
     r = latch_threshold(design2, 0.3, criterion="first-stop")
     single = latch_threshold(design2, 0.3, model="1dof-single")
@@ -56,6 +62,7 @@ def test_default_search_starts_from_the_1dof_threshold(design2):
     assert all(a < 1000 for a, *_ in r.history)  # max_g is only simulated when nothing below latches
 
 
+@pytest.mark.core
 @pytest.mark.parametrize("name", ["design2", "table4.4"])
 @pytest.mark.parametrize("mu", [0.3, 0.6])
 def test_the_1dof_slope_predicts_the_2dof_margin(name, mu):
@@ -77,6 +84,7 @@ def test_the_1dof_slope_predicts_the_2dof_margin(name, mu):
 _SPEC = Path(__file__).resolve().parent.parent / "problems" / "friction-sensitivity.toml"
 
 
+# not core: a dozen cold searches over all of Table 4.3, ~10-25 s
 @settings(max_examples=12, deadline=None)
 @given(u=st.lists(st.floats(0.0, 1.0), min_size=5, max_size=5), mu=st.sampled_from([0.3, 0.6]))
 def test_the_default_search_brackets_the_threshold_anywhere_in_table_4_3(u, mu):
@@ -93,6 +101,7 @@ def test_the_default_search_brackets_the_threshold_anywhere_in_table_4_3(u, mu):
     assert simulate(design, hi, mu=mu).latched and not simulate(design, lo, mu=mu).latched
 
 
+@pytest.mark.core
 def test_a_self_locking_friction_does_not_break_the_1dof_start():
     """Near mu ~ 1 the single-factor 1DOF force (divided by cos th - mu sin th) cannot be
     integrated; the search then starts at A.2.5's 100 g and says what simulate says at max_g."""

@@ -13,6 +13,9 @@ from conftest import cli, table
 
 from latchopt.archive.journal import Journal, chain_digest
 
+#: its module fixture (the `twin` run) is built once: all its tests on one xdist worker
+pytestmark = pytest.mark.xdist_group("travel")
+
 
 def snapshot(path):
     return {p.name: p.read_bytes() for p in sorted(path.iterdir()) if p.is_file()}

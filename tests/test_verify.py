@@ -20,6 +20,9 @@ from latchopt.optimize.objectives import objective_columns
 from latchopt.report import run_report
 from latchopt.report.verify import journal_generations, verify_run
 
+#: its module fixture (the `other` run) is built once: all its tests on one xdist worker
+pytestmark = pytest.mark.xdist_group("verify")
+
 
 def _snapshot(path):
     return {p.relative_to(path): p.read_bytes() for p in sorted(path.rglob("*")) if p.is_file()}
