@@ -121,6 +121,12 @@ def show(value: Any) -> str:
     return text if len(text) <= _MAX_SHOWN else text[: _MAX_SHOWN - 3] + "..."
 
 
+def show_path(value: Any) -> str:
+    """A file or directory name as a message quotes it: repr'd and never cut, since a cut path
+    cannot be found or fixed."""
+    return one_line(repr(str(value)))
+
+
 _BARE_KEY = re.compile(r"^[A-Za-z0-9_.-]{1,60}$")
 
 

@@ -20,7 +20,7 @@ from ..model.design import FIELD_DIMENSIONS, NAMED_DESIGNS, SensorDesign, check_
 from ..model.dynamics.simulate import CRITERIA, MAX_FRICTION, MODELS
 from ..model.pulses import PULSE_SHAPES, Pulse, duration_from_text, pulse_from_text
 from ..optimize.specs import MAX_G, MAX_PULSE_DURATION
-from ..units import check_number, one_line, show, split_assignment
+from ..units import check_number, one_line, show, show_path, split_assignment
 
 __all__ = ["UserError", "OneLineArgumentParser", "read_design", "read_pulse", "parse_pulse", "read_criterion",
            "duration_option", "describe_pulse",
@@ -145,35 +145,35 @@ def check_plot_path(option: str, value: str, formats: tuple[str, ...] = PLOT_FOR
     """A file a plot (or another output of ``formats``) can be written to: a known format, in an
     existing, writable directory."""
     if not value or "\x00" in value:
-        _fail(option, f"{show(value)} is not a file name")
+        _fail(option, f"{show_path(value)} is not a file name")
     p = Path(value)
     fmt = p.suffix.lower().lstrip(".")
     if fmt not in formats:
-        _fail(option, f"{show(value)}: the file name must end in one of .{', .'.join(formats)}")
+        _fail(option, f"{show_path(value)}: the file name must end in one of .{', .'.join(formats)}")
     if p.is_dir():
-        _fail(option, f"{show(value)} is a directory, not a file")
+        _fail(option, f"{show_path(value)} is a directory, not a file")
     parent = p.absolute().parent
     if not parent.is_dir():
-        _fail(option, f"{show(value)}: the directory {one_line(str(parent))} does not exist")
+        _fail(option, f"{show_path(value)}: the directory {one_line(str(parent))} does not exist")
     if not os.access(parent, os.W_OK | os.X_OK) or (p.exists() and not os.access(p, os.W_OK)):
-        _fail(option, f"{show(value)} cannot be written (permission denied)")
+        _fail(option, f"{show_path(value)} cannot be written (permission denied)")
     return p
 
 
 def check_run_dir(option: str, value: str) -> Path:
     """A run directory that is one or can be made: not a file, under a writable directory."""
     if not value or "\x00" in value:
-        _fail(option, f"{show(value)} is not a directory name")
+        _fail(option, f"{show_path(value)} is not a directory name")
     p = Path(value)
     if os.path.lexists(p) and not p.is_dir():
-        _fail(option, f"{show(value)} is a file, not a directory")
+        _fail(option, f"{show_path(value)} is a file, not a directory")
     q = p.absolute()
     while not os.path.lexists(q) and q != q.parent:
         q = q.parent
     if not q.is_dir():
-        _fail(option, f"{show(value)}: {one_line(str(q))} is a file, so the directory cannot be made")
+        _fail(option, f"{show_path(value)}: {one_line(str(q))} is a file, so the directory cannot be made")
     if not os.access(q, os.W_OK | os.X_OK):
-        _fail(option, f"{show(value)}: {one_line(str(q))} is not writable")
+        _fail(option, f"{show_path(value)}: {one_line(str(q))} is not writable")
     return p
 
 

@@ -13,7 +13,7 @@ from ..archive.rundir import RunDirectory
 from ..errors import LatchoptError
 from ..optimize.specs import BACKENDS, RunSpec, check_run_setting, find_run_spec, load_problem, load_run, project_root
 from ..report.summary import generations_done, run_summary
-from ..units import one_line, show
+from ..units import one_line, show, show_path
 from .common import UserError, check_run_dir
 
 __all__ = ["add_commands"]
@@ -248,7 +248,7 @@ def _archived_run(name: str) -> tuple[Path, RunSpec | None]:
     is the one ``run`` uses, ``runs/NAME/`` beside the spec; it may not exist yet.
     """
     if not name or "\x00" in name:
-        raise UserError(f"{show(name)} is neither a run name nor a run directory")
+        raise UserError(f"{show_path(name)} is neither a run name nor a run directory")
     path = Path(name)
     if path.is_dir():
         rd = RunDirectory(path)

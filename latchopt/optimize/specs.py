@@ -25,7 +25,7 @@ from ..fab.robust import DEFAULT_BIAS_STEP, MAX_YIELD_SAMPLES, WaferScatter
 from ..model.design import DESIGN_VARIABLES, FIELD_DIMENSIONS, TABLE_4_3_BOUNDS, SensorDesign, check_field
 from ..model.dynamics.simulate import CRITERIA, DEFAULT_CRITERION, MAX_FRICTION
 from ..model.pulses import MAX_PULSE_DURATION, MIN_PULSE_DURATION, PULSE_SHAPES, Pulse, read_pulse_csv, sampled
-from ..units import check_address, check_number, one_line, read_toml, show, show_key
+from ..units import check_address, check_number, one_line, read_toml, show, show_key, show_path
 from .algorithms import ALGORITHMS, LOCAL_METHODS, PATTERN_MIN_STEP
 from .objectives import OBJECTIVES, duration_threshold_column
 
@@ -571,7 +571,7 @@ def _a_file(path: Path) -> bool:
 
 def find_run_spec(name_or_path: str, root: Path | None = None) -> Path:
     if not isinstance(name_or_path, str) or not name_or_path:
-        raise SpecError(f"a run is named by a runs/NAME.toml name or a spec path (got {show(name_or_path)})")
+        raise SpecError(f"a run is named by a runs/NAME.toml name or a spec path (got {show_path(name_or_path)})")
     p = Path(name_or_path)
     if p.suffix == ".toml":
         if not _a_file(p):  # anything else, even a device or a FIFO, is refused by read_toml
@@ -582,7 +582,7 @@ def find_run_spec(name_or_path: str, root: Path | None = None) -> Path:
     candidate = root / "runs" / f"{name_or_path}.toml"
     if not _a_file(candidate):
         known = sorted(q.stem for q in (root / "runs").glob("*.toml"))
-        raise SpecError(f"no run named {show(name_or_path)} ({one_line(str(candidate))} not found); "
+        raise SpecError(f"no run named {show_path(name_or_path)} ({one_line(str(candidate))} not found); "
                         f"known runs: {', '.join(known)}")
     return candidate
 
