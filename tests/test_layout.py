@@ -12,7 +12,7 @@ ROOT = Path(__file__).parent.parent
 PACKAGE = ROOT / "latchopt"
 
 #: lowest first; a module may import from its own layer and the ones before it
-LAYERS = [("errors", "units"), ("model",), ("fab",), ("actuators",), ("archive",), ("optimize",), ("report",),
+LAYERS = [("errors", "paths", "units"), ("model",), ("fab",), ("actuators",), ("archive",), ("optimize",), ("report",),
           ("cli",)]
 
 

@@ -32,6 +32,7 @@ import sys
 from pathlib import Path
 
 from ..errors import RunError
+from ..paths import CHECKOUT
 from .atomic import atomic_write_bytes, dated_name
 from .checkpoint import CHECKPOINT_NAME, LEGACY_CHECKPOINT_NAME
 from .journal import Journal
@@ -145,8 +146,6 @@ def _lock_state(lock: dict) -> str:
     return "live"
 
 
-#: the checkout this latchopt runs from: sessions record its commit, wherever the run directory is
-_CHECKOUT = Path(__file__).resolve().parents[2]
 
 
 def git_commit(root: Path) -> str | None:
@@ -354,7 +353,7 @@ class RunDirectory:
             meta["sessions"] = [{"started": meta.get("started"), "command": meta.get("command"),
                                  "git_commit": meta.get("git_commit"), "from_generation": None,
                                  "note": "last session before per-session records"}]
-        commit = git_commit(_CHECKOUT)
+        commit = git_commit(CHECKOUT)  # the code that ran, wherever the run directory is
         versions = package_versions()
         meta.setdefault("sessions", []).append({"started": now, "command": command, "git_commit": commit,
                                                 "from_generation": from_generation, "platform": machine(),

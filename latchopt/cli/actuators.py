@@ -214,11 +214,9 @@ def _optimise(args) -> int:
     import datetime as dt
     import shlex
 
-    import pandas as pd
-
-    from ..archive.atomic import atomic_write_bytes
-    from ..archive.rundir import git_commit
+    from ..errors import RunError
     from ..optimize.actuator import optimise_rotational
+    from ..report.actuator_archive import check_actuator_out, write_actuator_optimisation
     from .common import check_run_dir
 
     if args.kind != "rotational":
@@ -233,30 +231,16 @@ def _optimise(args) -> int:
     pop = check_number("--pop-size", args.pop_size or "40", lo=2, hi=10_000, integer=True, error=UserError)
     seed = check_number("--seed", args.seed or "1", lo=0, hi=2**32 - 1, integer=True, error=UserError)
     out = check_run_dir("--out", args.out)
-    for name in ("evaluations.csv", "result.csv", "optimisation.json", "convergence.png"):
-        if (out / name).exists():
-            raise UserError(f"--out {one_line(str(out))}: {name} exists; choose another directory (nothing is "
-                            "overwritten)")
+    try:
+        check_actuator_out(out)
+    except RunError as exc:
+        raise UserError(str(exc)) from None
     started = dt.datetime.now(dt.timezone.utc).isoformat()
     rows, best = optimise_rotational(power, pop_size=pop, generations=generations, seed=seed,
                                      progress=lambda line: print(f"[actuator] {line}", file=sys.stderr, flush=True))
-    out.mkdir(parents=True, exist_ok=True)
-    ev = pd.DataFrame(rows)
-    atomic_write_bytes(out / "evaluations.csv", ev.to_csv(index=False).encode())
-    atomic_write_bytes(out / "result.csv", pd.DataFrame([best]).to_csv(index=False).encode())
-    png = io.BytesIO()
-    from ..report.plots import plot_actuator_optimisation
-
-    plot_actuator_optimisation(ev, png, title=f"rotational actuator, {power * 1e3:g} mW, seed {seed}")
-    atomic_write_bytes(out / "convergence.png", png.getvalue())
-    from pathlib import Path
-
-    root = Path(__file__).resolve().parents[2]
-    meta = {"command": "python -m latchopt " + shlex.join(sys.argv[1:]) if sys.argv[1:] else "",
-            "git_commit": git_commit(root), "started": started,
-            "finished": dt.datetime.now(dt.timezone.utc).isoformat(), "power_W": power, "generations": generations,
-            "pop_size": pop, "seed": seed, "evaluations": len(rows)}
-    atomic_write_bytes(out / "optimisation.json", (json.dumps(meta, indent=1) + "\n").encode())
+    write_actuator_optimisation(out, rows, best, power=power, generations=generations, pop_size=pop, seed=seed,
+                                command="python -m latchopt " + shlex.join(sys.argv[1:]) if sys.argv[1:] else "",
+                                started=started)
     if args.json:
         emit(json.dumps(best))
         return 0

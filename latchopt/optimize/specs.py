@@ -25,15 +25,13 @@ from ..fab.robust import DEFAULT_BIAS_STEP, MAX_YIELD_SAMPLES, WaferScatter
 from ..model.design import DESIGN_VARIABLES, FIELD_DIMENSIONS, TABLE_4_3_BOUNDS, SensorDesign, check_field
 from ..model.dynamics.simulate import CRITERIA, DEFAULT_CRITERION, MAX_FRICTION
 from ..model.pulses import MAX_PULSE_DURATION, MIN_PULSE_DURATION, PULSE_SHAPES, Pulse, read_pulse_csv, sampled
+from ..paths import project_root
 from ..units import check_address, check_number, one_line, read_toml, show, show_key, show_path
 from .algorithms import ALGORITHMS, LOCAL_METHODS, PATTERN_MIN_STEP
 from .objectives import OBJECTIVES, duration_threshold_column
 
 __all__ = ["SpecError", "ProblemSpec", "RunSpec", "load_problem", "load_run", "project_root", "find_run_spec",
            "check_run_setting", "check_run_name", "machine_jobs", "BACKENDS", "MAX_G", "MAX_PULSE_DURATION"]
-
-#: the repository holding this package (problems/ and runs/ live beside latchopt/)
-_REPO = Path(__file__).resolve().parents[2]
 
 # ---- limits: far beyond any real run, they keep a typo from asking for gigabytes or years ----
 #: largest amplitude (g) of a threshold search, a target or a simulation
@@ -51,14 +49,6 @@ _RUN_SETTINGS: dict[str, tuple[int, int]] = {
     "elitism": (0, 100_000),
     "local_maxiter": (1, 100_000),
 }
-
-
-def project_root() -> Path:
-    """Directory holding ``problems/`` and ``runs/``: the current one if it has them, else the repo."""
-    here = Path.cwd()
-    if (here / "problems").is_dir() and (here / "runs").is_dir():
-        return here
-    return _REPO
 
 
 def check_run_setting(setting: str, value: Any, *, name: str | None = None, where: str | None = None,
