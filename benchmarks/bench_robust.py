@@ -29,7 +29,7 @@ from pathlib import Path
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 from latchopt import SensorDesign  # noqa: E402
-from latchopt.optimize.problem import evaluate_design  # noqa: E402
+from latchopt.optimize.evaluation import evaluate_design  # noqa: E402
 from latchopt.optimize.specs import load_problem  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -109,7 +109,7 @@ def test_bad_reset_input_is_one_line(argv, fragment, tmp_path, monkeypatch, caps
 def test_a_reset_objective_in_a_problem(tmp_path):
     from latchopt import SensorDesign
     from latchopt.actuators.reset import actuator_named, reset_check
-    from latchopt.optimize.problem import constraint_vector, evaluate_design
+    from latchopt.optimize.evaluation import constraint_vector, evaluate_design
     from latchopt.optimize.specs import load_problem
 
     p = tmp_path / "p.toml"

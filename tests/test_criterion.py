@@ -21,7 +21,7 @@ from latchopt import SensorDesign, Tolerances, latch_threshold, simulate
 from latchopt.model.design import TABLE_4_3_BOUNDS
 from latchopt.model.pulses import G, half_sine, step
 from latchopt.model.threshold import quasi_static_threshold
-from latchopt.optimize.problem import evaluate_design
+from latchopt.optimize.evaluation import evaluate_design
 from latchopt.optimize.specs import load_run
 
 REPO = Path(__file__).parent.parent

@@ -13,8 +13,8 @@ from conftest import TIMING, cli, table
 
 from latchopt.archive.journal import Journal
 from latchopt.cli import main
+from latchopt.optimize.evaluation import constraint_vector, evaluate_design, objective_vector
 from latchopt.optimize.objectives import OBJECTIVES
-from latchopt.optimize.problem import constraint_vector, evaluate_design, objective_vector
 from latchopt.optimize.specs import load_problem
 from latchopt.report.verify import verify_run
 

@@ -14,7 +14,8 @@ from latchopt.fab import robust
 from latchopt.model.design import SensorDesign
 from latchopt.model.pulses import half_sine
 from latchopt.model.threshold import ThresholdResult
-from latchopt.optimize import problem as problem_module
+from latchopt.optimize import evaluation as evaluation_module
+from latchopt.optimize.evaluation import LatchProblem, constraint_vector, evaluate_design, objective_vector
 from latchopt.optimize.objectives import (
     NEEDS,
     OBJECTIVES,
@@ -28,7 +29,6 @@ from latchopt.optimize.objectives import (
     register,
     unregister,
 )
-from latchopt.optimize.problem import LatchProblem, constraint_vector, evaluate_design, objective_vector
 from latchopt.optimize.specs import ProblemSpec, SpecError, load_problem
 
 DESIGN2 = SensorDesign.named("design2")
@@ -124,7 +124,7 @@ _fake_threshold.calls = []
 @pytest.fixture
 def fake_physics(monkeypatch):
     _fake_threshold.calls = []
-    monkeypatch.setattr(problem_module, "latch_threshold", _fake_threshold)
+    monkeypatch.setattr(evaluation_module, "latch_threshold", _fake_threshold)
     monkeypatch.setattr(robust, "latch_threshold", _fake_threshold)
     monkeypatch.setattr(robust, "_latches", lambda device, amplitude, mu, pulse, criterion:
                         _t(device, mu, pulse) <= amplitude)
@@ -160,7 +160,7 @@ def test_objectives_receive_the_plan_and_its_results_never_the_spec(tmp_path, mo
             assert Guard.resolving, f"spec.{key} read outside the plan's resolution"
             return getattr(spec, key)
 
-    resolve = problem_module.plan
+    resolve = evaluation_module.plan
     calls = []
 
     def counted(s, x, xtol_g=None):
@@ -171,7 +171,7 @@ def test_objectives_receive_the_plan_and_its_results_never_the_spec(tmp_path, mo
         finally:
             Guard.resolving -= 1
 
-    monkeypatch.setattr(problem_module, "plan", counted)
+    monkeypatch.setattr(evaluation_module, "plan", counted)
     rec = evaluate_design(Guard(), (8e-6,))
     assert calls == [(8e-6,)]
     assert set(seen) == set(OBJECTIVES)  # all eight are recorded
@@ -235,7 +235,7 @@ def test_objectives_compute_from_a_hand_built_plan_and_results():
     # a difference that does not latch records the penalty the plan resolved, and its T as 10 max_g
     assert OBJECTIVES["bias_sensitivity"].compute(plan, results) == {
         "threshold_g_b0um_mu0.3": 100.0, "threshold_g_b0.1um_mu0.3": 10_000.0, "bias_sensitivity_per_um": 123.0}
-    rec = problem_module.record(plan, results)
+    rec = evaluation_module.record(plan, results)
     assert list(rec)[:5] == ["wl", "threshold_g_T5.9ms_mu0.3", "threshold_g_T5.9ms_mu0.6", "threshold_g_T2ms_mu0.3",
                              "threshold_g_T2ms_mu0.6"]
     assert rec["threshold_g_mu0.6"] == 101.0 and rec["criterion"] == "full"

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from latchopt import SensorDesign, latch_threshold
+from latchopt.optimize.evaluation import LatchProblem, evaluate_design
 from latchopt.optimize.objectives import NON_LATCHING_FACTOR
 from latchopt.optimize.parallel import Evaluator
-from latchopt.optimize.problem import LatchProblem, evaluate_design
 from latchopt.optimize.specs import SpecError, load_problem, load_run
 
 DATA = Path(__file__).parent / "data"

@@ -20,8 +20,8 @@ from latchopt import SensorDesign, latch_threshold
 from latchopt.errors import InputError, SpecError
 from latchopt.fab.robust import WaferScatter, bias_sensitivity, latch_yield, threshold_spread
 from latchopt.optimize.algorithms import PATTERN_MIN_STEP, pattern_search
+from latchopt.optimize.evaluation import evaluate_design
 from latchopt.optimize.objectives import OBJECTIVES, bias_threshold_column
-from latchopt.optimize.problem import evaluate_design
 from latchopt.optimize.specs import load_problem, load_run
 
 #: its module fixture (`design2_yield`, a yield of 16 samples) is built once: all its tests on one xdist worker

@@ -155,7 +155,7 @@ def _finish(rd: RunDirectory, meta: dict, contents: JournalContents, pending: di
 
 def migrate(path: str | Path, spec: RunSpec | None = None, *, progress=print) -> dict:
     """Migrate the legacy run in ``path`` (module docstring); returns the migration record."""
-    from .problem import LatchProblem
+    from .evaluation import LatchProblem
     from .runner import _Run  # the runner's replay, answered from the journal
 
     rd = RunDirectory(path)

@@ -32,7 +32,7 @@ records), label, unit and penalty; the evaluations it ``needs`` (:data:`NEEDS`);
 spec does not choose it; and its :class:`Summary` for ``show``. The window constraint is a
 :class:`Constraint` (:data:`WINDOW`), whose quantity is the threshold error.
 
-An evaluation (:func:`latchopt.optimize.problem.evaluate_design`) reads the spec once: it
+An evaluation (:func:`latchopt.optimize.evaluation.evaluate_design`) reads the spec once: it
 resolves the union of the needs of the objectives it records into a frozen :class:`Plan`,
 runs each needed evaluation once (:class:`Results`; the nominal table T(mu) at the design's
 own bias is shared by friction_sensitivity, threshold_error, duration_spread, the grid of
@@ -55,7 +55,7 @@ after which ``objectives = ["mean_threshold", ...]`` is a valid problem spec (``
 takes it out again). The registry is per process: a run on loky or dask workers needs the
 registration in a module its workers import, as this one is. ``penalty`` bounds the objective
 over the problem (it is given the spec: it is what pymoo's F row of a non-latching design
-holds, :func:`~latchopt.optimize.problem.objective_vector`); the plan carries the penalties of
+holds, :func:`~latchopt.optimize.evaluation.objective_vector`); the plan carries the penalties of
 the objectives it records.
 
 The record lists the variables, the per-duration thresholds, the columns of the objectives

@@ -43,7 +43,7 @@ from typing import Callable, Iterable, Iterator
 import numpy as np
 
 from ..errors import RunError
-from .problem import evaluate_design
+from .evaluation import evaluate_design
 from .specs import ProblemSpec, machine_jobs
 
 __all__ = ["Evaluator", "WorkersLostError", "design_key", "dask_client"]

@@ -51,10 +51,10 @@ from ..archive.signature import check_key, sign
 from ..archive.tables import TableError, evaluations_table
 from ..model.design import SensorDesign
 from .algorithms import ALGORITHMS, POPULATION_STAGES, STAGES, local_search, pattern_search, population_algorithm
+from .evaluation import LatchProblem, constraint_vector, objective_vector
 from .history import GENERATION_EVENT, apply_generation, generation_row, rebuild_generations, rows_upto
 from .objectives import WINDOW_CONSTRAINT_COLUMN, objective_columns, threshold_column
 from .parallel import Evaluator, design_key
-from .problem import LatchProblem, constraint_vector, objective_vector
 from .result import result_table
 from .specs import RunSpec, project_root
 from .state import capture, restore

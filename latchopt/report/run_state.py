@@ -81,7 +81,7 @@ def replay_findings(rd: RunDirectory, meta: dict, contents: JournalContents) -> 
     from pymoo.termination.max_gen import MaximumGenerationTermination
 
     from ..optimize.algorithms import ALGORITHMS, POPULATION_STAGES, population_algorithm
-    from ..optimize.problem import LatchProblem
+    from ..optimize.evaluation import LatchProblem
     from ..optimize.runner import _Run
 
     spec = _spec_of(meta)
@@ -124,8 +124,8 @@ def resimulate_findings(rd: RunDirectory, meta: dict, contents: JournalContents,
     """
     import numpy as np
 
+    from ..optimize.evaluation import evaluate_design
     from ..optimize.objectives import objective_columns, threshold_columns
-    from ..optimize.problem import evaluate_design
 
     spec = _spec_of(meta)
     if spec is None:
