@@ -87,7 +87,14 @@ def _violations(module: str, source: str | None = None) -> set[str]:
 
 @pytest.mark.parametrize("module", [m for m in MODULES if _layer(m) is not None])
 def test_no_module_imports_a_higher_layer(module):
-    bad = _violations(module)
+    source = None
+    if module == "latchopt":
+        # the root's module __getattr__ imports the optimize layer on first use of latchopt.problem (the pymoo
+        # factory), never at import (tests/test_pymoo_problem.py checks that): scan the root without it
+        tree = ast.parse(_source(module)[0])
+        tree.body = [n for n in tree.body if not (isinstance(n, ast.FunctionDef) and n.name == "__getattr__")]
+        source = ast.unparse(tree)
+    bad = _violations(module, source)
     assert not bad, f"{module} (layer {LAYERS[_layer(module)]}) imports higher layers: {sorted(bad)}"
 
 
