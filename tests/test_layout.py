@@ -124,14 +124,15 @@ def test_every_module_imports_on_its_own():
 
 
 def test_readme_layout_matches_the_tree():
-    """The README's layout block names every package module, and only existing ones."""
-    text = (ROOT / "README.md").read_text()
-    block = re.search(r"## Layout\n.*?```\n(.*?)```", text, re.S)
-    assert block, "README.md has no '## Layout' section with a code block"
+    """The layout block of docs/layout.md (the README links it) names every package module, and only existing ones."""
+    text = (ROOT / "docs" / "layout.md").read_text()
+    block = re.search(r"^# Layout\n.*?```\n(.*?)```", text, re.S | re.M)
+    assert block, "docs/layout.md has no '# Layout' page with a code block"
     named = set(re.findall(r"([a-z_]+\.py)", block.group(1)))
     files = {p.name for p in PACKAGE.rglob("*.py") if p.name not in ("__init__.py", "__main__.py")}
-    assert named == files, f"only in README: {sorted(named - files)}; only in the tree: {sorted(files - named)}"
+    assert named == files, (f"only in docs/layout.md: {sorted(named - files)}; "
+                            f"only in the tree: {sorted(files - named)}")
     # __pycache__ holds numba's per-digest cache folders (model/compiled_cache.py): not package folders
     dirs = {p.name for p in PACKAGE.rglob("*") if p.is_dir() and "__pycache__" not in p.relative_to(PACKAGE).parts}
     for d in dirs:
-        assert re.search(rf"\b{d}/", block.group(1)), f"README layout does not show the folder {d}/"
+        assert re.search(rf"\b{d}/", block.group(1)), f"docs/layout.md does not show the folder {d}/"
