@@ -19,6 +19,8 @@ from latchopt.model import compiled_cache as C
 
 PACKAGE_DIR = Path(latchopt.__file__).resolve().parent
 KERNEL = "latchopt.model.dynamics.kernel"
+#: the kernel's own modules (driver, field, RODAS4 step), compiled into its machine code
+KERNEL_MODULES = (KERNEL, "latchopt.model.dynamics.field", "latchopt.model.dynamics.rodas")
 
 
 def _module_name(path: Path) -> str:
@@ -90,7 +92,8 @@ def _compiled_modules() -> list[str]:
 def test_walk_from_the_kernel_finds_its_sources():
     deps = C.dependencies(KERNEL)
     files = {C.module_file(m) for m in deps}
-    for rel in ("model/dynamics/kernel.py", "model/pulses.py", "model/compiled.py", "model/compiled_cache.py"):
+    for rel in ("model/dynamics/kernel.py", "model/dynamics/field.py", "model/dynamics/rodas.py", "model/pulses.py",
+                "model/compiled.py", "model/compiled_cache.py"):
         assert PACKAGE_DIR / rel in files, rel
     assert deps == _grep_closure(KERNEL)
     # the Python driver and the scipy references are not compiled into the kernel
@@ -102,7 +105,7 @@ def test_every_compiled_module_is_walked_and_cached_by_digest():
     """Checked: the walk misses no import the grep sees, every module with @compiled got its
     digest when its functions were decorated, and their dispatchers use the locator."""
     modules = _compiled_modules()
-    assert {"latchopt.model.compiled", "latchopt.model.pulses", KERNEL} <= set(modules)
+    assert {"latchopt.model.compiled", "latchopt.model.pulses", *KERNEL_MODULES} <= set(modules)
     for name in modules:
         mod = importlib.import_module(name)
         missed = _grep_closure(name) - C.dependencies(name)
@@ -149,6 +152,7 @@ import numpy as np
 import latchopt
 from latchopt import SensorDesign, Tolerances, half_sine
 from latchopt.model import compiled_cache
+from latchopt.model.dynamics import field as F
 from latchopt.model.dynamics import kernel as K
 from latchopt.model.dynamics.simulate import parameter_vector
 from latchopt.model.pulses import G, PULSE_HALF_SINE
@@ -157,13 +161,14 @@ design = SensorDesign.named("design2")
 if sys.argv[1] == "rhs":  # the kernel's field, which calls pulses.pulse_shape: compiles in seconds
     p = parameter_vector(design.lumped(), 100 * G, 0.3, half_sine(), "2dof", Tolerances(), 0.0, None)
     out = np.zeros(4)
-    K.rhs(1e-3, np.array([0.0, 0.1, 0.0, 0.0]), 0, 0, 0, 0, p, PULSE_HALF_SINE, 5.9e-3, np.zeros(1), np.zeros(1), out)
-    result, fn = out.tolist(), K.rhs
+    F.rhs(1e-3, np.array([0.0, 0.1, 0.0, 0.0]), 0, 0, 0, 0, p, PULSE_HALF_SINE, 5.9e-3, np.zeros(1), np.zeros(1), out)
+    result, fn = out.tolist(), F.rhs
 else:  # a whole simulation: compiles the kernel driver, ~1 min
     r = latchopt.simulate(design, 60.0, 0.3, criterion="first-stop")
     result, fn = [r.outcome, r.end_time, r.max_travel, r.steps], K.simulate_event
 print(json.dumps({"package": latchopt.__file__, "result": result, "cache_path": fn.stats.cache_path,
-                  "digest": compiled_cache.digest(K.__name__),
+                  "digest": compiled_cache.digest(fn.py_func.__module__),
+                  "kernel_digests": [compiled_cache.digest(m) for m in sys.argv[2:]],
                   "hits": sum(fn.stats.cache_hits.values()), "misses": sum(fn.stats.cache_misses.values())}))
 """
 
@@ -174,8 +179,8 @@ _DOUBLED = "return 2.0 * math.sin(w * t), 2.0 * w * math.cos(w * t)"
 def _run(tmp: Path, what: str) -> dict:
     env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_")}
     env.update(PYTHONPATH=str(tmp), XDG_CACHE_HOME=str(tmp / "user-cache"))
-    p = subprocess.run([sys.executable, str(tmp / "run.py"), what], cwd=tmp, env=env, capture_output=True, text=True,
-                       timeout=600)
+    p = subprocess.run([sys.executable, str(tmp / "run.py"), what, *KERNEL_MODULES], cwd=tmp, env=env,
+                       capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr
     out = json.loads(p.stdout.strip().splitlines()[-1])
     assert Path(out["package"]).resolve() == (tmp / "latchopt" / "__init__.py").resolve()
@@ -193,7 +198,8 @@ def test_editing_pulses_recompiles_the_unchanged_kernel(tmp_path, what):
     (tmp_path / "run.py").write_text(_SCRIPT)
     pulses = tmp_path / "latchopt" / "model" / "pulses.py"
     kernel = tmp_path / "latchopt" / "model" / "dynamics" / "kernel.py"
-    kernel_bytes = kernel.read_bytes()
+    kernel_files = [kernel.with_name(m.rpartition(".")[2] + ".py") for m in KERNEL_MODULES]
+    kernel_bytes = [f.read_bytes() for f in kernel_files]
     pycache = kernel.parent / "__pycache__"
 
     t0 = time.perf_counter()
@@ -210,7 +216,7 @@ def test_editing_pulses_recompiles_the_unchanged_kernel(tmp_path, what):
     edited = _run(tmp_path, what)
     print(f"{what}: three fresh interpreters in {time.perf_counter() - t0:.1f} s")
 
-    assert kernel.read_bytes() == kernel_bytes
+    assert [f.read_bytes() for f in kernel_files] == kernel_bytes
     assert edited["result"] != first["result"]  # (the stale machine code would give the old one)
     if what == "rhs":  # mass acceleration at y = 0, no contact: the pulse alone, now doubled
         assert edited["result"][1] == pytest.approx(2 * first["result"][1], rel=1e-12)
@@ -220,8 +226,45 @@ def test_editing_pulses_recompiles_the_unchanged_kernel(tmp_path, what):
     assert edited["digest"] != first["digest"]
     cache_dir = Path(first["cache_path"])
     assert cache_dir == pycache / f"numba-{first['digest'][:16]}"
-    fn = "rhs" if what == "rhs" else "simulate_event"
-    assert list(cache_dir.glob(f"kernel.{fn}-*.nbi")) and list(cache_dir.glob(f"kernel.{fn}-*.nbc"))
+    fn = "field.rhs" if what == "rhs" else "kernel.simulate_event"
+    assert list(cache_dir.glob(f"{fn}-*.nbi")) and list(cache_dir.glob(f"{fn}-*.nbc"))
     assert Path(edited["cache_path"]) == pycache / f"numba-{edited['digest'][:16]}"
+    # every module of the kernel got a new digest (each imports pulses, through the field),
+    # and a directory per digest (made when its functions are decorated)
+    assert not set(first["kernel_digests"]) & set(edited["kernel_digests"])
     digests = sorted(p.name for p in pycache.glob("numba-*"))
-    assert digests == sorted({f"numba-{first['digest'][:16]}", f"numba-{edited['digest'][:16]}"})
+    assert digests == sorted({f"numba-{d[:16]}" for d in first["kernel_digests"] + edited["kernel_digests"]})
+
+
+# ---- the key follows every file of the kernel, not only the one its driver is in ----
+
+def test_editing_any_kernel_source_changes_the_kernels_digest(tmp_path, monkeypatch):
+    """The driver's digest (its cache key) changes with an edit of any file compiled into it:
+    its own, the field, the RODAS4 step, the pulses, the numba conventions. Checked to fail when
+    the import walk misses ``field`` and ``rodas`` (``direct_imports`` made to skip them)."""
+    shutil.copytree(PACKAGE_DIR, tmp_path / "latchopt", ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+
+    def fresh_digest() -> str:
+        for cached in (C.module_file, C.direct_imports, C.dependencies):
+            cached.cache_clear()
+        monkeypatch.setattr(C, "_DIGESTS", {})
+        return C.digest(KERNEL)
+
+    monkeypatch.setattr(C, "_ROOT", tmp_path / "latchopt")
+    try:
+        seen = {fresh_digest()}
+        files = sorted(C.module_file(m) for m in C.dependencies(KERNEL))
+        assert {f.name for f in files} >= {"kernel.py", "field.py", "rodas.py", "pulses.py", "compiled.py",
+                                           "compiled_cache.py"}
+        for f in files:
+            assert tmp_path in f.parents
+            data = f.read_bytes()
+            f.write_bytes(data + b"\n# an edit\n")
+            seen.add(fresh_digest())
+            f.write_bytes(data)
+        assert len(seen) == len(files) + 1  # one digest per edited file, and none repeats
+        assert fresh_digest() in seen
+    finally:
+        monkeypatch.undo()
+        for cached in (C.module_file, C.direct_imports, C.dependencies):
+            cached.cache_clear()

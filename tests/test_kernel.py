@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from scipy.optimize import brentq
 
 from latchopt import SensorDesign, Tolerances, latch_threshold, sampled, simulate, step, triangle
+from latchopt.model.dynamics import field as F
 from latchopt.model.dynamics import kernel as K
 from latchopt.model.dynamics.simulate import parameter_vector
 from latchopt.model.pulses import PULSE_HALF_SINE, G, half_sine
@@ -39,11 +40,11 @@ def test_analytic_jacobian_matches_finite_differences(dy, dx, theta_frac, sx, sy
     p_ = theta_frac * (lp.ybar - lp.yc)
     q = math.sqrt((2 * lp.r) ** 2 - p_**2)
     s = np.array([lp.ybar - p_ + dy, 0.3, q - lp.r - lp.di + dx, 0.1])
-    assume(abs(K.penetration(s[0], s[2], p)) > 1e-11)  # not straddling the delta = 0 kink
+    assume(abs(F.penetration(s[0], s[2], p)) > 1e-11)  # not straddling the delta = 0 kink
     args = (PULSE_HALF_SINE, 5.9e-3, np.zeros(1), np.zeros(1))
     jac = np.zeros((4, 4))
     ft = np.zeros(4)
-    K.jacobian(1e-3, s, 1, 1, sx, sy, p, *args, jac, ft)
+    F.jacobian(1e-3, s, 1, 1, sx, sy, p, *args, jac, ft)
     f0 = np.zeros(4)
     fd = np.zeros((4, 4))
     for j in range(4):
@@ -52,16 +53,16 @@ def test_analytic_jacobian_matches_finite_differences(dy, dx, theta_frac, sx, sy
         sp[j] += h
         sm[j] -= h
         fp, fm = np.zeros(4), np.zeros(4)
-        K.rhs(1e-3, sp, 1, 1, sx, sy, p, *args, fp)
-        K.rhs(1e-3, sm, 1, 1, sx, sy, p, *args, fm)
+        F.rhs(1e-3, sp, 1, 1, sx, sy, p, *args, fp)
+        F.rhs(1e-3, sm, 1, 1, sx, sy, p, *args, fm)
         fd[:, j] = (fp - fm) / (2 * h)
-    K.rhs(1e-3, s, 1, 1, sx, sy, p, *args, f0)
+    F.rhs(1e-3, s, 1, 1, sx, sy, p, *args, f0)
     scale = np.abs(fd).max(axis=1, keepdims=True) + 1e-30
     assert np.allclose(jac / scale, fd / scale, atol=1e-5)
     # time derivative of the forcing
     fp, fm = np.zeros(4), np.zeros(4)
-    K.rhs(1e-3 + 1e-8, s, 1, 1, sx, sy, p, *args, fp)
-    K.rhs(1e-3 - 1e-8, s, 1, 1, sx, sy, p, *args, fm)
+    F.rhs(1e-3 + 1e-8, s, 1, 1, sx, sy, p, *args, fp)
+    F.rhs(1e-3 - 1e-8, s, 1, 1, sx, sy, p, *args, fm)
     assert ft[1] == pytest.approx((fp[1] - fm[1]) / 2e-8, rel=1e-5)
 
 
@@ -220,7 +221,7 @@ def test_step_size_underflow_is_a_reported_failure(design2):
     assert r.rejected_steps < 100
     # the kernel's own codes, with the field broken from the start (t = 0)
     p = _params(design2)
-    p[K.P_AMP] = math.nan
+    p[F.P_AMP] = math.nan
     res, _ = K.simulate_event(p, PULSE_HALF_SINE, 5.9e-3, np.zeros(1), np.zeros(1), np.array([5.9e-3]), False)
     assert res[K.R_OUTCOME] == K.OUT_FAILED and res[K.R_FAILURE] == K.FAIL_STEP_UNDERFLOW
     assert res[K.R_T_END] == 0.0 and res[K.R_STEPS] == 0

@@ -1,34 +1,18 @@
-"""Compiled integrator for one shock event (numba, ``cache=True``).
+"""Compiled event driver for one shock event (numba, ``cache=True``).
 
 Everything here takes plain float arrays; the readable driver is :mod:`latchopt.model.dynamics.simulate`.
+The kernel is three modules, in the manner of scipy's ``integrate/_ivp``:
 
-Model (thesis Appendix A.2.5, ``shock_init`` / ``latchfr`` / ``shock_final``; Eq 4.16-4.26):
-state s = (y, v, x, u): mass travel and velocity, latch deflection and velocity.
+* :mod:`.field`: the model (thesis Appendix A.2.5; Eq 4.16-4.26), the right-hand side,
+  its analytic Jacobian, the contact geometry and the friction laws, and the parameter
+  vector layout (``P_*``), the phases, models and criteria;
+* :mod:`.rodas`: one RODAS4 step, its error norm, the step-size control, the dense output;
+* this module: the phases and events of the shock event, and the result vector (``R_*``).
 
-* phase 0 (``PHASE_PRE_CONTACT``, ``shock_init``): y'' = a(t) - k y/M - c v/M, latch at rest.
-* phase 1 (``PHASE_CONTACT``, ``latchfr``), from the first y = yc::
-
-      p = ybar - y, q = r + di + x, D = sqrt(p^2 + q^2), sin(th) = p/D, cos(th) = q/D
-      delta = 2 r - D                                  (penetration, clamped at 0)
-      kl_eff = 1 / (cos^2/kl + sin^2/kaxial),  F = (kl_eff + kc) delta+
-      y'' = a - k y/M - c v/M - 2 F (sin + sgn(v) mu cos) / M
-      x'' = (-kl x + kc delta+ cos - sgn(u) mu F sin) / m
-
-  (A.2.5 divides the mass friction term by 2r - delta+, which equals D in contact.)
-* phase 2 (``PHASE_POST_LATCH``, ``shock_final``, trajectories only): mass against the latch's flat
-  back (kaxial below ybar, free to 170 um, kaxial beyond), damping zm = 3e-7 as printed;
-  latch in free vibration with 10 % damping.
-* 1DOF contact (``MODEL_1DOF_*``, A.2.2 ``latchfr``): latch slaved to the mass, th = asin(p/2r),
-  F1 = f kl (2r cos - r - di)(sin + mu cos)/(cos - mu sin), y'' = a - k y/M - 2 F1/M,
-  with f = 2 as printed ("thesis") or f = 1 (the single factor of Eq 4.13).
-
-Numerics. The contact mode sqrt(kc/m) is 12-16 MHz while the mass moves at ~0.4 kHz,
-so the stepper is RODAS4 (Hairer & Wanner, 4th order, L-stable, stiffly accurate;
-coefficients as in rodas.f) with the analytic 4x4 Jacobian. The right-hand side is
-piecewise smooth; its switches are located as events rather than stepped across:
-contact lost/regained (delta = 0), latch velocity reversal (u = 0) with a Coulomb
-stick/slip decision (the converged limit of MATLAB's chattering sign(u)), stick release,
-pulse breakpoints (steps never cross them), and the terminal thesis events
+Events. The right-hand side is piecewise smooth; its switches are located as events rather
+than stepped across: contact lost/regained (delta = 0), latch velocity reversal (u = 0) with
+a Coulomb stick/slip decision (the converged limit of MATLAB's chattering sign(u)), stick
+release, pulse breakpoints (steps never cross them), and the terminal thesis events
 y = ybar rising (latched), v = 0 falling (stopped), t = T + 1/f_n (timed out).
 Each event is located on a cubic Hermite interpolant of the step (Illinois method),
 and the step is then re-taken to the event time, so every step integrates a smooth field.
@@ -43,18 +27,14 @@ re-take the step to the event; keep the extremes (``track_extremes``); propose t
 (``propose_step``); apply the event (``finish`` for latched / stopped, ``switch_mode`` for
 the mode changes).
 
+
 Speed. The numba conventions (numpy's error model, IR inlining, views without an owner,
 the keep-alive) are described once in :mod:`latchopt.model.compiled`; here they are used so:
 the switching-function helpers, called at every step end and in every event-location
 iteration, and the driver's small phase helpers are inlined, because a call costs more than
-their arithmetic; the Rosenbrock step is not, because inlining it is slower and compiles for
-minutes. The driver hands its callees, inlined or not, views without an owner of its inputs,
-result vector and scratch arrays, so no reference count is touched per call. A rejected
-trial or an event re-take starts from the same (t, s, mode), so it reuses the Jacobian. Two
-choices change results at rounding level against the textbook formulation: the LU keeps its
-pivots inverted, so the six solves per step multiply instead of divide, and the field
-multiplies by 1/M, 1/m, 1/D and forms kl_eff with one division, since a division costs
-several multiplications.
+their arithmetic; the Rosenbrock step is not (see :mod:`.rodas`). The driver hands its
+callees, inlined or not, views without an owner of its inputs, result vector and scratch
+arrays, so no reference count is touched per call.
 """
 
 from __future__ import annotations
@@ -64,54 +44,43 @@ import math
 import numpy as np
 
 from ..compiled import compiled, compiled_inline, keep_alive, unowned, unowned2
-from ..pulses import pulse_shape
-
-# ---- parameter vector layout ------------------------------------------------------------
-P_M = 0
-P_K = 1
-P_ML = 2  # latch effective mass m
-P_KL = 3
-P_KAX = 4
-P_KC = 5
-P_R = 6
-P_DI = 7
-P_YBAR = 8
-P_YC = 9
-P_MU = 10
-P_CMASS = 11  # viscous damping on the mass, N s/m (Eq 4.32)
-P_AMP = 12  # pulse amplitude, m/s^2
-P_TEND = 13  # end of the latching simulation (T + 1/f_n), s
-P_RTOL = 14
-P_ATOL_POS = 15
-P_ATOL_VEL = 16
-P_HMAX = 17
-P_MODEL = 18  # MODEL_2DOF, MODEL_1DOF_THESIS or MODEL_1DOF_SINGLE
-P_POST = 19  # 1: continue after latching (post-latch phase) until P_TPOST
-P_TPOST = 20
-P_POST_CMASS = 21  # post-latch mass damping coefficient, N s/m
-P_POST_ZETA = 22  # post-latch latch damping ratio
-P_YFRAME = 23  # extension-frame stop after latching (170 um)
-P_MAXSTEPS = 24
-P_INV_M = 25  # 1/M, 1/m: the field multiplies (a division is ~4x a multiplication)
-P_INV_ML = 26
-P_KLKAX = 27  # kl * kaxial
-P_CRITERION = 28  # CRITERION_FIRST_STOP or CRITERION_FULL
-P_TPULSE = 29  # end of the pulse (s): a(t) = 0 after it
-N_PARAMS = 30
-
-# latch criteria (P_CRITERION)
-CRITERION_FIRST_STOP = 0  # A.2.5: the first v = 0 (or t = T + 1/f_n) ends the run, not latched
-CRITERION_FULL = 1  # the whole event, until latched or a proof that it cannot latch any more
-
-# models (P_MODEL)
-MODEL_2DOF = 0  # mass and latch, A.2.5
-MODEL_1DOF_THESIS = 1  # latch slaved to the mass, A.2.2 as printed (factor 2 in F1 and in 2 F1/M)
-MODEL_1DOF_SINGLE = 2  # the same with the single factor of Eq 4.13
-
-# phases of the shock event (A.2.5 integrates each with its own ode45 call)
-PHASE_PRE_CONTACT = 0  # shock_init: free spring-mass, latch at rest
-PHASE_CONTACT = 1  # latchfr: from the first y = yc
-PHASE_POST_LATCH = 2  # shock_final: after y = ybar, only when a trajectory is recorded
+from .field import (
+    CRITERION_FULL,
+    MODEL_2DOF,
+    P_CRITERION,
+    P_DI,
+    P_HMAX,
+    P_K,
+    P_KC,
+    P_KL,
+    P_M,
+    P_MAXSTEPS,
+    P_ML,
+    P_MODEL,
+    P_MU,
+    P_POST,
+    P_R,
+    P_TEND,
+    P_TPOST,
+    P_TPULSE,
+    P_YBAR,
+    P_YC,
+    PHASE_CONTACT,
+    PHASE_POST_LATCH,
+    PHASE_PRE_CONTACT,
+    contact_terms,
+    latch_forces,
+    latch_sign,
+    mass_direction,
+    mass_forces,
+    mass_sign,
+    one_dof_force,
+    penetration,
+    rhs,
+    slide_direction,
+    stick_tolerance,
+)
+from .rodas import hermite, propose_step, rodas_step, step_factor
 
 # outcomes
 OUT_LATCHED = 1
@@ -150,14 +119,7 @@ R_MASS_STICKS = 16  # times the mass stuck against the latch ("full")
 R_MASS_REVERSALS = 17  # mass velocity reversals in contact ("full")
 N_RESULT = 18
 
-# ---- step-size control and event location -----------------------------------------------
-# Step-size controller: h_new = h fac, fac = SAFETY err^ERR_EXPONENT clipped to
-# [FAC_MIN, FAC_MAX], err the scaled RMS error estimate of the last trial (see step_factor).
-_SAFETY = 0.9  # aim a little below the tolerance, so the next trial is usually accepted
-_FAC_MIN = 0.2  # no collapse of the step on one pessimistic error estimate
-_FAC_MAX = 5.0  # no jump beyond where the error model can be trusted after one good step
-_ERR_EXPONENT = -0.25  # -1/4: the error estimate (the embedded 3rd-order solution) is O(h^4)
-_SHRINK_NONFINITE = 0.1  # a non-finite error (singular matrix, overflow) has no size to scale by
+# ---- step caps and event location ------------------------------------------------------
 _H_FIRST = 1e-6  # s, first trial step; the controller grows it within a few steps (hmax 20 us)
 _H_CONTACT = 1e-9  # s, step cap on entering or regaining contact: ~1 % of the contact-mode
 # period (sqrt(kc/m), 12-16 MHz), so the first step resolves the onset of the contact force
@@ -166,392 +128,15 @@ _H_POST_LATCH = 1e-7  # s, step cap on latching: ~1 % of the period of the mass 
 _STUCK_STEP_FRACTION = 5e-4  # x pulse duration: step cap while the mass is stuck during the pulse
 # (a release missed inside one step needs the amplitude within ~(pi h / 2T)^2 / 2 = 3e-7 of it)
 _REST_SPEED = 1e-9  # m/s: a latch this slow moves < 1 fm per us, far below any length scale
-_REST_ULPS = 8.0  # rounding allowance of the friction cone at rest, in ulps of 2r
 _MAX_GRAZES = 8  # consecutive switches at one step start before the whole step is taken
 GRAZING_INTERVAL = 1e-14  # s: a switch located this close after the step start is the
 # residual of the switch just taken (~1e-7 of the contact-mode period, far above rounding of t)
 _CONTACT_PROBE = 1e-9  # x r (m): push of the mass that decides the latch's first motion;
 # below the penetration scale (pm to 0.2 nm, see Tolerances), far above the rounding of y
-_FD_STEP = 1e-9  # x r (m): central-difference step of the 1DOF Jacobian, which only has to
-# be good enough for the Rosenbrock matrix
 _LOCATE_XTOL = 1e-13  # event location stops when the bracket is this fraction of the step
 _LOCATE_BISECTIONS = 60  # 2^-60 < _LOCATE_XTOL: sign-only bisection always reaches the tolerance
 _LOCATE_ITERATIONS = 100  # a guard: the Illinois method converges superlinearly, and stops on
 # _LOCATE_XTOL (or an exact zero) long before
-
-# RODAS4 (Hairer & Wanner 1996), in the "K-form": G K_i = f(Y_i) + sum_j C_ij/h K_j + h g_i f_t
-_GAMMA = 0.25
-_A21 = 1.544
-_A31 = 0.9466785280815826
-_A32 = 0.2557011698983284
-_A41 = 3.314825187068521
-_A42 = 2.896124015972201
-_A43 = 0.9986419139977817
-_A51 = 1.221224509226641
-_A52 = 6.019134481288629
-_A53 = 12.53708332932087
-_A54 = -0.6878860361058950
-_C21 = -5.6688
-_C31 = -2.430093356833875
-_C32 = -0.2063599157091915
-_C41 = -0.1073529058151375
-_C42 = -9.594562251023355
-_C43 = -20.47028614809616
-_C51 = 7.496443313967647
-_C52 = -10.24680431464352
-_C53 = -33.99990352819905
-_C54 = 11.70890893206160
-_C61 = 8.083246795921522
-_C62 = -7.981132988064893
-_C63 = -31.52159432874371
-_C64 = 16.31930543123136
-_C65 = -6.058818238834054
-_AL2 = 0.386
-_AL3 = 0.21
-_AL4 = 0.63
-_G1 = 0.25
-_G2 = -0.1043
-_G3 = 0.1035
-_G4 = -0.3620000000000023e-01
-
-
-# ---- contact geometry ---------------------------------------------------------------------
-@compiled_inline
-def penetration(y, x, p):
-    """delta = 2r - D (m): positive when the cylinders overlap (A.2.5 ``int2``)."""
-    pp = p[P_YBAR] - y
-    q = p[P_R] + p[P_DI] + x
-    return 2.0 * p[P_R] - math.sqrt(pp * pp + q * q)
-
-
-@compiled
-def contact_geometry(y, x, p):
-    """(p, q, D, 1/D, sin th, cos th, delta) of the cylinder contact, lengths in m."""
-    pp = p[P_YBAR] - y
-    q = p[P_R] + p[P_DI] + x
-    d = math.sqrt(pp * pp + q * q)
-    inv_d = 1.0 / d
-    return pp, q, d, inv_d, pp * inv_d, q * inv_d, 2.0 * p[P_R] - d
-
-
-@compiled
-def effective_latch_stiffness(sn, cs, p):
-    """kl_eff = 1 / (cos^2/kl + sin^2/kaxial) (N/m), written with one division."""
-    return p[P_KLKAX] / (cs * cs * p[P_KAX] + sn * sn * p[P_KL])
-
-
-@compiled
-def contact_terms(y, x, p):
-    """(delta, sin th, cos th, kl_eff, F) with F = (kl_eff + kc) delta, unclamped."""
-    _, _, _, _, s, c, delta = contact_geometry(y, x, p)
-    kle = effective_latch_stiffness(s, c, p)
-    return delta, s, c, kle, (kle + p[P_KC]) * delta
-
-
-@compiled
-def latch_forces(y, x, p):
-    """(N, Ff): latch drive -kl x + kc delta cos, and the friction bound mu F sin (N)."""
-    delta, s, c, kle, f = contact_terms(y, x, p)
-    return -p[P_KL] * x + p[P_KC] * delta * c, p[P_MU] * f * s
-
-
-@compiled
-def one_dof_force(y, p):
-    """F1 of A.2.2 (N) per latch times the printed factor; inf when the latch self-locks."""
-    r = p[P_R]
-    sn = (p[P_YBAR] - y) / (2.0 * r)
-    if sn > 1.0:
-        sn = 1.0
-    if sn < -1.0:
-        sn = -1.0
-    cs = math.sqrt(1.0 - sn * sn)
-    mu = p[P_MU]
-    den = cs - mu * sn
-    factor = 2.0 if p[P_MODEL] == MODEL_1DOF_THESIS else 1.0
-    if den <= 0.0:
-        return math.inf
-    return factor * p[P_KL] * (2.0 * r * cs - r - p[P_DI]) * (sn + mu * cs) / den
-
-
-# ---- right-hand side and Jacobian -------------------------------------------------------
-@compiled
-def rhs(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, out):
-    """ds/dt in the given mode. ``contact``/``sx``/``sy`` are frozen over a step; returns F_N.
-
-    ``sy`` is the sign of the mass friction, sgn(v) (Eq 4.24): +1 under the first-stop rule,
-    where the mass only moves forward in contact (v = 0 ends the run); under "full" also
-    -1 (sliding back) or 0 (stuck against the latch: y and v held, the latch still free
-    to move).
-    """
-    y = s[0]
-    v = s[1]
-    x = s[2]
-    u = s[3]
-    a, _ = pulse_shape(t, kind, duration, ts, shape)
-    a *= p[P_AMP]
-    inv_m = p[P_INV_M]
-    out[0] = v
-    out[2] = u
-    if phase == PHASE_PRE_CONTACT:
-        out[1] = a - (p[P_K] * y + p[P_CMASS] * v) * inv_m
-        out[2] = 0.0
-        out[3] = 0.0
-        return 0.0
-    if phase == PHASE_POST_LATCH:
-        fm = 0.0
-        if y > p[P_YFRAME]:
-            fm = p[P_KAX] * (y - p[P_YFRAME])
-        elif y < p[P_YBAR]:
-            fm = p[P_KAX] * (y - p[P_YBAR])
-        out[1] = a - (p[P_K] * y + (p[P_CMASS] + p[P_POST_CMASS]) * v + 2.0 * fm) * inv_m
-        cl = 2.0 * p[P_POST_ZETA] * math.sqrt(p[P_KL] * p[P_ML])
-        out[3] = -(p[P_KL] * x + cl * u) * p[P_INV_ML]
-        return 0.0
-    if p[P_MODEL] != MODEL_2DOF:
-        f1 = one_dof_force(y, p)
-        out[1] = a - (p[P_K] * y + p[P_CMASS] * v + 2.0 * f1) * inv_m
-        out[2] = 0.0
-        out[3] = 0.0
-        return f1
-    if contact == 0:
-        out[1] = a - (p[P_K] * y + p[P_CMASS] * v) * inv_m
-        out[3] = -p[P_KL] * x * p[P_INV_ML]
-        return 0.0
-    delta, sn, cs, kle, f = contact_terms(y, x, p)
-    if delta < 0.0:
-        # printed field: delta+ = max(delta, 0). The field is continuous across delta = 0
-        # (F vanishes there); the contact mode only decides where the kink is located.
-        delta = 0.0
-        f = 0.0
-    mu = p[P_MU]
-    if sy == 0:
-        out[0] = 0.0
-        out[1] = 0.0
-    else:
-        out[1] = a - (p[P_K] * y + p[P_CMASS] * v + 2.0 * f * (sn + sy * mu * cs)) * inv_m
-    if sx == 0:
-        out[2] = 0.0
-        out[3] = 0.0
-    else:
-        out[3] = (-p[P_KL] * x + p[P_KC] * delta * cs - sx * mu * f * sn) * p[P_INV_ML]
-    return f
-
-
-@compiled
-def jacobian(t, s, phase, contact, sx, sy, p, kind, duration, ts, shape, jac, ft):
-    """Analytic d(rhs)/ds into ``jac`` (4x4) and d(rhs)/dt into ``ft``."""
-    for i in range(4):
-        ft[i] = 0.0
-        for j in range(4):
-            jac[i, j] = 0.0
-    _, slope = pulse_shape(t, kind, duration, ts, shape)
-    ft[1] = p[P_AMP] * slope
-    inv_m = p[P_INV_M]
-    inv_ml = p[P_INV_ML]
-    jac[0, 1] = 1.0
-    jac[1, 0] = -p[P_K] * inv_m
-    jac[1, 1] = -p[P_CMASS] * inv_m
-    if phase == PHASE_PRE_CONTACT:
-        return
-    if phase == PHASE_POST_LATCH:
-        y = s[0]
-        if y > p[P_YFRAME] or y < p[P_YBAR]:
-            jac[1, 0] -= 2.0 * p[P_KAX] * inv_m
-        jac[1, 1] -= p[P_POST_CMASS] * inv_m
-        jac[2, 3] = 1.0
-        jac[3, 2] = -p[P_KL] * inv_ml
-        jac[3, 3] = -2.0 * p[P_POST_ZETA] * math.sqrt(p[P_KL] * p[P_ML]) * inv_ml
-        return
-    if p[P_MODEL] != MODEL_2DOF:
-        # 1DOF: not stiff; a central difference is ample for the Rosenbrock matrix.
-        y = s[0]
-        h = _FD_STEP * p[P_R]
-        fp = one_dof_force(y + h, p)
-        fm = one_dof_force(y - h, p)
-        if math.isfinite(fp) and math.isfinite(fm):
-            jac[1, 0] -= (fp - fm) / h * inv_m
-        return
-    jac[2, 3] = 1.0
-    if contact == 0:
-        jac[3, 2] = -p[P_KL] * inv_ml
-        return
-    pp, q, _, inv_d, sn, cs, delta = contact_geometry(s[0], s[2], p)
-    inv_d3 = inv_d * inv_d * inv_d
-    if delta < 0.0:  # clamped: no contact force; latch free (or held, when stuck)
-        if sy == 0:
-            jac[0, 1] = 0.0
-            jac[1, 0] = 0.0
-            jac[1, 1] = 0.0
-            ft[1] = 0.0
-        if sx == 0:
-            jac[2, 3] = 0.0
-        else:
-            jac[3, 2] = -p[P_KL] * inv_ml
-        return
-    kl = p[P_KL]
-    kax = p[P_KAX]
-    kc = p[P_KC]
-    mu = p[P_MU]
-    kle = effective_latch_stiffness(sn, cs, p)
-    f = (kle + kc) * delta
-    ds_dy = -q * q * inv_d3
-    ds_dx = -pp * q * inv_d3
-    dc_dy = pp * q * inv_d3
-    dc_dx = pp * pp * inv_d3
-    # d(kle)/ds = -kle^2 d(cos^2/kl + sin^2/kaxial)/ds
-    dkle_dy = -kle * kle * 2.0 * (cs * dc_dy * kax + sn * ds_dy * kl) / p[P_KLKAX]
-    dkle_dx = -kle * kle * 2.0 * (cs * dc_dx * kax + sn * ds_dx * kl) / p[P_KLKAX]
-    df_dy = dkle_dy * delta + (kle + kc) * sn
-    df_dx = dkle_dx * delta - (kle + kc) * cs
-    if sy == 0:  # mass stuck: y and v held
-        jac[0, 1] = 0.0
-        jac[1, 0] = 0.0
-        jac[1, 1] = 0.0
-        ft[1] = 0.0
-    else:
-        smu = sy * mu
-        hh = sn + smu * cs
-        jac[1, 0] -= 2.0 * (df_dy * hh + f * (ds_dy + smu * dc_dy)) * inv_m
-        jac[1, 2] = -2.0 * (df_dx * hh + f * (ds_dx + smu * dc_dx)) * inv_m
-    if sx == 0:
-        jac[2, 3] = 0.0
-        return
-    jac[3, 0] = (kc * (sn * cs + delta * dc_dy) - sx * mu * (df_dy * sn + f * ds_dy)) * inv_ml
-    jac[3, 2] = (-kl + kc * (-cs * cs + delta * dc_dx) - sx * mu * (df_dx * sn + f * ds_dx)) * inv_ml
-
-
-# ---- linear algebra -----------------------------------------------------------------------
-@compiled
-def lu_factor4(a, piv):
-    """In-place LU with partial pivoting of a 4x4 matrix. Returns False if singular."""
-    n = 4
-    for k in range(n):
-        imax = k
-        vmax = abs(a[k, k])
-        for i in range(k + 1, n):
-            if abs(a[i, k]) > vmax:
-                vmax = abs(a[i, k])
-                imax = i
-        piv[k] = imax
-        if vmax == 0.0:
-            return False
-        if imax != k:
-            for j in range(n):
-                tmp = a[k, j]
-                a[k, j] = a[imax, j]
-                a[imax, j] = tmp
-        inv = 1.0 / a[k, k]
-        for i in range(k + 1, n):
-            a[i, k] *= inv
-            for j in range(k + 1, n):
-                a[i, j] -= a[i, k] * a[k, j]
-        a[k, k] = inv  # stored inverted: the six solves per step multiply instead of divide
-    return True
-
-
-@compiled
-def lu_solve4(a, piv, kk, row):
-    """Solve in place for row ``row`` of ``kk`` (no row view: a view costs a refcount pair)."""
-    n = 4
-    for k in range(n):
-        if piv[k] != k:
-            tmp = kk[row, k]
-            kk[row, k] = kk[row, piv[k]]
-            kk[row, piv[k]] = tmp
-    for i in range(n):
-        acc = kk[row, i]
-        for j in range(i):
-            acc -= a[i, j] * kk[row, j]
-        kk[row, i] = acc
-    for i in range(n - 1, -1, -1):
-        acc = kk[row, i]
-        for j in range(i + 1, n):
-            acc -= a[i, j] * kk[row, j]
-        kk[row, i] = acc * a[i, i]
-
-
-# ---- one RODAS4 step ----------------------------------------------------------------------
-@compiled
-def rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, kind, duration, ts, shape, s1, kk, g, piv, jac, ft, tmp,
-               ftmp, reuse_jac=False):
-    """Advance (t, s0) by h; new state in s1. Returns the scaled RMS error estimate.
-
-    ``reuse_jac``: ``jac``/``ft`` already hold the Jacobian at this (t, s0, mode), as after a
-    rejected trial or when re-taking a step to an event; skips recomputing it.
-    """
-    if not reuse_jac:
-        jacobian(t, s0, phase, contact, sx, sy, p, kind, duration, ts, shape, jac, ft)
-    inv = 1.0 / (h * _GAMMA)
-    for i in range(4):
-        for j in range(4):
-            g[i, j] = -jac[i, j]
-        g[i, i] += inv
-    regular = lu_factor4(g, piv)
-    hinv = 1.0 / h
-    # stage 1
-    for i in range(4):
-        kk[0, i] = f0[i] + h * _G1 * ft[i]
-    lu_solve4(g, piv, kk, 0)
-    # stage 2
-    for i in range(4):
-        tmp[i] = s0[i] + _A21 * kk[0, i]
-    rhs(t + _AL2 * h, tmp, phase, contact, sx, sy, p, kind, duration, ts, shape, ftmp)
-    for i in range(4):
-        kk[1, i] = ftmp[i] + hinv * (_C21 * kk[0, i]) + h * _G2 * ft[i]
-    lu_solve4(g, piv, kk, 1)
-    # stage 3
-    for i in range(4):
-        tmp[i] = s0[i] + _A31 * kk[0, i] + _A32 * kk[1, i]
-    rhs(t + _AL3 * h, tmp, phase, contact, sx, sy, p, kind, duration, ts, shape, ftmp)
-    for i in range(4):
-        kk[2, i] = ftmp[i] + hinv * (_C31 * kk[0, i] + _C32 * kk[1, i]) + h * _G3 * ft[i]
-    lu_solve4(g, piv, kk, 2)
-    # stage 4
-    for i in range(4):
-        tmp[i] = s0[i] + _A41 * kk[0, i] + _A42 * kk[1, i] + _A43 * kk[2, i]
-    rhs(t + _AL4 * h, tmp, phase, contact, sx, sy, p, kind, duration, ts, shape, ftmp)
-    for i in range(4):
-        kk[3, i] = ftmp[i] + hinv * (_C41 * kk[0, i] + _C42 * kk[1, i] + _C43 * kk[2, i]) + h * _G4 * ft[i]
-    lu_solve4(g, piv, kk, 3)
-    # stage 5
-    for i in range(4):
-        tmp[i] = s0[i] + _A51 * kk[0, i] + _A52 * kk[1, i] + _A53 * kk[2, i] + _A54 * kk[3, i]
-    rhs(t + h, tmp, phase, contact, sx, sy, p, kind, duration, ts, shape, ftmp)
-    for i in range(4):
-        kk[4, i] = ftmp[i] + hinv * (_C51 * kk[0, i] + _C52 * kk[1, i] + _C53 * kk[2, i] + _C54 * kk[3, i])
-    lu_solve4(g, piv, kk, 4)
-    # stage 6 (stiffly accurate: s1 = Y5 + K6, K6 is the error estimate)
-    for i in range(4):
-        tmp[i] += kk[4, i]
-    rhs(t + h, tmp, phase, contact, sx, sy, p, kind, duration, ts, shape, ftmp)
-    for i in range(4):
-        kk[5, i] = ftmp[i] + hinv * (
-            _C61 * kk[0, i] + _C62 * kk[1, i] + _C63 * kk[2, i] + _C64 * kk[3, i] + _C65 * kk[4, i]
-        )
-    lu_solve4(g, piv, kk, 5)
-    err = 0.0
-    rtol = p[P_RTOL]
-    for i in range(4):
-        s1[i] = tmp[i] + kk[5, i]
-        atol = p[P_ATOL_POS] if (i == 0 or i == 2) else p[P_ATOL_VEL]
-        sc = atol + rtol * max(abs(s0[i]), abs(s1[i]))
-        e = kk[5, i] / sc
-        err += e * e
-    return math.sqrt(err / 4.0) if regular else math.inf
-
-
-# ---- dense output (cubic Hermite) ---------------------------------------------------------
-@compiled_inline
-def hermite(theta, h, s0, f0, s1, f1, out):
-    t2 = theta * theta
-    t3 = t2 * theta
-    h00 = 2 * t3 - 3 * t2 + 1
-    h10 = t3 - 2 * t2 + theta
-    h01 = -2 * t3 + 3 * t2
-    h11 = t3 - t2
-    for i in range(4):
-        out[i] = h00 * s0[i] + h10 * h * f0[i] + h01 * s1[i] + h11 * h * f1[i]
-
 
 # event kinds (switching functions, oriented so that "fine" is > 0)
 EV_LATCH = 0  # ybar - y
@@ -564,18 +149,6 @@ EV_SLIP = 6  # mu F sin - |N| (latch stuck)
 EV_MASS_REVERSAL = 7  # sy * v (mass sliding in contact; "full")
 EV_MASS_SLIP = 8  # 2 mu F cos - |N_m| (mass stuck; "full"; depends on t through a(t))
 N_EVENTS = 9
-
-
-@compiled
-def mass_forces(t, s, p, kind, duration, ts, shape):
-    """(N_m, B_m): the force on the stuck mass without friction, M a - k y - 2 F sin (N), and
-    the friction bound 2 mu F cos (Eq 4.24 with v = 0; the damping term vanishes)."""
-    delta, sn, cs, _, f = contact_terms(s[0], s[2], p)
-    if delta < 0.0:
-        f = 0.0
-    a, _ = pulse_shape(t, kind, duration, ts, shape)
-    n = a * p[P_AMP] * p[P_M] - p[P_K] * s[0] - 2.0 * f * sn
-    return n, 2.0 * p[P_MU] * f * cs
 
 
 @compiled_inline
@@ -663,65 +236,6 @@ def locate(ev, sx, sy, t0, h, s0, f0, s1, f1, p, kind, duration, ts, shape, tmp,
     return b
 
 
-@compiled_inline
-def stick_tolerance(p):
-    """Force (N) by which a drive must beat static friction to start a slide ("full"; 0 under
-    the first-stop rule, which keeps the A.2.5 numbers): kc x _REST_ULPS ulps of 2r, the force
-    of a rounding-level penetration (delta = 2r - D cancels ~9 digits at 0.1 nm). Without it a
-    drive that sits on the edge of the friction cone to rounding (a retreating mass dragging
-    the latch along) starts a slide of ~1e-20 m/s that reverses at once, for ever."""
-    if p[P_CRITERION] != CRITERION_FULL:
-        return 0.0
-    return p[P_KC] * _REST_ULPS * 2.220446049250313e-16 * 2.0 * p[P_R]
-
-
-@compiled
-def slide_direction(s, p):
-    """Latch velocity sign after u = 0 in contact: +1, -1, or 0 (sticks; Coulomb/Filippov)."""
-    n, ff = latch_forces(s[0], s[2], p)
-    if ff < 0.0:
-        ff = 0.0
-    tol = stick_tolerance(p)
-    if n - ff > tol:
-        return 1
-    if n + ff < -tol:
-        return -1
-    return 0
-
-
-@compiled
-def latch_sign(s, p):
-    """Friction sign on (re)entering contact: the latch's direction of motion, or the
-    Coulomb decision when it is momentarily at rest."""
-    if s[3] > 0.0:
-        return 1
-    if s[3] < 0.0:
-        return -1
-    return slide_direction(s, p)
-
-
-@compiled
-def mass_direction(t, s, p, kind, duration, ts, shape):
-    """Mass velocity sign after v = 0 in contact ("full"): +1, -1, or 0 (sticks; Coulomb)."""
-    n, bound = mass_forces(t, s, p, kind, duration, ts, shape)
-    tol = 2.0 * stick_tolerance(p)  # two latches
-    if n - bound > tol:
-        return 1
-    if n + bound < -tol:
-        return -1
-    return 0
-
-
-@compiled
-def mass_sign(t, s, p, kind, duration, ts, shape):
-    """Mass friction sign on (re)entering contact: its direction, or Coulomb at rest."""
-    if s[1] > 0.0:
-        return 1
-    if s[1] < 0.0:
-        return -1
-    return mass_direction(t, s, p, kind, duration, ts, shape)
-
-
 # ---- trajectory buffer --------------------------------------------------------------------
 @compiled
 def _record(buf, n, t, s, f_n, phase):
@@ -769,28 +283,6 @@ def clip_step(t, h, t_end, breaks, nb):
     if t + h >= t_stop:
         return nb, t_stop - t, True
     return nb, h, False
-
-
-@compiled_inline
-def step_factor(err):
-    """Step-size factor for the next trial from the scaled error ``err`` of the last one."""
-    if not math.isfinite(err):
-        return _SHRINK_NONFINITE
-    if err > 0.0:
-        return min(_FAC_MAX, max(_FAC_MIN, _SAFETY * err**_ERR_EXPONENT))
-    return _FAC_MAX
-
-
-@compiled_inline
-def propose_step(err, h_used, h, hmax, event):
-    """Next trial step after an accepted step of length ``h_used`` (trial step ``h``).
-
-    A step cut short at an event says nothing about the step size the solution allows, so
-    the trial step is kept; otherwise it is scaled from the error of the accepted step.
-    """
-    if event:
-        return min(hmax, h)
-    return min(hmax, max(h_used, h) * step_factor(err))
 
 
 @compiled_inline

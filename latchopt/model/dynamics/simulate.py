@@ -13,6 +13,7 @@ if TYPE_CHECKING:  # pandas is imported only when a trajectory is asked for
 
 from ..design import LumpedParameters, SensorDesign
 from ..pulses import G, Pulse, half_sine
+from . import field as F
 from . import kernel as K
 
 __all__ = ["Tolerances", "SimulationResult", "simulate", "MODELS", "CRITERIA", "DEFAULT_CRITERION",
@@ -20,7 +21,7 @@ __all__ = ["Tolerances", "SimulationResult", "simulate", "MODELS", "CRITERIA", "
 
 #: model name -> kernel code. "1dof" is the printed A.2.2 force (factor 2 in F and in 2F/M);
 #: "1dof-single" carries the single factor of Eq 4.13.
-MODELS = {"2dof": K.MODEL_2DOF, "1dof": K.MODEL_1DOF_THESIS, "1dof-single": K.MODEL_1DOF_SINGLE}
+MODELS = {"2dof": F.MODEL_2DOF, "1dof": F.MODEL_1DOF_THESIS, "1dof-single": F.MODEL_1DOF_SINGLE}
 
 #: latch criterion -> kernel code.
 #: "full" (the default): the whole event is integrated (reversal, stick-slip of mass and latch,
@@ -28,7 +29,7 @@ MODELS = {"2dof": K.MODEL_2DOF, "1dof": K.MODEL_1DOF_THESIS, "1dof-single": K.MO
 #: the kernel proves it cannot any more (``kernel.cannot_latch``).
 #: "first-stop": the A.2.5 rule that made the thesis numbers: the first v = 0 ends the run,
 #: not latched (or t = T + 1/f_n). Right only when the drive cannot push the mass on after it.
-CRITERIA = {"full": K.CRITERION_FULL, "first-stop": K.CRITERION_FIRST_STOP}
+CRITERIA = {"full": F.CRITERION_FULL, "first-stop": F.CRITERION_FIRST_STOP}
 DEFAULT_CRITERION = "full"
 
 _OUTCOMES = {K.OUT_LATCHED: "latched", K.OUT_STOPPED: "stopped", K.OUT_TIMEOUT: "timed out", K.OUT_FAILED: "failed",
@@ -58,7 +59,7 @@ def resolve_criterion(criterion: str | None, model: str = "2dof") -> str:
                          "the 1DOF models only have criterion 'first-stop'")
     return criterion
 
-_PHASES = {K.PHASE_PRE_CONTACT: "pre-contact", K.PHASE_CONTACT: "contact", K.PHASE_POST_LATCH: "post-latch"}
+_PHASES = {F.PHASE_PRE_CONTACT: "pre-contact", F.PHASE_CONTACT: "contact", F.PHASE_POST_LATCH: "post-latch"}
 
 
 def _failure(res: np.ndarray) -> str:
@@ -211,38 +212,38 @@ def parameter_vector(lp: LumpedParameters, accel: float, mu: float, pulse: Pulse
     if model not in MODELS:
         raise ValueError(f"unknown model {model!r}; choose one of {', '.join(MODELS)}")
     criterion = resolve_criterion(criterion, model)
-    p = np.zeros(K.N_PARAMS)
-    p[K.P_M] = lp.M
-    p[K.P_K] = lp.k
-    p[K.P_ML] = lp.m
-    p[K.P_KL] = lp.kl
-    p[K.P_KAX] = lp.kaxial
-    p[K.P_KC] = lp.kc
-    p[K.P_R] = lp.r
-    p[K.P_DI] = lp.di
-    p[K.P_YBAR] = lp.ybar
-    p[K.P_YC] = lp.yc
-    p[K.P_MU] = mu
-    p[K.P_CMASS] = damping
-    p[K.P_AMP] = accel
+    p = np.zeros(F.N_PARAMS)
+    p[F.P_M] = lp.M
+    p[F.P_K] = lp.k
+    p[F.P_ML] = lp.m
+    p[F.P_KL] = lp.kl
+    p[F.P_KAX] = lp.kaxial
+    p[F.P_KC] = lp.kc
+    p[F.P_R] = lp.r
+    p[F.P_DI] = lp.di
+    p[F.P_YBAR] = lp.ybar
+    p[F.P_YC] = lp.yc
+    p[F.P_MU] = mu
+    p[F.P_CMASS] = damping
+    p[F.P_AMP] = accel
     # A.2.5: both ode45 calls integrate up to duration + period, period = 1/f_n. "full" has
     # no end time: it ends latched, proven not latched, or failed (step budget).
-    p[K.P_TEND] = pulse.duration + 1.0 / lp.natural_frequency if criterion == "first-stop" else math.inf
-    p[K.P_RTOL] = tol.rtol
-    p[K.P_ATOL_POS], p[K.P_ATOL_VEL] = tol.absolute(lp)
-    p[K.P_HMAX] = tol.max_step
-    p[K.P_MODEL] = MODELS[model]
-    p[K.P_POST] = 0.0 if post_latch_until is None else 1.0
-    p[K.P_TPOST] = 0.0 if post_latch_until is None else post_latch_until
-    p[K.P_POST_CMASS] = 2 * POST_LATCH_ZM * math.sqrt(lp.k / lp.M)
-    p[K.P_POST_ZETA] = POST_LATCH_ZETA
-    p[K.P_YFRAME] = FRAME_STOP
-    p[K.P_MAXSTEPS] = tol.max_steps
-    p[K.P_INV_M] = 1.0 / lp.M
-    p[K.P_INV_ML] = 1.0 / lp.m
-    p[K.P_KLKAX] = lp.kl * lp.kaxial
-    p[K.P_CRITERION] = CRITERIA[criterion]
-    p[K.P_TPULSE] = pulse.duration
+    p[F.P_TEND] = pulse.duration + 1.0 / lp.natural_frequency if criterion == "first-stop" else math.inf
+    p[F.P_RTOL] = tol.rtol
+    p[F.P_ATOL_POS], p[F.P_ATOL_VEL] = tol.absolute(lp)
+    p[F.P_HMAX] = tol.max_step
+    p[F.P_MODEL] = MODELS[model]
+    p[F.P_POST] = 0.0 if post_latch_until is None else 1.0
+    p[F.P_TPOST] = 0.0 if post_latch_until is None else post_latch_until
+    p[F.P_POST_CMASS] = 2 * POST_LATCH_ZM * math.sqrt(lp.k / lp.M)
+    p[F.P_POST_ZETA] = POST_LATCH_ZETA
+    p[F.P_YFRAME] = FRAME_STOP
+    p[F.P_MAXSTEPS] = tol.max_steps
+    p[F.P_INV_M] = 1.0 / lp.M
+    p[F.P_INV_ML] = 1.0 / lp.m
+    p[F.P_KLKAX] = lp.kl * lp.kaxial
+    p[F.P_CRITERION] = CRITERIA[criterion]
+    p[F.P_TPULSE] = pulse.duration
     return p
 
 
