@@ -20,11 +20,10 @@ import shutil
 import subprocess
 import sys
 import tomllib
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
-from conftest import DATA, cli
+from conftest import DATA, cli_many
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -626,10 +625,10 @@ SUBPROCESS_CASES = CLI_CASES[: -len(SPEC_FILE_CLI)][::3] + SPEC_FILE_CLI + [
 
 @pytest.fixture(scope="module")
 def subprocess_results(work, specs):
-    """Every subprocess case, run concurrently (each pays the ~1 s interpreter start)."""
+    """Every subprocess case, each its own process, forked from one interpreter that imported the
+    CLI once (a fresh interpreter per case paid ~2 s of imports each: 2 min of the default tier)."""
     before = snapshot(work)
-    with ThreadPoolExecutor(max_workers=4) as pool:
-        results = list(pool.map(lambda c: cli(*fill(c[0], work, specs), cwd=ROOT), SUBPROCESS_CASES))
+    results = cli_many([fill(c[0], work, specs) for c in SUBPROCESS_CASES], cwd=ROOT)
     return results, before, snapshot(work)
 
 
