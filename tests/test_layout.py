@@ -101,7 +101,7 @@ def test_no_module_imports_a_higher_layer(module):
 def test_the_layer_check_can_fail():
     """The import scan sees relative imports, and an upward import is reported."""
     assert "latchopt.archive.rundir" in _imports("latchopt.report.summary")
-    assert "latchopt.model.pulses" in _imports("latchopt.model.dynamics.kernel")
+    assert "latchopt.model.pulses" in _imports("latchopt.model.dynamics.field")
     assert "latchopt" in _imports("latchopt.optimize.runner")  # from .. import __version__
     assert _layer("latchopt.cli.runs") > _layer("latchopt.optimize.runner") > _layer("latchopt.model.threshold")
     assert not _violations("latchopt.cli.runs")
@@ -111,15 +111,59 @@ def test_the_layer_check_can_fail():
 
 
 def test_every_module_imports_on_its_own():
-    """Each module in a fresh interpreter: an import cycle fails here whatever the import order."""
-    subprocess.run([sys.executable, "-c", "import latchopt"], check=True, timeout=600)  # warm the numba cache
-    failures = {}
-    for m in MODULES:
-        if m == "latchopt.__main__":
-            continue  # runs the CLI on import, by design
-        r = subprocess.run([sys.executable, "-c", f"import {m}"], capture_output=True, text=True, timeout=600)
-        if r.returncode:
-            failures[m] = r.stderr.strip().splitlines()[-1]
+    """Each module first in an interpreter that has imported no latchopt module: an import cycle
+    fails here whatever the import order. One fresh interpreter imports the package's third-party
+    dependencies, then forks a child per module (a fresh interpreter per module cost ~1 min)."""
+    import json
+
+    each = r"""
+import importlib, json, os, sys, traceback
+modules, preload = json.loads(sys.argv[1]), json.loads(sys.argv[2])
+for name in preload:  # third-party only (numpy, numba, pandas, ...): their import is most of the cost
+    importlib.import_module(name)
+assert not [m for m in sys.modules if m == "latchopt" or m.startswith("latchopt.")]
+failures = {}
+for m in modules:
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # this child has imported no latchopt module yet
+        os.close(r)
+        code = 0
+        try:
+            importlib.import_module(m)
+        except BaseException:
+            code = 1
+            os.write(w, traceback.format_exc().strip().splitlines()[-1].encode())
+        os._exit(code)
+    os.close(w)
+    with os.fdopen(r, "rb") as f:
+        msg = f.read().decode()
+    if os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1]):
+        failures[m] = msg or "died"
+print(json.dumps(failures))
+"""
+    modules = [m for m in MODULES if m != "latchopt.__main__"]  # __main__ runs the CLI on import, by design
+    # a fresh interpreter imports every module (and warms the numba cache): which third-party modules it loads
+    probe = r"""
+import contextlib, importlib, json, sys
+for m in json.loads(sys.argv[1]):
+    with contextlib.suppress(Exception):  # a module that fails is reported by the forked check below
+        importlib.import_module(m)
+top = {n for n, mod in list(sys.modules.items()) if "." not in n and getattr(mod, "__spec__", None)}
+top -= set(sys.stdlib_module_names) | {"latchopt", "__main__"}
+print(json.dumps(sorted(top)))
+"""
+    r = subprocess.run([sys.executable, "-c", probe, json.dumps(modules)], capture_output=True, text=True,
+                       timeout=600, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    preload = [n for n in json.loads(r.stdout.strip().splitlines()[-1]) if not n.startswith("_")]
+    missing = "latchopt.no_such_module"  # the check can fail: a module that does not import is reported
+    r = subprocess.run([sys.executable, "-c", each, json.dumps([*modules, missing]), json.dumps(preload)],
+                       capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    failures = json.loads(r.stdout.strip().splitlines()[-1])
+    assert list(failures) == [missing] and "No module named" in failures[missing], failures
+    del failures[missing]
     assert not failures, failures
 
 
