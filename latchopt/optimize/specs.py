@@ -7,6 +7,10 @@ reversed bounds, a search box holding impossible designs, unknown algorithms or 
 problem. Sizes are bounded (population, generations, sweep grid, jobs) so that a typo cannot
 ask for gigabytes. Units: lengths and times are SI in the file unless a unit string is given
 ("2mm", "20um", "5.9ms"); the parsing and the number checks are :mod:`latchopt.units`'.
+
+Every key is declared once, in :mod:`.spec_keys` (type, dimension, default, bounds or choices,
+help): the simple keys are read and checked through their declarations, the dataclass defaults
+are theirs, and docs/specs.md is rendered from them. The checks across keys are code here.
 """
 
 from __future__ import annotations
@@ -16,39 +20,43 @@ import itertools
 import json
 import os
 import re
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from ..errors import DesignError, InputError, SpecError
-from ..fab.robust import DEFAULT_BIAS_STEP, MAX_YIELD_SAMPLES, WaferScatter
+from ..fab.robust import WaferScatter
 from ..model.design import DESIGN_VARIABLES, FIELD_DIMENSIONS, TABLE_4_3_BOUNDS, SensorDesign, check_field
-from ..model.dynamics.simulate import CRITERIA, DEFAULT_CRITERION, MAX_FRICTION
-from ..model.pulses import MAX_PULSE_DURATION, MIN_PULSE_DURATION, PULSE_SHAPES, Pulse, read_pulse_csv, sampled
+from ..model.pulses import MAX_PULSE_DURATION, PULSE_SHAPES, Pulse, read_pulse_csv, sampled
 from ..paths import project_root
 from ..units import check_address, check_number, one_line, read_toml, show, show_key, show_path
-from .algorithms import ALGORITHMS, LOCAL_METHODS, PATTERN_MIN_STEP
-from .objectives import OBJECTIVES, duration_threshold_column
+from .algorithms import ALGORITHMS
+from .objectives import duration_threshold_column
+from .spec_keys import (
+    ALWAYS,
+    BACKENDS,
+    MAX_FRICTION_VALUES,
+    MAX_G,
+    MAX_PULSE_DURATIONS,
+    MAX_SPREAD_BIASES,
+    MAX_SWEEP_POINTS,
+    MIN_BIAS_STEP,
+    PROBLEM_KEYS,
+    RUN_KEYS,
+    KeyTable,
+    options_record,
+    record,
+    spec_field,
+    unhashed,
+)
 
 __all__ = ["SpecError", "ProblemSpec", "RunSpec", "load_problem", "load_run", "project_root", "find_run_spec",
-           "check_run_setting", "check_run_name", "machine_jobs", "BACKENDS", "MAX_G", "MAX_PULSE_DURATION"]
+           "check_run_setting", "check_run_name", "machine_jobs", "BACKENDS", "MAX_G", "MAX_PULSE_DURATION",
+           "MAX_FRICTION_VALUES", "MAX_SWEEP_POINTS", "MAX_PULSE_DURATIONS", "MAX_SPREAD_BIASES", "MIN_BIAS_STEP",
+           "PROBLEM_KEYS", "RUN_KEYS"]
 
-# ---- limits: far beyond any real run, they keep a typo from asking for gigabytes or years ----
-#: largest amplitude (g) of a threshold search, a target or a simulation
-MAX_G = 1e6
-MAX_FRICTION_VALUES = 64
-MAX_SWEEP_POINTS = 100_000
-BACKENDS = ("loky", "dask", "sequential")
-
-#: run settings the command line can override too: field -> (lo, hi) of a whole number
-_RUN_SETTINGS: dict[str, tuple[int, int]] = {
-    "pop_size": (2, 100_000),
-    "generations": (0, 100_000),
-    "seed": (0, 2**32 - 1),
-    "n_jobs": (1, 256),
-    "elitism": (0, 100_000),
-    "local_maxiter": (1, 100_000),
-}
+#: run settings the command line can override too (fields of RunSpec), checked by their keys
+_RUN_SETTINGS = ("pop_size", "generations", "seed", "n_jobs", "elitism", "local_maxiter", "backend", "scheduler")
 
 
 def check_run_setting(setting: str, value: Any, *, name: str | None = None, where: str | None = None,
@@ -63,15 +71,17 @@ def check_run_setting(setting: str, value: Any, *, name: str | None = None, wher
     """
     name = name or setting
     text = where is None if text is None else text
+    if setting not in _RUN_SETTINGS:
+        raise KeyError(f"{setting!r} is not a run setting; one of {', '.join(_RUN_SETTINGS)}")
+    key = RUN_KEYS.by_field(setting)
     if setting == "backend":
-        if not (isinstance(value, str) and value in BACKENDS):
-            message = f"{name} = {show(value)} is not a backend; choose one of {', '.join(BACKENDS)}"
+        if not (isinstance(value, str) and value in key.options):
+            message = f"{name} = {show(value)} is not a backend; choose one of {', '.join(key.options)}"
             raise error(f"{where}: {message}" if where else message)
         return value
     if setting == "scheduler":
         return check_address(name, value, where=where, error=error)
-    lo, hi = _RUN_SETTINGS[setting]
-    x = check_number(name, value, lo=lo, hi=hi, integer=True, where=where, error=error, text=text)
+    x = check_number(name, value, **key.limits(), integer=True, where=where, error=error, text=text)
     if setting == "n_jobs" and where is None:
         most, why = machine_jobs()
         if x > most:
@@ -119,18 +129,29 @@ def _table(where: str, data: dict, key: str, default: dict | None = None) -> dic
     return value
 
 
-def _text(where: str, key: str, value: Any, *, choices: tuple[str, ...] | None = None) -> str:
-    if not isinstance(value, str):
-        raise SpecError(f"{where}: {key} must be a string (got {show(value)})")
-    if choices is not None and value not in choices:
-        raise SpecError(f"{where}: {key} = {show(value)}: choose one of {', '.join(choices)}")
-    return value
+_UNSET: Any = object()
 
 
-def _list(where: str, key: str, value: Any, *, max_len: int, what: str) -> list:
+def _get(keys: KeyTable, where: str, table: dict, path: str, *, default: Any = _UNSET, **bounds: Any) -> Any:
+    """The declared key ``path`` of ``table`` (the table holding it), checked as declared; its
+    declared default (or ``default``) when the table leaves it out."""
+    key = keys[path]
+    value = table.get(key.name, key.default if default is _UNSET else default)
+    return key.check(value, where=where, **bounds)
+
+
+def _problem_key(where: str, table: dict, path: str, **kw: Any) -> Any:
+    return _get(PROBLEM_KEYS, where, table, path, **kw)
+
+
+def _run_key(where: str, table: dict, path: str, **kw: Any) -> Any:
+    return _get(RUN_KEYS, where, table, path, **kw)
+
+
+def _list(where: str, key: str, value: Any, *, max_len: int | None, what: str) -> list:
     if not isinstance(value, list) or not value:
         raise SpecError(f"{where}: {key} must be a non-empty list of {what} (got {show(value)})")
-    if len(value) > max_len:
+    if max_len is not None and len(value) > max_len:
         raise SpecError(f"{where}: {key} has {len(value)} entries; at most {max_len}")
     return value
 
@@ -170,32 +191,48 @@ def _check_box(where: str, what: str, base: SensorDesign, axes: list[tuple[str, 
 SPREAD_HALF_RANGE = 0.5e-6
 
 
+def _pk(path: str, **kw: Any) -> Any:
+    return spec_field(PROBLEM_KEYS[path], **kw)
+
+
+def _rk(path: str, **kw: Any) -> Any:
+    return spec_field(RUN_KEYS[path], **kw)
+
+
 @dataclass(frozen=True)
 class ProblemSpec:
-    """What is evaluated: variables and bounds (SI), fixed design, pulse, friction, objectives."""
+    """What is evaluated: variables and bounds (SI), fixed design, pulse, friction, objectives.
+
+    The defaults are the keys' (:data:`~.spec_keys.PROBLEM_KEYS`); what ``to_dict()`` and the
+    fingerprint leave out is declared at each field (:func:`~.spec_keys.spec_field`).
+    """
 
     name: str
     variables: tuple[str, ...]
     lower: tuple[float, ...]
     upper: tuple[float, ...]
-    base: dict = field(default_factory=dict)  # fixed design fields (SI)
-    pulse_duration: float = 5.9e-3  # s; the nominal (first) duration
-    mu: tuple[float, ...] = (0.3, 0.6)
-    objectives: tuple[str, ...] = ("friction_sensitivity",)
-    target_g: float = 100.0
-    window_g: float = 3.0  # |T(mu[0]) - target| <= window (Eq 4.33); 0 = unconstrained
-    max_g: float = 1000.0
-    xtol_g: float = 0.01
-    description: str = ""
-    criterion: str = DEFAULT_CRITERION  # latch criterion ("full" or "first-stop", A.2.5)
-    pulse_kind: str = "half-sine"
-    pulse_durations: tuple[float, ...] = ()  # s, all durations when the spec lists several
-    pulse_samples: tuple = ()  # ((t, ...), (a, ...)) of a sampled pulse (its file's content)
-    bias_step: float = DEFAULT_BIAS_STEP  # m, half-step of the bias_sensitivity difference
-    spread_biases: tuple[float, ...] = ()  # m, the biases of threshold_spread ([fab] spread_bias)
-    scatter: WaferScatter | None = None  # the wafer of the yield objective ([fab.yield])
-    yield_window_g: float = 0.0  # g, the yield's window around target_g
-    reset: dict = field(default_factory=dict)  # [reset]: actuator, mu, peak_temperature_limit (K), ...
+    base: dict = spec_field(default_factory=dict, omit=ALWAYS)  # fixed design fields (SI)
+    pulse_duration: float = _pk("pulse.duration", omit=ALWAYS)  # s; the nominal (first) duration
+    mu: tuple[float, ...] = _pk("friction.mu", omit=ALWAYS)
+    objectives: tuple[str, ...] = _pk("objectives", omit=ALWAYS)
+    target_g: float = _pk("constraint.target_g", omit=ALWAYS)
+    window_g: float = _pk("constraint.window_g", omit=ALWAYS)  # |T(mu[0]) - target| <= window (Eq 4.33); 0 = none
+    max_g: float = _pk("search.max_g", omit=ALWAYS)
+    xtol_g: float = _pk("search.xtol_g", omit=ALWAYS)
+    description: str = _pk("description", omit=ALWAYS, hashed=False)  # the problem's name is hashed
+    # an archive without "criterion" ran "first-stop", the rule before the criterion was a key
+    criterion: str = _pk("criterion", omit="first-stop")  # latch criterion ("full" or "first-stop", A.2.5)
+    # the fields below came after the first archives: each is left out at its default
+    pulse_kind: str = _pk("pulse.kind")
+    pulse_durations: tuple[float, ...] = spec_field(default=())  # s, all durations when the spec lists several
+    pulse_samples: tuple = spec_field(default=())  # ((t, ...), (a, ...)) of a sampled pulse (its file's content)
+    bias_step: float = _pk("fab.bias_step")  # m, half-step of the bias_sensitivity difference
+    spread_biases: tuple[float, ...] = _pk("fab.spread_bias")  # m, the biases of threshold_spread
+    scatter: WaferScatter | None = spec_field(default=None)  # the wafer of the yield objective ([fab.yield])
+    yield_window_g: float = spec_field(default=0.0)  # g, the yield's window around target_g
+    reset: dict = spec_field(default_factory=dict)  # [reset]: actuator, mu, peak_temperature_limit (K), ...
+    #: the keys declared without a field of their own: {TOML path: value}
+    options: dict = spec_field(default_factory=dict)
 
     def base_design(self) -> SensorDesign:
         return SensorDesign.from_dict(self.base)
@@ -212,81 +249,80 @@ class ProblemSpec:
         return [PULSE_SHAPES[self.pulse_kind](d) for d in self.durations]
 
     def to_dict(self) -> dict:
-        d = asdict(self)
-        # the defaults of the archives, which predate these fields, are left out, so their
-        # fingerprints stay as they were: an archive without "criterion" ran "first-stop"
-        legacy: dict[str, Any] = {"criterion": "first-stop", "pulse_kind": "half-sine", "pulse_durations": (),
-                                  "pulse_samples": (), "bias_step": DEFAULT_BIAS_STEP, "spread_biases": (),
-                                  "scatter": None, "yield_window_g": 0.0, "reset": {}}
-        for key, value in legacy.items():
-            if d[key] == value or isinstance(value, tuple) and d[key] == list(value):  # also {} == {}
-                del d[key]
-        return d
+        """The fields, less those their declaration leaves out at their value (the archives'
+        fingerprints stay as they were) and the options at their keys' defaults."""
+        return _with_options(record(self), PROBLEM_KEYS, self.options)
+
+
+def _with_options(d: dict, keys: KeyTable, options: dict) -> dict:
+    if "options" in d:
+        d["options"] = options_record(keys, options)
+        if not d["options"]:
+            del d["options"]
+    return d
 
 
 @dataclass(frozen=True)
 class RunSpec:
-    """How a problem is searched: algorithm, its settings, termination, seed, n_jobs."""
+    """How a problem is searched: algorithm, its settings, termination, seed, n_jobs.
 
-    name: str
-    problem: ProblemSpec
-    algorithm: str
-    pop_size: int = 100
-    generations: int = 10
-    seed: int = 1
-    n_jobs: int = 2
-    backend: str = "loky"
-    scheduler: str | None = None
-    elitism: int = 2
-    local_maxiter: int = 50
-    local_start: str | None = None  # named design for the gradient stage (gradient-only runs)
-    fd_step: float = 1e-3  # finite-difference step in bound-normalised units
-    local_xtol_g: float = 0.002
-    hv_ref: tuple[float, ...] = ()  # hypervolume reference point in objective space
-    description: str = ""
-    sweep: tuple = ()  # ((variable, (values...)), ...) for algorithm "sweep"
-    local_method: str = "slsqp"  # the local stage's search: LOCAL_METHODS
-    local_step: float = 0.1  # first poll step of the pattern search, bound-normalised
+    The defaults are the keys' (:data:`~.spec_keys.RUN_KEYS`); the fingerprint hashes what
+    determines the results: the fields declared ``hashed=False`` (budget, workers, names) are
+    recorded in ``to_dict()`` but not hashed.
+    """
+
+    name: str = spec_field(hashed=False)
+    problem: ProblemSpec = spec_field()
+    algorithm: str = spec_field()
+    pop_size: int = _rk("algorithm.pop_size", omit=ALWAYS)
+    generations: int = _rk("termination.generations", omit=ALWAYS, hashed=False)
+    seed: int = _rk("seed", omit=ALWAYS)
+    n_jobs: int = _rk("n_jobs", omit=ALWAYS, hashed=False)
+    backend: str = _rk("backend", omit=ALWAYS, hashed=False)
+    scheduler: str | None = _rk("scheduler", omit=ALWAYS, hashed=False)
+    elitism: int = _rk("algorithm.elitism", omit=ALWAYS)
+    local_maxiter: int = _rk("local.maxiter", omit=ALWAYS, hashed=False)
+    local_start: str | None = _rk("local.start", omit=ALWAYS)  # named design for the gradient stage
+    fd_step: float = _rk("local.fd_step", omit=ALWAYS)  # finite-difference step in bound-normalised units
+    local_xtol_g: float = _rk("local.xtol_g", omit=ALWAYS)
+    hv_ref: tuple[float, ...] = _rk("hypervolume.ref", omit=ALWAYS)  # hypervolume reference point
+    description: str = _rk("description", omit=ALWAYS, hashed=False)
+    # ((variable, (values...)), ...) for algorithm "sweep"; the fingerprints of non-sweep archives have none
+    sweep: tuple = spec_field(default=(), omit=ALWAYS, hash_omit=())
+    # archives predating the pattern search ran SLSQP and record neither of these
+    local_method: str = _rk("local.method")  # the local stage's search: LOCAL_METHODS
+    local_step: float = _rk("local.step", omit=ALWAYS, omit_with="local_method")  # the pattern search's first step
+    #: the keys declared without a field of their own: {TOML path: value}
+    options: dict = spec_field(default_factory=dict)
 
     def to_dict(self) -> dict:
-        d = asdict(self)
+        d = _with_options(record(self), RUN_KEYS, self.options)
         d["problem"] = self.problem.to_dict()
-        if d["local_method"] == "slsqp":  # archives predating the pattern search ran SLSQP
-            del d["local_method"], d["local_step"]
         return d
 
     def fingerprint(self) -> str:
         """Hash of everything that determines the results (not generations, n_jobs, backend)."""
         d = self.to_dict()
-        for k in ("generations", "n_jobs", "backend", "scheduler", "description", "name", "local_maxiter"):
-            d.pop(k, None)
-        if not d.get("sweep"):
-            d.pop("sweep", None)  # keeps fingerprints of non-sweep archives as they were
-        d["problem"].pop("description", None)
+        unhashed(self, d)
+        unhashed(self.problem, d["problem"])
         return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 
-_PROBLEM_KEYS = {"name", "description", "variables", "fixed", "pulse", "friction", "objectives", "constraint",
-                 "search", "criterion", "fab", "reset"}
 #: what [variables] may search: the Table 4.3 variables and the etch bias (a process variable)
 SPEC_VARIABLES = (*DESIGN_VARIABLES, "etch_bias")
-#: most pulse durations one problem evaluates thresholds at
-MAX_PULSE_DURATIONS = 16
-#: most biases of a threshold_spread grid
-MAX_SPREAD_BIASES = 16
 
 
 def load_problem(path: str | Path) -> ProblemSpec:
     path = Path(path)
     where = one_line(str(path))
     data = read_toml(path, what="problem spec", error=SpecError)
-    _check_keys(where, data, _PROBLEM_KEYS)
+    _check_keys(where, data, PROBLEM_KEYS.allowed(""))
     name = _problem_name(where, data.get("name", path.stem))
-    description = _text(where, "description", data.get("description", ""))
+    description = _problem_key(where, data, "description")
 
     # fixed design first: the search box is checked against it
     fixed = _table(where, data, "fixed")
-    base_name = _text(where, "fixed.base", fixed.get("base", "design2"))
+    base_name = _problem_key(where, fixed, "fixed.base")
     try:
         base = SensorDesign.named(base_name).to_dict()
     except DesignError as exc:
@@ -330,10 +366,10 @@ def load_problem(path: str | Path) -> ProblemSpec:
     _check_box(where, "[variables]", base_design,
                [(n, (lo, hi)) for n, lo, hi in zip(names, lower, upper, strict=True)])
 
-    criterion = _text(where, "criterion", data.get("criterion", DEFAULT_CRITERION), choices=tuple(CRITERIA))
+    criterion = _problem_key(where, data, "criterion")
     pulse = _table(where, data, "pulse")
-    _check_keys(f"{where} [pulse]", pulse, {"kind", "duration", "file"})
-    kind = _text(where, "pulse.kind", pulse.get("kind", "half-sine"), choices=(*PULSE_SHAPES, "sampled"))
+    _check_keys(f"{where} [pulse]", pulse, PROBLEM_KEYS.allowed("pulse"))
+    kind = _problem_key(where, pulse, "pulse.kind")
     samples: tuple = ()
     durations: tuple[float, ...] = ()
     if kind == "sampled":
@@ -342,7 +378,7 @@ def load_problem(path: str | Path) -> ProblemSpec:
         if "duration" in pulse:
             raise SpecError(f"{where}: pulse.duration = {show(pulse['duration'])}: a sampled pulse ends at its "
                             "last sample; leave it out")
-        ref = _text(where, "pulse.file", pulse["file"])
+        ref = _problem_key(where, pulse, "pulse.file")
         if not ref.strip():
             raise SpecError(f"{where}: pulse.file = {show(ref)} must name a CSV file of t, a samples")
         try:
@@ -354,35 +390,36 @@ def load_problem(path: str | Path) -> ProblemSpec:
     else:
         if "file" in pulse:
             raise SpecError(f"{where}: pulse.file = {show(pulse['file'])} is only for pulse.kind = \"sampled\"")
-        raw = pulse.get("duration", 5.9e-3)
+        key = PROBLEM_KEYS["pulse.duration"]
+        raw = pulse.get(key.name, key.default)
         listed = raw if isinstance(raw, list) else [raw]
         if isinstance(raw, list):
-            _list(where, "pulse.duration", raw, max_len=MAX_PULSE_DURATIONS, what="durations")
-        values = tuple(check_number(f"pulse.duration{f'[{i}]' if isinstance(raw, list) else ''}", v,
-                                    lo=MIN_PULSE_DURATION, hi=MAX_PULSE_DURATION, dimension="time", where=where,
-                                    error=SpecError, text=False) for i, v in enumerate(listed))
+            _list(where, key.path, raw, max_len=key.max_len, what="durations")
+        values = tuple(key.check(v, where=where, label=f"{key.path}{f'[{i}]' if isinstance(raw, list) else ''}")
+                       for i, v in enumerate(listed))
         if len({duration_threshold_column(d, 0.0) for d in values}) != len(values):
             raise SpecError(f"{where}: pulse.duration = {show(raw)} lists a duration twice")
         duration = values[0]
         durations = values if len(values) > 1 else ()
 
     friction = _table(where, data, "friction")
-    _check_keys(f"{where} [friction]", friction, {"mu"})
-    mu_list = _list(where, "friction.mu", friction.get("mu", [0.3, 0.6]), max_len=MAX_FRICTION_VALUES,
-                    what=f"friction coefficients in [0, {MAX_FRICTION:g}]")
-    mu = tuple(check_number(f"friction.mu[{i}]", m, lo=0.0, hi=MAX_FRICTION, where=where, error=SpecError, text=False)
-               for i, m in enumerate(mu_list))
+    _check_keys(f"{where} [friction]", friction, PROBLEM_KEYS.allowed("friction"))
+    key = PROBLEM_KEYS["friction.mu"]
+    mu_list = _list(where, key.path, friction.get(key.name, list(key.default)), max_len=key.max_len,
+                    what=f"friction coefficients in [{key.lo:g}, {key.hi:g}]")
+    mu = tuple(key.check(m, where=where, label=f"{key.path}[{i}]") for i, m in enumerate(mu_list))
     twice = next((m for i, m in enumerate(mu) if m in mu[:i]), None)
     if twice is not None:
         raise SpecError(f"{where}: friction.mu = {show(mu_list)} lists a coefficient twice ({twice:g}); "
                         "give each once")
 
-    objectives = tuple(_list(where, "objectives", data.get("objectives", ["friction_sensitivity"]),
-                             max_len=len(OBJECTIVES), what=f"objectives ({', '.join(OBJECTIVES)})"))
+    key = PROBLEM_KEYS["objectives"]
+    known = key.options  # the registry as it is now: objectives may be registered at run time
+    objectives = tuple(_list(where, key.path, data.get(key.name, list(key.default)), max_len=len(known),
+                             what=f"objectives ({', '.join(known)})"))
     for i, o in enumerate(objectives):
-        if not isinstance(o, str) or o not in OBJECTIVES:
-            raise SpecError(f"{where}: objectives[{i}]: unknown objective {show(o)}; "
-                            f"choose from {', '.join(OBJECTIVES)}")
+        if not isinstance(o, str) or o not in known:
+            raise SpecError(f"{where}: objectives[{i}]: unknown objective {show(o)}; choose from {', '.join(known)}")
     if len(set(objectives)) != len(objectives):
         raise SpecError(f"{where}: objectives = {show(list(objectives))} lists an objective twice")
     if "duration_spread" in objectives and kind == "sampled" or "duration_spread" in objectives and not durations:
@@ -394,17 +431,13 @@ def load_problem(path: str | Path) -> ProblemSpec:
     reset = _reset(where, data, objectives, mu)
 
     constraint = _table(where, data, "constraint")
-    _check_keys(f"{where} [constraint]", constraint, {"target_g", "window_g"})
+    _check_keys(f"{where} [constraint]", constraint, PROBLEM_KEYS.allowed("constraint"))
     search = _table(where, data, "search")
-    _check_keys(f"{where} [search]", search, {"max_g", "xtol_g"})
-
-    def g_value(key: str, value: Any, *, positive: bool = True) -> float:
-        return check_number(key, value, lo=0.0, lo_open=positive, hi=MAX_G, where=where, error=SpecError, text=False)
-
-    target_g = g_value("constraint.target_g", constraint.get("target_g", 100.0))
-    window_g = g_value("constraint.window_g", constraint.get("window_g", 3.0), positive=False)
-    max_g = g_value("search.max_g", search.get("max_g", 1000.0))
-    xtol_g = g_value("search.xtol_g", search.get("xtol_g", 0.01))
+    _check_keys(f"{where} [search]", search, PROBLEM_KEYS.allowed("search"))
+    target_g = _problem_key(where, constraint, "constraint.target_g")
+    window_g = _problem_key(where, constraint, "constraint.window_g")
+    max_g = _problem_key(where, search, "search.max_g")
+    xtol_g = _problem_key(where, search, "search.xtol_g")
     if not max_g > target_g:
         raise SpecError(f"{where}: search.max_g = {max_g:g} must exceed constraint.target_g = {target_g:g}")
     if not xtol_g < max_g:
@@ -420,47 +453,22 @@ def load_problem(path: str | Path) -> ProblemSpec:
         base=base, pulse_duration=duration, mu=mu, objectives=objectives,
         target_g=target_g, window_g=window_g, max_g=max_g, xtol_g=xtol_g, description=description,
         criterion=criterion, pulse_kind=kind, pulse_durations=durations, pulse_samples=samples, **fab,
-        reset=reset,
+        reset=reset, options=PROBLEM_KEYS.read_options(data, where),
     )
-
-
-_RESET_KEYS = {"actuator", "mu", "peak_temperature_limit", "check_buckling", "required"}
 
 
 def _reset(where: str, data: dict, objectives: tuple[str, ...], mu: tuple[float, ...]) -> dict:
     """The [reset] table of the reset_margin objective: which thesis actuator, at which mu
     (default the largest of friction.mu: friction adds to the reset force), under which limits."""
-    from ..actuators.reset import ACTUATORS, PLASTIC_LIMIT
-
     table = _table(where, data, "reset")
-    _check_keys(f"{where} [reset]", table, _RESET_KEYS)
+    _check_keys(f"{where} [reset]", table, PROBLEM_KEYS.allowed("reset"))
     if not table and "reset_margin" not in objectives:
         return {}
-    actuator = _text(where, "reset.actuator", table.get("actuator", "rotational-thesis"), choices=tuple(ACTUATORS))
-    out = {
-        "actuator": actuator,
-        "mu": check_number("reset.mu", table.get("mu", max(mu)), lo=0.0, hi=MAX_FRICTION, where=where,
-                           error=SpecError, text=False),
-        "peak_temperature_limit": check_number("reset.peak_temperature_limit",
-                                               table.get("peak_temperature_limit", PLASTIC_LIMIT), lo=298.0,
-                                               lo_open=True, hi=1687.0, hi_open=True, where=where,
-                                               error=SpecError, text=False),
-    }
-    for key, default in (("check_buckling", True), ("required", False)):
-        value = table.get(key, default)
-        if not isinstance(value, bool):
-            raise SpecError(f"{where}: reset.{key} = {show(value)} must be true or false")
-        out[key] = value
+    out = {}
+    for key in PROBLEM_KEYS:
+        if key.section == "reset":
+            out[key.name] = _problem_key(where, table, key.path, **({"default": max(mu)} if key.name == "mu" else {}))
     return out
-
-
-_FAB_KEYS = {"bias_step", "spread_bias", "yield"}
-_YIELD_KEYS = {"bias_mean", "bias_sigma", "mu", "samples", "seed", "window_g"}
-
-
-#: smallest bias_step (m): the difference must move a threshold far above the 0.01 g search
-#: noise (10 nm moves a 100 g sensor by ~0.3 g)
-MIN_BIAS_STEP = 10e-9
 
 
 def _check_biases(where: str, key: str, base: SensorDesign, box: list[tuple[str, tuple[float, float]]],
@@ -482,23 +490,22 @@ def _fab(where: str, data: dict, objectives: tuple[str, ...], base: SensorDesign
          lower: list[float], upper: list[float]) -> dict:
     """The [fab] table: bias_step, spread_bias = [...] and [fab.yield] (see the README)."""
     fab = _table(where, data, "fab")
-    _check_keys(f"{where} [fab]", fab, _FAB_KEYS)
+    _check_keys(f"{where} [fab]", fab, PROBLEM_KEYS.allowed("fab"))
     out: dict[str, Any] = {"yield_window_g": 0.0}
     box = [(n, (lo, hi)) for n, lo, hi in zip(names, lower, upper, strict=True)]
 
-    def length(key: str, value: Any, *, positive: bool = True) -> float:
-        return check_number(key, value, lo=0.0, lo_open=positive, hi=1e-3, dimension="length", where=where,
-                            error=SpecError, text=False)
+    def value(path: str, raw: Any, label: str | None = None) -> Any:
+        return PROBLEM_KEYS[path].check(raw, where=where, label=label)
 
     if "bias_step" in fab:
-        out["bias_step"] = check_number("fab.bias_step", fab["bias_step"], lo=MIN_BIAS_STEP, hi=1e-3,
-                                        dimension="length", where=where, error=SpecError, text=False)
+        out["bias_step"] = value("fab.bias_step", fab["bias_step"])
     if "bias_sensitivity" in objectives:
-        step = out.get("bias_step", DEFAULT_BIAS_STEP)
+        step = out.get("bias_step", PROBLEM_KEYS.default("fab.bias_step"))
         _check_biases(where, "fab.bias_step", base, box, lambda d: (d.etch_bias + step,))
     if "spread_bias" in fab:
-        raw = _list(where, "fab.spread_bias", fab["spread_bias"], max_len=MAX_SPREAD_BIASES, what="etch biases")
-        biases = tuple(length(f"fab.spread_bias[{i}]", v, positive=False) for i, v in enumerate(raw))
+        raw = _list(where, "fab.spread_bias", fab["spread_bias"], max_len=PROBLEM_KEYS["fab.spread_bias"].max_len,
+                    what="etch biases")
+        biases = tuple(value("fab.spread_bias", v, f"fab.spread_bias[{i}]") for i, v in enumerate(raw))
         if len(set(biases)) != len(biases):
             raise SpecError(f"{where}: fab.spread_bias = {show(raw)} lists a bias twice")
         _check_biases(where, "fab.spread_bias", base, box, lambda d: biases)
@@ -514,40 +521,31 @@ def _fab(where: str, data: dict, objectives: tuple[str, ...], base: SensorDesign
         return out
     if not isinstance(table, dict):
         raise SpecError(f"{where}: fab.yield must be a table ([fab.yield]), got {show(table)}")
-    _check_keys(f"{where} [fab.yield]", table, _YIELD_KEYS)
-    for key in ("bias_sigma", "mu"):
-        if key not in table:
-            raise SpecError(f"{where}: [fab.yield] needs {key}")
+    _check_keys(f"{where} [fab.yield]", table, PROBLEM_KEYS.allowed("fab.yield"))
+    for key in PROBLEM_KEYS:
+        if key.section == "fab.yield" and not key.has_default and key.name not in table:
+            raise SpecError(f"{where}: [fab.yield] needs {key.name}")
     if "etch_bias" in names and "bias_mean" not in table:
         raise SpecError(f"{where}: etch_bias is a variable: give the wafer's fab.yield.bias_mean")
-    mean = (length("fab.yield.bias_mean", table["bias_mean"], positive=False) if "bias_mean" in table
-            else base.etch_bias)
+    mean = value("fab.yield.bias_mean", table["bias_mean"]) if "bias_mean" in table else base.etch_bias
     _check_biases(where, "fab.yield.bias_mean", base, [(n, v) for n, v in box if n != "etch_bias"],
                   lambda d: (mean,))
-    sigma = length("fab.yield.bias_sigma", table["bias_sigma"])
+    sigma = value("fab.yield.bias_sigma", table["bias_sigma"])
     mu = _list(where, "fab.yield.mu", table["mu"], max_len=2, what="two friction coefficients [low, high]")
     if len(mu) != 2:
         raise SpecError(f"{where}: fab.yield.mu = {show(mu)} must be [low, high]")
-    mu_lo, mu_hi = (check_number(f"fab.yield.mu[{i}]", m, lo=0.0, hi=MAX_FRICTION, where=where, error=SpecError,
-                                 text=False) for i, m in enumerate(mu))
+    mu_lo, mu_hi = (value("fab.yield.mu", m, f"fab.yield.mu[{i}]") for i, m in enumerate(mu))
     if not mu_lo <= mu_hi:
         raise SpecError(f"{where}: fab.yield.mu = {show(mu)} must be [low, high] with low <= high")
-    samples = check_number("fab.yield.samples", table.get("samples", 64), lo=2, hi=MAX_YIELD_SAMPLES, integer=True,
-                           where=where, error=SpecError, text=False)
+    samples = _problem_key(where, table, "fab.yield.samples")
     if samples & (samples - 1):
         raise SpecError(f"{where}: fab.yield.samples = {show(samples)} must be a power of two (a balanced Sobol "
                         "sample)")
-    seed = check_number("fab.yield.seed", table.get("seed", 1), lo=0, hi=2**32 - 1, integer=True, where=where,
-                        error=SpecError, text=False)
+    seed = _problem_key(where, table, "fab.yield.seed")
     if "window_g" in table:
-        out["yield_window_g"] = check_number("fab.yield.window_g", table["window_g"], lo=0.0, lo_open=True,
-                                             hi=MAX_G, where=where, error=SpecError, text=False)
+        out["yield_window_g"] = value("fab.yield.window_g", table["window_g"])
     out["scatter"] = WaferScatter(mean, sigma, mu_lo, mu_hi, samples, seed)
     return out
-
-
-_RUN_KEYS = {"name", "description", "problem", "algorithm", "termination", "seed", "n_jobs", "backend",
-             "scheduler", "hypervolume", "local", "sweep"}
 
 
 def _a_file(path: Path) -> bool:
@@ -593,6 +591,8 @@ def _find_problem(where: str, path: Path, ref: str, root: Path | None) -> Path:
 
 
 def _sweep(where: str, table: dict, problem: ProblemSpec, problem_path: Path | None = None) -> tuple:
+    most = RUN_KEYS["sweep.<variable>"].max_len  # values of one variable, and designs of the grid
+    assert most is not None
     sweep = []
     for key, val in table.items():
         if key not in problem.variables:
@@ -611,20 +611,20 @@ def _sweep(where: str, table: dict, problem: ProblemSpec, problem_path: Path | N
                                 f"= [{lo:g}, {hi:g}]{source}")
             return x
         if isinstance(val, dict):
-            _check_keys(f"{where} [sweep.{key}]", val, {"start", "stop", "num"})
+            _check_keys(f"{where} [sweep.{key}]", val, RUN_KEYS.allowed("sweep.<variable>"))
             if "start" not in val or "stop" not in val:
-                raise SpecError(f"{where}: sweep.{key} needs start and stop (and num, 11 by default)")
+                raise SpecError(f"{where}: sweep.{key} needs start and stop (and num, "
+                                f"{RUN_KEYS.default('sweep.<variable>.num')} by default)")
             lo, hi = (inside(f"sweep.{key}.{b}", val[b], check_field(key, val[b], label=f"sweep.{key}.{b}",
                                                                     where=where, error=SpecError, text=False))
                       for b in ("start", "stop"))
-            num = check_number(f"sweep.{key}.num", val.get("num", 11), lo=1, hi=MAX_SWEEP_POINTS, integer=True,
-                               where=where, error=SpecError, text=False)
+            num = _run_key(where, val, "sweep.<variable>.num", label=f"sweep.{key}.num")
             import numpy as np
 
             values = tuple(float(v) for v in np.linspace(lo, hi, num))
         elif isinstance(val, list) and val:
-            if len(val) > MAX_SWEEP_POINTS:
-                raise SpecError(f"{where}: sweep.{key} has {len(val)} values; at most {MAX_SWEEP_POINTS}")
+            if len(val) > most:
+                raise SpecError(f"{where}: sweep.{key} has {len(val)} values; at most {most}")
             values = tuple(inside(f"sweep.{key}[{i}]", v, check_field(key, v, label=f"sweep.{key}[{i}]",
                                                                     where=where, error=SpecError, text=False))
                            for i, v in enumerate(val))
@@ -635,8 +635,8 @@ def _sweep(where: str, table: dict, problem: ProblemSpec, problem_path: Path | N
     points = 1
     for _, values in sweep:
         points *= len(values)
-    if points > MAX_SWEEP_POINTS:
-        raise SpecError(f"{where}: [sweep] is a grid of {points} designs; at most {MAX_SWEEP_POINTS}")
+    if points > most:
+        raise SpecError(f"{where}: [sweep] is a grid of {points} designs; at most {most}")
     if sweep:
         _check_box(where, "[sweep]", problem.base_design(), sweep)
     return tuple(sweep)
@@ -649,7 +649,7 @@ def load_run(name_or_path: str, root: Path | None = None) -> RunSpec:
     if "variables" in data and "problem" not in data:
         raise SpecError(f"{where}: this is a problem spec ([variables]), not a run spec; run a runs/*.toml that "
                         f"names it (problem = \"{one_line(path.stem)}\")")
-    _check_keys(where, data, _RUN_KEYS)
+    _check_keys(where, data, RUN_KEYS.allowed(""))
     if "problem" not in data:
         raise SpecError(f"{where}: missing key 'problem' (name of a problems/*.toml file)")
     ref = data["problem"]
@@ -659,17 +659,18 @@ def load_run(name_or_path: str, root: Path | None = None) -> RunSpec:
     problem_path = _find_problem(where, path, ref, root)
     problem = load_problem(problem_path)
     alg = data.get("algorithm", {})
+    algorithms = RUN_KEYS["algorithm.name"].options
     if not isinstance(alg, dict) or "name" not in alg:
-        raise SpecError(f"{where}: [algorithm] needs name = one of {', '.join(ALGORITHMS)}")
-    _check_keys(f"{where} [algorithm]", alg, {"name", "pop_size", "elitism"})
-    if not isinstance(alg["name"], str) or alg["name"] not in ALGORITHMS:
+        raise SpecError(f"{where}: [algorithm] needs name = one of {', '.join(algorithms)}")
+    _check_keys(f"{where} [algorithm]", alg, RUN_KEYS.allowed("algorithm"))
+    if not isinstance(alg["name"], str) or alg["name"] not in algorithms:
         raise SpecError(f"{where}: algorithm.name: unknown algorithm {show(alg['name'])}; "
-                        f"choose from {', '.join(ALGORITHMS)}")
+                        f"choose from {', '.join(algorithms)}")
     term = _table(where, data, "termination")
-    _check_keys(f"{where} [termination]", term, {"generations"})
+    _check_keys(f"{where} [termination]", term, RUN_KEYS.allowed("termination"))
     local = _table(where, data, "local")
-    _check_keys(f"{where} [local]", local, {"maxiter", "start", "fd_step", "xtol_g", "method", "step"})
-    local_method = _text(where, "local.method", local.get("method", "slsqp"), choices=LOCAL_METHODS)
+    _check_keys(f"{where} [local]", local, RUN_KEYS.allowed("local"))
+    local_method = _run_key(where, local, "local.method")
     if "step" in local and local_method != "pattern":
         raise SpecError(f"{where}: local.step = {show(local['step'])} is the pattern search's first step; "
                         "it needs local.method = \"pattern\"")
@@ -678,12 +679,13 @@ def load_run(name_or_path: str, root: Path | None = None) -> RunSpec:
                         "the pattern search takes local.step")
 
     hv = _table(where, data, "hypervolume")
-    _check_keys(f"{where} [hypervolume]", hv, {"ref"})
+    _check_keys(f"{where} [hypervolume]", hv, RUN_KEYS.allowed("hypervolume"))
     n_obj = len(problem.objectives)
-    hv_ref: tuple[float, ...] = ()
+    hv_ref: tuple[float, ...] = RUN_KEYS.default("hypervolume.ref")
     if "ref" in hv:
-        ref_list = _list(where, "hypervolume.ref", hv["ref"], max_len=16, what="numbers (one per objective)")
-        hv_ref = tuple(check_number(f"hypervolume.ref[{i}]", v, where=where, error=SpecError, text=False)
+        ref_list = _list(where, "hypervolume.ref", hv["ref"], max_len=RUN_KEYS["hypervolume.ref"].max_len,
+                         what="numbers (one per objective)")
+        hv_ref = tuple(RUN_KEYS["hypervolume.ref"].check(v, where=where, label=f"hypervolume.ref[{i}]")
                        for i, v in enumerate(ref_list))
         if len(hv_ref) != n_obj:
             raise SpecError(f"{where}: hypervolume.ref needs {n_obj} values (one per objective)")
@@ -700,40 +702,34 @@ def load_run(name_or_path: str, root: Path | None = None) -> RunSpec:
     start = local.get("start")
     if start is not None:
         try:
-            SensorDesign.named(_text(where, "local.start", start))
+            SensorDesign.named(_run_key(where, local, "local.start"))
         except DesignError as exc:
             raise SpecError(f"{where}: local.start: {exc}") from None
     if alg["name"] == "gradient" and start is None:
         raise SpecError(f"{where}: a gradient run needs local.start (a named design)")
 
-    def setting(key: str, value: Any, label: str) -> Any:
-        return check_run_setting(key, value, name=label, where=where)
+    def setting(name: str, table: dict) -> Any:
+        """The run setting of the field ``name`` from the table holding its key (its default when absent)."""
+        key = RUN_KEYS.by_field(name)
+        return check_run_setting(name, table.get(key.name, key.default), name=key.path, where=where)
 
-    backend = setting("backend", data.get("backend", "loky"), "backend")
+    backend = setting("backend", data)
     scheduler = data.get("scheduler")
     if scheduler is not None:
-        scheduler = setting("scheduler", scheduler, "scheduler")
+        scheduler = setting("scheduler", data)
         if backend != "dask":
             raise SpecError(f"{where}: scheduler = {show(scheduler)} is only used with backend = \"dask\" "
                             f"(backend is {show(backend)})")
     spec = RunSpec(
         name=check_run_name(data.get("name", path.stem), where=where), problem=problem, algorithm=alg["name"],
-        pop_size=setting("pop_size", alg.get("pop_size", 100), "algorithm.pop_size"),
-        generations=setting("generations", term.get("generations", 10), "termination.generations"),
-        seed=setting("seed", data.get("seed", 1), "seed"),
-        n_jobs=setting("n_jobs", data.get("n_jobs", 2), "n_jobs"),
-        backend=backend, scheduler=scheduler,
-        elitism=setting("elitism", alg.get("elitism", 2), "algorithm.elitism"),
-        local_maxiter=setting("local_maxiter", local.get("maxiter", 50), "local.maxiter"),
-        local_start=start,
-        fd_step=check_number("local.fd_step", local.get("fd_step", 1e-3), lo=0.0, lo_open=True, hi=0.5,
-                             where=where, error=SpecError, text=False),
-        local_xtol_g=check_number("local.xtol_g", local.get("xtol_g", 0.002), lo=0.0, lo_open=True,
-                                  hi=problem.max_g, hi_open=True, where=where, error=SpecError, text=False),
-        hv_ref=hv_ref, description=_text(where, "description", data.get("description", "")), sweep=sweep,
-        local_method=local_method,
-        local_step=check_number("local.step", local.get("step", 0.1), lo=PATTERN_MIN_STEP, hi=0.5, where=where,
-                                error=SpecError, text=False),
+        pop_size=setting("pop_size", alg), generations=setting("generations", term), seed=setting("seed", data),
+        n_jobs=setting("n_jobs", data), backend=backend, scheduler=scheduler, elitism=setting("elitism", alg),
+        local_maxiter=setting("local_maxiter", local), local_start=start,
+        fd_step=_run_key(where, local, "local.fd_step"),
+        local_xtol_g=_run_key(where, local, "local.xtol_g", hi=problem.max_g),
+        hv_ref=hv_ref, description=_run_key(where, data, "description"), sweep=sweep,
+        local_method=local_method, local_step=_run_key(where, local, "local.step"),
+        options=RUN_KEYS.read_options(data, where),
     )
     if local and "local" not in ALGORITHMS[spec.algorithm].stages:  # after the values: each is named first
         raise SpecError(f"{where}: [local] is for the local stage of algorithm.name = \"hybrid\" or \"gradient\" "
