@@ -33,8 +33,9 @@ from .algorithms import ALGORITHMS, LOCAL_METHODS, PATTERN_MIN_STEP
 from .objectives import OBJECTIVES
 
 __all__ = ["Key", "KeyTable", "PROBLEM_KEYS", "RUN_KEYS", "REQUIRED", "ALWAYS", "spec_field", "record",
-           "omitted", "render_spec_keys_markdown", "MAX_G", "MAX_FRICTION_VALUES", "MAX_SWEEP_POINTS",
-           "MAX_PULSE_DURATIONS", "MAX_SPREAD_BIASES", "MIN_BIAS_STEP", "MAX_FAB_LENGTH", "BACKENDS"]
+           "omission_values", "omitted", "render_spec_keys_markdown", "MAX_G", "MAX_FRICTION_VALUES",
+           "MAX_SWEEP_POINTS", "MAX_PULSE_DURATIONS", "MAX_SPREAD_BIASES", "MIN_BIAS_STEP", "MAX_FAB_LENGTH",
+           "BACKENDS"]
 
 # ---- limits: far beyond any real run, they keep a typo from asking for gigabytes or years ----
 #: largest amplitude (g) of a threshold search, a target or a simulation
@@ -293,6 +294,19 @@ def omitted(spec: Any) -> set[str]:
     for f in dataclasses.fields(spec):
         if f.metadata and f.metadata.get("omit_with") in out:
             out.add(f.name)
+    return out
+
+
+def omission_values(cls: type) -> dict[str, Any]:
+    """{field: value} a record of the dataclass ``cls`` stands for when it leaves the field out:
+    what rebuilds a spec from an archive's ``to_dict()`` (:func:`omitted`'s inverse)."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(cls):
+        omit = f.metadata.get("omit", ALWAYS) if f.metadata else _rule(f)
+        if omit is not ALWAYS:
+            out[f.name] = omit
+        elif f.metadata and f.metadata.get("omit_with"):  # left out with another field: its default
+            out[f.name] = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[operator]
     return out
 
 

@@ -26,10 +26,11 @@ import pandas as pd
 from ..archive.atomic import atomic_write_bytes
 from ..archive.rundir import RunDirectory, RunError
 from ..errors import InputError
-from ..fab.robust import DEFAULT_BIAS_STEP, WaferScatter
+from ..fab.robust import WaferScatter
 from ..model.design import SensorDesign
 from ..model.threshold import friction_sensitivity, latch_threshold
 from ..optimize.objectives import OBJECTIVES, is_latching_threshold, threshold_column, threshold_columns
+from ..optimize.spec_keys import omission_values
 from ..optimize.specs import ProblemSpec, RunSpec, find_run_spec, load_run
 from .plots import plt
 
@@ -79,12 +80,9 @@ def friction_curves(designs: dict[str, SensorDesign], mus=MU_CURVE, criterion: s
 
 
 # ---- the spec a run recorded ---------------------------------------------------------------------
-#: what ProblemSpec.to_dict leaves out when it has these values (archives predating the fields)
-_PROBLEM_DEFAULTS: dict[str, Any] = {"criterion": "first-stop", "pulse_kind": "half-sine", "pulse_durations": (),
-                                     "pulse_samples": (), "bias_step": DEFAULT_BIAS_STEP, "spread_biases": (),
-                                     "scatter": None, "yield_window_g": 0.0, "reset": {}}
-#: what RunSpec.to_dict leaves out for runs with the SLSQP local stage
-_RUN_DEFAULTS: dict[str, Any] = {"local_method": "slsqp", "local_step": 0.1}
+#: what ProblemSpec.to_dict and RunSpec.to_dict leave out, as declared at their fields
+_PROBLEM_DEFAULTS: dict[str, Any] = omission_values(ProblemSpec)
+_RUN_DEFAULTS: dict[str, Any] = omission_values(RunSpec)
 
 
 def _tuples(value: Any) -> Any:
