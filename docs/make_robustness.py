@@ -1,4 +1,4 @@
-"""The robustness table of the README (issue 14): python docs/make_robustness.py
+"""The robustness table of docs/results.md (issue 14): python docs/make_robustness.py
 
 For each design: its latching threshold T (g) under the full latch criterion at etch bias
 0 / 0.5 / 1.0 / 1.5 um x mu 0.3 / 0.6 (5.9 ms half-sine), and its yield of 100 +/- 5 g on the

@@ -488,7 +488,7 @@ def _check_biases(where: str, key: str, base: SensorDesign, box: list[tuple[str,
 
 def _fab(where: str, data: dict, objectives: tuple[str, ...], base: SensorDesign, names: list[str],
          lower: list[float], upper: list[float]) -> dict:
-    """The [fab] table: bias_step, spread_bias = [...] and [fab.yield] (see the README)."""
+    """The [fab] table: bias_step, spread_bias = [...] and [fab.yield] (see docs/fabrication.md)."""
     fab = _table(where, data, "fab")
     _check_keys(f"{where} [fab]", fab, PROBLEM_KEYS.allowed("fab"))
     out: dict[str, Any] = {"yield_window_g": 0.0}
