@@ -119,15 +119,18 @@ def lu_solve4(a, piv, kk, row):
 
 # ---- one RODAS4 step ----------------------------------------------------------------------
 @compiled
-def rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, kind, duration, ts, shape, s1, kk, g, piv, jac, ft, tmp,
-               ftmp, reuse_jac=False):
-    """Advance (t, s0) by h; new state in s1. Returns the scaled RMS error estimate.
+def rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, samples, s1, scratch, reuse_jac=False):
+    """Advance (t, s0) by h in the mode (phase, contact, sx, sy); new state in s1. Returns the
+    scaled RMS error estimate.
 
+    ``scratch`` is the tuple of work arrays (kk 6x4 stages, g 4x4 matrix and its LU, piv 4
+    pivots, jac 4x4 Jacobian, ft 4 time derivative, tmp 4 stage state, ftmp 4 stage field).
     ``reuse_jac``: ``jac``/``ft`` already hold the Jacobian at this (t, s0, mode), as after a
     rejected trial or when re-taking a step to an event; skips recomputing it.
     """
+    kk, g, piv, jac, ft, tmp, ftmp = scratch
     if not reuse_jac:
-        jacobian(t, s0, phase, contact, sx, sy, p, kind, duration, ts, shape, jac, ft)
+        jacobian(t, s0, phase, contact, sx, sy, p, samples, jac, ft)
     inv = 1.0 / (h * _GAMMA)
     for i in range(4):
         for j in range(4):
@@ -142,35 +145,35 @@ def rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, kind, duration, ts, shap
     # stage 2
     for i in range(4):
         tmp[i] = s0[i] + _A21 * kk[0, i]
-    rhs(t + _AL2 * h, tmp, phase, contact, sx, sy, p, kind, duration, ts, shape, ftmp)
+    rhs(t + _AL2 * h, tmp, phase, contact, sx, sy, p, samples, ftmp)
     for i in range(4):
         kk[1, i] = ftmp[i] + hinv * (_C21 * kk[0, i]) + h * _G2 * ft[i]
     lu_solve4(g, piv, kk, 1)
     # stage 3
     for i in range(4):
         tmp[i] = s0[i] + _A31 * kk[0, i] + _A32 * kk[1, i]
-    rhs(t + _AL3 * h, tmp, phase, contact, sx, sy, p, kind, duration, ts, shape, ftmp)
+    rhs(t + _AL3 * h, tmp, phase, contact, sx, sy, p, samples, ftmp)
     for i in range(4):
         kk[2, i] = ftmp[i] + hinv * (_C31 * kk[0, i] + _C32 * kk[1, i]) + h * _G3 * ft[i]
     lu_solve4(g, piv, kk, 2)
     # stage 4
     for i in range(4):
         tmp[i] = s0[i] + _A41 * kk[0, i] + _A42 * kk[1, i] + _A43 * kk[2, i]
-    rhs(t + _AL4 * h, tmp, phase, contact, sx, sy, p, kind, duration, ts, shape, ftmp)
+    rhs(t + _AL4 * h, tmp, phase, contact, sx, sy, p, samples, ftmp)
     for i in range(4):
         kk[3, i] = ftmp[i] + hinv * (_C41 * kk[0, i] + _C42 * kk[1, i] + _C43 * kk[2, i]) + h * _G4 * ft[i]
     lu_solve4(g, piv, kk, 3)
     # stage 5
     for i in range(4):
         tmp[i] = s0[i] + _A51 * kk[0, i] + _A52 * kk[1, i] + _A53 * kk[2, i] + _A54 * kk[3, i]
-    rhs(t + h, tmp, phase, contact, sx, sy, p, kind, duration, ts, shape, ftmp)
+    rhs(t + h, tmp, phase, contact, sx, sy, p, samples, ftmp)
     for i in range(4):
         kk[4, i] = ftmp[i] + hinv * (_C51 * kk[0, i] + _C52 * kk[1, i] + _C53 * kk[2, i] + _C54 * kk[3, i])
     lu_solve4(g, piv, kk, 4)
     # stage 6 (stiffly accurate: s1 = Y5 + K6, K6 is the error estimate)
     for i in range(4):
         tmp[i] += kk[4, i]
-    rhs(t + h, tmp, phase, contact, sx, sy, p, kind, duration, ts, shape, ftmp)
+    rhs(t + h, tmp, phase, contact, sx, sy, p, samples, ftmp)
     for i in range(4):
         kk[5, i] = ftmp[i] + hinv * (
             _C61 * kk[0, i] + _C62 * kk[1, i] + _C63 * kk[2, i] + _C64 * kk[3, i] + _C65 * kk[4, i]
