@@ -125,6 +125,96 @@ def cli_many(argvs, env=None, cwd=None):
                 for (argv, o, r), code in zip(cases, codes, strict=True)]
 
 
+#: a server of forked CLI runs, one per test process: it imports the CLI once; each request is
+#: a child forked from it (pristine: the server runs nothing itself) running `python -m latchopt`
+_SERVER = r"""
+import json, os, runpy, sys, traceback
+import latchopt.cli  # what `python -m latchopt` imports before it runs main()
+requests, replies = sys.stdin, os.fdopen(os.dup(1), "w")
+for line in requests:
+    argv, env, cwd, out, err = json.loads(line)
+    sys.stdout.flush(); sys.stderr.flush()
+    pid = os.fork()
+    if pid == 0:
+        code = 1
+        try:
+            os.environ.clear()
+            os.environ.update(env)
+            if cwd:
+                os.chdir(cwd)
+            null = os.open(os.devnull, os.O_RDONLY)
+            os.dup2(null, 0)
+            os.close(null)
+            for fd, path in ((1, out), (2, err)):
+                f = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+                os.dup2(f, fd)
+                os.close(f)
+            sys.argv = ["-m", *argv]
+            try:
+                runpy.run_module("latchopt", run_name="__main__", alter_sys=True)
+                code = 0
+            except SystemExit as exc:
+                if exc.code is None or isinstance(exc.code, int):
+                    code = exc.code or 0
+                else:
+                    print(exc.code, file=sys.stderr)
+            except BaseException:
+                traceback.print_exc()
+        finally:
+            try:
+                sys.stdout.flush(); sys.stderr.flush()
+            finally:
+                os._exit(code)
+    replies.write(json.dumps(os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1])) + "\n")
+    replies.flush()
+"""
+_server: dict = {}
+
+
+def cli_forked(*args, env=None, cwd=None):
+    """`cli` without the interpreter start and imports (~2 s a call): the command runs in a child
+    forked from a server that imported the CLI once. For the tests of what a command does with its
+    files and arguments; `cli` (a fresh interpreter) stays for those of process isolation, the
+    numba cache, or processes left behind."""
+    import select
+    import threading
+
+    e = dict(os.environ)
+    e.pop("LATCHOPT_FAULT", None)
+    e.pop("LATCHOPT_WORKER_FAULT", None)
+    e.update(env or {})
+    lock = _server.setdefault("lock", threading.Lock())
+    with lock, tempfile.TemporaryDirectory() as d:
+        p = _server.get("process")
+        if p is None or p.poll() is not None:
+            log = _server.setdefault("log", tempfile.TemporaryFile("w+"))
+            p = _server["process"] = subprocess.Popen([sys.executable, "-c", _SERVER], stdin=subprocess.PIPE,
+                                                      stdout=subprocess.PIPE, stderr=log, text=True)
+        out, err = Path(d) / "out", Path(d) / "err"
+        argv = [str(a) for a in args]
+        p.stdin.write(json.dumps([argv, e, str(cwd) if cwd else None, str(out), str(err)]) + "\n")
+        p.stdin.flush()
+        ready, _, _ = select.select([p.stdout], [], [], 600)
+        line = p.stdout.readline() if ready else ""
+        if not line:
+            p.kill()
+            log = _server["log"]
+            log.seek(0)
+            raise AssertionError(f"the CLI server gave no answer: {log.read()[-2000:]}")
+        return subprocess.CompletedProcess([sys.executable, "-m", "latchopt", *argv], json.loads(line),
+                                           out.read_text(), err.read_text())
+
+
+def pytest_unconfigure(config):
+    p = _server.pop("process", None)
+    if p is not None:
+        p.stdin.close()
+        try:
+            p.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            p.kill()
+
+
 @pytest.fixture(scope="module")
 def specs(tmp_path_factory):
     d = tmp_path_factory.mktemp("specs")
@@ -143,7 +233,7 @@ def reference(tmp_path_factory):
     for f in DATA.glob("*.toml"):
         shutil.copy(f, d / f.name)
     out = d / "run"
-    r = cli("run", str(d / "tiny-nsga2.toml"), "--out", str(out))
+    r = cli_forked("run", str(d / "tiny-nsga2.toml"), "--out", str(out))
     assert r.returncode == 0, r.stderr
     return out, r
 

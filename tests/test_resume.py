@@ -7,7 +7,8 @@ import sys
 
 import pandas as pd
 import pytest
-from conftest import TIMING, cli, table  # noqa: E402
+from conftest import TIMING, table  # noqa: E402
+from conftest import cli_forked as cli
 
 
 def test_archive_tables_and_columns(reference):
