@@ -225,17 +225,31 @@ def specs(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def reference(tmp_path_factory):
-    """The tiny NSGA-II run, once per session (per xdist worker): (run directory, CLI result).
+    """The tiny NSGA-II run, once per session: (run directory, CLI result).
 
+    The xdist workers share it: the first to need it runs it (~20 s), under a lock, in the
+    session's common temporary folder; the others wait for it and read the same directory.
     Tests read it or copy it (``shutil.copytree``) before changing anything; its spec is a copy
     of its own, so a module that edits its ``specs`` cannot touch it."""
-    d = tmp_path_factory.mktemp("ref")
-    for f in DATA.glob("*.toml"):
-        shutil.copy(f, d / f.name)
-    out = d / "run"
-    r = cli_forked("run", str(d / "tiny-nsga2.toml"), "--out", str(out))
-    assert r.returncode == 0, r.stderr
-    return out, r
+    import fcntl
+
+    base = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        base = base.parent  # shared by the workers of this session
+    d = base / "reference"
+    with open(base / "reference.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        done = d / "result.json"
+        if not done.is_file():
+            shutil.rmtree(d, ignore_errors=True)
+            d.mkdir()
+            for f in DATA.glob("*.toml"):
+                shutil.copy(f, d / f.name)
+            r = cli_forked("run", str(d / "tiny-nsga2.toml"), "--out", str(d / "run"))
+            assert r.returncode == 0, r.stderr
+            done.write_text(json.dumps([r.args, r.returncode, r.stdout, r.stderr]))
+        args, code, stdout, stderr = json.loads(done.read_text())
+    return d / "run", subprocess.CompletedProcess(args, code, stdout, stderr)
 
 
 def table(path):
