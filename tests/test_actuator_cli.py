@@ -3,7 +3,7 @@
 import json
 
 import pytest
-from conftest import cli
+from conftest import cli_forked as cli
 
 from latchopt.actuators.rotational import RotationalActuator, rotation_curve
 from latchopt.actuators.vbeam import VBeamActuator

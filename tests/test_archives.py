@@ -118,11 +118,12 @@ def test_every_archive_is_chained_and_verifies(name):
     assert any("journal format 2 (chained)" in m for m in found.ok)
 
 
+@pytest.mark.slow  # a real generation of ga-friction (~30 s on CI)
 def test_an_archived_run_resumes_and_keeps_its_table(tmp_path):
     """Extend ga-friction by a generation from its checkpoint: the archived rows stay bit for bit."""
     import shutil
 
-    from conftest import cli
+    from conftest import cli_forked as cli
 
     out = tmp_path / "ga-friction"
     shutil.copytree(ROOT / "runs" / "ga-friction", out)
@@ -142,7 +143,7 @@ def test_every_archived_run_resumes_from_its_checkpoint(name, tmp_path):
     simulation), and the rebuilt tables equal the archived ones bit for bit."""
     import shutil
 
-    from conftest import cli
+    from conftest import cli_forked as cli
 
     out = tmp_path / name
     shutil.copytree(ROOT / "runs" / name, out)

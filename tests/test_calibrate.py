@@ -10,7 +10,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import cli
+from conftest import cli_forked as cli
 
 from latchopt import SensorDesign, latch_threshold
 from latchopt.fab.calibrate import CalibrationError, Measurement, calibrate, read_measurements

@@ -1,7 +1,5 @@
 import json
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -10,7 +8,9 @@ from latchopt import SensorDesign, simulate
 
 
 def cli(*args):
-    return subprocess.run([sys.executable, "-m", "latchopt", *args], capture_output=True, text=True, timeout=300)
+    from conftest import cli_forked
+
+    return cli_forked(*args)
 
 
 def test_simulate_json_and_plot(tmp_path):

@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import TIMING, cli, table
+from conftest import TIMING, table
+from conftest import cli_forked as cli
 
 from latchopt.archive.journal import Journal
 from latchopt.cli import main

@@ -9,7 +9,8 @@ import shutil
 from pathlib import Path
 
 import pytest
-from conftest import cli, table
+from conftest import cli_forked as cli
+from conftest import table
 
 from latchopt.archive.journal import Journal, chain_digest
 
@@ -185,7 +186,7 @@ def _another_machine(monkeypatch):
     import numpy as np
     from pymoo.core.mating import Mating
 
-    from latchopt.optimize import parallel, problem
+    from latchopt.optimize import evaluation, parallel
 
     do = Mating.do
 
@@ -197,7 +198,7 @@ def _another_machine(monkeypatch):
         return off
 
     monkeypatch.setattr(Mating, "do", nudged)
-    evaluate = problem.evaluate_design
+    evaluate = evaluation.evaluate_design
 
     def perturbed(spec, x, xtol_g=None):
         rec = evaluate(spec, x, xtol_g)
@@ -205,9 +206,10 @@ def _another_machine(monkeypatch):
         return {k: (v * (1 + 1e-12) if isinstance(v, float) and k not in keep else v) for k, v in rec.items()}
 
     monkeypatch.setattr(parallel, "evaluate_design", perturbed)
-    monkeypatch.setattr(problem, "evaluate_design", perturbed)
+    monkeypatch.setattr(evaluation, "evaluate_design", perturbed)
 
 
+@pytest.mark.slow  # a real generation of ga-friction, in this process (~30 s on CI)
 def test_an_archived_run_extends_on_another_machine(tmp_path, monkeypatch):
     """ga-friction, extended by one generation as on another CPU: the archived rows stay bit for bit,
     verify calls the state rebuildable, and its re-simulation sees the 1e-12 as rounding level."""

@@ -11,7 +11,7 @@ import subprocess
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import cli
+from conftest import cli_forked as cli
 
 from latchopt.archive.journal import Journal
 from latchopt.cli import main
