@@ -9,8 +9,9 @@ from nbclient import NotebookClient
 NB = Path(__file__).parent.parent / "notebooks"
 
 
+#: fab-and-reset simulates reset pulses (~45 s on a 2-core CI machine): in the slow tier, which CI runs too
 @pytest.mark.parametrize("name", ["pareto-front", "thesis-figures", "resume-and-compare", "latch-criterion",
-                                  "fab-and-reset"])
+                                  pytest.param("fab-and-reset", marks=pytest.mark.slow)])
 def test_notebook_executes(name, tmp_path):
     book = nbformat.read(NB / f"{name}.ipynb", as_version=4)
     NotebookClient(book, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(NB)}}).execute()

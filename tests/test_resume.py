@@ -30,9 +30,11 @@ def test_archive_tables_and_columns(reference):
     assert sum("nsga2 " in line and "/3 |" in line for line in r.stdout.splitlines()) == 3
 
 
-@pytest.mark.parametrize("fault", ["after-evaluation:1", "after-evaluation:2", "checkpoint-write:2",
-                                   "after-checkpoint:1",
-                                   "generation-start:3"])
+#: two kill points in the default tier (mid-generation, a torn checkpoint write); the other three
+#: (~25 s each: a whole tiny run) in the slow tier, which CI runs too
+@pytest.mark.parametrize("fault", ["after-evaluation:1", pytest.param("after-evaluation:2", marks=pytest.mark.slow),
+                                   "checkpoint-write:2", pytest.param("after-checkpoint:1", marks=pytest.mark.slow),
+                                   pytest.param("generation-start:3", marks=pytest.mark.slow)])
 def test_resume_after_kill_equals_uninterrupted(reference, specs, tmp_path, fault):
     out = tmp_path / "run"
     killed = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out), env={"LATCHOPT_FAULT": fault})
