@@ -161,8 +161,7 @@ design = SensorDesign.named("design2")
 if sys.argv[1] == "rhs":  # the kernel's field, which calls pulses.pulse_shape: compiles in seconds
     p = parameter_vector(design.lumped(), 100 * G, 0.3, half_sine(), "2dof", Tolerances(), 0.0, None)
     out = np.zeros(4)
-    assert p[F.P_KIND] == PULSE_HALF_SINE and p[F.P_TPULSE] == 5.9e-3
-    F.rhs(1e-3, np.array([0.0, 0.1, 0.0, 0.0]), 0, 0, 0, 0, p, (np.zeros(1), np.zeros(1)), out)
+    F.rhs(1e-3, np.array([0.0, 0.1, 0.0, 0.0]), 0, 0, 0, 0, p, (PULSE_HALF_SINE, 5.9e-3, np.zeros(1), np.zeros(1)), out)
     result, fn = out.tolist(), F.rhs
 else:  # a whole simulation: compiles the kernel driver, ~1 min
     r = latchopt.simulate(design, 60.0, 0.3, criterion="first-stop")

@@ -13,7 +13,7 @@ from latchopt import SensorDesign, Tolerances, latch_threshold, sampled, simulat
 from latchopt.model.dynamics import field as F
 from latchopt.model.dynamics import kernel as K
 from latchopt.model.dynamics.simulate import parameter_vector
-from latchopt.model.pulses import G, half_sine
+from latchopt.model.pulses import PULSE_HALF_SINE, G, half_sine
 
 pytestmark = pytest.mark.core
 
@@ -41,7 +41,7 @@ def test_analytic_jacobian_matches_finite_differences(dy, dx, theta_frac, sx, sy
     q = math.sqrt((2 * lp.r) ** 2 - p_**2)
     s = np.array([lp.ybar - p_ + dy, 0.3, q - lp.r - lp.di + dx, 0.1])
     assume(abs(F.penetration(s[0], s[2], p)) > 1e-11)  # not straddling the delta = 0 kink
-    args = ((np.zeros(1), np.zeros(1)),)  # the samples of a sampled pulse; p holds the kind (half-sine)
+    args = ((PULSE_HALF_SINE, 5.9e-3, np.zeros(1), np.zeros(1)),)  # the pulse tuple
     jac = np.zeros((4, 4))
     ft = np.zeros(4)
     F.jacobian(1e-3, s, 1, 1, sx, sy, p, *args, jac, ft)
@@ -202,7 +202,7 @@ def test_the_kernel_refuses_strided_arrays():
     p = _params(SensorDesign.named("design2"))
     strided = np.repeat(p, 2)[::2]
     assert np.array_equal(strided, p)
-    args = (np.zeros(1), np.zeros(1), np.array([5.9e-3]), False)
+    args = ((PULSE_HALF_SINE, 5.9e-3, np.zeros(1), np.zeros(1)), np.array([5.9e-3]), False)
     assert K.simulate_event(p, *args)[0][K.R_OUTCOME] in (K.OUT_LATCHED, K.OUT_STOPPED)
     with pytest.raises(ValueError, match="C-contiguous"):
         K.simulate_event(strided, *args)
@@ -222,7 +222,7 @@ def test_step_size_underflow_is_a_reported_failure(design2):
     # the kernel's own codes, with the field broken from the start (t = 0)
     p = _params(design2)
     p[F.P_AMP] = math.nan
-    res, _ = K.simulate_event(p, np.zeros(1), np.zeros(1), np.array([5.9e-3]), False)
+    res, _ = K.simulate_event(p, (PULSE_HALF_SINE, 5.9e-3, np.zeros(1), np.zeros(1)), np.array([5.9e-3]), False)
     assert res[K.R_OUTCOME] == K.OUT_FAILED and res[K.R_FAILURE] == K.FAIL_STEP_UNDERFLOW
     assert res[K.R_T_END] == 0.0 and res[K.R_STEPS] == 0
 

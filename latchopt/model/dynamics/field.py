@@ -70,8 +70,7 @@ P_INV_ML = 26
 P_KLKAX = 27  # kl * kaxial
 P_CRITERION = 28  # CRITERION_FIRST_STOP or CRITERION_FULL
 P_TPULSE = 29  # end of the pulse (s): a(t) = 0 after it
-P_KIND = 30  # pulse kind, a PULSE_* code of latchopt.model.pulses (its duration is P_TPULSE)
-N_PARAMS = 31
+N_PARAMS = 30
 
 # latch criteria (P_CRITERION)
 CRITERION_FIRST_STOP = 0  # A.2.5: the first v = 0 (or t = T + 1/f_n) ends the run, not latched
@@ -153,11 +152,11 @@ def one_dof_force(y, p):
 
 # ---- right-hand side and Jacobian -------------------------------------------------------
 @compiled
-def rhs(t, s, phase, contact, sx, sy, p, samples, out):
+def rhs(t, s, phase, contact, sx, sy, p, pulse, out):
     """ds/dt in the given mode. ``contact``/``sx``/``sy`` are frozen over a step; returns F_N.
 
-    The pulse a(t) = p[P_AMP] x shape: its kind and duration are p[P_KIND] and p[P_TPULSE],
-    ``samples`` the (times, shape) arrays of a sampled pulse (see ``pulses.pulse_shape``).
+    The pulse a(t) = p[P_AMP] x shape(t): ``pulse`` is the tuple (kind, duration, times, shape)
+    that ``pulses.pulse_shape`` takes (times and shape: the samples of a sampled pulse).
 
     ``sy`` is the sign of the mass friction, sgn(v) (Eq 4.24): +1 under the first-stop rule,
     where the mass only moves forward in contact (v = 0 ends the run); under "full" also
@@ -168,7 +167,7 @@ def rhs(t, s, phase, contact, sx, sy, p, samples, out):
     v = s[1]
     x = s[2]
     u = s[3]
-    a, _ = pulse_shape(t, p[P_KIND], p[P_TPULSE], samples[0], samples[1])
+    a, _ = pulse_shape(t, pulse[0], pulse[1], pulse[2], pulse[3])
     a *= p[P_AMP]
     inv_m = p[P_INV_M]
     out[0] = v
@@ -219,13 +218,13 @@ def rhs(t, s, phase, contact, sx, sy, p, samples, out):
 
 
 @compiled
-def jacobian(t, s, phase, contact, sx, sy, p, samples, jac, ft):
+def jacobian(t, s, phase, contact, sx, sy, p, pulse, jac, ft):
     """Analytic d(rhs)/ds into ``jac`` (4x4) and d(rhs)/dt into ``ft``."""
     for i in range(4):
         ft[i] = 0.0
         for j in range(4):
             jac[i, j] = 0.0
-    _, slope = pulse_shape(t, p[P_KIND], p[P_TPULSE], samples[0], samples[1])
+    _, slope = pulse_shape(t, pulse[0], pulse[1], pulse[2], pulse[3])
     ft[1] = p[P_AMP] * slope
     inv_m = p[P_INV_M]
     inv_ml = p[P_INV_ML]
@@ -303,13 +302,13 @@ def jacobian(t, s, phase, contact, sx, sy, p, samples, jac, ft):
 
 # ---- contact and friction laws ---------------------------------------------------------
 @compiled
-def mass_forces(t, s, p, samples):
+def mass_forces(t, s, p, pulse):
     """(N_m, B_m): the force on the stuck mass without friction, M a - k y - 2 F sin (N), and
     the friction bound 2 mu F cos (Eq 4.24 with v = 0; the damping term vanishes)."""
     delta, sn, cs, _, f = contact_terms(s[0], s[2], p)
     if delta < 0.0:
         f = 0.0
-    a, _ = pulse_shape(t, p[P_KIND], p[P_TPULSE], samples[0], samples[1])
+    a, _ = pulse_shape(t, pulse[0], pulse[1], pulse[2], pulse[3])
     n = a * p[P_AMP] * p[P_M] - p[P_K] * s[0] - 2.0 * f * sn
     return n, 2.0 * p[P_MU] * f * cs
 
@@ -352,9 +351,9 @@ def latch_sign(s, p):
 
 
 @compiled
-def mass_direction(t, s, p, samples):
+def mass_direction(t, s, p, pulse):
     """Mass velocity sign after v = 0 in contact ("full"): +1, -1, or 0 (sticks; Coulomb)."""
-    n, bound = mass_forces(t, s, p, samples)
+    n, bound = mass_forces(t, s, p, pulse)
     tol = 2.0 * stick_tolerance(p)  # two latches
     if n - bound > tol:
         return 1
@@ -364,10 +363,10 @@ def mass_direction(t, s, p, samples):
 
 
 @compiled
-def mass_sign(t, s, p, samples):
+def mass_sign(t, s, p, pulse):
     """Mass friction sign on (re)entering contact: its direction, or Coulomb at rest."""
     if s[1] > 0.0:
         return 1
     if s[1] < 0.0:
         return -1
-    return mass_direction(t, s, p, samples)
+    return mass_direction(t, s, p, pulse)

@@ -152,7 +152,7 @@ N_EVENTS = 9
 
 
 @compiled_inline
-def event_value(ev, t, s, p, samples):
+def event_value(ev, t, s, p, pulse):
     y = s[0]
     if ev == EV_LATCH:
         return p[P_YBAR] - y
@@ -168,22 +168,22 @@ def event_value(ev, t, s, p, samples):
         n, ff = latch_forces(y, s[2], p)
         return ff + stick_tolerance(p) - abs(n)
     if ev == EV_MASS_SLIP:
-        n, bound = mass_forces(t, s, p, samples)
+        n, bound = mass_forces(t, s, p, pulse)
         return bound + 2.0 * stick_tolerance(p) - abs(n)
     return 0.0  # EV_REVERSAL, EV_MASS_REVERSAL handled by the caller (need sx, sy)
 
 
 @compiled_inline
-def oriented_value(ev, t, s, sx, sy, p, samples):
+def oriented_value(ev, t, s, sx, sy, p, pulse):
     if ev == EV_REVERSAL:
         return sx * s[3]
     if ev == EV_MASS_REVERSAL:
         return sy * s[1]
-    return event_value(ev, t, s, p, samples)
+    return event_value(ev, t, s, p, pulse)
 
 
 @compiled
-def locate(ev, sx, sy, t0, h, s0, f0, s1, f1, p, samples, tmp, b_end=1.0):
+def locate(ev, sx, sy, t0, h, s0, f0, s1, f1, p, pulse, tmp, b_end=1.0):
     """Fraction theta in (0, b_end] of the step where the oriented switching function turns <= 0.
 
     The function is > 0 at the start by construction (a value of the wrong sign there is
@@ -191,19 +191,19 @@ def locate(ev, sx, sy, t0, h, s0, f0, s1, f1, p, samples, tmp, b_end=1.0):
     method on the interpolant; t0 is the step start (the mass release depends on a(t)).
     """
     a = 0.0
-    ga = oriented_value(ev, t0, s0, sx, sy, p, samples)
+    ga = oriented_value(ev, t0, s0, sx, sy, p, pulse)
     b = b_end
     if b_end < 1.0:
         hermite(b_end, h, s0, f0, s1, f1, tmp)
-        gb = oriented_value(ev, t0 + b_end * h, tmp, sx, sy, p, samples)
+        gb = oriented_value(ev, t0 + b_end * h, tmp, sx, sy, p, pulse)
     else:
-        gb = oriented_value(ev, t0 + h, s1, sx, sy, p, samples)
+        gb = oriented_value(ev, t0 + h, s1, sx, sy, p, pulse)
     if not ga > 0.0:
         # residual of a previous switch: bisect on sign only
         for _ in range(_LOCATE_BISECTIONS):
             mid = 0.5 * (a + b)
             hermite(mid, h, s0, f0, s1, f1, tmp)
-            if oriented_value(ev, t0 + mid * h, tmp, sx, sy, p, samples) > 0.0:
+            if oriented_value(ev, t0 + mid * h, tmp, sx, sy, p, pulse) > 0.0:
                 a = mid
             else:
                 b = mid
@@ -218,7 +218,7 @@ def locate(ev, sx, sy, t0, h, s0, f0, s1, f1, p, samples, tmp, b_end=1.0):
         if not (a < c < b):
             c = 0.5 * (a + b)
         hermite(c, h, s0, f0, s1, f1, tmp)
-        gc = oriented_value(ev, t0 + c * h, tmp, sx, sy, p, samples)
+        gc = oriented_value(ev, t0 + c * h, tmp, sx, sy, p, pulse)
         if gc > 0.0:
             a = c
             ga = gc
@@ -311,7 +311,7 @@ def event_active(ev, phase, contact, sx, sy, moving, p):
 
 
 @compiled_inline
-def earliest_event(phase, contact, sx, sy, moving, t, h, s0, f0, s1, f1, p, samples, tmp):
+def earliest_event(phase, contact, sx, sy, moving, t, h, s0, f0, s1, f1, p, pulse, tmp):
     """Which switching functions turned in the accepted step (s0, f0) -> (s1, f1) of length h.
 
     Returns (first, theta_first, first_term, theta_term): the earliest event and its
@@ -325,9 +325,9 @@ def earliest_event(phase, contact, sx, sy, moving, t, h, s0, f0, s1, f1, p, samp
     for ev in range(N_EVENTS):
         if not event_active(ev, phase, contact, sx, sy, moving, p):
             continue
-        if oriented_value(ev, t + h, s1, sx, sy, p, samples) > 0.0:
+        if oriented_value(ev, t + h, s1, sx, sy, p, pulse) > 0.0:
             continue
-        theta = locate(ev, sx, sy, t, h, s0, f0, s1, f1, p, samples, tmp)
+        theta = locate(ev, sx, sy, t, h, s0, f0, s1, f1, p, pulse, tmp)
         if theta < theta_first:
             theta_first = theta
             first = ev
@@ -340,8 +340,8 @@ def earliest_event(phase, contact, sx, sy, moving, t, h, s0, f0, s1, f1, p, samp
         theta_turn = theta_term if first_term == EV_STOP else theta_first
         cross = EV_LATCH if phase == PHASE_CONTACT else EV_CONTACT_START
         hermite(theta_turn, h, s0, f0, s1, f1, tmp)
-        if event_value(cross, t + theta_turn * h, tmp, p, samples) <= 0.0:
-            theta = locate(cross, sx, sy, t, h, s0, f0, s1, f1, p, samples, tmp, theta_turn)
+        if event_value(cross, t + theta_turn * h, tmp, p, pulse) <= 0.0:
+            theta = locate(cross, sx, sy, t, h, s0, f0, s1, f1, p, pulse, tmp, theta_turn)
             if theta <= theta_first:
                 theta_first = theta
                 first = cross
@@ -361,7 +361,7 @@ def is_contact_switch(ev):
 
 
 @compiled_inline
-def grazing_step(t, s0, f0, s1, phase, sx, sy, p, samples):
+def grazing_step(t, s0, f0, s1, phase, sx, sy, p, pulse):
     """Accept the whole step across a grazing switch; the mode comes from its end state.
 
     Grazing: a switch located within GRAZING_INTERVAL of the step start, a residual of the
@@ -379,10 +379,10 @@ def grazing_step(t, s0, f0, s1, phase, sx, sy, p, samples):
         if sx == 0:
             s0[3] = 0.0
         if p[P_CRITERION] == CRITERION_FULL:
-            sy = mass_sign(t, s0, p, samples)
+            sy = mass_sign(t, s0, p, pulse)
             if sy == 0:
                 s0[1] = 0.0
-    rhs(t, s0, phase, contact, sx, sy, p, samples, f0)
+    rhs(t, s0, phase, contact, sx, sy, p, pulse, f0)
     return contact, sx, sy
 
 
@@ -515,7 +515,7 @@ def fail(res, reason, t, y, v):
 
 
 @compiled_inline
-def switch_mode(ev, t, s, f, phase, contact, sx, sy, bounce, p, samples, res):
+def switch_mode(ev, t, s, f, phase, contact, sx, sy, bounce, p, pulse, res):
     """The mode after non-terminal event ``ev`` at (t, s) (for EV_LATCH: into the post-latch phase).
 
     Sets f = rhs at (t, s) in the new mode (and u = 0 at a reversal); counts losses of
@@ -551,7 +551,7 @@ def switch_mode(ev, t, s, f, phase, contact, sx, sy, bounce, p, samples, res):
             res[R_MAX_BOUNCE] = bounce
         sx = latch_sign(s, p)
         if p[P_CRITERION] == CRITERION_FULL:
-            sy = mass_sign(t, s, p, samples)
+            sy = mass_sign(t, s, p, pulse)
             if sy == 0:
                 s[1] = 0.0
                 res[R_MASS_STICKS] += 1.0
@@ -567,25 +567,29 @@ def switch_mode(ev, t, s, f, phase, contact, sx, sy, bounce, p, samples, res):
     elif ev == EV_MASS_REVERSAL:
         s[1] = 0.0
         res[R_MASS_REVERSALS] += 1.0
-        sy = mass_direction(t, s, p, samples)
+        sy = mass_direction(t, s, p, pulse)
         if sy == 0:
             res[R_MASS_STICKS] += 1.0
     elif ev == EV_MASS_SLIP:
-        n_mass, _ = mass_forces(t, s, p, samples)
+        n_mass, _ = mass_forces(t, s, p, pulse)
         sy = 1 if n_mass > 0.0 else -1
-    rhs(t, s, phase, contact, sx, sy, p, samples, f)
+    rhs(t, s, phase, contact, sx, sy, p, pulse, f)
     return phase, contact, sx, sy, bounce, h_cap
 
 
 # ---- driver -------------------------------------------------------------------------------
 @compiled
-def simulate_event(p_in, ts_in, shape_in, breaks_in, record):
-    """Integrate one shock event. Returns (result vector, trajectory rows [t y v x u F phase])."""
+def simulate_event(p_in, pulse_in, breaks_in, record):
+    """Integrate one shock event. Returns (result vector, trajectory rows [t y v x u F phase]).
+
+    ``pulse_in`` is (kind, duration, times, shape) as ``pulses.pulse_shape`` takes them (a
+    tuple: numba passes its members as separate arguments, at no cost).
+    """
     # Unowned views also for the arrays the inlined helpers take: IR inlining keeps the
     # reference counting of an owned array argument at every inlined call.
     p = unowned(p_in, 0, p_in.shape[0])
-    # the pulse: its kind and duration are in p (P_KIND, P_TPULSE), its samples (sampled kind) here
-    samples = (unowned(ts_in, 0, ts_in.shape[0]), unowned(shape_in, 0, shape_in.shape[0]))
+    ts_in, shape_in = pulse_in[2], pulse_in[3]
+    pulse = (pulse_in[0], pulse_in[1], unowned(ts_in, 0, ts_in.shape[0]), unowned(shape_in, 0, shape_in.shape[0]))
     breaks = unowned(breaks_in, 0, breaks_in.shape[0])
     result = np.zeros(N_RESULT)  # returned at the end, which keeps it alive for its view
     res = unowned(result, 0, N_RESULT)  # counters and extremes accumulate here
@@ -619,7 +623,7 @@ def simulate_event(p_in, ts_in, shape_in, breaks_in, record):
     rejected = 0
     events = 0
     bounce = 0.0  # depth of the current loss of contact
-    rhs(t, s0, phase, contact, sx, sy, p, samples, f0)
+    rhs(t, s0, phase, contact, sx, sy, p, pulse, f0)
     if record:
         buf, nrec = _record(buf, nrec, t, s0, 0.0, phase)
     max_steps = int(p[P_MAXSTEPS])
@@ -640,7 +644,7 @@ def simulate_event(p_in, ts_in, shape_in, breaks_in, record):
             # below zero and back inside one step, unseen at the step ends, so steps stay short
             h = min(h, _STUCK_STEP_FRACTION * p[P_TPULSE])
         nb, h, hit_stop = clip_step(t, h, t_end, breaks, nb)
-        err = rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, samples, s1, scratch, retry)
+        err = rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, pulse, s1, scratch, retry)
         retry = False
         if not (err <= 1.0):
             rejected += 1
@@ -651,9 +655,9 @@ def simulate_event(p_in, ts_in, shape_in, breaks_in, record):
                 break
             continue
         t1 = t + h
-        f_end = rhs(t1, s1, phase, contact, sx, sy, p, samples, f1)  # F_N at s1
+        f_end = rhs(t1, s1, phase, contact, sx, sy, p, pulse, f1)  # F_N at s1
         first, theta, first_term, theta_term = earliest_event(phase, contact, sx, sy, moving, t, h, s0, f0, s1, f1,
-                                                              p, samples, tmp)
+                                                              p, pulse, tmp)
         if first >= 0 and theta * h < GRAZING_INTERVAL:
             if first_term >= 0:
                 # a grazing switch at the step start never hides a terminal event in the step
@@ -668,7 +672,7 @@ def simulate_event(p_in, ts_in, shape_in, breaks_in, record):
                 grazes += 1
                 events += 1
                 phase, contact, sx, sy, bounce, h_cap = switch_mode(first, t, s0, f0, phase, contact, sx, sy,
-                                                                    bounce, p, samples, res)
+                                                                    bounce, p, pulse, res)
                 h = min(h, h_cap, _H_CONTACT)
                 continue
             elif is_contact_switch(first):
@@ -676,16 +680,16 @@ def simulate_event(p_in, ts_in, shape_in, breaks_in, record):
                 if s1[1] > 0.0:
                     moving = True
                 t = t1
-                contact, sx, sy = grazing_step(t, s0, f0, s1, phase, sx, sy, p, samples)
+                contact, sx, sy = grazing_step(t, s0, f0, s1, phase, sx, sy, p, pulse)
                 if record:
                     buf, nrec = _record(buf, nrec, t, s0, _normal_force(phase, contact, s0, p), phase)
                 continue
         if first >= 0 and theta < 1.0:
             # re-take the step to the event so the next step starts on the switching surface
             h_ev = theta * h
-            err = rodas_step(t, s0, f0, h_ev, phase, contact, sx, sy, p, samples, s1, scratch, True)
+            err = rodas_step(t, s0, f0, h_ev, phase, contact, sx, sy, p, pulse, s1, scratch, True)
             t1 = t + h_ev
-            f_end = rhs(t1, s1, phase, contact, sx, sy, p, samples, f1)
+            f_end = rhs(t1, s1, phase, contact, sx, sy, p, pulse, f1)
             hit_stop = False
         steps += 1
         grazes = 0
@@ -711,12 +715,12 @@ def simulate_event(p_in, ts_in, shape_in, breaks_in, record):
                 if p[P_POST] == 0.0:
                     break
             phase, contact, sx, sy, bounce, h_cap = switch_mode(first, t, s0, f0, phase, contact, sx, sy, bounce,
-                                                                p, samples, res)
+                                                                p, pulse, res)
             h = min(h, h_cap)
         elif hit_stop:
             # pulse breakpoint: the forcing changes smoothly-or-not here; restart the error history
             # (at the end time this is the last call, and harmless)
-            rhs(t, s0, phase, contact, sx, sy, p, samples, f0)
+            rhs(t, s0, phase, contact, sx, sy, p, pulse, f0)
         if full and phase != PHASE_POST_LATCH:
             if contact == 1 and passive and t >= p[P_TPULSE] and not passive_contact(s0, p):
                 passive = False

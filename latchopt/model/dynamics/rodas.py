@@ -119,7 +119,7 @@ def lu_solve4(a, piv, kk, row):
 
 # ---- one RODAS4 step ----------------------------------------------------------------------
 @compiled
-def rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, samples, s1, scratch, reuse_jac=False):
+def rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, pulse, s1, scratch, reuse_jac=False):
     """Advance (t, s0) by h in the mode (phase, contact, sx, sy); new state in s1. Returns the
     scaled RMS error estimate.
 
@@ -130,7 +130,7 @@ def rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, samples, s1, scratch, re
     """
     kk, g, piv, jac, ft, tmp, ftmp = scratch
     if not reuse_jac:
-        jacobian(t, s0, phase, contact, sx, sy, p, samples, jac, ft)
+        jacobian(t, s0, phase, contact, sx, sy, p, pulse, jac, ft)
     inv = 1.0 / (h * _GAMMA)
     for i in range(4):
         for j in range(4):
@@ -145,35 +145,35 @@ def rodas_step(t, s0, f0, h, phase, contact, sx, sy, p, samples, s1, scratch, re
     # stage 2
     for i in range(4):
         tmp[i] = s0[i] + _A21 * kk[0, i]
-    rhs(t + _AL2 * h, tmp, phase, contact, sx, sy, p, samples, ftmp)
+    rhs(t + _AL2 * h, tmp, phase, contact, sx, sy, p, pulse, ftmp)
     for i in range(4):
         kk[1, i] = ftmp[i] + hinv * (_C21 * kk[0, i]) + h * _G2 * ft[i]
     lu_solve4(g, piv, kk, 1)
     # stage 3
     for i in range(4):
         tmp[i] = s0[i] + _A31 * kk[0, i] + _A32 * kk[1, i]
-    rhs(t + _AL3 * h, tmp, phase, contact, sx, sy, p, samples, ftmp)
+    rhs(t + _AL3 * h, tmp, phase, contact, sx, sy, p, pulse, ftmp)
     for i in range(4):
         kk[2, i] = ftmp[i] + hinv * (_C31 * kk[0, i] + _C32 * kk[1, i]) + h * _G3 * ft[i]
     lu_solve4(g, piv, kk, 2)
     # stage 4
     for i in range(4):
         tmp[i] = s0[i] + _A41 * kk[0, i] + _A42 * kk[1, i] + _A43 * kk[2, i]
-    rhs(t + _AL4 * h, tmp, phase, contact, sx, sy, p, samples, ftmp)
+    rhs(t + _AL4 * h, tmp, phase, contact, sx, sy, p, pulse, ftmp)
     for i in range(4):
         kk[3, i] = ftmp[i] + hinv * (_C41 * kk[0, i] + _C42 * kk[1, i] + _C43 * kk[2, i]) + h * _G4 * ft[i]
     lu_solve4(g, piv, kk, 3)
     # stage 5
     for i in range(4):
         tmp[i] = s0[i] + _A51 * kk[0, i] + _A52 * kk[1, i] + _A53 * kk[2, i] + _A54 * kk[3, i]
-    rhs(t + h, tmp, phase, contact, sx, sy, p, samples, ftmp)
+    rhs(t + h, tmp, phase, contact, sx, sy, p, pulse, ftmp)
     for i in range(4):
         kk[4, i] = ftmp[i] + hinv * (_C51 * kk[0, i] + _C52 * kk[1, i] + _C53 * kk[2, i] + _C54 * kk[3, i])
     lu_solve4(g, piv, kk, 4)
     # stage 6 (stiffly accurate: s1 = Y5 + K6, K6 is the error estimate)
     for i in range(4):
         tmp[i] += kk[4, i]
-    rhs(t + h, tmp, phase, contact, sx, sy, p, samples, ftmp)
+    rhs(t + h, tmp, phase, contact, sx, sy, p, pulse, ftmp)
     for i in range(4):
         kk[5, i] = ftmp[i] + hinv * (
             _C61 * kk[0, i] + _C62 * kk[1, i] + _C63 * kk[2, i] + _C64 * kk[3, i] + _C65 * kk[4, i]

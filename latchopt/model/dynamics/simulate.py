@@ -244,7 +244,6 @@ def parameter_vector(lp: LumpedParameters, accel: float, mu: float, pulse: Pulse
     p[F.P_KLKAX] = lp.kl * lp.kaxial
     p[F.P_CRITERION] = CRITERIA[criterion]
     p[F.P_TPULSE] = pulse.duration
-    p[F.P_KIND] = pulse.code
     return p
 
 
@@ -291,7 +290,8 @@ def simulate(design: SensorDesign | LumpedParameters, accel_g: float, mu: float 
         post = post_latch_time if post_latch_time is not None else pulse.duration + 1.0 / lp.natural_frequency
     p = parameter_vector(lp, accel_g * G, mu, pulse, model, tolerances, damping, post, criterion)
     # (Pulse keeps times/shape C-contiguous: the kernel views its arrays by raw pointer)
-    res, rows = K.simulate_event(p, pulse.times, pulse.shape, pulse.breakpoints(), bool(trajectory))
+    res, rows = K.simulate_event(p, (pulse.code, pulse.duration, pulse.times, pulse.shape), pulse.breakpoints(),
+                                 bool(trajectory))
     traj = None
     if trajectory:
         import pandas as pd
