@@ -159,7 +159,7 @@ from latchopt.model.pulses import G, PULSE_HALF_SINE
 
 design = SensorDesign.named("design2")
 if sys.argv[1] == "rhs":  # the kernel's field, which calls pulses.pulse_shape: compiles in seconds
-    p = parameter_vector(design.lumped(), 100 * G, 0.3, half_sine(), "2dof", Tolerances(), 0.0, None)
+    p = parameter_vector(design.lumped(), 100 * G, 0.3, half_sine(), "2dof", Tolerances(), 0.0, None, "first-stop")
     out = np.zeros(4)
     F.rhs(1e-3, np.array([0.0, 0.1, 0.0, 0.0]), 0, 0, 0, 0, p, (PULSE_HALF_SINE, 5.9e-3, np.zeros(1), np.zeros(1)), out)
     result, fn = out.tolist(), F.rhs

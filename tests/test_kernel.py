@@ -19,7 +19,8 @@ pytestmark = pytest.mark.core
 
 
 def _params(design, mu=0.3, accel_g=100.0):
-    return parameter_vector(design.lumped(), accel_g * G, mu, half_sine(), "2dof", Tolerances(), 0.0, None)
+    return parameter_vector(design.lumped(), accel_g * G, mu, half_sine(), "2dof", Tolerances(), 0.0, None,
+                            "first-stop")
 
 
 @settings(max_examples=60, deadline=None)

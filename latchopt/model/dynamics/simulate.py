@@ -169,7 +169,7 @@ class SimulationResult:
     events: int
     ybar: float
     failure: str = ""  # why the integration failed; "" unless outcome is "failed"
-    criterion: str = "first-stop"
+    criterion: str = DEFAULT_CRITERION  # latch criterion the run was decided under ("full" or "first-stop")
     reason: str = ""  # why the run could end not latched ("stopped": the first-stop rule)
     max_travel: float = math.nan  # m, largest travel y before latching (at a step end)
     mass_sticks: int = 0  # "full": times the mass stuck against the latch
@@ -208,7 +208,12 @@ class SimulationResult:
 
 def parameter_vector(lp: LumpedParameters, accel: float, mu: float, pulse: Pulse, model: str,
                      tol: Tolerances, damping: float, post_latch_until: float | None,
-                     criterion: str = "first-stop") -> np.ndarray:
+                     criterion: str | None) -> np.ndarray:
+    """The kernel's parameter vector (``field.P_*``) of one shock event, SI units.
+
+    ``criterion`` has no default, so no caller can fall back on a rule it did not ask for:
+    None is the public default (``resolve_criterion``: "full" for 2dof, "first-stop" for 1DOF).
+    """
     if model not in MODELS:
         raise ValueError(f"unknown model {model!r}; choose one of {', '.join(MODELS)}")
     criterion = resolve_criterion(criterion, model)
