@@ -353,21 +353,21 @@ def test_fuzzed_command_lines(scratch, argv):
 
 
 # ---- the long versions ----------------------------------------------------------------------------
-@pytest.mark.slow
+@pytest.mark.hours  # 1000 random examples (~2 min a test on a loaded 2-core machine): by hand
 @LONG
 @given(problem=documents(PROBLEM), run=documents(RUN))
 def test_fuzzed_specs_long(scratch, problem, run):
     _spec_case(scratch, problem, run)
 
 
-@pytest.mark.slow
+@pytest.mark.hours  # 1000 random examples (~2 min a test on a loaded 2-core machine): by hand
 @LONG
 @given(text=documents(DESIGN))
 def test_fuzzed_design_files_long(scratch, text):
     _design_case(scratch, text)
 
 
-@pytest.mark.slow
+@pytest.mark.hours  # 1000 random examples (~2 min a test on a loaded 2-core machine): by hand
 @LONG
 @given(argv=argvs)
 def test_fuzzed_command_lines_long(scratch, argv):

@@ -79,17 +79,22 @@ def _check_agreement(design, threshold, friction):
     assert ours.latch_time == pytest.approx(clear.end_time, rel=1e-3)
 
 
-COULOMB_CASES = [pytest.param(i, id=f"random{i}") for i in range(N_RANDOM)] + ["table4.4"]
+#: CI's slow tier holds a few cases of each comparison (scipy at rtol 1e-8: 1-2 min a case on a
+#: 2-core CI machine); the others are in the hours tier, run by hand (pytest -m hours)
+def _tiered(cases, in_ci):
+    return [pytest.param(c, id=c if isinstance(c, str) else f"random{c}",
+                         marks=pytest.mark.slow if c in in_ci else pytest.mark.hours) for c in cases]
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("i", COULOMB_CASES)
+COULOMB_CASES = [*range(N_RANDOM), "table4.4"]
+
+
+@pytest.mark.parametrize("i", _tiered(COULOMB_CASES, (0, 2, "table4.4")))
 def test_kernel_agrees_with_coulomb_reference(request, i):
     _check_agreement(*_case(request, i), friction="coulomb")
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("i", COULOMB_CASES)
+@pytest.mark.parametrize("i", _tiered(COULOMB_CASES, (0, 1, 2, 3, 4, "table4.4")))
 def test_remaining_travel_agrees_with_coulomb_reference(request, i):
     # A continuous check of the whole contact phase: where the mass stops 1 g below the
     # threshold (1-8 um short of ybar). Measured with the kernel's default tolerances:
@@ -103,8 +108,7 @@ def test_remaining_travel_agrees_with_coulomb_reference(request, i):
     assert ybar - ours.end_travel == pytest.approx(ybar - ref.end_travel, rel=3e-3)
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("i", [pytest.param(0, id="random0"), pytest.param(1, id="random1"), "table4.4"])
+@pytest.mark.parametrize("i", _tiered([0, 1, "table4.4"], (0, "table4.4")))
 def test_kernel_agrees_with_printed_sign_reference(request, i):
     _check_agreement(*_case(request, i), friction="sign")
 
@@ -155,8 +159,7 @@ def _full_case(request, case):
 FULL_CASES = ["design2-5.9ms", "design2-20ms", "random0", "random1", "random2"]
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("case", FULL_CASES)
+@pytest.mark.parametrize("case", _tiered(FULL_CASES, ("design2-5.9ms", "design2-20ms", "random0")))
 def test_full_threshold_agrees_with_reference(request, case):
     """The kernel's full-criterion threshold (mu 0.3) brackets the reference's within +-0.05 g.
 
