@@ -225,33 +225,54 @@ def specs(tmp_path_factory):
     return d
 
 
-@pytest.fixture(scope="session")
-def reference(tmp_path_factory):
-    """The tiny NSGA-II run, once per session: (run directory, CLI result).
-
-    The xdist workers share it: the first to need it runs it (~20 s), under a lock, in the
-    session's common temporary folder; the others wait for it and read the same directory.
-    Tests read it or copy it (``shutil.copytree``) before changing anything; its spec is a copy
-    of its own, so a module that edits its ``specs`` cannot touch it."""
+def _shared(tmp_path_factory, name, build):
+    """A directory built once per session, shared by the xdist workers: the first to need it
+    builds it (``build(d)`` returns a CLI result), under a lock, in the session's common
+    temporary folder; the others wait for it. Returns (directory, CLI result)."""
     import fcntl
 
     base = tmp_path_factory.getbasetemp()
     if os.environ.get("PYTEST_XDIST_WORKER"):
         base = base.parent  # shared by the workers of this session
-    d = base / "reference"
-    with open(base / "reference.lock", "w") as lock:
+    d = base / name
+    with open(base / f"{name}.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
-        done = d / "result.json"
+        done = base / f"{name}.json"
         if not done.is_file():
             shutil.rmtree(d, ignore_errors=True)
             d.mkdir()
-            for f in DATA.glob("*.toml"):
-                shutil.copy(f, d / f.name)
-            r = cli_forked("run", str(d / "tiny-nsga2.toml"), "--out", str(d / "run"))
+            r = build(d)
             assert r.returncode == 0, r.stderr
             done.write_text(json.dumps([r.args, r.returncode, r.stdout, r.stderr]))
         args, code, stdout, stderr = json.loads(done.read_text())
-    return d / "run", subprocess.CompletedProcess(args, code, stdout, stderr)
+    return d, subprocess.CompletedProcess(args, code, stdout, stderr)
+
+
+@pytest.fixture(scope="session")
+def reference(tmp_path_factory):
+    """The tiny NSGA-II run, once per session (shared by the xdist workers): (run directory, CLI result).
+
+    Tests read it or copy it (``shutil.copytree``) before changing anything; its spec is a copy
+    of its own, so a module that edits its ``specs`` cannot touch it."""
+    def build(d):
+        for f in DATA.glob("*.toml"):
+            shutil.copy(f, d / f.name)
+        return cli_forked("run", str(d / "tiny-nsga2.toml"), "--out", str(d / "run"))
+
+    d, r = _shared(tmp_path_factory, "reference", build)
+    return d / "run", r
+
+
+@pytest.fixture(scope="session")
+def extended(reference, tmp_path_factory):
+    """The reference run extended by a generation (to 4), once per session: (run directory, CLI
+    result). Read it or copy it, as `reference`."""
+    def build(d):
+        shutil.copytree(reference[0].parent, d, dirs_exist_ok=True)
+        return cli_forked("run", str(d / "tiny-nsga2.toml"), "--out", str(d / "run"), "--generations", "4")
+
+    d, r = _shared(tmp_path_factory, "extended", build)
+    return d / "run", r
 
 
 def table(path):

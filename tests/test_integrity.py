@@ -229,10 +229,9 @@ def test_the_package_never_unpickles():
     assert not hits, hits
 
 
-def test_a_checkpoint_from_a_longer_run_is_refused(reference, specs, tmp_path, capsys):
-    longer = tmp_path / "longer"
-    shutil.copytree(reference[0], longer)
-    assert _run(specs, longer, "--generations", "4") == 0
+def test_a_checkpoint_from_a_longer_run_is_refused(reference, extended, specs, tmp_path, capsys):
+    longer, r = extended  # the reference run, extended to 4 generations
+    assert r.returncode == 0 and json.loads((longer / "checkpoint.json").read_text())["generation"] == 4
     out = _interrupted_copy(reference, tmp_path)
     shutil.copy(longer / "checkpoint.json", out / "checkpoint.json")
     before = _snapshot(out)

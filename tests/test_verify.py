@@ -138,11 +138,11 @@ def test_a_result_with_a_row_less_is_a_problem(reference, tmp_path):
     assert len(problems) == 2 and "it has" in problems[0] and problems[1].startswith("result.csv differs"), problems
 
 
-def test_an_extended_run_keeps_the_result_of_the_session_that_finished_it(reference, specs, tmp_path):
+def test_an_extended_run_keeps_the_result_of_the_session_that_finished_it(reference, extended, tmp_path):
     """A run extended after it finished, and stopped before it finished again, still holds the
     result of its first finish: that result, of the journal's records up to then, verifies."""
-    out = _copy(reference, tmp_path)
-    assert main(["run", str(specs / "tiny-nsga2.toml"), "--out", str(out), "--generations", "4"]) == 0
+    out = _copy(extended, tmp_path)  # the reference run, extended to 4 generations
+    assert extended[1].returncode == 0
     assert verify_run(out).problems == []
     for name in ("result.parquet", "result.csv"):  # as they were after generation 3
         shutil.copy(reference[0] / name, out / name)
