@@ -162,6 +162,7 @@ def test_a_legacy_journal_is_never_appended_to(reference, specs, tmp_path):
     assert snapshot(out) == before
 
 
+@pytest.mark.slow  # a tiny run killed after its checkpoint, then resumed: a whole run (~40 s loaded)
 def test_a_checkpoint_ahead_of_its_completion_event_resumes(reference, specs, tmp_path):
     """Killed between the checkpoint and the completion event: the event is journaled from the checkpoint."""
     out = tmp_path / "run"
