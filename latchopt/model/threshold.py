@@ -11,6 +11,11 @@ Two searches:
   100 g guess).
   Returns the smallest amplitude seen to latch once the bracket is narrower than ``xtol_g``
   (0.01 g default).
+* ``method="full-secant"`` (opt-in, criterion "full" only): a search for the whole-event
+  threshold that trusts only the not-latched side of the margin; see :func:`_search_full`.
+  Same start as ``margin`` under "full"; it returns a bracket of the same width, usually in
+  fewer simulations. Not the default: the archived full-criterion runs were made with
+  ``margin`` and a non-monotone latched(amplitude) can give a different (equally valid) crossing.
 * ``method="thesis"``: the guess-and-test search of A.2.5 ``find_thresh`` (start at the
   guess, 2 g steps halved on overshoot, stop when hi - lo < 0.1 g, threshold = hi); it
   first tests ``max_g`` as A.2.5 does.
@@ -151,10 +156,13 @@ def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *,
     capped at the quasi-static threshold; otherwise 100 g, as A.2.5 starts.
     """
     criterion = resolve_criterion(criterion, model)
-    if method not in ("margin", "thesis"):
-        raise ValueError(f"unknown threshold method {method!r}; choose 'margin' or 'thesis'")
+    if method not in ("margin", "thesis", "full-secant"):
+        raise ValueError(f"unknown threshold method {method!r}; choose 'margin', 'thesis' or 'full-secant'")
+    if method == "full-secant" and (criterion != "full" or model != "2dof"):
+        raise ValueError(f"method 'full-secant' searches the 2dof criterion 'full' (got model {model!r}, "
+                         f"criterion {criterion!r}); use method 'margin'")
     if xtol_g is None:
-        xtol_g = 0.01 if method == "margin" else 0.1
+        xtol_g = 0.1 if method == "thesis" else 0.01
     if not (math.isfinite(xtol_g) and xtol_g > 0):
         raise ValueError(f"xtol_g must be a positive number of g (got {xtol_g!r})")
     if not (math.isfinite(max_g) and max_g > 0):
@@ -162,9 +170,10 @@ def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *,
     start = time.perf_counter()
     first_step = 0.02  # relative first step from the guess
     slope = None
+    start_slope = None  # full-secant: the 1DOF slope, trusted only at the 1DOF start
     if guess_g is None:
         guess_g = 100.0
-        if model == "2dof" and method == "margin":
+        if model == "2dof" and method in ("margin", "full-secant"):
             first_step = 0.002  # the 1DOF threshold is 0.01-0.4 % low
             try:
                 guess_g, slope = _one_dof_start(design, mu, pulse, xtol_g, max_g, tolerances, damping)
@@ -172,6 +181,8 @@ def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *,
                 # the single-factor 1DOF force divides by cos th - mu sin th, which vanishes
                 # near mu ~ 1 (a self-locking latch): start where A.2.5 does instead
                 guess_g, slope, first_step = 100.0, None, 0.02
+            if method == "full-secant" and slope is not None and guess_g <= quasi_static_threshold(design, mu):
+                start_slope = slope
             if criterion == "full":
                 # "full" is at most the first-stop threshold, and near the quasi-static one
                 # for long pulses; the 1DOF slope belongs to the first-stop margin
@@ -184,6 +195,8 @@ def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *,
             bracket = None
         else:
             bracket = _search_thesis(oracle, guess_g, max_g, xtol_g)
+    elif method == "full-secant":
+        bracket = _search_full(oracle, guess_g, max_g, xtol_g, start_slope)
     else:
         # a "full" margin jumps where the event changes (the mass sticks short of the
         # latch's resistance peak below the quasi-static limit), so interpolation that is
@@ -338,3 +351,119 @@ def _search_margin(oracle, guess, max_g, xtol, first_step=0.02, slope=None, pati
         # never re-evaluate or probe closer than pad/2 to a known point
         if min(abs(x - a) for a in pts) < 0.25 * xtol:
             x = 0.5 * (lo + hi)
+
+
+#: full-secant: a not-latched point this close to ybar (m) is near the threshold, where the
+#: margin is locally linear; further down it is a poor guide to the local slope
+LOCAL_MARGIN = 1e-6
+
+
+def _search_full(oracle, guess, max_g, xtol, slope=None):
+    """``method="full-secant"``: bracket and close the "full"-criterion threshold to ``xtol``.
+
+    Returns (lo, hi), or None when ``max_g`` does not latch. Why it probes where it does:
+
+    * Only not-latched points are interpolated. Below the threshold the margin is the travel
+      short of ybar at the farthest point reached; near the threshold it is nearly linear
+      (Design 2 at 5.9 ms: 1.86e-5 m/g over the last 0.05 g), but steeper there than further
+      down (the mass is pushed on after its first stop), and on long pulses it does not
+      vanish at the threshold (the mass sticks short of the latch's resistance peak, so the
+      margin jumps). Above it the margin (speed to spare) is erratic and not monotone, so
+      secants through latched points, which the ``margin`` search also uses, waste probes.
+    * Secants use the two highest not-latched points only, or the inverse quadratic through
+      the three highest when it lies between the highest and the secant: the margin steepens
+      towards the threshold (the secant overshoots it). An estimate still tends to be high,
+      so the probe after a latched one goes just below it, the probe after a not-latched one
+      just above it: when the estimate is good two probes close the bracket to 0.9 ``xtol``.
+    * With one not-latched point, within ``LOCAL_MARGIN`` (1 um) of ybar, and a latched one,
+      the next probe is 2 ``xtol`` above the not-latched one (when that is below the
+      bracket's middle): the secant over that short baseline is the local slope, which the
+      far points and the 1DOF model do not give (the 1DOF slope is 8x too small there on
+      Design 2 at 5.9 ms).
+    * A secant estimate more than 4 ``xtol`` above the highest not-latched point is only a
+      guess: it is probed itself (landing not latched, it gives a closer secant), and once it
+      is found to latch the search bisects rather than probing just below it again.
+    * ``slope`` (the single-factor 1DOF margin slope) is trusted once, when the search
+      starts at the 1DOF first-stop threshold and that does not latch: the farthest point
+      is then the first stop and "full" is the first-stop search (3 simulations).
+    * Bracketing from a latched start marches down in doubling steps (2 %, 4 %, ...): the
+      full threshold lies 0-17 % below the start on the sampled Table 4.3 box.
+    * A bisection safeguard: when three probes have not halved the bracket, or there is no
+      estimate inside it, bisect; so the search is never much slower than bisection.
+    """
+    pad = 0.45 * xtol
+    pts: dict[float, float] = {}
+
+    def probe(x):
+        pts[x] = oracle(x).latch_margin
+        return pts[x]
+
+    def secant():
+        below = sorted(a for a, m in pts.items() if m <= 0)[-3:]
+        est = None
+        if len(below) >= 2 and pts[below[-1]] > pts[below[-2]]:
+            a0, a1 = below[-2:]
+            est = a1 - pts[a1] * (a1 - a0) / (pts[a1] - pts[a0])
+        if len(below) == 3 and pts[below[2]] > pts[below[1]] > pts[below[0]]:
+            # inverse quadratic through the three: the margin steepens towards the threshold
+            (a0, a1, a2), (m0, m1, m2) = below, (pts[b] for b in below)
+            iqi = (a0 * m1 * m2 / ((m0 - m1) * (m0 - m2)) + a1 * m0 * m2 / ((m1 - m0) * (m1 - m2))
+                   + a2 * m0 * m1 / ((m2 - m0) * (m2 - m1)))
+            if math.isfinite(iqi) and a2 < iqi and (est is None or iqi < est):
+                est = iqi
+        return est
+
+    x = guess
+    m = probe(x)
+    if m > 0:  # march down towards 0 g (which never latches)
+        step = max(0.02 * x, 4 * xtol)
+        while m > 0:
+            if x <= xtol:
+                return 0.0, x
+            x = max(x - step, 0.5 * x)
+            step *= 2
+            m = probe(x)
+    else:  # march up towards max_g
+        step = max(0.02 * x, 4 * xtol)
+        first = slope
+        while m <= 0:
+            if x >= max_g:
+                return None
+            est = x - m / first if first is not None else secant()
+            x_next = x + step
+            if est is not None and x < est < (1.05 * x if first is not None else x_next):
+                x_next = est + pad
+            first = None
+            step *= 2
+            x = min(x_next, max_g)
+            m = probe(x)
+    last_latched = m > 0
+    widths: list[float] = []
+    local_done = False
+    while True:
+        lo = max(a for a, v in pts.items() if v <= 0)
+        hi = min(a for a, v in pts.items() if v > 0)
+        if hi - lo <= xtol:
+            return lo, hi
+        widths.append(hi - lo)
+        n_below = sum(1 for v in pts.values() if v <= 0)
+        est = secant()
+        if n_below == 1 and not local_done and -pts[lo] < LOCAL_MARGIN and lo + 2 * xtol < 0.5 * (lo + hi):
+            x = lo + 2 * xtol
+            local_done = True
+        elif len(widths) >= 4 and widths[-1] > 0.5 * widths[-4]:
+            x = 0.5 * (lo + hi)
+            widths.clear()
+        elif est is None or not (lo < est < hi):
+            x = 0.5 * (lo + hi)
+        elif est - lo > 4 * xtol:
+            # far from the last not-latched point: a secant is only a guess (it overshoots a
+            # steepening margin); probe at it, or bisect if it was just found to latch
+            x = 0.5 * (lo + hi) if last_latched and hi <= est + pad else est
+        else:
+            x = est - pad if last_latched else est + pad
+            if not (lo < x < hi):
+                x = est + pad if last_latched else est - pad
+        if not (lo < x < hi) or min(abs(x - a) for a in pts) < 0.25 * xtol:
+            x = 0.5 * (lo + hi)
+        last_latched = probe(x) > 0
