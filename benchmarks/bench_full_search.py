@@ -1,6 +1,6 @@
 """Cost of a "full"-criterion threshold against a first-stop one, for both full searches.
 
-    python benchmarks/bench_full_search.py [--designs 40] [--rounds 3] [--box-rounds 1]
+    python benchmarks/bench_full_search.py [--designs 40] [--rounds 5] [--box-rounds 1]
 
 Cases: Design 2 at mu = 0.3 with a 5.9 ms and a 20 ms half-sine, and ``--designs`` designs
 drawn from the Table 4.3 box (scipy Sobol, seed 20261221, the first points of the sequence)
@@ -8,9 +8,12 @@ at mu = 0.3 and 0.6, 5.9 ms. Each case is searched to 0.01 g under first-stop
 (``method="margin"``), full with the default search (``method="margin"``) and full with
 ``method="full-secant"``, timed alternately so all three see the same machine drift. Prints
 simulations, seconds (best and median of the rounds) and the ratios full / first-stop, then
-the median over the box. Each full threshold T is checked: latched at T + 0.01 g and not at
-T - 0.01 g; disagreements between the two full searches beyond 0.01 g are counted (a
-non-monotone latched(amplitude) can give a different, equally valid crossing).
+the median over the box: over all designs and over those that latch below 1000 g under both
+criteria (a design that latches under neither costs one simulation at 1000 g, a full one
+~5x a first-stop one, which says nothing about the searches). Each full threshold T is
+checked: latched at T + 0.01 g and not at T - 0.01 g; disagreements between the two full
+searches beyond 0.01 g are counted (a non-monotone latched(amplitude) can give a different,
+equally valid crossing).
 One core: numba compiled, no threads.
 """
 
@@ -125,11 +128,14 @@ def main() -> None:
             sims = {s: statistics.median(c[s][0].simulations for c in sub) for s in SEARCHES}
             secs = {s: sum(statistics.median(c[s][1]) for c in sub) for s in SEARCHES}
             rs = [ratios(c) for c in sub]
+            nr = {s: statistics.median(c[s][0].simulations / c["first-stop"][0].simulations for c in sub)
+                  for s in ("full", "full-secant")}
             print(f"  mu {mu} {label:10s} ({len(sub):2d}): median simulations first-stop {sims['first-stop']:.1f}, "
                   f"full {sims['full']:.1f}, full-secant {sims['full-secant']:.1f}; total s "
                   f"{secs['first-stop']:.2f} / {secs['full']:.2f} / {secs['full-secant']:.2f}; median ratio "
-                  f"full {statistics.median(r[1] for r in rs):.2f}, "
-                  f"full-secant {statistics.median(r[3] for r in rs):.2f}")
+                  f"of seconds full {statistics.median(r[1] for r in rs):.2f}, "
+                  f"full-secant {statistics.median(r[3] for r in rs):.2f}; of simulations full {nr['full']:.2f}, "
+                  f"full-secant {nr['full-secant']:.2f}")
     print(f"  thresholds failing latched(T + 0.01) and not latched(T - 0.01): full {invalid['full']}, "
           f"full-secant {invalid['full-secant']}")
     if differ:

@@ -387,7 +387,12 @@ def _search_full(oracle, guess, max_g, xtol, slope=None):
       starts at the 1DOF first-stop threshold and that does not latch: the farthest point
       is then the first stop and "full" is the first-stop search (3 simulations).
     * Bracketing from a latched start marches down in doubling steps (2 %, 4 %, ...): the
-      full threshold lies 0-17 % below the start on the sampled Table 4.3 box.
+      full threshold lies 0-17 % below the start on the sampled Table 4.3 box. From a
+      not-latched start it marches up from 0.5 %.
+    * The latched margin is used once in a while: when it is smaller than the remaining
+      travel at the highest not-latched point, the regula falsi point across the kink lies
+      in the bracket's upper half and is probed (just below): the threshold is then just
+      under a latched point, as when the 1DOF start is a hair above it.
     * A bisection safeguard: when three probes have not halved the bracket, or there is no
       estimate inside it, bisect; so the search is never much slower than bisection.
     """
@@ -424,7 +429,9 @@ def _search_full(oracle, guess, max_g, xtol, slope=None):
             step *= 2
             m = probe(x)
     else:  # march up towards max_g
-        step = max(0.02 * x, 4 * xtol)
+        # a not-latched quasi-static start is a hair below the threshold (0.04-0.2 % on the
+        # sampled box and Design 2 at 20 ms): a long pulse latches just above it
+        step = max(0.005 * x, 4 * xtol)
         first = slope
         while m <= 0:
             if x >= max_g:
@@ -455,7 +462,11 @@ def _search_full(oracle, guess, max_g, xtol, slope=None):
             x = 0.5 * (lo + hi)
             widths.clear()
         elif est is None or not (lo < est < hi):
-            x = 0.5 * (lo + hi)
+            # regula falsi across the kink only when it points into the upper half: a latched
+            # margin far smaller than the remaining travel at lo says the threshold is just
+            # below hi (a start just above it); otherwise the latched margin says nothing
+            rf = lo - pts[lo] * (hi - lo) / (pts[hi] - pts[lo])
+            x = rf - pad if pts[hi] < -pts[lo] and lo + 0.5 * (hi - lo) < rf - pad else 0.5 * (lo + hi)
         elif est - lo > 4 * xtol:
             # far from the last not-latched point: a secant is only a guess (it overshoots a
             # steepening margin); probe at it, or bisect if it was just found to latch
