@@ -76,3 +76,17 @@ def test_show_of_a_run_that_has_not_started(tmp_path):
     r = cli("show", str(tmp_path / "tiny-nsga2.toml"))
     assert r.returncode == 0 and "not started" in r.stdout and r.stderr == "", r.stderr
     assert not (tmp_path / "tiny-nsga2").exists()
+
+
+@pytest.mark.parametrize("arg, message", [
+    ("runs/ga-friction", "'runs/ga-friction': is a run directory, not a run spec (its spec is runs/ga-friction.toml, "
+                         "or name it 'ga-friction')"),
+    ("./README.md", "'./README.md': is not a run spec: its name must end in .toml"),
+    ("problems/", "'problems/': is a directory, not a run spec"),
+])
+def test_run_names_a_spec_not_a_directory_or_another_file(arg, message):
+    """A run directory, a folder or a file that is not a .toml spec is named as what it is, in one line."""
+    from conftest import cli_forked
+
+    r = cli_forked("run", arg, "--out", "/nonexistent/never-made", cwd=Path(__file__).resolve().parents[1])
+    assert r.returncode == 2 and r.stderr == f"error: {message}\n", r.stderr

@@ -53,7 +53,10 @@ def test_names_and_paths_give_the_same_problem():
 @pytest.mark.parametrize("arg, message", [
     ("no-such-problem", r"^no problem named 'no-such-problem' \(.*problems/no-such-problem\.toml not found\); "
                         r"known problems: .*footprint-friction"),
-    ("missing.toml", r"^missing\.toml: problem spec not found$"),
+    ("missing.toml", r"^'missing\.toml': problem spec not found$"),
+    (str(ROOT / "README.md"), r"README\.md': is not a problem spec: its name must end in \.toml$"),
+    (str(ROOT / "problems"), r"problems': is a directory, not a problem spec$"),
+    ("problems/parametric", r"^'problems/parametric': problem spec not found$"),  # a path, not a name
     (str(ROOT / "runs" / "ga-friction.toml"), r"ga-friction\.toml: unknown key\(s\) algorithm"),
     ("", r"^a problem is named by"),
 ])

@@ -11,7 +11,16 @@ from pathlib import Path
 
 from ..archive.rundir import RunDirectory
 from ..errors import LatchoptError
-from ..optimize.specs import BACKENDS, RunSpec, check_run_setting, find_run_spec, load_problem, load_run, project_root
+from ..optimize.specs import (
+    BACKENDS,
+    RunSpec,
+    check_run_setting,
+    find_run_spec,
+    load_problem,
+    load_run,
+    machine_jobs,
+    project_root,
+)
 from ..report.summary import generations_done, run_summary
 from ..units import one_line, show, show_path
 from .common import UserError, check_run_dir
@@ -122,7 +131,9 @@ def cmd_run(args) -> int:
     budget = {"sweep": f"{math.prod(len(v) for _, v in spec.sweep)} designs",
               "gradient": f"SLSQP from {spec.local_start}, <= {spec.local_maxiter} iterations"}.get(
         spec.algorithm, f"pop {spec.pop_size}, {spec.generations} generations, seed {spec.seed}")
-    print(f"[{spec.name}] {spec.algorithm} on {spec.problem.name}: {budget}, {_count(spec.n_jobs, 'job')} "
+    # the workers this machine will run (a spec written for a bigger one is capped when the run starts)
+    jobs = spec.n_jobs if spec.backend != "loky" else min(spec.n_jobs, machine_jobs()[0])
+    print(f"[{spec.name}] {spec.algorithm} on {spec.problem.name}: {budget}, {_count(jobs, 'job')} "
           f"({spec.backend}) -> {path}")
     print(f"[{spec.name}] Ctrl-C stops after saving what is done; run the same command again to resume.")
     got: dict[str, int] = {}

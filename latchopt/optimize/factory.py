@@ -15,9 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..units import one_line, show_path
 from .evaluation import LatchProblem, evaluate_design
-from .specs import ProblemSpec, SpecError, load_problem, project_root
+from .specs import ProblemSpec, find_spec, load_problem
 
 __all__ = ["problem", "find_problem_spec", "SerialEvaluator"]
 
@@ -41,34 +40,9 @@ class SerialEvaluator:
         return out
 
 
-def _a_file(path: Path) -> bool:
-    try:
-        return os.path.exists(path) and not os.path.isdir(path)
-    except (OSError, ValueError):  # a name the system cannot look up (too long, a NUL in it)
-        return False
-
-
 def find_problem_spec(name_or_path: str | os.PathLike, root: Path | None = None) -> Path:
-    """The file of a problem: a ``problems/NAME.toml`` name (under :func:`project_root`) or a
-    ``.toml`` path. Anything else is one :class:`SpecError` line, as ``find_run_spec`` words it."""
-    if isinstance(name_or_path, os.PathLike):
-        name_or_path = os.fspath(name_or_path)
-    if not isinstance(name_or_path, str) or not name_or_path:
-        raise SpecError(f"a problem is named by a problems/NAME.toml name or a spec path (got "
-                        f"{show_path(name_or_path)})")
-    p = Path(name_or_path)
-    if p.suffix == ".toml":
-        if not _a_file(p):  # anything else, even a device or a FIFO, is refused by read_toml
-            what = "is a directory, not a problem spec" if os.path.isdir(p) else "problem spec not found"
-            raise SpecError(f"{one_line(str(p))}: {what}")
-        return p
-    root = root or project_root()
-    candidate = root / "problems" / f"{name_or_path}.toml"
-    if not _a_file(candidate):
-        known = sorted(q.stem for q in (root / "problems").glob("*.toml"))
-        raise SpecError(f"no problem named {show_path(name_or_path)} ({one_line(str(candidate))} not found); "
-                        f"known problems: {', '.join(known)}")
-    return candidate
+    """The file of a problem: a ``problems/NAME.toml`` name or a path (:func:`~.specs.find_spec`)."""
+    return find_spec(name_or_path, "problem", root)
 
 
 def problem(name_or_path: str | os.PathLike, root: Path | None = None) -> LatchProblem:

@@ -551,7 +551,8 @@ def _start(evaluator: Evaluator):
     try:
         entered = evaluator.__enter__()
     except (OSError, TimeoutError) as exc:
-        raise RunError(f"--scheduler {evaluator.scheduler}: cannot reach the Dask scheduler ({type(exc).__name__}: "
+        raise RunError(f"scheduler = {evaluator.scheduler} (the run spec's, or --scheduler): cannot reach the Dask "
+                       f"scheduler ({type(exc).__name__}: "
                        f"{str(exc).splitlines()[0] if str(exc) else 'no answer'}); start it or check the address"
                        ) from None
     try:

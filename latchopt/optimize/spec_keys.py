@@ -394,7 +394,8 @@ _p("fab.yield.seed", "integer", "the seed of the wafer's Sobol points", default=
    field="scatter")
 _p("fab.yield.window_g", "number", "the yield's window around constraint.target_g (below it)", default=None,
    default_text="constraint.window_g", unit="g", lo=0.0, lo_open=True, hi=MAX_G, field="yield_window_g")
-_p("reset.actuator", "text", "the thesis actuator of the reset_margin objective", default="rotational-thesis",
+_p("reset.actuator", "text", "the thesis actuator of the reset check (a [reset] table turns the check on)",
+   default="rotational-thesis",
    choices=ACTUATORS, field="reset")
 _p("reset.mu", "number", "the friction the reset works against", default=None, default_text="max(friction.mu)",
    lo=0.0, hi=MAX_FRICTION, field="reset")
@@ -418,8 +419,11 @@ _r("scheduler", "address", "the Dask scheduler tcp://HOST:PORT, for backend = \"
    default_text="a local cluster", field="scheduler")
 _r("algorithm.name", "text", "the search", choices=ALGORITHMS, field="algorithm")
 _r("algorithm.pop_size", "integer", "the population", default=100, lo=2, hi=100_000, field="pop_size")
-_r("algorithm.elitism", "integer", "the GA's elite kept each generation", default=2, lo=0, hi=100_000,
-   field="elitism")
+# MATLAB's ga kept an elite of 2 (Section 4.6). pymoo's (mu + lambda) survival keeps the best of
+# parents and offspring, so an elite size has no effect there: only the thesis' 2 is accepted, and
+# it stays in the fingerprint, as every archive recorded it
+_r("algorithm.elitism", "integer", "the thesis GA's elite (MATLAB ga); pymoo's survival is elitist by "
+   "construction, so only 2 is accepted", default=2, lo=2, hi=2, field="elitism")
 _r("termination.generations", "integer", "generations of the population stage", default=10, lo=0, hi=100_000,
    field="generations")
 _r("local.method", "text", "the local stage's search", default="slsqp", choices=LOCAL_METHODS,
@@ -427,8 +431,8 @@ _r("local.method", "text", "the local stage's search", default="slsqp", choices=
 _r("local.start", "text", "the named design the local stage starts from (needed by a gradient run)", default=None,
    default_text="the best GA design", field="local_start")
 _r("local.maxiter", "integer", "iterations of the local stage", default=50, lo=1, hi=100_000, field="local_maxiter")
-_r("local.fd_step", "number", "SLSQP's finite-difference step, bound-normalised", default=1e-3, lo=0.0,
-   lo_open=True, hi=0.5, field="fd_step")
+_r("local.fd_step", "number", "SLSQP's finite-difference step, bound-normalised (local.method = \"slsqp\")",
+   default=1e-3, lo=0.0, lo_open=True, hi=0.5, field="fd_step")
 _r("local.xtol_g", "number", "the threshold precision of the local stage (below search.max_g)", default=0.002,
    unit="g", lo=0.0, lo_open=True, hi="search.max_g", hi_open=True, field="local_xtol_g")
 _r("local.step", "number", "the pattern search's first poll step, bound-normalised (local.method = \"pattern\")",
@@ -534,6 +538,11 @@ def render_spec_keys_markdown(root: Path | None = None) -> str:
         "number without a unit is refused. Amplitudes are in g. A key left out takes its default.",
         "The fingerprint of a run (`run.json`) hashes what determines its results; a key added to",
         "latchopt is left out of it while it holds its default, so existing archives keep theirs.",
+        "",
+        "Two exceptions to \"a key left out takes its default\": a `[reset]` table, even one",
+        "holding only defaults, turns the reset check on (its columns join the evaluations, and the",
+        "fingerprint changes); and the `local.*` keys of one local method are refused with the other",
+        "(`local.step` is for `local.method = \"pattern\"`, `local.fd_step` for `\"slsqp\"`).",
         "",
         f"A problem (`{EXAMPLES[0]}`):",
         "",

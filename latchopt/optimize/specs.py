@@ -51,9 +51,9 @@ from .spec_keys import (
 )
 
 __all__ = ["SpecError", "ProblemSpec", "RunSpec", "load_problem", "load_run", "project_root", "find_run_spec",
-           "check_run_setting", "check_run_name", "machine_jobs", "BACKENDS", "MAX_G", "MAX_PULSE_DURATION",
-           "MAX_FRICTION_VALUES", "MAX_SWEEP_POINTS", "MAX_PULSE_DURATIONS", "MAX_SPREAD_BIASES", "MIN_BIAS_STEP",
-           "PROBLEM_KEYS", "RUN_KEYS"]
+           "find_spec", "check_run_setting", "check_run_name", "machine_jobs", "BACKENDS", "MAX_G",
+           "MAX_PULSE_DURATION", "MAX_FRICTION_VALUES", "MAX_SWEEP_POINTS", "MAX_PULSE_DURATIONS", "MAX_SPREAD_BIASES",
+           "MIN_BIAS_STEP", "PROBLEM_KEYS", "RUN_KEYS"]
 
 #: run settings the command line can override too (fields of RunSpec), checked by their keys
 _RUN_SETTINGS = ("pop_size", "generations", "seed", "n_jobs", "elitism", "local_maxiter", "backend", "scheduler")
@@ -557,22 +557,45 @@ def _a_file(path: Path) -> bool:
         return False
 
 
-def find_run_spec(name_or_path: str, root: Path | None = None) -> Path:
+#: what a spec names, and the project folder a bare name of it is looked up in
+SPEC_FOLDERS = {"run": "runs", "problem": "problems"}
+
+
+def find_spec(name_or_path: str | os.PathLike, kind: str = "run", root: Path | None = None) -> Path:
+    """The file of a ``kind`` ("run" or "problem") spec: a bare name of ``runs/NAME.toml`` or
+    ``problems/NAME.toml`` (under :func:`project_root`), else a path from the working directory
+    (anything with a folder separator, or ending in ``.toml``). One :class:`SpecError` line when
+    it names no spec file: not found, a directory (a run directory too), or not a .toml file."""
+    folder = SPEC_FOLDERS[kind]
+    if isinstance(name_or_path, os.PathLike):
+        name_or_path = os.fspath(name_or_path)
     if not isinstance(name_or_path, str) or not name_or_path:
-        raise SpecError(f"a run is named by a runs/NAME.toml name or a spec path (got {show_path(name_or_path)})")
+        raise SpecError(f"a {kind} is named by a {folder}/NAME.toml name or a spec path (got "
+                        f"{show_path(name_or_path)})")
     p = Path(name_or_path)
-    if p.suffix == ".toml":
-        if not _a_file(p):  # anything else, even a device or a FIFO, is refused by read_toml
-            what = "is a directory, not a run spec" if os.path.isdir(p) else "run spec not found"
-            raise SpecError(f"{one_line(str(p))}: {what}")
-        return p
+    if p.suffix == ".toml" or os.sep in name_or_path or "/" in name_or_path:
+        if _a_file(p) and p.suffix == ".toml":  # anything else, even a device or a FIFO, is refused by read_toml
+            return p
+        if os.path.isdir(p):
+            what = (f"is a run directory, not a run spec (its spec is {folder}/{p.name}.toml, or name it {p.name!r})"
+                    if kind == "run" and (p / "run.json").exists() else f"is a directory, not a {kind} spec")
+        elif _a_file(p):
+            what = f"is not a {kind} spec: its name must end in .toml"
+        else:
+            what = f"{kind} spec not found"
+        raise SpecError(f"{show_path(name_or_path)}: {what}")
     root = root or project_root()
-    candidate = root / "runs" / f"{name_or_path}.toml"
+    candidate = root / folder / f"{name_or_path}.toml"
     if not _a_file(candidate):
-        known = sorted(q.stem for q in (root / "runs").glob("*.toml"))
-        raise SpecError(f"no run named {show_path(name_or_path)} ({one_line(str(candidate))} not found); "
-                        f"known runs: {', '.join(known)}")
+        known = sorted(q.stem for q in (root / folder).glob("*.toml"))
+        raise SpecError(f"no {kind} named {show_path(name_or_path)} ({one_line(str(candidate))} not found); "
+                        f"known {kind}s: {', '.join(known)}")
     return candidate
+
+
+def find_run_spec(name_or_path: str, root: Path | None = None) -> Path:
+    """The file of a run spec: :func:`find_spec` of kind "run"."""
+    return find_spec(name_or_path, "run", root)
 
 
 def _find_problem(where: str, path: Path, ref: str, root: Path | None) -> Path:
@@ -583,6 +606,7 @@ def _find_problem(where: str, path: Path, ref: str, root: Path | None) -> Path:
                       (root or project_root()) / "problems" / name]
     else:
         candidates = [prob_path if prob_path.is_absolute() else path.parent / prob_path]
+    candidates = list(dict.fromkeys(candidates))  # the same folder reached two ways is looked in once
     found = [c for c in candidates if _a_file(c)]
     if not found:
         raise SpecError(f"{where}: problem: {show(ref)} not found (looked for "
