@@ -328,8 +328,13 @@ def test_spec_pulse_kinds_and_a_sampled_file(tmp_path):
 
 
 def test_run_json_records_the_criterion(specs, tmp_path):
+    # the tiny specs run the thesis rule to be cheap; this run takes the default, "full"
+    for name in ("tiny-single.toml", "tiny-hybrid.toml"):
+        text = (specs / name).read_text()
+        (tmp_path / name).write_text(text.replace('criterion = "first-stop"\n', ""))
+    assert 'criterion = "first-stop"' not in (tmp_path / "tiny-single.toml").read_text()
     out = tmp_path / "run"
-    r = cli("run", str(specs / "tiny-hybrid.toml"), "--out", str(out), "--generations", "1")
+    r = cli("run", str(tmp_path / "tiny-hybrid.toml"), "--out", str(out), "--generations", "1")
     assert r.returncode == 0, r.stderr
     meta = json.loads((out / "run.json").read_text())
     assert meta["criterion"] == "full" and meta["spec"]["problem"]["criterion"] == "full"
