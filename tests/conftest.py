@@ -62,71 +62,6 @@ def cli(*args, env=None, cwd=None):
         return subprocess.CompletedProcess(p.args, p.returncode, out.read(), err.read())
 
 
-#: run in one interpreter: import the CLI once, then fork a child per command line. Each child
-#: runs ``python -m latchopt``'s own entry (runpy of latchopt.__main__) with its argv, its
-#: stdout and stderr on files of its own; its exit status is the parent's answer for it
-_FORKED = r"""
-import json, os, runpy, sys, traceback
-cases = json.load(open(sys.argv[1]))
-import latchopt.cli  # what every case's `python -m latchopt` imports first, paid once here
-codes = []
-for argv, out, err in cases:
-    sys.stdout.flush(); sys.stderr.flush()
-    pid = os.fork()
-    if pid == 0:
-        code = 1
-        try:
-            for fd, path in ((1, out), (2, err)):
-                f = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
-                os.dup2(f, fd)
-                os.close(f)
-            sys.argv = ["-m", *argv]
-            try:
-                runpy.run_module("latchopt", run_name="__main__", alter_sys=True)
-                code = 0
-            except SystemExit as exc:
-                if exc.code is None or isinstance(exc.code, int):
-                    code = exc.code or 0
-                else:
-                    print(exc.code, file=sys.stderr)
-            except BaseException:
-                traceback.print_exc()
-        finally:
-            try:
-                sys.stdout.flush(); sys.stderr.flush()
-            finally:
-                os._exit(code)
-    codes.append(os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1]))
-print(json.dumps(codes))
-"""
-
-
-def cli_many(argvs, env=None, cwd=None):
-    """`cli` for many command lines at the cost of one interpreter start (POSIX: fork per case).
-
-    For the refusals of bad input, where what is tested is each command's exit status and its
-    stderr, not a fresh interpreter per command (``cli`` keeps that for isolation tests)."""
-    e = dict(os.environ)
-    e.pop("LATCHOPT_FAULT", None)
-    e.pop("LATCHOPT_WORKER_FAULT", None)
-    e.update(env or {})
-    with tempfile.TemporaryDirectory() as d:
-        d = Path(d)
-        cases = [[list(map(str, argv)), str(d / f"{i}.out"), str(d / f"{i}.err")] for i, argv in enumerate(argvs)]
-        (d / "cases.json").write_text(json.dumps(cases))
-        with open(d / "driver.out", "w+") as out, open(d / "driver.err", "w+") as err:
-            p = subprocess.run([sys.executable, "-c", _FORKED, str(d / "cases.json")], stdout=out, stderr=err,
-                               env=e, cwd=cwd, timeout=600)
-            out.seek(0)
-            err.seek(0)
-            text, driver_err = out.read(), err.read()
-        assert p.returncode == 0, driver_err
-        codes = json.loads(text.strip().splitlines()[-1])
-        return [subprocess.CompletedProcess([sys.executable, "-m", "latchopt", *argv], code,
-                                            Path(o).read_text(), Path(r).read_text())
-                for (argv, o, r), code in zip(cases, codes, strict=True)]
-
-
 #: a server of forked CLI runs, one per test process: it imports the CLI once; each request is
 #: a child forked from it (pristine: the server runs nothing itself) running `python -m latchopt`
 _SERVER = r"""
@@ -205,6 +140,12 @@ def cli_forked(*args, env=None, cwd=None):
             raise AssertionError(f"the CLI server gave no answer: {log.read()[-2000:]}")
         return subprocess.CompletedProcess([sys.executable, "-m", "latchopt", *argv], json.loads(line),
                                            out.read_text(), err.read_text())
+
+
+def cli_many(argvs, env=None, cwd=None):
+    """`cli_forked` for many command lines: for the refusals of bad input, where what is tested is
+    each command's exit status and its stderr, not a fresh interpreter per command."""
+    return [cli_forked(*argv, env=env, cwd=cwd) for argv in argvs]
 
 
 def pytest_unconfigure(config):
