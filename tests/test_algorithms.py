@@ -5,7 +5,7 @@ import shutil
 
 import pandas as pd
 import pytest
-from conftest import cli
+from conftest import cli_forked as cli
 
 from latchopt import SensorDesign, latch_threshold
 from latchopt.optimize.objectives import threshold_column

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import cli
+from conftest import cli_forked as cli
 from scipy.integrate import quad
 from scipy.optimize import minimize_scalar
 
@@ -329,12 +329,12 @@ def test_spec_pulse_kinds_and_a_sampled_file(tmp_path):
 
 def test_run_json_records_the_criterion(specs, tmp_path):
     # the tiny specs run the thesis rule to be cheap; this run takes the default, "full"
-    for name in ("tiny-single.toml", "tiny-hybrid.toml"):
+    for name in ("tiny-problem.toml", "tiny-nsga2.toml"):
         text = (specs / name).read_text()
         (tmp_path / name).write_text(text.replace('criterion = "first-stop"\n', ""))
-    assert 'criterion = "first-stop"' not in (tmp_path / "tiny-single.toml").read_text()
+    assert 'criterion = "first-stop"' not in (tmp_path / "tiny-problem.toml").read_text()
     out = tmp_path / "run"
-    r = cli("run", str(tmp_path / "tiny-hybrid.toml"), "--out", str(out), "--generations", "1")
+    r = cli("run", str(tmp_path / "tiny-nsga2.toml"), "--out", str(out), "--generations", "1", "--pop-size", "2")
     assert r.returncode == 0, r.stderr
     meta = json.loads((out / "run.json").read_text())
     assert meta["criterion"] == "full" and meta["spec"]["problem"]["criterion"] == "full"

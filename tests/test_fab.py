@@ -4,7 +4,7 @@ import json
 import math
 
 import pytest
-from conftest import cli
+from conftest import cli_forked as cli
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
