@@ -3,11 +3,12 @@
 - default (``python -m pytest``): all not marked ``slow`` or ``hours``, on 2 xdist workers (``-n 2``
   in addopts; ``-n 0`` runs in this process, e.g. for ``--pdb``);
 - ``-m core``: the model and archive unit tests, no CLI subprocess, no optimisation run;
-- ``-m slow``: a few cases of each scipy transcription of the printed equations
+- ``-m slow``: the 1000-example fuzzers, a few cases of each scipy transcription of the
+  printed equations
   (tests/test_reference.py) and the long runs (fault injection, calibration fits, Dask, three
   of the five kill points, real generations of an archived run). CI runs the default tier, then this;
 - ``-m hours``: beyond CI's budget, run by hand: the other scipy cases (1-2 min each on a 2-core
-  machine, the printed sign() on random2 half an hour or more) and the 1000-example fuzzers.
+  machine, the printed sign() on random2 half an hour or more).
 
 Fixtures that cost a run or a threshold search are session-scoped where nothing mutates what
 they return (each xdist worker builds its own), and nothing heavy runs when a module is imported.

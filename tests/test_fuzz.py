@@ -353,21 +353,21 @@ def test_fuzzed_command_lines(scratch, argv):
 
 
 # ---- the long versions ----------------------------------------------------------------------------
-@pytest.mark.hours  # 1000 random examples (~2 min a test on a loaded 2-core machine): by hand
+@pytest.mark.slow  # 1000 random examples: the long version, in CI's slow tier (issue 20)
 @LONG
 @given(problem=documents(PROBLEM), run=documents(RUN))
 def test_fuzzed_specs_long(scratch, problem, run):
     _spec_case(scratch, problem, run)
 
 
-@pytest.mark.hours  # 1000 random examples (~2 min a test on a loaded 2-core machine): by hand
+@pytest.mark.slow  # 1000 random examples: the long version, in CI's slow tier (issue 20)
 @LONG
 @given(text=documents(DESIGN))
 def test_fuzzed_design_files_long(scratch, text):
     _design_case(scratch, text)
 
 
-@pytest.mark.hours  # 1000 random examples (~2 min a test on a loaded 2-core machine): by hand
+@pytest.mark.slow  # 1000 random examples: the long version, in CI's slow tier (issue 20)
 @LONG
 @given(argv=argvs)
 def test_fuzzed_command_lines_long(scratch, argv):
