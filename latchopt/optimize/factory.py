@@ -13,31 +13,11 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-import numpy as np
+from .evaluation import LatchProblem
+from .parallel import Evaluator
+from .specs import find_spec, load_problem
 
-from .evaluation import LatchProblem, evaluate_design
-from .specs import ProblemSpec, find_spec, load_problem
-
-__all__ = ["problem", "find_problem_spec", "SerialEvaluator"]
-
-
-class SerialEvaluator:
-    """``evaluator(X) -> list[record]`` for :class:`LatchProblem`: :func:`evaluate_design` on each
-    row, in this process, each distinct design vector (and threshold precision) evaluated once."""
-
-    def __init__(self, spec: ProblemSpec):
-        self.spec = spec
-        self.memo: dict[tuple, dict] = {}
-
-    def __call__(self, X: np.ndarray, xtol_g: float | None = None) -> list[dict]:
-        out = []
-        for row in np.atleast_2d(X):
-            x = tuple(float(v) for v in row)
-            key = (*x, xtol_g)
-            if key not in self.memo:
-                self.memo[key] = evaluate_design(self.spec, x, xtol_g)
-            out.append(self.memo[key])
-        return out
+__all__ = ["problem", "find_problem_spec"]
 
 
 def find_problem_spec(name_or_path: str | os.PathLike, root: Path | None = None) -> Path:
@@ -53,4 +33,5 @@ def problem(name_or_path: str | os.PathLike, root: Path | None = None) -> LatchP
     An unknown name or a bad file raises one :class:`SpecError` line, as the command line prints it.
     """
     spec = load_problem(find_problem_spec(name_or_path, root))
-    return LatchProblem(spec, SerialEvaluator(spec))
+    # the runner's evaluator, in this process: its memo answers a design seen before
+    return LatchProblem(spec, Evaluator(spec, n_jobs=1, backend="sequential"))
