@@ -166,7 +166,10 @@ if sys.argv[1] == "rhs":  # the kernel's field, which calls pulses.pulse_shape: 
 else:  # a whole simulation: compiles the kernel driver, ~1 min
     r = latchopt.simulate(design, 60.0, 0.3, criterion="first-stop")
     result, fn = [r.outcome, r.end_time, r.max_travel, r.steps], K.simulate_event
-print(json.dumps({"package": latchopt.__file__, "result": result, "cache_path": fn.stats.cache_path,
+from latchopt.model.dynamics import rodas as R
+copies = {f"{m.__name__}.{n}": len(d.signatures) for m in (K, F, R) for n, d in vars(m).items()
+          if getattr(getattr(d, "py_func", None), "__module__", "") == m.__name__}
+print(json.dumps({"copies": copies, "package": latchopt.__file__, "result": result, "cache_path": fn.stats.cache_path,
                   "digest": compiled_cache.digest(fn.py_func.__module__),
                   "kernel_digests": [compiled_cache.digest(m) for m in sys.argv[2:]],
                   "hits": sum(fn.stats.cache_hits.values()), "misses": sum(fn.stats.cache_misses.values())}))
@@ -221,6 +224,14 @@ def test_editing_pulses_recompiles_the_unchanged_kernel(tmp_path, what):
     if what == "rhs":  # mass acceleration at y = 0, no contact: the pulse alone, now doubled
         assert edited["result"][1] == pytest.approx(2 * first["result"][1], rel=1e-12)
     assert edited["misses"] > 0 and edited["hits"] == 0  # recompiled
+    if what == "simulate":
+        # One machine-code copy per function. A constant argument at a call site (0, True)
+        # is a literal type to numba, and type inference compiles a copy of the callee for it
+        # before the loop's variables widen to int64: such copies of locate, rodas_step, rhs,
+        # jacobian and _record were 44 of the kernel's 78 s cold compile. lu_solve4 is
+        # compiled once per RODAS stage (its constant stage index, 0.4 s each), left so.
+        extra = {name: n for name, n in edited["copies"].items() if n > 1 and not name.endswith(".lu_solve4")}
+        assert not extra, f"compiled more than once: {extra}"
 
     # where: one directory per digest, the cache files in it
     assert edited["digest"] != first["digest"]

@@ -7,9 +7,11 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+from numba import njit
 from scipy.optimize import brentq
 
 from latchopt import SensorDesign, Tolerances, latch_threshold, sampled, simulate, step, triangle
+from latchopt.model.compiled import unowned
 from latchopt.model.dynamics import field as F
 from latchopt.model.dynamics import kernel as K
 from latchopt.model.dynamics.simulate import parameter_vector
@@ -199,14 +201,23 @@ def test_crossing_inside_the_stopping_step_latches():
 
 
 def test_the_kernel_refuses_strided_arrays():
-    """It views its arrays by raw pointer, so a strided view must be an error, not garbage."""
+    """It views its arrays by raw pointer (``compiled.unowned``), so a strided view must be an
+    error, not garbage. Checked on a small compiled caller of ``unowned``, as the driver takes
+    its inputs: called with a strided array, the driver itself would first compile a second
+    copy of itself for that array layout (~15 s)."""
+
+    @njit
+    def second_of(a):
+        return unowned(a, 0, a.shape[0])[1]
+
     p = _params(SensorDesign.named("design2"))
     strided = np.repeat(p, 2)[::2]
     assert np.array_equal(strided, p)
+    assert second_of(p) == p[1]
+    with pytest.raises(ValueError, match="C-contiguous"):
+        second_of(strided)
     args = ((PULSE_HALF_SINE, 5.9e-3, np.zeros(1), np.zeros(1)), np.array([5.9e-3]), False)
     assert K.simulate_event(p, *args)[0][K.R_OUTCOME] in (K.OUT_LATCHED, K.OUT_STOPPED)
-    with pytest.raises(ValueError, match="C-contiguous"):
-        K.simulate_event(strided, *args)
 
 
 def test_step_size_underflow_is_a_reported_failure(design2):

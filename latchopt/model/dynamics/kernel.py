@@ -241,7 +241,9 @@ def locate(ev, sx, sy, t0, h, s0, f0, s1, f1, p, pulse, tmp, b_end=1.0):
 def _record(buf, n, t, s, f_n, phase):
     if n >= buf.shape[0]:
         new = np.empty((buf.shape[0] * 2, buf.shape[1]))
-        new[: buf.shape[0]] = buf
+        for i in range(buf.shape[0]):
+            for j in range(buf.shape[1]):
+                new[i, j] = buf[i, j]
         buf = new
     buf[n, 0] = t
     buf[n, 1] = s[0]
@@ -327,7 +329,7 @@ def earliest_event(phase, contact, sx, sy, moving, t, h, s0, f0, s1, f1, p, puls
             continue
         if oriented_value(ev, t + h, s1, sx, sy, p, pulse) > 0.0:
             continue
-        theta = locate(ev, sx, sy, t, h, s0, f0, s1, f1, p, pulse, tmp)
+        theta = locate(ev, sx, sy, t, h, s0, f0, s1, f1, p, pulse, tmp, 1.0)
         if theta < theta_first:
             theta_first = theta
             first = ev
@@ -597,7 +599,7 @@ def simulate_event(p_in, pulse_in, breaks_in, record):
     res[R_V_MIN] = np.inf
     res[R_Y_MAX] = -np.inf
     buf = np.empty((1024 if record else 1, 7))
-    nrec = 0
+    nrec = np.int64(0)
     work = np.zeros(7 * 4 + 14 * 4)  # scratch, owned here, kept alive to the end (see latchopt.model.compiled)
     ipiv = np.zeros(4, dtype=np.int64)
     s0 = unowned(work, 0, 4)
@@ -610,10 +612,10 @@ def simulate_event(p_in, pulse_in, breaks_in, record):
                unowned(work, 24, 4), tmp, unowned(work, 20, 4))
 
     t = 0.0
-    phase = PHASE_PRE_CONTACT
-    contact = 0
-    sx = 0
-    sy = 1  # mass friction sign; stays +1 under the first-stop rule
+    phase = np.int64(PHASE_PRE_CONTACT)
+    contact = np.int64(0)
+    sx = np.int64(0)
+    sy = np.int64(1)  # mass friction sign; stays +1 under the first-stop rule
     full = p[P_CRITERION] == CRITERION_FULL
     passive = True  # every contact after the pulse dissipated (see passive_contact)
     hmax = p[P_HMAX]
@@ -629,7 +631,7 @@ def simulate_event(p_in, pulse_in, breaks_in, record):
     max_steps = int(p[P_MAXSTEPS])
     moving = False  # the mass has moved forward (v > 0) at a step end
     grazes = 0  # consecutive mode switches at a step start ("full")
-    retry = False  # the next trial starts from the same point as the last (rejected) one
+    retry = np.bool_(False)  # the next trial starts from the same point as the last (rejected) one
     while True:
         t_end = p[P_TPOST] if phase == PHASE_POST_LATCH else p[P_TEND]
         if t >= t_end:
@@ -687,7 +689,7 @@ def simulate_event(p_in, pulse_in, breaks_in, record):
         if first >= 0 and theta < 1.0:
             # re-take the step to the event so the next step starts on the switching surface
             h_ev = theta * h
-            err = rodas_step(t, s0, f0, h_ev, phase, contact, sx, sy, p, pulse, s1, scratch, True)
+            err = rodas_step(t, s0, f0, h_ev, phase, contact, sx, sy, p, pulse, s1, scratch, np.bool_(True))
             t1 = t + h_ev
             f_end = rhs(t1, s1, phase, contact, sx, sy, p, pulse, f1)
             hit_stop = False
