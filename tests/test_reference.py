@@ -1,7 +1,8 @@
 """Compiled kernel vs the plain scipy solve_ivp transcriptions of the printed equations.
 
-Every comparison here is in the ``slow`` tier (CI runs it after the default tier): the
-scipy runs take 10 s to minutes each, where the kernel takes milliseconds. The designs and
+Every comparison here has cases in the ``slow`` tier (CI runs it after the default tier) and
+the rest in ``hours`` (by hand; see _tiered): the scipy runs take 10 s to minutes each, where
+the kernel takes milliseconds. The designs and
 thresholds they share are session fixtures, drawn on first use, not at import.
 
 Two references (latchopt.model.dynamics.reference):
@@ -79,8 +80,14 @@ def _check_agreement(design, threshold, friction):
     assert ours.latch_time == pytest.approx(clear.end_time, rel=1e-3)
 
 
-#: CI's slow tier holds a few cases of each comparison (scipy at rtol 1e-8: 1-2 min a case on a
-#: 2-core CI machine); the others are in the hours tier, run by hand (pytest -m hours)
+#: CI's slow tier holds the cases below, chosen so that each comparison keeps its hardest
+#: representative within CI's budget: the Table 4.4 optimum in every comparison, the stiffest
+#: latch (random2, kl 4.8 N/m) against the Coulomb reference, the softest (random0) in the
+#: travel check, the full criterion's threshold at 5.9 ms and its two 20 ms outcomes (latched
+#: where first-stop says stopped; not latched with the same proof). scipy at rtol 1e-8 takes
+#: 0.5-4 min a case on a 2-core machine (measured, -m slow --durations=0: design2-20ms full
+#: threshold 225 s, random0 full 116 s, random0 sign 107 s). The others are in the hours tier,
+#: run by hand (pytest -m hours), all of them before a change of the kernel's physics lands.
 def _tiered(cases, in_ci):
     return [pytest.param(c, id=c if isinstance(c, str) else f"random{c}",
                          marks=pytest.mark.slow if c in in_ci else pytest.mark.hours) for c in cases]
@@ -89,12 +96,12 @@ def _tiered(cases, in_ci):
 COULOMB_CASES = [*range(N_RANDOM), "table4.4"]
 
 
-@pytest.mark.parametrize("i", _tiered(COULOMB_CASES, (0, 2, "table4.4")))
+@pytest.mark.parametrize("i", _tiered(COULOMB_CASES, (2, "table4.4")))
 def test_kernel_agrees_with_coulomb_reference(request, i):
     _check_agreement(*_case(request, i), friction="coulomb")
 
 
-@pytest.mark.parametrize("i", _tiered(COULOMB_CASES, (0, 1, 2, 3, 4, "table4.4")))
+@pytest.mark.parametrize("i", _tiered(COULOMB_CASES, (0, 2, "table4.4")))
 def test_remaining_travel_agrees_with_coulomb_reference(request, i):
     # A continuous check of the whole contact phase: where the mass stops 1 g below the
     # threshold (1-8 um short of ybar). Measured with the kernel's default tolerances:
@@ -108,7 +115,7 @@ def test_remaining_travel_agrees_with_coulomb_reference(request, i):
     assert ybar - ours.end_travel == pytest.approx(ybar - ref.end_travel, rel=3e-3)
 
 
-@pytest.mark.parametrize("i", _tiered([0, 1, "table4.4"], (0, "table4.4")))
+@pytest.mark.parametrize("i", _tiered([0, 1, "table4.4"], ("table4.4",)))
 def test_kernel_agrees_with_printed_sign_reference(request, i):
     _check_agreement(*_case(request, i), friction="sign")
 
@@ -159,7 +166,7 @@ def _full_case(request, case):
 FULL_CASES = ["design2-5.9ms", "design2-20ms", "random0", "random1", "random2"]
 
 
-@pytest.mark.parametrize("case", _tiered(FULL_CASES, ("design2-5.9ms", "design2-20ms", "random0")))
+@pytest.mark.parametrize("case", _tiered(FULL_CASES, ("design2-5.9ms",)))
 def test_full_threshold_agrees_with_reference(request, case):
     """The kernel's full-criterion threshold (mu 0.3) brackets the reference's within +-0.05 g.
 
