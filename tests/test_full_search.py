@@ -30,3 +30,20 @@ def test_full_secant_is_opt_in_and_full_only():
     with pytest.raises(ValueError, match="full-secant"):
         latch_threshold(design, 0.3, method="full-secant", model="1dof-single")
     assert inspect.signature(latch_threshold).parameters["method"].default == "margin"
+
+
+def test_threshold_command_offers_full_secant():
+    import json
+
+    from conftest import cli_forked
+
+    r = cli_forked("threshold", "--method", "full-secant", "--mu", "0.3", "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    api = latch_threshold(SensorDesign.named("design2"), 0.3, method="full-secant")
+    assert out["method"] == "full-secant" and out["thresholds"]["0.3"]["threshold_g"] == api.threshold_g
+    for bad in (["--criterion", "first-stop"], ["--model", "1dof"]):
+        r = cli_forked("threshold", "--method", "full-secant", *bad)
+        lines = r.stderr.strip().splitlines()
+        assert r.returncode == 2 and r.stdout == "" and len(lines) == 1, (r.stdout, r.stderr)
+        assert lines[0].startswith("error: --method full-secant:") and "'full'" in lines[0]

@@ -7,6 +7,7 @@ import math
 import os
 
 from ..model.dynamics.simulate import MAX_FRICTION
+from ..model.threshold import METHODS
 from ..optimize.specs import MAX_FRICTION_VALUES, MAX_G
 from ..units import one_line, show
 from .common import (
@@ -110,7 +111,8 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_threshold(args) -> int:
-    from ..model.threshold import friction_sensitivity, latch_threshold
+    from ..model.dynamics.simulate import resolve_criterion
+    from ..model.threshold import check_method, friction_sensitivity, latch_threshold
 
     if len(args.mu) > MAX_FRICTION_VALUES:
         raise UserError(f"--mu takes at most {MAX_FRICTION_VALUES} friction coefficients (got {len(args.mu)})")
@@ -127,6 +129,10 @@ def cmd_threshold(args) -> int:
     design = read_design(args)
     pulse = read_pulse(args)
     criterion = read_criterion(args)
+    try:
+        check_method(args.method, resolve_criterion(criterion, args.model), args.model)
+    except ValueError as exc:
+        raise UserError(f"--method {args.method}: {exc}") from None
     results = {}
     if not args.json:
         emit(f"{args.design}: {describe_pulse(pulse)} pulse, {args.model}, criterion {criterion}")
@@ -242,7 +248,9 @@ def add_commands(sub) -> None:
     p = sub.add_parser("threshold", help="smallest latching amplitude per friction coefficient")
     add_design_args(p)
     p.add_argument("--mu", nargs="+", default=["0.3", "0.6"], help="friction coefficients [0.3 0.6]")
-    p.add_argument("--method", choices=["margin", "thesis"], default="margin")
+    p.add_argument("--method", choices=list(METHODS), default="margin",
+                   help="search: margin (default), thesis (A.2.5's find_thresh) or full-secant (criterion full, "
+                        "2dof; docs/performance.md)")
     p.add_argument("--xtol", default=None, help="bracket width in g [0.01; thesis 0.1]")
     p.add_argument("--guess", default=None,
                    help="starting guess in g [the 1DOF single-factor threshold; 100 for --method thesis]")

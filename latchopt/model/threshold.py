@@ -36,7 +36,8 @@ from .design import LumpedParameters, SensorDesign
 from .dynamics.simulate import DEFAULT_TOLERANCES, SimulationResult, Tolerances, resolve_criterion, simulate
 from .pulses import G, Pulse
 
-__all__ = ["ThresholdResult", "latch_threshold", "friction_sensitivity", "quasi_static_threshold"]
+__all__ = ["METHODS", "ThresholdResult", "check_method", "latch_threshold", "friction_sensitivity",
+           "quasi_static_threshold"]
 
 
 @dataclass(frozen=True)
@@ -141,6 +142,20 @@ class _Oracle:
         return self._cache[accel_g]
 
 
+#: the threshold searches (see the module docstring); "margin" is the default
+METHODS = ("margin", "thesis", "full-secant")
+
+
+def check_method(method: str, criterion: str, model: str) -> None:
+    """ValueError unless ``method`` is one of :data:`METHODS` and applies to ``criterion``
+    (resolved) and ``model``: "full-secant" searches only the 2DOF criterion "full"."""
+    if method not in METHODS:
+        raise ValueError(f"unknown threshold method {method!r}; choose " + ", ".join(repr(m) for m in METHODS))
+    if method == "full-secant" and (criterion != "full" or model != "2dof"):
+        raise ValueError(f"method 'full-secant' searches the 2dof criterion 'full' (got model {model!r}, "
+                         f"criterion {criterion!r}); use method 'margin'")
+
+
 def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *, pulse: Pulse | None = None,
                     model: str = "2dof",
                     method: str = "margin", xtol_g: float | None = None, guess_g: float | None = None,
@@ -156,11 +171,7 @@ def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *,
     capped at the quasi-static threshold; otherwise 100 g, as A.2.5 starts.
     """
     criterion = resolve_criterion(criterion, model)
-    if method not in ("margin", "thesis", "full-secant"):
-        raise ValueError(f"unknown threshold method {method!r}; choose 'margin', 'thesis' or 'full-secant'")
-    if method == "full-secant" and (criterion != "full" or model != "2dof"):
-        raise ValueError(f"method 'full-secant' searches the 2dof criterion 'full' (got model {model!r}, "
-                         f"criterion {criterion!r}); use method 'margin'")
+    check_method(method, criterion, model)
     if xtol_g is None:
         xtol_g = 0.1 if method == "thesis" else 0.01
     if not (math.isfinite(xtol_g) and xtol_g > 0):
