@@ -631,7 +631,7 @@ def simulate_event(p_in, pulse_in, breaks_in, record):
     max_steps = int(p[P_MAXSTEPS])
     moving = False  # the mass has moved forward (v > 0) at a step end
     grazes = 0  # consecutive mode switches at a step start ("full")
-    retry = np.bool_(False)  # the next trial starts from the same point as the last (rejected) one
+    retry: bool | np.bool_ = np.bool_(False)  # the next trial starts from the same point as the last (rejected) one
     while True:
         t_end = p[P_TPOST] if phase == PHASE_POST_LATCH else p[P_TEND]
         if t >= t_end:
