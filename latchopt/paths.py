@@ -1,13 +1,14 @@
 """Where things are: the checkout this package runs from, and the project directory.
 
 One place for both, so the archive (which records the checkout's commit) and the specs (which
-find ``problems/`` and ``runs/``) agree on them.
+find ``problems/`` and ``runs/``) agree on them. A spec named without a path is looked up like
+a command on a search path: the user's folder first, then the specs shipped in the checkout.
 """
 from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["CHECKOUT", "project_root"]
+__all__ = ["CHECKOUT", "project_root", "spec_roots"]
 
 #: the checkout holding this package: ``problems/``, ``runs/`` and ``.git`` live beside ``latchopt/``
 CHECKOUT = Path(__file__).resolve().parents[1]
@@ -19,3 +20,14 @@ def project_root() -> Path:
     if (here / "problems").is_dir() and (here / "runs").is_dir():
         return here
     return CHECKOUT
+
+
+def spec_roots() -> tuple[Path, ...]:
+    """Where a spec named without a path is looked up, in order: the current directory when it
+    has a ``problems/`` or ``runs/`` folder of its own, then the checkout (the shipped specs).
+    A name in the user's folder shadows a shipped one of the same name."""
+    here = Path.cwd()
+    roots = [here] if (here / "problems").is_dir() or (here / "runs").is_dir() else []
+    if not any(r.resolve() == CHECKOUT for r in roots):
+        roots.append(CHECKOUT)
+    return tuple(roots)

@@ -19,8 +19,8 @@ from ..optimize.specs import (
     load_problem,
     load_run,
     machine_jobs,
-    project_root,
 )
+from ..paths import CHECKOUT, spec_roots
 from ..report.summary import generations_done, run_summary
 from ..units import one_line, show, show_path
 from .common import UserError, check_run_dir
@@ -226,28 +226,37 @@ def cmd_report(args) -> int:
 
 
 def cmd_list(args) -> int:
-    root = project_root()
-    print("problems:")
-    for p in sorted((root / "problems").glob("*.toml")):
-        try:
-            spec = load_problem(p)
-            print(f"  {p.stem:24s} {', '.join(spec.objectives):40s} {spec.description}")
-        except LatchoptError as exc:
-            print(f"  {p.stem:24s} INVALID: {exc}")
-    print("runs:")
-    for p in sorted((root / "runs").glob("*.toml")):
-        rd = RunDirectory(root / "runs" / p.stem)
-        try:
-            meta = rd.read_meta()
-            status = _status(rd, meta)
-            done = meta.get("generations_done")
-            run_spec = load_run(str(p))
-            print(f"  {p.stem:24s} {run_spec.algorithm:9s} {status:12s} "
-                  f"{_count(done if done is not None else generations_done(rd), 'generation')}  "
-                  f"({run_spec.problem.name})")
-        except LatchoptError as exc:
-            print(f"  {p.stem:24s} INVALID: {exc}")
+    """The problems and runs a bare name finds, by folder along the spec search path (the
+    user's folder first, then the shipped specs); a name an earlier folder has is shadowed."""
+    roots = spec_roots()
+    for kind, folder in (("problems", "problems"), ("runs", "runs")):
+        seen: set[str] = set()
+        for root in roots:
+            files = sorted((root / folder).glob("*.toml"))
+            origin = "shipped" if root.resolve() == CHECKOUT else "here"
+            print(f"{kind} ({origin}, {one_line(str(root / folder))}):" + ("" if files else " none"))
+            for p in files:
+                shadowed = "  [shadowed by the one above]" if p.stem in seen else ""
+                seen.add(p.stem)
+                print(_list_line(kind, p) + shadowed)
     return 0
+
+
+def _list_line(kind: str, p: Path) -> str:
+    try:
+        if kind == "problems":
+            spec = load_problem(p)
+            return f"  {p.stem:24s} {', '.join(spec.objectives):40s} {spec.description}"
+        rd = RunDirectory(p.parent / p.stem)
+        meta = rd.read_meta()
+        status = _status(rd, meta)
+        done = meta.get("generations_done")
+        run_spec = load_run(str(p))
+        return (f"  {p.stem:24s} {run_spec.algorithm:9s} {status:12s} "
+                f"{_count(done if done is not None else generations_done(rd), 'generation')}  "
+                f"({run_spec.problem.name})")
+    except LatchoptError as exc:
+        return f"  {p.stem:24s} INVALID: {exc}"
 
 
 def _archived_run(name: str) -> tuple[Path, RunSpec | None]:

@@ -28,7 +28,7 @@ from ..errors import DesignError, InputError, SpecError
 from ..fab.robust import WaferScatter
 from ..model.design import DESIGN_VARIABLES, FIELD_DIMENSIONS, TABLE_4_3_BOUNDS, SensorDesign, check_field
 from ..model.pulses import MAX_PULSE_DURATION, PULSE_SHAPES, Pulse, read_pulse_csv, sampled
-from ..paths import project_root
+from ..paths import project_root, spec_roots
 from ..units import check_address, check_number, one_line, read_toml, show, show_key, show_path
 from .algorithms import ALGORITHMS
 from .objectives import duration_threshold_column
@@ -563,7 +563,8 @@ SPEC_FOLDERS = {"run": "runs", "problem": "problems"}
 
 def find_spec(name_or_path: str | os.PathLike, kind: str = "run", root: Path | None = None) -> Path:
     """The file of a ``kind`` ("run" or "problem") spec: a bare name of ``runs/NAME.toml`` or
-    ``problems/NAME.toml`` (under :func:`project_root`), else a path from the working directory
+    ``problems/NAME.toml``, looked up in ``root`` if given, else along :func:`~latchopt.paths.spec_roots`
+    (the user's folder first, then the shipped specs), else a path from the working directory
     (anything with a folder separator, or ending in ``.toml``). One :class:`SpecError` line when
     it names no spec file: not found, a directory (a run directory too), or not a .toml file."""
     folder = SPEC_FOLDERS[kind]
@@ -584,13 +585,15 @@ def find_spec(name_or_path: str | os.PathLike, kind: str = "run", root: Path | N
         else:
             what = f"{kind} spec not found"
         raise SpecError(f"{show_path(name_or_path)}: {what}")
-    root = root or project_root()
-    candidate = root / folder / f"{name_or_path}.toml"
-    if not _a_file(candidate):
-        known = sorted(q.stem for q in (root / folder).glob("*.toml"))
-        raise SpecError(f"no {kind} named {show_path(name_or_path)} ({one_line(str(candidate))} not found); "
-                        f"known {kind}s: {', '.join(known)}")
-    return candidate
+    roots = (root,) if root is not None else spec_roots()
+    candidates = [r / folder / f"{name_or_path}.toml" for r in roots]
+    for candidate in candidates:
+        if _a_file(candidate):
+            return candidate
+    known = sorted({q.stem for r in roots for q in (r / folder).glob("*.toml")})
+    looked = " or ".join(one_line(str(c)) for c in candidates)
+    raise SpecError(f"no {kind} named {show_path(name_or_path)} ({looked} not found); "
+                    f"known {kind}s: {', '.join(known)}")
 
 
 def find_run_spec(name_or_path: str, root: Path | None = None) -> Path:
@@ -602,8 +605,10 @@ def _find_problem(where: str, path: Path, ref: str, root: Path | None) -> Path:
     prob_path = Path(ref)
     if prob_path.suffix != ".toml":
         name = f"{ref}.toml"
+        # beside the run spec's folder, in it, then along the spec search path (the user's
+        # folder, then the shipped problems)
         candidates = [path.parent.parent / "problems" / name, path.parent / name,
-                      (root or project_root()) / "problems" / name]
+                      *(r / "problems" / name for r in ((root,) if root is not None else spec_roots()))]
     else:
         candidates = [prob_path if prob_path.is_absolute() else path.parent / prob_path]
     candidates = list(dict.fromkeys(candidates))  # the same folder reached two ways is looked in once

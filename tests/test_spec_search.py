@@ -1,0 +1,68 @@
+"""A spec named without a path is looked up like a command: the user's folder, then the shipped specs."""
+
+import shutil
+from pathlib import Path
+
+import pytest
+from conftest import DATA, cli_forked
+
+from latchopt.optimize.specs import SpecError, find_spec, load_run
+from latchopt.paths import CHECKOUT, spec_roots
+
+pytestmark = pytest.mark.core
+
+
+@pytest.fixture
+def workspace(tmp_path, monkeypatch):
+    """A designer's folder with its own problems/ and runs/: one problem and a run of it, and a
+    problem named like a shipped one."""
+    (tmp_path / "problems").mkdir()
+    (tmp_path / "runs").mkdir()
+    shutil.copy(DATA / "tiny-problem.toml", tmp_path / "problems" / "my-problem.toml")
+    shutil.copy(DATA / "tiny-problem.toml", tmp_path / "problems" / "footprint-friction.toml")
+    run = (DATA / "tiny-nsga2.toml").read_text().replace('problem = "tiny-problem.toml"', 'problem = "my-problem"')
+    (tmp_path / "runs" / "my-run.toml").write_text(run)
+    # a run of the user's that names a shipped problem
+    (tmp_path / "runs" / "on-shipped.toml").write_text(run.replace('"my-problem"', '"footprint-friction-full"'))
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+def test_the_users_folder_comes_first_then_the_shipped_specs(workspace):
+    assert spec_roots() == (workspace, CHECKOUT)
+    assert find_spec("my-run") == Path("runs/my-run.toml").absolute()
+    assert find_spec("nsga2-footprint") == CHECKOUT / "runs" / "nsga2-footprint.toml"
+    assert find_spec("friction-sensitivity", "problem") == CHECKOUT / "problems" / "friction-sensitivity.toml"
+    # the user's footprint-friction shadows the shipped one
+    assert find_spec("footprint-friction", "problem") == workspace / "problems" / "footprint-friction.toml"
+    assert load_run("my-run").problem.name == "tiny"
+    assert load_run("on-shipped").problem.name == "footprint-friction-full"
+    assert load_run("nsga2-footprint").problem.name == "footprint-friction"  # the shipped run, its shipped problem
+
+
+def test_a_name_found_nowhere_says_where_it_looked(workspace):
+    with pytest.raises(SpecError) as err:
+        find_spec("no-such-run")
+    msg = str(err.value)
+    assert "\n" not in msg and str(workspace / "runs") in msg and str(CHECKOUT / "runs") in msg
+    assert "my-run" in msg and "nsga2-footprint" in msg  # known names from both folders
+
+
+def test_list_shows_where_each_spec_comes_from_and_show_finds_a_shipped_run(workspace):
+    r = cli_forked("list", cwd=workspace)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    here = lines.index(f"problems (here, {workspace / 'problems'}):")
+    shipped = lines.index(f"problems (shipped, {CHECKOUT / 'problems'}):")
+    assert here < shipped
+    assert any(s.split()[0] == "my-problem" for s in lines[here + 1:shipped])
+    ff = [s for s in lines[shipped:] if s.split() and s.split()[0] == "footprint-friction"]
+    assert ff and ff[0].endswith("[shadowed by the one above]")
+    assert f"runs (shipped, {CHECKOUT / 'runs'}):" in lines and any(s.split()[:1] == ["my-run"] for s in lines)
+    r = cli_forked("show", "nsga2-footprint", cwd=workspace)
+    assert r.returncode == 0 and "nsga2-footprint" in r.stdout, r.stderr
+
+
+def test_the_checkout_itself_is_searched_once(monkeypatch):
+    monkeypatch.chdir(CHECKOUT)
+    assert spec_roots() == (CHECKOUT,)
