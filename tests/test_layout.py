@@ -12,8 +12,8 @@ ROOT = Path(__file__).parent.parent
 PACKAGE = ROOT / "latchopt"
 
 #: lowest first; a module may import from its own layer and the ones before it
-LAYERS = [("errors", "paths", "units"), ("model",), ("fab",), ("actuators",), ("archive",), ("optimize",), ("report",),
-          ("cli",)]
+LAYERS = [("errors", "paths", "units"), ("model",), ("fab",), ("actuators",), ("mask",), ("archive",), ("optimize",),
+          ("report",), ("cli",)]
 
 
 def _modules() -> list[str]:

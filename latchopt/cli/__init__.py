@@ -1,7 +1,7 @@
 """Command line: ``python -m latchopt COMMAND``: simulate, threshold, curve, identify, calibrate, run, ...
 
 One module per command group: ``model`` (simulate, threshold, curve), ``fab`` (identify, calibrate),
-``actuators`` (actuator, reset), ``runs``
+``actuators`` (actuator, reset), ``mask`` (layout), ``runs``
 (run, report, list, show), ``verify`` and ``migrate``; ``common`` holds what they share. Errors in user
 input exit with status 2 and one line on stderr, never a traceback.
 """
@@ -14,7 +14,7 @@ import sys
 
 from ..errors import LatchoptError
 from ..units import one_line
-from . import actuators, fab, migrate, model, runs, verify
+from . import actuators, fab, mask, migrate, model, runs, verify
 from .common import OneLineArgumentParser
 
 __all__ = ["build_parser", "main"]
@@ -29,6 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
     migrate.add_commands(sub)
     fab.add_commands(sub)
     actuators.add_commands(sub)
+    mask.add_commands(sub)
     return parser
 
 
