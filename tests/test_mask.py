@@ -173,6 +173,9 @@ def test_layout_command(tmp_path):
     (["--bias=-1um"], ["--bias", "-1um"]),
     (["--bias", "2s"], ["--bias", "2s"]),
     (["--set", "Wf=-3um"], ["--set", "Wf"]),
+    (["--layer", "metal=4/0"], ["--layer", "metal", "unknown layer"]),
+    (["--layer", "device=300/0"], ["--layer device", "300"]),
+    (["--layer", "device=1/0"], ["--layer", "two layers on one number"]),
 ])
 def test_bad_input_one_line(args, words, tmp_path):
     out = tmp_path / "s.gds"
@@ -182,6 +185,21 @@ def test_bad_input_one_line(args, words, tmp_path):
     assert len(lines) == 1 and lines[0].startswith("error: ")
     assert all(w in lines[0] for w in words), lines[0]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_layer_option_moves_a_layer(tmp_path):
+    import klayout.db as kdb
+
+    out = tmp_path / "s.gds"
+    r = cli("layout", "--layer", "device=10/2", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    layout = kdb.Layout()
+    layout.read(str(out))
+    assert layout.find_layer(3, 0) is None
+    moved = kdb.Region(layout.top_cell().begin_shapes_rec(layout.find_layer(10, 2)))
+    assert moved.area() > 0
+    texts = [s.text.string for s in layout.top_cell().shapes(layout.find_layer(63, 0)).each() if s.is_text()]
+    assert any(t.startswith("device=10/2: A.1.1 Photo 3") for t in texts)
 
 
 def test_unwritable_output_one_line(tmp_path):

@@ -42,6 +42,30 @@ def _run_design(name: str, index_text: str) -> tuple[SensorDesign, str]:
         raise UserError(f"--index = {index}: row {index} of {one_line(str(table))}: {exc}") from None
 
 
+def _layers(texts: list[str] | None):
+    """The layer map with the ``--layer NAME=LAYER/DATATYPE`` changes (LAYER alone: datatype 0)."""
+    from ..mask.geometry import LAYERS, layer_map
+
+    changes: dict[str, tuple[int, int]] = {}
+    for text in texts or []:
+        name, sep, value = text.partition("=")
+        name = name.strip()
+        if not sep:
+            raise UserError(f"--layer = {show(text)} must be NAME=LAYER/DATATYPE (device=3/0)")
+        if name not in LAYERS:
+            raise UserError(f"--layer = {show(text)}: unknown layer {show(name)}; known layers: {', '.join(LAYERS)}")
+        layer, _, datatype = value.partition("/")
+        changes[name] = (_int(f"--layer {name}", layer), _int(f"--layer {name} datatype", datatype or "0"))
+    try:
+        return layer_map(changes)
+    except DesignError as exc:
+        raise UserError(f"--layer: {exc}") from None
+
+
+def _int(option: str, text: str) -> int:
+    return int(number(option, text.strip(), lo=0, hi=255, integer=True))
+
+
 def _cell_name(label: str) -> str:
     """A GDSII cell name from a design label: letters, digits, _ . - only (at most 32 characters)."""
     clean = "".join(c if c.isalnum() or c in "_.-" else "_" for c in label)
@@ -56,6 +80,7 @@ def cmd_layout(args) -> int:
 
     # every option checked before anything is drawn: a bad one is one line, nothing written
     bias = number("--bias", args.bias, lo=0.0, hi=MAX_BIAS, dimension="length")
+    layers = _layers(args.layer)
     out = check_plot_path("--out", args.out, ("gds",))
     png = check_plot_path("--png", args.png, PLOT_FORMATS) if args.png is not None else None
     if png is not None and png.absolute() == out.absolute():
@@ -79,7 +104,7 @@ def cmd_layout(args) -> int:
     except DesignError as exc:
         raise UserError(f"{label}: {exc}") from None
     try:
-        result = export({_cell_name(label): drawing}, out, force=args.force)
+        result = export({_cell_name(label): drawing}, out, force=args.force, layers=layers)
     except DRCError as exc:
         raise UserError(str(exc)) from None
     except OSError as exc:
@@ -124,6 +149,9 @@ def add_commands(sub) -> None:
     p.add_argument("--bias", default="0", help="etch bias per edge, drawn outward (1um) [0]")
     p.add_argument("--out", required=True, metavar="FILE.gds", help="the GDSII file to write")
     p.add_argument("--png", default=None, metavar="FILE.png", help="also a picture (png, svg, pdf, ...)")
+    p.add_argument("--layer", action="append", metavar="NAME=LAYER[/DATATYPE]",
+                   help="put a layer on other GDSII numbers: device=10/0 (repeatable; names: pad, bondring, "
+                        "device, contact, streets, notes)")
     p.add_argument("--force", action="store_true", help="write the file despite design-rule violations")
     p.set_defaults(func=cmd_layout, design_given=False)
 

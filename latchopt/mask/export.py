@@ -22,7 +22,7 @@ from pathlib import Path
 import gdstk
 
 from ..errors import InputError
-from .geometry import GRID, LAYERS, UM, SensorDrawing
+from .geometry import GRID, LAYERS, UM, Layer, SensorDrawing
 from .rules import DesignRules, Violation, drc
 
 __all__ = ["DRCError", "build_library", "export", "ExportResult"]
@@ -44,26 +44,28 @@ class ExportResult:
     violations: list[Violation]
 
 
-def _layer_map() -> list[str]:
-    return [f"{k}={v.layer}/{v.datatype}: {v.step}, {v.description}" for k, v in LAYERS.items()]
+def _layer_map(layers: dict[str, Layer]) -> list[str]:
+    return [f"{k}={v.layer}/{v.datatype}: {v.step}, {v.description}" for k, v in layers.items()]
 
 
-def build_library(drawings: dict[str, SensorDrawing], top: str = "DIE") -> gdstk.Library:
+def build_library(drawings: dict[str, SensorDrawing], top: str = "DIE",
+                  layers: dict[str, Layer] | None = None) -> gdstk.Library:
     """A library of one cell per drawing (named by its key) and a die cell ``top`` placing them
     side by side, ringed by the bond ring (layer ``bondring``) and outlined by the cleave
-    streets (layer ``streets``)."""
+    streets (layer ``streets``); ``layers`` is the layer map (default :data:`LAYERS`)."""
+    layers = layers if layers is not None else LAYERS
     lib = gdstk.Library(name="latchopt", unit=UM, precision=GRID)
     die = gdstk.Cell(top)
     x = 0.0
     boxes = []
     margin = ring = 0.0
     for name, drawing in drawings.items():
-        cell = drawing.cell(name)
+        cell = drawing.cell(name, layers)
         lib.add(cell)
         box = cell.bounding_box()
         assert box is not None, f"cell {name} is empty"
         (x0, y0), (x1, y1) = box
-        notes = LAYERS["notes"]
+        notes = layers["notes"]
         for i, text in enumerate(drawing.describe()):  # the design, as text in the sensor's cell
             cell.add(gdstk.Label(text, (x0, y0 - 40.0 * (i + 1)), layer=notes.layer, texttype=notes.datatype))
         die.add(gdstk.Reference(cell, (x - x0, 0.0)))
@@ -74,21 +76,21 @@ def build_library(drawings: dict[str, SensorDrawing], top: str = "DIE") -> gdstk
         bx0, by0 = min(b[0] for b in boxes) - margin, min(b[1] for b in boxes) - margin
         bx1, by1 = max(b[2] for b in boxes) + margin, max(b[3] for b in boxes) + margin
         outer = gdstk.rectangle((bx0 - ring, by0 - ring), (bx1 + ring, by1 + ring))
-        br = LAYERS["bondring"]
+        br = layers["bondring"]
         die.add(*gdstk.boolean(outer, gdstk.rectangle((bx0, by0), (bx1, by1)), "not",
                                layer=br.layer, datatype=br.datatype))
-        st = LAYERS["streets"]
+        st = layers["streets"]
         die.add(gdstk.rectangle((bx0 - ring - margin, by0 - ring - margin), (bx1 + ring + margin, by1 + ring + margin),
                                 layer=st.layer, datatype=st.datatype))
-    notes = LAYERS["notes"]
-    for i, text in enumerate(_layer_map()):  # the layer map, as text in the die cell
+    notes = layers["notes"]
+    for i, text in enumerate(_layer_map(layers)):  # the layer map, as text in the die cell
         die.add(gdstk.Label(text, (0.0, -400.0 - 40.0 * i), layer=notes.layer, texttype=notes.datatype))
     lib.add(die)
     return lib
 
 
 def export(drawings: dict[str, SensorDrawing], path: str | Path, *, rules: DesignRules | None = None,
-           force: bool = False) -> ExportResult:
+           force: bool = False, layers: dict[str, Layer] | None = None) -> ExportResult:
     """Check every drawing against ``rules``, then write the GDSII file ``path``.
 
     A violation raises :class:`DRCError` (one line: the count, the first one with its
@@ -100,7 +102,7 @@ def export(drawings: dict[str, SensorDrawing], path: str | Path, *, rules: Desig
         first = violations[0]
         raise DRCError(f"design-rule check: {len(violations)} violation(s), the first {first}; "
                        f"nothing written to {path} (--force writes it anyway)", violations)
-    lib = build_library(drawings)
+    lib = build_library(drawings, layers=layers)
     target = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.absolute().parent)
     os.close(fd)

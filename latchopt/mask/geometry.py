@@ -27,6 +27,7 @@ total width a line loses, both sidewalls: a per-edge ``bias`` b is ``etch_bias =
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field, fields
 
@@ -35,7 +36,7 @@ import gdstk
 from ..errors import DesignError
 from ..model.design import SensorDesign
 
-__all__ = ["LAYERS", "Layer", "LayoutParameters", "SensorDrawing", "draw_sensor", "UM", "GRID"]
+__all__ = ["LAYERS", "Layer", "LayoutParameters", "SensorDrawing", "draw_sensor", "layer_map", "UM", "GRID"]
 
 UM = 1e-6  # metres per micrometre: the file's user unit
 GRID = 1e-9  # the file's database unit, 1 nm (m)
@@ -62,6 +63,23 @@ LAYERS: dict[str, Layer] = {layer.name: layer for layer in (
     Layer("streets", 5, 0, "A.1.1 Photo 5", "backside cleave-assist streets (DRIE), die outline"),
     Layer("notes", 63, 0, "none", "text only, not a mask: layer map, design, bias"),
 )}
+
+
+def layer_map(changes: dict[str, tuple[int, int]] | None = None) -> dict[str, Layer]:
+    """:data:`LAYERS` with some layers moved to other GDSII (layer, datatype) numbers (a foundry's
+    own map); an unknown name, a number outside 0-255 or two layers on one number is an error."""
+    out = dict(LAYERS)
+    for name, (number, datatype) in (changes or {}).items():
+        if name not in LAYERS:
+            raise DesignError(f"unknown layer {name!r}; known layers: {', '.join(LAYERS)}")
+        if not all(isinstance(v, int) and 0 <= v <= 255 for v in (number, datatype)):
+            raise DesignError(f"layer {name} = {number}/{datatype}: GDSII layer and datatype are 0-255")
+        out[name] = dataclasses.replace(LAYERS[name], layer=number, datatype=datatype)
+    pairs = [(v.layer, v.datatype) for v in out.values()]
+    if len(set(pairs)) != len(pairs):
+        shown = ", ".join(f"{k}={v.layer}/{v.datatype}" for k, v in out.items())
+        raise DesignError(f"two layers on one number: {shown}")
+    return out
 
 
 @dataclass(frozen=True)
@@ -134,14 +152,14 @@ class SensorDrawing:
         """Every polygon of the device (DRIE) layer."""
         return [p for name in ("mass", "spring", "latch", "anchor") for p in self.parts.get(name, [])]
 
-    def cell(self, name: str) -> gdstk.Cell:
+    def cell(self, name: str, layers: dict[str, Layer] | None = None) -> gdstk.Cell:
         """A gdstk cell holding the drawing, each polygon on its layer, tagged with its part
         (GDSII property 1) so that the check can find the parts in the file it reads back."""
         cell = gdstk.Cell(name)
         layer_of = {"mass": "device", "spring": "device", "latch": "device", "anchor": "device",
                     "contact": "contact", "pad": "pad"}
         for part, polys in self.parts.items():
-            lay = LAYERS[layer_of[part]]
+            lay = (layers or LAYERS)[layer_of[part]]
             for p in polys:
                 q = gdstk.Polygon(p.points, layer=lay.layer, datatype=lay.datatype)
                 q.set_gds_property(1, part)
