@@ -53,6 +53,7 @@ def test_drawing_matches_the_model(name, bias, tmp_path):
     assert {r.name for r in rows if not r.ok} >= {"proof mass Mm", "footprint", "flexure width Wf"}
 
 
+@pytest.mark.core  # < 1 s
 def test_hole_count_is_the_model_grid():
     """Eq 4.30's grid: the holes drawn plus those under the cut-out are design.etch_holes (Design 2:
     51 x 34 = 1734), and every drawn hole is 20 um less the bias on each side."""
@@ -67,6 +68,7 @@ def test_hole_count_is_the_model_grid():
         assert (x1 - x0, y1 - y0) == (pytest.approx(19.0, abs=1e-3), pytest.approx(19.0, abs=1e-3))
 
 
+@pytest.mark.core  # < 1 s each
 @pytest.mark.parametrize("bias_um", [0.5, 1.0, 1.4])
 def test_bias_moves_every_edge(bias_um):
     """Every device polygon grows by its perimeter x bias (+ one b^2 per convex corner less one per
@@ -88,6 +90,7 @@ def test_bias_moves_every_edge(bias_um):
     assert mass1 - mass0 == pytest.approx(outline * bias_um + holes, rel=0.005)
 
 
+@pytest.mark.core  # < 1 s
 def test_bias_beyond_half_a_line_is_refused():
     d = SensorDesign.named("table4.4")  # wl = 3 um
     with pytest.raises(Exception, match="half the narrowest line, wl = 3 um"):
@@ -117,6 +120,7 @@ def test_gap_below_the_rule_is_flagged_and_refused(tmp_path):
     assert not [x for x in drc(drawing, DesignRules(min_gap=1.5e-6)) if x.rule == "min_gap"]
 
 
+@pytest.mark.core  # < 1 s
 def test_narrow_line_flagged():
     d = SensorDesign.named("table4.4")  # wl = 3 um drawn as is: a 4 um rule flags the latches only
     v = drc(draw_sensor(d, 0.0), DesignRules(min_line=4e-6))
@@ -125,6 +129,7 @@ def test_narrow_line_flagged():
                          for x in lines)
 
 
+@pytest.mark.core  # < 1 s
 def test_file_reads_back_in_gdstk_and_klayout(tmp_path):
     import klayout.db as kdb
 
