@@ -171,6 +171,7 @@ def test_layout_command(tmp_path):
 
 @pytest.mark.parametrize("args, words", [
     (["--design", "nosuch"], ["--design", "nosuch"]),
+    (["--run", "nosuchrun", "--index", "0"], ["--run", "nosuchrun"]),
     (["--run", "nsga2-footprint", "--index", "100000"], ["--index", "100000"]),
     (["--run", "nsga2-footprint", "--index", "-1"], ["--index", "-1"]),
     (["--design", "table4.4", "--bias", "1.5um"], ["--bias", "1.5um", "3 um"]),

@@ -7,7 +7,7 @@ on the drawing; a violation refuses the export (exit status 2) unless ``--force`
 
 from __future__ import annotations
 
-from ..errors import DesignError
+from ..errors import DesignError, LatchoptError
 from ..model.design import DESIGN_VARIABLES, SensorDesign
 from ..units import one_line, show, show_path
 from .common import PLOT_FORMATS, UserError, check_plot_path, emit, number, read_design
@@ -24,7 +24,10 @@ def _run_design(name: str, index_text: str) -> tuple[SensorDesign, str]:
 
     from .runs import _archived_run
 
-    path, spec = _archived_run(name)
+    try:
+        path, spec = _archived_run(name)
+    except LatchoptError as exc:
+        raise UserError(f"--run: {exc}") from None
     table = next((path / f for f in ("result.parquet", "result.csv") if (path / f).is_file()), None)
     if table is None:
         raise UserError(f"--run = {show(name)}: {one_line(str(path))} has no result.parquet or result.csv "
@@ -33,11 +36,11 @@ def _run_design(name: str, index_text: str) -> tuple[SensorDesign, str]:
     index = number("--index", index_text, lo=0, hi=max(len(rows) - 1, 0), integer=True)
     if len(rows) == 0:
         raise UserError(f"--index = {show(index_text)}: {one_line(str(table))} has no rows")
-    base = spec.problem.base_design() if spec is not None else SensorDesign.named("design2")
+    base = _run_base(path, spec, name)
     row = rows.iloc[index]
     values = {k: float(row[k]) for k in DESIGN_VARIABLES if k in rows.columns and not pd.isna(row[k])}
     try:
-        return base.replace(**values), f"{name}[{index}]"
+        return base.replace(**values), f"{path.name or name}[{index}]"
     except DesignError as exc:
         raise UserError(f"--index = {index}: row {index} of {one_line(str(table))}: {exc}") from None
 
@@ -64,6 +67,23 @@ def _layers(texts: list[str] | None):
 
 def _int(option: str, text: str) -> int:
     return int(number(option, text.strip(), lo=0, hi=255, integer=True))
+
+
+def _run_base(path, spec, name: str) -> SensorDesign:
+    """The base design the run evaluated on: run.json's (what the run used), else its spec's."""
+    from ..archive.rundir import RunDirectory
+
+    meta = RunDirectory(path).read_meta() or {}
+    base = ((meta.get("spec") or {}).get("problem") or {}).get("base")
+    try:
+        if isinstance(base, dict):
+            return SensorDesign.from_dict(base)
+    except DesignError as exc:
+        raise UserError(f"--run = {show(name)}: the base design in {one_line(str(path / 'run.json'))}: {exc}") from None
+    if spec is not None:
+        return spec.problem.base_design()
+    raise UserError(f"--run = {show(name)}: {one_line(str(path))} names no base design (no run.json spec); "
+                    "give the run's name instead of its directory")
 
 
 def _cell_name(label: str) -> str:
