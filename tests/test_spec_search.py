@@ -66,3 +66,70 @@ def test_list_shows_where_each_spec_comes_from_and_show_finds_a_shipped_run(work
 def test_the_checkout_itself_is_searched_once(monkeypatch):
     monkeypatch.chdir(CHECKOUT)
     assert spec_roots() == (CHECKOUT,)
+
+
+def _tree(path: Path) -> dict:
+    return {p.relative_to(path): p.read_bytes() for p in sorted(path.rglob("*")) if p.is_file()}
+
+
+def test_a_shipped_archive_is_read_from_a_project_folder_but_never_written(workspace):
+    shipped = CHECKOUT / "runs" / "nsga2-reset"
+    before = _tree(shipped)
+    for argv in (["run", "nsga2-reset"], ["run", "nsga2-reset", "--generations", "30"],
+                 ["run", "nsga2-reset", "--fresh"], ["migrate", "nsga2-reset"]):
+        r = cli_forked(*argv, cwd=workspace)
+        lines = r.stderr.strip().splitlines()
+        assert r.returncode == 2 and len(lines) == 1 and "is a shipped run" in lines[0], (argv, r.stderr)
+        assert str(workspace / "runs") in lines[0] and "--out" in lines[0]
+    for argv in (["show", "nsga2-reset"], ["verify", "nsga2-reset"]):  # reading it is fine
+        r = cli_forked(*argv, cwd=workspace)
+        assert r.returncode == 0, (argv, r.stderr)
+    assert _tree(shipped) == before
+
+
+def test_a_broken_spec_in_the_users_folder_shadows_the_shipped_one(workspace):
+    (workspace / "runs" / "nsga2-reset.toml").mkdir()
+    (workspace / "runs" / "ga-friction.toml").symlink_to(workspace / "nowhere.toml")
+    for name in ("nsga2-reset", "ga-friction"):
+        with pytest.raises(SpecError, match="not a run spec file.*shadows any shipped run"):
+            find_spec(name)
+        r = cli_forked("show", name, cwd=workspace)
+        assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_verify_show_and_run_mean_the_same_directory(tmp_path, monkeypatch):
+    (tmp_path / "runs").mkdir()  # a project folder with runs/ only: its problems are the shipped ones
+    run = (DATA / "tiny-nsga2.toml").read_text().replace('problem = "tiny-problem.toml"',
+                                                         'problem = "footprint-friction"')
+    (tmp_path / "runs" / "my-run.toml").write_text(run)
+    r = cli_forked("verify", "my-run", cwd=tmp_path)
+    assert r.returncode == 2 and str(tmp_path / "runs" / "my-run") in r.stderr, r.stderr
+    r = cli_forked("show", "my-run", cwd=tmp_path)
+    assert str(tmp_path / "runs" / "my-run") in r.stdout + r.stderr
+
+
+def test_a_copied_shipped_run_finds_its_problem_not_itself(tmp_path, monkeypatch):
+    (tmp_path / "runs").mkdir()
+    shutil.copy(CHECKOUT / "runs" / "yield-100g.toml", tmp_path / "runs")
+    monkeypatch.chdir(tmp_path)
+    assert load_run("yield-100g").problem.name == load_run(str(CHECKOUT / "runs" / "yield-100g.toml")).problem.name
+
+
+@pytest.mark.parametrize("ref", ["../pyproject", "sub/footprint-friction", "..", "."])
+def test_a_problem_name_cannot_walk_out_of_problems(tmp_path, ref):
+    spec = tmp_path / "runs" / "walk.toml"
+    spec.parent.mkdir()
+    spec.write_text(f'problem = "{ref}"\n')
+    with pytest.raises(SpecError, match="neither a problem name") as err:
+        load_run(str(spec))
+    assert str(spec) in str(err.value)
+
+
+def test_generations_0_on_a_finished_run_changes_nothing(reference, tmp_path):
+    out = tmp_path / "run"
+    shutil.copytree(reference[0], out)
+    spec = reference[0].parent / "tiny-nsga2.toml"
+    before = _tree(out)
+    r = cli_forked("run", str(spec), "--out", str(out), "--generations", "0")
+    assert r.returncode == 0 and "This run is finished" in r.stdout, r.stderr
+    assert _tree(out) == before

@@ -177,6 +177,34 @@ def check_run_dir(option: str, value: str) -> Path:
     return p
 
 
+def run_directory(name: str, spec, *, write: bool) -> Path:
+    """The directory of run ``name`` (a run name or a run spec path; ``spec`` its loaded spec):
+    ``spec.name`` beside the run spec that ``name`` finds (runs/NAME.toml -> runs/NAME/). One
+    function for run, show, report, verify and migrate, so they all mean the same directory.
+
+    It must stay inside the spec's folder: a symlink there that leads elsewhere is refused. A
+    shipped archive is read from anywhere, but written (``write``) only when the shipped specs
+    are the first place names are looked up (the checkout, or a folder with no problems/ or
+    runs/ of its own): from a user's project folder, run it there or give ``--out``.
+    """
+    from ..optimize.specs import find_run_spec
+    from ..paths import CHECKOUT, spec_roots
+
+    spec_path = find_run_spec(name)
+    folder = spec_path.parent
+    path = folder / spec.name
+    if path.is_symlink() or path.resolve().parent != folder.resolve():
+        raise UserError(f"{path} leads outside {folder} (a symlink or a name with a path in it); "
+                        "give the run directory explicitly with --out DIR")
+    shipped = folder.resolve() == (CHECKOUT / "runs").resolve()
+    if write and shipped and spec_roots()[0].resolve() != CHECKOUT:
+        here = Path.cwd()
+        raise UserError(f"{name} is a shipped run: its archive {one_line(str(CHECKOUT / 'runs' / spec.name))} is not "
+                        f"written from the project folder {one_line(str(here))}; copy {one_line(str(spec_path))} "
+                        f"into {one_line(str(here / 'runs'))}/ to run it there, or give --out DIR")
+    return path
+
+
 def emit(*lines: str) -> None:
     """Print lines to stdout. A reader that went away (``| head``) ends the command quietly,
     with the status of a command stopped by SIGPIPE (141), instead of a traceback."""

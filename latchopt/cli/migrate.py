@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..optimize.specs import load_run, project_root
-from .common import UserError
+from ..optimize.specs import load_run
+from .common import UserError, run_directory
 
 __all__ = ["add_commands"]
 
@@ -25,7 +25,7 @@ def cmd_migrate(args) -> int:
     if not path.is_dir():
         if "/" in args.name or not args.name:
             raise UserError(f"{args.name!r} is not a directory")
-        path = project_root() / "runs" / load_run(args.name).name
+        path = run_directory(args.name, load_run(args.name), write=True)
     spec = load_run(args.spec) if args.spec else None
     migrate(path, spec, progress=lambda s: print(s, flush=True))
     return 0

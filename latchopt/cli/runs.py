@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import errno
 import math
+import os
 import signal
 import sys
 from pathlib import Path
@@ -15,7 +16,6 @@ from ..optimize.specs import (
     BACKENDS,
     RunSpec,
     check_run_setting,
-    find_run_spec,
     load_problem,
     load_run,
     machine_jobs,
@@ -23,7 +23,7 @@ from ..optimize.specs import (
 from ..paths import CHECKOUT, spec_roots
 from ..report.summary import generations_done, run_summary
 from ..units import one_line, show, show_path
-from .common import UserError, check_run_dir
+from .common import UserError, check_run_dir, run_directory
 
 __all__ = ["add_commands"]
 
@@ -74,20 +74,9 @@ def _spec_with_overrides(args):
     return dataclasses.replace(spec, **changes)
 
 
-def _run_dir(spec, out, name: str) -> Path:
-    """``--out``, or the directory ``spec.name`` beside the run spec (runs/NAME.toml -> runs/NAME/).
-
-    A default directory must stay inside the spec's folder: a symlink there that leads
-    elsewhere is refused.
-    """
-    if out:
-        return Path(out)
-    folder = find_run_spec(name).parent
-    path = folder / spec.name
-    if path.is_symlink() or path.resolve().parent != folder.resolve():
-        raise UserError(f"{path} leads outside {folder} (a symlink or a name with a path in it); "
-                        "give the run directory explicitly with --out DIR")
-    return path
+def _run_dir(spec, out, name: str, *, write: bool = True) -> Path:
+    """``--out``, or the run's directory: see :func:`.common.run_directory`."""
+    return Path(out) if out else run_directory(name, spec, write=write)
 
 
 def _command_line(args, **changes) -> str:
@@ -120,7 +109,7 @@ def cmd_run(args) -> int:
     # the journal, not run.json, says how far the run is (run.json is checked against it)
     done = journal_state(rd, meta)[0] if meta and meta.get("fingerprint") == spec.fingerprint() else 0
     if (not args.fresh and meta.get("status") == "finished" and meta.get("fingerprint") == spec.fingerprint()
-            and (spec.algorithm == "gradient" or 0 < spec.generations <= done)):
+            and (spec.algorithm == "gradient" or spec.generations <= done)):
         _print_summary(rd, meta)
         extend = ("" if spec.algorithm in ("gradient", "sweep") else
                   f"To extend it to {done + 10} generations: {_command_line(args, generations=done + 10)}\n")
@@ -231,10 +220,19 @@ def cmd_list(args) -> int:
     roots = spec_roots()
     for kind, folder in (("problems", "problems"), ("runs", "runs")):
         seen: set[str] = set()
+        listed: set[Path] = set()
         for root in roots:
-            files = sorted((root / folder).glob("*.toml"))
+            where = root / folder
             origin = "shipped" if root.resolve() == CHECKOUT else "here"
-            print(f"{kind} ({origin}, {one_line(str(root / folder))}):" + ("" if files else " none"))
+            if where.resolve() in listed:  # a link to a folder already listed (e.g. to the shipped runs)
+                print(f"{kind} ({origin}, {one_line(str(where))}): the folder listed above")
+                continue
+            listed.add(where.resolve())
+            if os.path.lexists(where) and not where.is_dir():
+                print(f"{kind} ({origin}, {one_line(str(where))}): not a folder")
+                continue
+            files = sorted(where.glob("*.toml")) if where.is_dir() else []
+            print(f"{kind} ({origin}, {one_line(str(where))}):" + ("" if files else " none"))
             for p in files:
                 shadowed = "  [shadowed by the one above]" if p.stem in seen else ""
                 seen.add(p.stem)
@@ -277,7 +275,7 @@ def _archived_run(name: str) -> tuple[Path, RunSpec | None]:
                             "or checkpoint); give a run name or the directory a run wrote")
         return path, None
     spec = load_run(name)
-    return _run_dir(spec, None, name), spec
+    return _run_dir(spec, None, name, write=False), spec
 
 
 def _warn_unless_verified(rd: RunDirectory) -> None:

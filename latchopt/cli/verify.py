@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..optimize.specs import check_run_setting, load_run, project_root
+from ..optimize.specs import check_run_setting, load_run
 from ..report.verify import verify_run
-from .common import UserError
+from .common import UserError, run_directory
 
 __all__ = ["add_commands"]
 
@@ -28,7 +28,7 @@ def cmd_verify(args) -> int:
         raise UserError(f"verify: {args.name!r} is not a run directory or run name")
     path = Path(args.name)
     if not path.is_dir():
-        path = project_root() / "runs" / load_run(args.name).name
+        path = run_directory(args.name, load_run(args.name), write=False)
     per_generation = 0
     if args.resimulate is not None:
         per_generation = int(check_run_setting("generations", args.resimulate, name="--resimulate", error=UserError))

@@ -548,6 +548,15 @@ def _fab(where: str, data: dict, objectives: tuple[str, ...], base: SensorDesign
     return out
 
 
+def _lexists(path: Path) -> bool:
+    """Whether there is anything at ``path``, a broken link included (a name the system cannot
+    look up is not there)."""
+    try:
+        return os.path.lexists(path)
+    except (OSError, ValueError):
+        return False
+
+
 def _a_file(path: Path) -> bool:
     """Whether ``path`` is there and no directory (read_toml refuses a device or a FIFO). A name
     the system cannot look up (too long, a NUL in it) is not there."""
@@ -587,9 +596,18 @@ def find_spec(name_or_path: str | os.PathLike, kind: str = "run", root: Path | N
         raise SpecError(f"{show_path(name_or_path)}: {what}")
     roots = (root,) if root is not None else spec_roots()
     candidates = [r / folder / f"{name_or_path}.toml" for r in roots]
-    for candidate in candidates:
+    for r, candidate in zip(roots, candidates, strict=True):
         if _a_file(candidate):
             return candidate
+        # what is in the user's folder shadows the shipped spec, broken or not: a directory or a
+        # dangling link by that name, or a folder that cannot be searched, is an error, never a
+        # silent fall-through to the shipped spec of the same name
+        if _lexists(candidate):
+            raise SpecError(f"{one_line(str(candidate))} is not a {kind} spec file (a directory or a broken link); "
+                            f"it shadows any shipped {kind} named {show_path(name_or_path)}")
+        if os.path.isdir(r / folder) and not os.access(r / folder, os.R_OK | os.X_OK):
+            raise SpecError(f"{one_line(str(r / folder))} cannot be searched (permission denied), so a {kind} "
+                            f"named {show_path(name_or_path)} in it cannot be found")
     known = sorted({q.stem for r in roots for q in (r / folder).glob("*.toml")})
     looked = " or ".join(one_line(str(c)) for c in candidates)
     raise SpecError(f"no {kind} named {show_path(name_or_path)} ({looked} not found); "
@@ -604,6 +622,9 @@ def find_run_spec(name_or_path: str, root: Path | None = None) -> Path:
 def _find_problem(where: str, path: Path, ref: str, root: Path | None) -> Path:
     prob_path = Path(ref)
     if prob_path.suffix != ".toml":
+        if prob_path.name != ref or ref in (".", "..") or "\\" in ref:
+            raise SpecError(f"{where}: problem: {show(ref)} is neither a problem name (no folder in it) nor a "
+                            "path to a .toml file")
         name = f"{ref}.toml"
         # beside the run spec's folder, in it, then along the spec search path (the user's
         # folder, then the shipped problems)
@@ -611,7 +632,9 @@ def _find_problem(where: str, path: Path, ref: str, root: Path | None) -> Path:
                       *(r / "problems" / name for r in ((root,) if root is not None else spec_roots()))]
     else:
         candidates = [prob_path if prob_path.is_absolute() else path.parent / prob_path]
-    candidates = list(dict.fromkeys(candidates))  # the same folder reached two ways is looked in once
+    # the same folder reached two ways is looked in once; the run spec itself is not its problem
+    # (runs/yield-100g.toml names the problem yield-100g)
+    candidates = [c for c in dict.fromkeys(candidates) if c.absolute() != path.absolute()]
     found = [c for c in candidates if _a_file(c)]
     if not found:
         raise SpecError(f"{where}: problem: {show(ref)} not found (looked for "
