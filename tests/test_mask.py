@@ -85,9 +85,9 @@ def test_bias_moves_every_edge(bias_um):
             assert abs(grown - perimeter * bias_um) <= len(p.points) * bias_um**2 + 1e-3, (part, grown, perimeter)
     mass0 = sum(p.area() for p in plain.parts["mass"])
     mass1 = sum(p.area() for p in biased.parts["mass"])
-    outline = 2 * (d.Hm + d.mass_width) / UM  # the contacts' arcs and notch add a few 100 um of edge
-    holes = len(plain.holes) * (4 * 20.0 * bias_um - 4 * bias_um**2)
-    assert mass1 - mass0 == pytest.approx(outline * bias_um + holes, rel=0.005)
+    outline = 2 * (d.Hm + d.mass_width) / UM  # the contacts' arcs add ~100 um of edge
+    holes = len(plain.holes) * (4 * 20.0 * bias_um - 4 * bias_um**2) + 4 * 120.0 * bias_um - 4 * bias_um**2
+    assert mass1 - mass0 == pytest.approx(outline * bias_um + holes, rel=2e-3)
 
 
 @pytest.mark.core  # < 1 s

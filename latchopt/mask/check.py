@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import gdstk
 
-from ..model.design import SensorDesign
+from ..model.design import _CUTOUT, SensorDesign
 from .geometry import UM
 
 __all__ = ["Measured", "measure", "compare", "TOLERANCES", "Row"]
@@ -31,7 +31,7 @@ __all__ = ["Measured", "measure", "compare", "TOLERANCES", "Row"]
 #: Relative tolerances of the comparison, and why they are not zero.
 TOLERANCES: dict[str, tuple[float, str]] = {
     "proof_mass": (5e-3, "the drawing adds the two quarter-disc mass contacts (2 pi r^2/4) and leaves out "
-                         "the holes under the cut-out, ~4100 um^2 together, 0.06-0.2 % of the masses "
+                         "the four holes under the cut-out, ~4100 um^2 together, 0.06-0.2 % of the masses "
                          "of Table 4.3's box; A.2.5's Mm has neither"),
     "hole_sites": (0.0, "the hole grid is the model's count"),
     "footprint": (1e-5, "1 nm grid: a front design's Lf and Wf are rounded to it"),
@@ -119,6 +119,7 @@ class Measured:
     """What the drawing measures (SI: m, m^2, kg), the bias taken off."""
 
     bias: float
+    cutout_area: float
     proof_mass_area: float
     proof_mass: float
     holes: int
@@ -147,9 +148,12 @@ def measure(cell: gdstk.Cell, design: SensorDesign, bias: float) -> Measured:
     area_um2 = built.area() * _DBU**2
     box = built.bbox()
     y0, y1 = box.bottom * _DBU, box.top * _DBU
-    # holes: the holes of the merged drawn mass (the cut-out and the corners beside the contacts
-    # open to the outside); their side with the bias added back
-    sides = [math.sqrt(_hole_area(poly, i)) * _DBU for poly in drawn.each() for i in range(poly.holes())]
+    # holes: the holes of the merged drawn mass, the cut-out the one larger than the rest; sides
+    # with the bias added back
+    areas = sorted(_hole_area(poly, i) * _DBU**2 for poly in drawn.each() for i in range(poly.holes()))
+    typical = areas[len(areas) // 2] if areas else 0.0
+    sides = [math.sqrt(a) for a in areas if a < 2 * typical]  # release holes; the larger: cut-outs
+    cutouts = [(math.sqrt(a) + 2 * b) ** 2 for a in areas if a >= 2 * typical]
     side = (sum(sides) / len(sides) + 2 * b) if sides else math.nan
     # the mass width on a line just above its lower edge (below the contacts, beside no cut-out)
     row = _region_intervals(built, y=y0 + 1.0)
@@ -180,7 +184,8 @@ def measure(cell: gdstk.Cell, design: SensorDesign, bias: float) -> Measured:
     Wf, Lf = wf * UM, lf * UM
     k = design.n_parallel * E * t * Wf**3 / (len(beams) * Lf**3)  # Eq 4.29 on the drawn widths
     return Measured(
-        bias=bias, proof_mass_area=area_um2 * UM**2, proof_mass=area_um2 * UM**2 * t * rho,
+        bias=bias, cutout_area=sum(cutouts) * UM**2, proof_mass_area=area_um2 * UM**2,
+        proof_mass=area_um2 * UM**2 * t * rho,
         holes=len(sides), hole_side=side * UM, mass_width=width * UM, mass_height=(y1 - y0) * UM,
         footprint=width * footprint_h * UM**2, beams_per_flexure=len(beams), Wf=Wf, Lf=Lf, wl=wl * UM,
         ll=ll * UM, k_drawn=k,
@@ -220,6 +225,7 @@ def compare(m: Measured, design: SensorDesign, grid_sites: int, cutout_holes: in
         Row("proof mass Mm", "kg", m.proof_mass, rho_t * d.proof_mass_area, tol["proof_mass"]),
         Row("release holes (drawn + under cut-out)", "", m.holes + cutout_holes, d.etch_holes, tol["hole_sites"]),
         Row("hole grid sites", "", grid_sites, d.etch_holes, tol["hole_sites"]),
+        Row("cut-out area", "m^2", m.cutout_area, _CUTOUT**2, tol["footprint"]),
         Row("footprint", "m^2", m.footprint, d.footprint_area, tol["footprint"]),
         Row("beams in series Ns", "", m.beams_per_flexure, d.n_series, 0.0),
         Row("flexure width Wf", "m", m.Wf, d.Wf, tol["widths"]),

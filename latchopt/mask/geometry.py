@@ -5,7 +5,8 @@ built in micrometres, the unit of the GDSII file (this module is the SI/um bound
 parts, each a function returning polygons, follow the geometry of A.2.5 ``ssc3_optim`` that
 :mod:`latchopt.model.design` turns into lumped parameters:
 
-- proof mass: Hm x Wm with Wm = 2 Lf + 110 um, less one (120 um)^2 cut-out, pierced by the
+- proof mass: Hm x Wm with Wm = 2 Lf + 110 um, less one (120 um)^2 cut-out (a window near
+  the centre, in place of the four grid sites it covers), pierced by the
   20 um release holes on a 60 um grid of ceil((Hm - 40 um)/60 um) x ceil((Wm - 40 um)/60 um)
   sites (the hole grid of the M formula, A.2.5 / Eq 4.30's mass);
 - suspension (Eq 4.29): Np = 4 folded flexures, two in each band above and below the mass,
@@ -199,20 +200,24 @@ def _mass(d: SensorDesign, lp: LayoutParameters,
         return max(0, math.ceil(n - 1e-9 * max(1.0, abs(n))))
 
     ny, nx = count(hm), count(wm)
-    # the cut-out: A.2.5 subtracts (120 um)^2 without placing it; drawn as a notch at the centre
-    # of the left edge, where no spring or latch attaches
-    notch = _rect(-wm / 2, -cut / 2, -wm / 2 + cut, cut / 2)
+    site_x = [(i - (nx - 1) / 2) * pitch for i in range(nx)]  # the grid centred on the mass
+    site_y = [(j - (ny - 1) / 2) * pitch for j in range(ny)]
+    # the cut-out: A.2.5 subtracts (120 um)^2 without placing it. Drawn as a window centred between
+    # four sites next to the centre: at the default 120 um = 2 pitches its edges fall in the middle
+    # of the webs, so the silicon around it is a 20 um web like the rest (a notch at an edge would
+    # leave a ~50 um web where holes were dropped, beyond the release rule)
+    cx = (site_x[max(nx // 2 - 1, 0)] + site_x[min(nx // 2, nx - 1)]) / 2
+    cy = (site_y[max(ny // 2 - 1, 0)] + site_y[min(ny // 2, ny - 1)]) / 2
+    window = _rect(cx - cut / 2, cy - cut / 2, cx + cut / 2, cy + cut / 2)
     holes = []
-    for i in range(nx):
-        for j in range(ny):  # the grid centred on the mass, pitch apart
-            x = (i - (nx - 1) / 2) * pitch
-            y = (j - (ny - 1) / 2) * pitch
-            if x - size / 2 < -wm / 2 + cut + size and abs(y) - size / 2 < cut / 2 + size:
-                continue  # under (or a sliver from) the cut-out: not drawn
+    for x in site_x:
+        for y in site_y:
+            if abs(x - cx) < (cut + size) / 2 and abs(y - cy) < (cut + size) / 2:
+                continue  # inside (or touching) the cut-out: not drawn
             holes.append(_rect(x - size / 2, y - size / 2, x + size / 2, y + size / 2))
-    outline = gdstk.boolean(_rect(-wm / 2, -hm / 2, wm / 2, hm / 2), notch, "not")
     drawn_holes = _grow(holes, -bias_um)  # a hole is a gap: it shrinks by the bias on each side
-    mass = gdstk.boolean(_grow(outline, bias_um), drawn_holes, "not", precision=1e-3)
+    voids = drawn_holes + _grow([window], -bias_um)
+    mass = gdstk.boolean(_grow([_rect(-wm / 2, -hm / 2, wm / 2, hm / 2)], bias_um), voids, "not", precision=1e-3)
     return mass, drawn_holes, nx * ny
 
 
