@@ -77,6 +77,32 @@ ax[1].plot(tr.t * 1e3, tr.x * 1e6, color="C1"); ax[1].set_ylabel("latch x (µm)"
 ax[2].plot(tr.t * 1e3, tr.F_N * 1e3, color="C2", lw=0.5); ax[2].set_ylabel("contact force (mN)"); ax[2].set_xlabel("time (ms)")
 print(r.outcome, f"contact {r.contact_time*1e3:.3f} ms, latched {r.latch_time*1e3:.3f} ms, bounce {r.max_bounce*1e6:.2f} µm")
 """,
+    "md:The picked design as a mask (`latchopt.mask`, [docs/mask.md](../docs/mask.md)): drawn with a 1 µm "
+    "per-edge bias pre-compensation, beside its numbers, and measured back from the polygons against the "
+    "lumped model. `python -m latchopt layout --run nsga2-footprint --index K --bias 1um --out front.gds` "
+    "writes it as GDSII (K: the row of `result.parquet`).",
+    """
+from matplotlib.patches import Polygon as Patch
+from latchopt.mask.check import compare, measure
+from latchopt.mask.export import build_library
+from latchopt.mask.geometry import draw_sensor
+
+bias = 1e-6
+drawing = draw_sensor(design, bias)
+fig, ax = plt.subplots(1, 2, figsize=(12, 5), gridspec_kw={"width_ratios": [1.3, 1]})
+for part, colour in [("anchor", "0.45"), ("mass", "C0"), ("spring", "C2"), ("latch", "C3"), ("contact", "gold")]:
+    for poly in drawing.parts[part]:
+        ax[0].add_patch(Patch(poly.points, facecolor=colour, edgecolor="none"))
+ax[0].autoscale_view(); ax[0].set_aspect("equal"); ax[0].set_xlabel("x (µm)"); ax[0].set_ylabel("y (µm)")
+ax[0].set_title(f"picked design, bias {bias * 1e6:g} µm per edge")
+cell = next(c for c in build_library({"PICK": drawing}).cells if c.name == "PICK")
+rows = compare(measure(cell, design, bias), design, drawing.grid_sites, drawing.grid_sites - len(drawing.holes))
+sheet = [[f"T(0.3), T(0.6)", f"{pick['threshold_g_mu0.3']:.2f}, {pick['threshold_g_mu0.6']:.2f} g"],
+         ["S", f"{pick.friction_sensitivity:.4f}"], ["footprint", f"{pick.footprint_mm2:.3f} mm²"]]
+sheet += [[f"{r.name} ({r.unit})", f"drawn {r.drawn:.5g} / model {r.model:.5g}"] for r in rows]
+ax[1].axis("off"); ax[1].table(cellText=sheet, loc="center", cellLoc="left").scale(1, 1.4)
+assert all(r.ok for r in rows), [r for r in rows if not r.ok]  # drawn = modelled, within the stated tolerances
+""",
 ]
 
 figures = [
