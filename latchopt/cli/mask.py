@@ -22,10 +22,10 @@ def _run_design(name: str, index_text: str) -> tuple[SensorDesign, str]:
     """Row ``index`` (0-based) of the result table of the run ``name``, on its problem's base design."""
     import pandas as pd
 
-    from .runs import _archived_run
+    from .runs import archived_run
 
     try:
-        path, spec = _archived_run(name)
+        path, spec = archived_run(name)
     except LatchoptError as exc:
         raise UserError(f"--run: {exc}") from None
     table = next((path / f for f in ("result.parquet", "result.csv") if (path / f).is_file()), None)

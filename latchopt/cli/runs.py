@@ -193,7 +193,7 @@ def cmd_report(args) -> int:
         # report SPEC --out DIR names the run as run SPEC --out DIR made it; the report goes into it
         path, given, out = out, load_run(args.name), None
     else:
-        path, given = _archived_run(args.name)
+        path, given = archived_run(args.name)
     rd = RunDirectory(path)
     meta = rd.read_meta()
     if meta.get("status") != "finished":
@@ -257,7 +257,7 @@ def _list_line(kind: str, p: Path) -> str:
         return f"  {p.stem:24s} INVALID: {exc}"
 
 
-def _archived_run(name: str) -> tuple[Path, RunSpec | None]:
+def archived_run(name: str) -> tuple[Path, RunSpec | None]:
     """The run directory ``show`` and ``report`` read, and the run spec ``name`` names (None
     when it names the directory).
 
@@ -295,7 +295,7 @@ def _warn_unless_verified(rd: RunDirectory) -> None:
 
 
 def cmd_show(args) -> int:
-    p, _ = _archived_run(args.name)
+    p, _ = archived_run(args.name)
     rd = RunDirectory(p)
     meta = rd.read_meta()
     if not meta and not rd.exists():

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import gdstk
 
-from ..model.design import _CUTOUT, SensorDesign
+from ..model.design import MASS_CUTOUT, SensorDesign
 from .geometry import UM
 
 __all__ = ["Measured", "measure", "compare", "TOLERANCES", "Row"]
@@ -225,7 +225,7 @@ def compare(m: Measured, design: SensorDesign, grid_sites: int, cutout_holes: in
         Row("proof mass Mm", "kg", m.proof_mass, rho_t * d.proof_mass_area, tol["proof_mass"]),
         Row("release holes (drawn + under cut-out)", "", m.holes + cutout_holes, d.etch_holes, tol["hole_sites"]),
         Row("hole grid sites", "", grid_sites, d.etch_holes, tol["hole_sites"]),
-        Row("cut-out area", "m^2", m.cutout_area, _CUTOUT**2, tol["footprint"]),
+        Row("cut-out area", "m^2", m.cutout_area, MASS_CUTOUT**2, tol["footprint"]),
         Row("footprint", "m^2", m.footprint, d.footprint_area, tol["footprint"]),
         Row("beams in series Ns", "", m.beams_per_flexure, d.n_series, 0.0),
         Row("flexure width Wf", "m", m.Wf, d.Wf, tol["widths"]),

@@ -32,6 +32,7 @@ __all__ = [
     "check_field",
     "TABLE_4_3_BOUNDS",
     "contact_stiffness",
+    "MASS_CUTOUT",
 ]
 
 #: The six optimisation variables of Table 4.3, in the thesis' order x = [t Lf Wf Hm wl ll].
@@ -52,7 +53,7 @@ _MASS_FRAME = 110e-6  # Wm = 2 Lf + 110 um
 _HOLE_PITCH = 60e-6  # etch-hole pitch
 _HOLE_EDGE = 40e-6  # margin subtracted before counting holes
 _HOLE_SIZE = 20e-6  # square etch hole side
-_CUTOUT = 120e-6  # (120 um)^2 removed from the mass
+MASS_CUTOUT = 120e-6  # (120 um)^2 removed from the mass (public: latchopt.mask draws it)
 _SUSPENSION_BAND_EXTRA = 40.5e-6  # per series beam, added to Wf (Fig 2.1 footprint)
 _HOLE_COUNT_TOL = 1e-9  # relative tolerance before ceil(): Design 2 is exactly 51 holes wide
 
@@ -354,7 +355,7 @@ class SensorDesign:
 
     @property
     def proof_mass_area(self) -> float:
-        return self.Hm * self.mass_width - _CUTOUT**2 - self.etch_holes * _HOLE_SIZE**2
+        return self.Hm * self.mass_width - MASS_CUTOUT**2 - self.etch_holes * _HOLE_SIZE**2
 
     @property
     def etched_proof_mass_area(self) -> float:
@@ -363,7 +364,7 @@ class SensorDesign:
         if not self.etch_mass:
             return self.proof_mass_area
         b = self.etch_bias
-        return ((self.Hm - b) * (self.mass_width - b) - (_CUTOUT + b) ** 2
+        return ((self.Hm - b) * (self.mass_width - b) - (MASS_CUTOUT + b) ** 2
                 - self.etch_holes * (_HOLE_SIZE + b) ** 2)
 
     @property
