@@ -214,3 +214,80 @@ def test_unwritable_output_one_line(tmp_path):
     r = cli("layout", "--out", str(tmp_path / "s.txt"))
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and ".gds" in r.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+# ---- from the attack on the command (fresh-eyes review) --------------------------------------
+def _one_line_error(r, *words):
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1 and lines[0].startswith("error: "), (r.returncode, r.stderr)
+    for w in words:
+        assert w in lines[0], (w, lines[0])
+
+
+def test_a_drawing_that_is_not_the_model_is_refused_unless_forced(tmp_path):
+    # ll longer than the mass is high: the latches run into the spring anchors, and the drawn
+    # latch length is not the model's
+    out = tmp_path / "collide.gds"
+    r = cli("layout", "--set", "Hm=1mm", "--set", "ll=1.3mm", "--out", str(out))
+    _one_line_error(r, "model check", "outside tolerance", "--force")
+    assert list(tmp_path.iterdir()) == []
+    r = cli("layout", "--set", "Hm=1mm", "--set", "ll=1.3mm", "--out", str(out), "--force")
+    assert r.returncode == 0 and out.is_file() and "OUTSIDE TOLERANCE" in r.stdout, r.stderr
+
+
+def test_a_mass_without_a_hole_site_is_one_line(tmp_path):
+    r = cli("layout", "--set", "Hm=40um", "--out", str(tmp_path / "x.gds"))
+    _one_line_error(r, "no release hole fits")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_picture_that_cannot_be_written_leaves_the_mask_as_it_was(tmp_path, monkeypatch, capsys):
+    import latchopt.mask.render
+    from latchopt.cli import main
+
+    out = tmp_path / "d.gds"
+    out.write_bytes(b"an earlier mask")
+
+    def broken(drawing, path, title="", dpi=110):
+        Path(path).write_bytes(b"half a picture")
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(latchopt.mask.render, "render", broken)
+    assert main(["layout", "--out", str(out), "--png", str(tmp_path / "d.png")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--png" in err[0] and "No space left" in err[0], err
+    assert out.read_bytes() == b"an earlier mask"
+    assert [p.name for p in tmp_path.iterdir()] == ["d.gds"]  # no picture, no temporary file
+
+
+def test_a_picture_through_a_dangling_link_replaces_the_link(tmp_path):
+    out = tmp_path / "d.gds"
+    (tmp_path / "d.png").symlink_to(tmp_path / "no" / "such" / "dir.png")
+    r = cli("layout", "--out", str(out), "--png", str(tmp_path / "d.png"))
+    assert r.returncode == 0, r.stderr
+    assert not (tmp_path / "d.png").is_symlink() and (tmp_path / "d.png").read_bytes()[:4] == b"\x89PNG"
+    assert gdstk.read_gds(str(out)).top_level()[0].name == "DIE"
+
+
+def test_damaged_or_incomplete_result_rows_are_one_line(tmp_path):
+    import shutil
+
+    root = Path(__file__).parent.parent / "runs" / "nsga2-footprint"
+    run = tmp_path / "run"
+    run.mkdir()
+    shutil.copy(root / "run.json", run)
+    (run / "result.parquet").write_bytes((root / "result.parquet").read_bytes()[:500])
+    _one_line_error(cli("layout", "--run", str(run), "--index", "0", "--out", str(tmp_path / "a.gds")),
+                    "result.parquet cannot be read")
+    rows = pd.read_parquet(root / "result.parquet")
+    rows.loc[0, "Wf"] = math.nan
+    rows.to_parquet(run / "result.parquet")
+    _one_line_error(cli("layout", "--run", str(run), "--index", "0", "--out", str(tmp_path / "a.gds")),
+                    "Wf is missing")
+    assert not (tmp_path / "a.gds").exists()
+
+
+@pytest.mark.parametrize("bias", ["1.2346um", "1.0006um", "0.0005um"])
+def test_a_bias_off_the_grid_is_drawn_on_it(tmp_path, bias):
+    r = cli("layout", "--bias", bias, "--out", str(tmp_path / "b.gds"))
+    assert r.returncode == 0, r.stderr

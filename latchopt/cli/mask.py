@@ -7,6 +7,11 @@ on the drawing; a violation refuses the export (exit status 2) unless ``--force`
 
 from __future__ import annotations
 
+import math
+import os
+import tempfile
+from pathlib import Path
+
 from ..errors import DesignError, LatchoptError
 from ..model.design import DESIGN_VARIABLES, SensorDesign
 from ..units import one_line, show, show_path
@@ -32,13 +37,30 @@ def _run_design(name: str, index_text: str) -> tuple[SensorDesign, str]:
     if table is None:
         raise UserError(f"--run = {show(name)}: {one_line(str(path))} has no result.parquet or result.csv "
                         f"(run it first: python -m latchopt run {name})")
-    rows = pd.read_parquet(table) if table.suffix == ".parquet" else pd.read_csv(table)
+    import pyarrow
+
+    try:
+        rows = pd.read_parquet(table) if table.suffix == ".parquet" else pd.read_csv(table)
+    except (OSError, ValueError, TypeError, KeyError, pyarrow.ArrowException) as exc:  # a damaged file
+        raise UserError(f"--run = {show(name)}: {one_line(str(table))} cannot be read "
+                        f"({one_line(type(exc).__name__ + ': ' + str(exc))[:200]})") from None
     index = number("--index", index_text, lo=0, hi=max(len(rows) - 1, 0), integer=True)
     if len(rows) == 0:
         raise UserError(f"--index = {show(index_text)}: {one_line(str(table))} has no rows")
     base = _run_base(path, spec, name)
     row = rows.iloc[index]
-    values = {k: float(row[k]) for k in DESIGN_VARIABLES if k in rows.columns and not pd.isna(row[k])}
+    values = {}
+    for k in DESIGN_VARIABLES:
+        if k not in rows.columns:
+            continue
+        try:
+            values[k] = float(row[k])
+        except (TypeError, ValueError):
+            raise UserError(f"--index = {index}: row {index} of {one_line(str(table))}: {k} = {show(row[k])} is not "
+                            "a number") from None
+        if not math.isfinite(values[k]):
+            raise UserError(f"--index = {index}: row {index} of {one_line(str(table))}: {k} is missing "
+                            f"({values[k]!r}); a drawing needs every design variable of the row")
     try:
         return base.replace(**values), f"{path.name or name}[{index}]"
     except DesignError as exc:
@@ -103,7 +125,7 @@ def cmd_layout(args) -> int:
     layers = _layers(args.layer)
     out = check_plot_path("--out", args.out, ("gds",))
     png = check_plot_path("--png", args.png, PLOT_FORMATS) if args.png is not None else None
-    if png is not None and png.absolute() == out.absolute():
+    if png is not None and (png.absolute() == out.absolute() or png.resolve() == out.resolve()):
         raise UserError(f"--png = {show_path(args.png)} is the --out file")
     if args.run is not None:
         if args.design_given:
@@ -123,28 +145,57 @@ def cmd_layout(args) -> int:
         drawing = draw_sensor(design, bias)
     except DesignError as exc:
         raise UserError(f"{label}: {exc}") from None
+    import gdstk
+
+    from ..mask.export import build_library
+
+    # the model check first, on the drawing in memory: a drawing that is not the model's design
+    # (parts drawn into each other, a latch past its anchor) is refused like a DRC violation
+    cell_name = _cell_name(label)
+    memory = next(c for c in build_library({cell_name: drawing}, layers=layers).cells
+                  if isinstance(c, gdstk.Cell) and c.name == cell_name)
+    bad = [r for r in compare(measure(memory, design, drawing.bias), design, drawing.grid_sites,
+                              drawing.grid_sites - len(drawing.holes)) if not r.ok]
+    if bad and not args.force:
+        first = bad[0]
+        raise UserError(f"model check: {len(bad)} quantit{'y' if len(bad) == 1 else 'ies'} of the drawing outside "
+                        f"tolerance, the first {first.name}: drawn {first.drawn:.6g}, model {first.model:.6g} "
+                        f"{first.unit}; nothing written to {show_path(args.out)} (--force writes it anyway)")
+    # the picture is drawn to a temporary file beside it first, so a picture that cannot be
+    # written leaves neither it nor the mask (nor replaces an existing mask)
+    png_tmp = None
+    if png is not None:
+        fd, name = tempfile.mkstemp(prefix=f".{png.name}.", suffix=png.suffix, dir=png.absolute().parent)
+        os.close(fd)
+        png_tmp = Path(name)
+        try:
+            render(drawing, png_tmp, title=f"{label}, bias {bias * 1e6:g} um")
+        except BaseException as exc:
+            png_tmp.unlink(missing_ok=True)
+            if isinstance(exc, OSError):
+                raise UserError(f"--png = {show_path(args.png)}: cannot write it ({exc.strerror or exc})") from None
+            raise
     try:
-        result = export({_cell_name(label): drawing}, out, force=args.force, layers=layers)
+        result = export({cell_name: drawing}, out, force=args.force, layers=layers)
+        if png_tmp is not None and png is not None:
+            os.replace(png_tmp, png)
     except DRCError as exc:
         raise UserError(str(exc)) from None
     except OSError as exc:
         raise UserError(f"--out = {show_path(args.out)}: cannot write it ({exc.strerror or exc})") from None
-    lines = [f"wrote {out} (cell {_cell_name(label)}, top cell DIE; um, 1 nm grid; bias {bias * 1e6:g} um per edge)"]
+    finally:
+        if png_tmp is not None:
+            png_tmp.unlink(missing_ok=True)
+    lines = [f"wrote {out} (cell {cell_name}, top cell DIE; um, 1 nm grid; bias {bias * 1e6:g} um per edge)"]
     lines += [f"DRC (forced): {v}" for v in result.violations]
-    import gdstk
-
     # the check reads the file back: what it measures is what was written
     cell = next(c for c in gdstk.read_gds(str(out)).cells if isinstance(c, gdstk.Cell) and c.name == _cell_name(label))
     cutout = drawing.grid_sites - len(drawing.holes)
-    for row in compare(measure(cell, design, bias), design, drawing.grid_sites, cutout):
+    for row in compare(measure(cell, design, drawing.bias), design, drawing.grid_sites, cutout):
         flag = "ok" if row.ok else "OUTSIDE TOLERANCE"
         lines.append(f"  {row.name}: drawn {row.drawn:.6g}, model {row.model:.6g} {row.unit} "
                      f"(rel. {row.relative:.2e} <= {row.tolerance:g}: {flag})")
     if png is not None:
-        try:
-            render(drawing, png, title=f"{label}, bias {bias * 1e6:g} um")
-        except OSError as exc:
-            raise UserError(f"--png = {show_path(args.png)}: cannot write it ({exc.strerror or exc})") from None
         lines.append(f"wrote {png}")
     emit(*lines)
     return 0

@@ -189,6 +189,11 @@ def _grow(polys: list[gdstk.Polygon], amount: float) -> list[gdstk.Polygon]:
     return gdstk.offset(polys, amount, join="miter", precision=1e-3)
 
 
+#: the most release holes drawn for one sensor: far above any Table 4.3 design, far below a
+#: size that would take minutes and gigabytes to draw and check
+MAX_HOLES = 200_000
+
+
 def _mass(d: SensorDesign, lp: LayoutParameters,
           bias_um: float) -> tuple[list[gdstk.Polygon], list[gdstk.Polygon], int]:
     """Proof mass (A.2.5): outline, cut-out and release-hole grid; returns (mass, holes, grid sites)."""
@@ -200,6 +205,12 @@ def _mass(d: SensorDesign, lp: LayoutParameters,
         return max(0, math.ceil(n - 1e-9 * max(1.0, abs(n))))
 
     ny, nx = count(hm), count(wm)
+    if nx * ny == 0:
+        raise DesignError(f"no release hole fits the mass ({d.Hm / UM:g} x {d.mass_width / UM:g} um, hole pitch "
+                          f"{pitch:g} um, edge {edge:g} um): it cannot be drawn or released")
+    if nx * ny > MAX_HOLES:
+        raise DesignError(f"the mass ({d.Hm / UM:g} x {d.mass_width / UM:g} um) holds {nx * ny} release holes, "
+                          f"more than the {MAX_HOLES} a drawing takes (Table 4.3's largest mass holds ~5,000)")
     site_x = [(i - (nx - 1) / 2) * pitch for i in range(nx)]  # the grid centred on the mass
     site_y = [(j - (ny - 1) / 2) * pitch for j in range(ny)]
     # the cut-out: A.2.5 subtracts (120 um)^2 without placing it. Drawn as a window centred between
@@ -302,6 +313,8 @@ def draw_sensor(design: SensorDesign, bias: float = 0.0, params: LayoutParameter
     if not bias < width / 2:
         raise DesignError(f"bias = {bias / UM:g} um must be below half the narrowest line, {name} = "
                           f"{width / UM:g} um (the etch it compensates would cut that line through)")
+    # on the 1 nm grid the file is written on, so what is checked (webs, areas) is what is drawn
+    bias = round(bias / GRID) * GRID
     b = bias / UM
     mass, holes, sites = _mass(d, lp, b)
     springs, spring_anchors = _springs(d, lp)

@@ -129,7 +129,7 @@ def drc(drawing: SensorDrawing, rules: DesignRules | None = None, limit: int = 5
                 ("mass edge (x)", hx - (xs[-1] + side / 2), hx, 0.0),
                 ("mass edge (y)", hy - (ys[-1] + side / 2), 0.0, hy)]
         for what, web, x, y in webs:
-            if web * 1e-6 > rules.max_web + 1e-12:
+            if web * 1e-6 > rules.max_web + 1e-9:  # one 1 nm grid step: the holes are snapped to it
                 out.append(Violation(f"max_web (mass, {what})", web * 1e-6, rules.max_web, x, y))
     for an in drawing.parts.get("anchor", []):
         (x0, y0), (x1, y1) = an.bounding_box()
