@@ -125,7 +125,9 @@ def drc(drawing: SensorDrawing, rules: DesignRules | None = None, limit: int = 5
         pitch = max([q - p for p, q in zip(xs[:-1], xs[1:], strict=True)]
                     + [q - p for p, q in zip(ys[:-1], ys[1:], strict=True)] + [0.0])
         hx, hy = drawing.design.mass_width / 2e-6, drawing.design.Hm / 2e-6
-        webs = [("between holes", pitch - side, 0.0, 0.0),
+        # where: the web between the first two holes of the first row (the grid is uniform)
+        wx = (xs[0] + xs[1]) / 2 if len(xs) > 1 else xs[0]
+        webs = [("between holes", pitch - side, wx, ys[0]),
                 ("mass edge (x)", hx - (xs[-1] + side / 2), hx, 0.0),
                 ("mass edge (y)", hy - (ys[-1] + side / 2), 0.0, hy)]
         for what, web, x, y in webs:
