@@ -4,8 +4,9 @@
   in addopts; ``-n 0`` runs in this process, e.g. for ``--pdb``);
 - ``-m core``: the model and archive unit tests, no CLI subprocess, no optimisation run;
 - ``-m slow``: the 1000-example fuzzers, the hardest case of each scipy transcription of the
-  printed equations (tests/test_reference.py, ``_tiered``) and the long runs (fault injection, calibration fits, Dask, three
-  of the five kill points, real generations of an archived run). CI runs the default tier, then this;
+  printed equations (tests/test_reference.py, ``_tiered``) and the long runs (fault injection,
+  calibration fits, Dask, three of the five kill points, real generations of an archived run).
+  CI runs the default tier, then this;
 - ``-m hours``: beyond CI's budget, run by hand: the other scipy cases (1-2 min each on a 2-core
   machine, the printed sign() on random2 half an hour or more).
 
