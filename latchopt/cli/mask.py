@@ -92,20 +92,16 @@ def _int(option: str, text: str) -> int:
 
 
 def _run_base(path, spec, name: str) -> SensorDesign:
-    """The base design the run evaluated on: run.json's (what the run used), else its spec's."""
+    """The base design the run evaluated on: that of the spec it recorded (report's
+    :func:`~latchopt.report.run_report.recorded_spec`, as ``report`` rebuilds it)."""
     from ..archive.rundir import RunDirectory
+    from ..report.run_report import recorded_spec
 
     meta = RunDirectory(path).read_meta() or {}
-    base = ((meta.get("spec") or {}).get("problem") or {}).get("base")
     try:
-        if isinstance(base, dict):
-            return SensorDesign.from_dict(base)
-    except DesignError as exc:
-        raise UserError(f"--run = {show(name)}: the base design in {one_line(str(path / 'run.json'))}: {exc}") from None
-    if spec is not None:
-        return spec.problem.base_design()
-    raise UserError(f"--run = {show(name)}: {one_line(str(path))} names no base design (no run.json spec); "
-                    "give the run's name instead of its directory")
+        return recorded_spec(meta, path / "run.json", spec).problem.base_design()
+    except LatchoptError as exc:
+        raise UserError(f"--run = {show(name)}: {one_line(str(exc))}") from None
 
 
 def _cell_name(label: str) -> str:
