@@ -1,6 +1,7 @@
 """Faults: a dying loky worker, SIGTERM, a killed main process, stale and reused locks, a full disk.
 
-Each run is the tiny NSGA-II spec (pop 6, 3 generations, 2 loky workers) and must end with the
+Each run is the tiny NSGA-II spec (pop 6, 3 generations) on 2 loky workers (``--n-jobs 2``: the
+spec itself runs on one, the other tests need no pool) and must end with the
 evaluations table of the undisturbed ``reference`` run (timing columns dropped). The processes
 of a run are found by an environment tag that its loky workers and resource trackers inherit.
 The fault runs are long and in the ``slow`` tier (CI runs it); the lock tests are not.
@@ -108,7 +109,7 @@ def _generation_rows(out, generation):
 
 def _busy_run(specs, out):
     """A tiny run caught in generation 2 (after its first checkpoint), both workers up."""
-    r = Running("run", str(specs / "tiny-nsga2.toml"), "--out", str(out))
+    r = Running("run", str(specs / "tiny-nsga2.toml"), "--out", str(out), "--n-jobs", "2")
 
     def busy():
         procs = _tagged(r.tag)
@@ -188,7 +189,7 @@ def test_cli_run_survives_a_dead_worker(reference, specs, tmp_path):
     out = tmp_path / "run"
     tag = uuid.uuid4().hex
     # the worker that starts the 9th design (generation 2) is SIGKILLed
-    r = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out),
+    r = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out), "--n-jobs", "2",
             env={"LATCHOPT_WORKER_FAULT": f"8@{tmp_path / 'ticket'}", "LATCHOPT_TEST_TAG": tag})
     assert r.returncode == 0, r.stderr
     _no_leftovers(tag)  # neither the first pool nor its replacement outlives the run
@@ -202,7 +203,7 @@ def test_cli_run_survives_a_dead_worker(reference, specs, tmp_path):
 @pytest.mark.slow  # a tiny run killed or starved on purpose, then resumed: a long run (~15 s idle, ~1 min loaded)
 def test_workers_that_keep_dying_stop_the_run_with_one_line_and_it_resumes(reference, specs, tmp_path):
     out = tmp_path / "run"
-    r = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out),
+    r = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out), "--n-jobs", "2",
             env={"LATCHOPT_WORKER_FAULT": f"7:1000@{tmp_path / 'ticket'}"})
     assert r.returncode == 2
     errors = [line for line in r.stderr.splitlines() if line.startswith("error: ")]

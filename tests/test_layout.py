@@ -120,7 +120,10 @@ def test_every_module_imports_on_its_own():
 import importlib, json, os, sys, traceback
 modules, preload = json.loads(sys.argv[1]), json.loads(sys.argv[2])
 for name in preload:  # third-party only (numpy, numba, pandas, ...): their import is most of the cost
-    importlib.import_module(name)
+    try:
+        importlib.import_module(name)
+    except Exception:  # a private submodule that only imports through its parent: the child loads it
+        pass
 assert not [m for m in sys.modules if m == "latchopt" or m.startswith("latchopt.")]
 failures = {}
 for m in modules:
@@ -149,14 +152,15 @@ import contextlib, importlib, json, sys
 for m in json.loads(sys.argv[1]):
     with contextlib.suppress(Exception):  # a module that fails is reported by the forked check below
         importlib.import_module(m)
-top = {n for n, mod in list(sys.modules.items()) if "." not in n and getattr(mod, "__spec__", None)}
-top -= set(sys.stdlib_module_names) | {"latchopt", "__main__"}
-print(json.dumps(sorted(top)))
+skip = set(sys.stdlib_module_names) | {"latchopt", "__main__"}
+third = {n for n, mod in list(sys.modules.items())
+         if getattr(mod, "__spec__", None) and n.split(".")[0] not in skip and not n.startswith("_")}
+print(json.dumps(sorted(third)))  # submodules too: scipy.optimize is most of scipy's cost
 """
     r = subprocess.run([sys.executable, "-c", probe, json.dumps(modules)], capture_output=True, text=True,
                        timeout=600, cwd=ROOT)
     assert r.returncode == 0, r.stderr
-    preload = [n for n in json.loads(r.stdout.strip().splitlines()[-1]) if not n.startswith("_")]
+    preload = json.loads(r.stdout.strip().splitlines()[-1])
     missing = "latchopt.no_such_module"  # the check can fail: a module that does not import is reported
     r = subprocess.run([sys.executable, "-c", each, json.dumps([*modules, missing]), json.dumps(preload)],
                        capture_output=True, text=True, timeout=600, cwd=ROOT)

@@ -37,7 +37,8 @@ def test_archive_tables_and_columns(reference):
                                    pytest.param("generation-start:3", marks=pytest.mark.slow)])
 def test_resume_after_kill_equals_uninterrupted(reference, specs, tmp_path, fault):
     out = tmp_path / "run"
-    killed = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out), env={"LATCHOPT_FAULT": fault})
+    pool = ("--n-jobs", "2") if fault == "after-evaluation:1" else ()  # the reference ran on one process
+    killed = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out), *pool, env={"LATCHOPT_FAULT": fault})
     assert killed.returncode == -9  # SIGKILL, no chance to clean up
     resumed = cli("run", str(specs / "tiny-nsga2.toml"), "--out", str(out))
     assert resumed.returncode == 0, resumed.stderr
