@@ -182,7 +182,8 @@ def test_objectives_receive_the_plan_and_its_results_never_the_spec(tmp_path, mo
         assert not any(isinstance(v, (ProblemSpec, Guard)) for v in _values(plan)), name
     with pytest.raises(dataclasses.FrozenInstanceError):
         plan.mu = (0.1,)
-    assert plan.needs == set(NEEDS) and plan.recorded == tuple(OBJECTIVES)
+    # every evaluation but the window's band, which only [constraint] bias_band asks for
+    assert plan.needs == set(NEEDS) - {"band"} and plan.recorded == tuple(OBJECTIVES)
     direct = evaluate_design(spec, (8e-6,))
     assert [(k, v) for k, v in rec.items() if k not in ("seconds", "worker")] == [
         (k, v) for k, v in direct.items() if k not in ("seconds", "worker")]
@@ -252,3 +253,50 @@ def test_show_lines_come_from_the_declarations(toy):
     fs = OBJECTIVES["friction_sensitivity"]
     assert fs.summary.best(fs, {"friction_sensitivity": 0.1}, problem) is None  # in the design's headline
     assert fs.summary.front(fs, 0.01, 0.2) == "S 0.01-0.2" and "Eq 4.34" in fs.summary.note(problem)
+
+
+# ---- the window over an etch-bias band ([constraint] bias_band) ---------------------------------
+BAND = ('objectives = ["footprint", "threshold_spread"]\ncriterion = "first-stop"\n'
+        '[variables]\nwl = ["3um", "8um"]\n[fixed]\netch_bias = "1um"\n[pulse]\nduration = "5.9ms"\n'
+        '[fab]\nspread_bias = ["0.5um", "1um", "1.5um"]\n[friction]\nmu = [0.3, 0.6]\n'
+        '[constraint]\ntarget_g = 101\nwindow_g = WINDOW\nbias_band = ["0.5um", "1.5um"]\n')
+
+
+@pytest.mark.core
+@pytest.mark.parametrize("window, feasible", [(5.0, False), (6.0, True)])
+def test_the_window_holds_over_the_bias_band(tmp_path, fake_physics, window, feasible):
+    """Fake physics: T = 100 - 10 g/um x bias + 20 mu + 1e3 x duration, so at mu 0.3 and 5.9 ms
+    T(0.5/1/1.5 um) = 106.9 / 101.9 / 96.9 g: |T - 101| is 5.9 g at worst, 0.9 g at the
+    nominal bias. The band's worst case is the window's quantity, and the spread grid reuses
+    the band's thresholds at mu1 (each bias and mu searched once)."""
+    spec = _spec(tmp_path, BAND.replace("WINDOW", str(window)))
+    rec = evaluate_design(spec, (3e-6,))
+    t = {b: 100 - 10 * b + 6 + 5.9 for b in (0.5, 1.0, 1.5)}
+    assert rec["threshold_g_b0.5um_mu0.3"] == pytest.approx(t[0.5]) and rec["threshold_g_b1.5um_mu0.3"] == \
+        pytest.approx(t[1.5])
+    assert rec["threshold_error_g"] == pytest.approx(max(abs(v - 101) for v in t.values()))  # 5.9 g at 0.5 um
+    assert rec["feasible"] is feasible
+    assert sorted(fake_physics) == sorted({(b, mu, 5.9e-3) for b in (500, 1000, 1500) for mu in (0.3, 0.6)})
+    # without the band the same design is feasible at the nominal bias (0.9 g off)
+    plain = _spec(tmp_path, BAND.replace("WINDOW", str(window)).replace('bias_band = ["0.5um", "1.5um"]\n', ""),
+                  name="plain.toml")
+    assert evaluate_design(plain, (3e-6,))["feasible"]
+
+
+def test_a_band_left_out_leaves_the_fingerprint_as_it_was(tmp_path):
+    body = BAND.replace("WINDOW", "5")
+    without = _spec(tmp_path, body.replace('bias_band = ["0.5um", "1.5um"]\n', ""), name="a.toml")
+    assert "bias_band" not in without.to_dict() and without.bias_band == ()
+    with_band = _spec(tmp_path, body, name="b.toml")
+    assert tuple(with_band.to_dict()["bias_band"]) == (0.5e-6, 1.5e-6)
+    rest = {k: v for k, v in with_band.to_dict().items() if k not in ("bias_band", "name")}
+    assert rest == {k: v for k, v in without.to_dict().items() if k != "name"}
+
+
+@pytest.mark.parametrize("band, message", [
+    ('["0.5um", "0.5um"]', "lists a bias twice"), ("[]", "non-empty list"), ('["1s"]', "length"),
+    ('["-1um"]', "bias_band"), ('["3um"]', "bias_band")])
+def test_a_bad_band_is_one_line(tmp_path, band, message):
+    with pytest.raises(SpecError, match=message) as exc:
+        _spec(tmp_path, BAND.replace("WINDOW", "5").replace('["0.5um", "1.5um"]', band))
+    assert "\n" not in str(exc.value) and "p.toml" in str(exc.value)

@@ -1,6 +1,7 @@
 """Command line: ``python -m latchopt COMMAND``: simulate, threshold, curve, identify, calibrate, run, ...
 
-One module per command group: ``model`` (simulate, threshold, curve), ``fab`` (identify, calibrate),
+One module per command group: ``model`` (simulate, threshold, curve), ``design`` (a target to a
+checked design), ``fab`` (identify, calibrate),
 ``actuators`` (actuator, reset), ``mask`` (layout), ``runs``
 (run, report, list, show), ``verify`` and ``migrate``; ``common`` holds what they share. Errors in user
 input exit with status 2 and one line on stderr, never a traceback.
@@ -14,7 +15,7 @@ import sys
 
 from ..errors import LatchoptError
 from ..units import one_line
-from . import actuators, fab, mask, migrate, model, runs, verify
+from . import actuators, design, fab, mask, migrate, model, runs, verify
 from .common import OneLineArgumentParser
 
 __all__ = ["build_parser", "main"]
@@ -25,6 +26,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     model.add_commands(sub)
     runs.add_commands(sub)
+    design.add_commands(sub)
     verify.add_commands(sub)
     migrate.add_commands(sub)
     fab.add_commands(sub)

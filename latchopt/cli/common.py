@@ -236,3 +236,22 @@ def add_design_args(p: argparse.ArgumentParser) -> None:
                    help="latch criterion: full (the whole event; default for 2dof) or first-stop (A.2.5, the "
                         "thesis numbers; the only one of the 1DOF models)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+class ProgressLine:
+    """One updating line on a terminal ("\\r" and clear to the end of the line); nothing on a
+    pipe or file, where ``done`` prints the one line that stays."""
+
+    def __init__(self, stream=None) -> None:
+        self.stream = stream if stream is not None else sys.stdout
+        self.live = bool(getattr(self.stream, "isatty", lambda: False)())
+
+    def __call__(self, text: str) -> None:
+        if self.live:
+            self.stream.write("\r\x1b[K" + text)
+            self.stream.flush()
+
+    def done(self, text: str) -> None:
+        if self.live:
+            self.stream.write("\r\x1b[K")
+        emit(text)

@@ -24,10 +24,13 @@ from typing import Mapping
 import numpy as np
 
 __all__ = ["Algorithm", "ALGORITHMS", "STAGES", "POPULATION_STAGES", "population_algorithm", "local_search",
-           "pattern_search", "LOCAL_METHODS", "PATTERN_MIN_STEP"]
+           "pattern_search", "LOCAL_METHODS", "PATTERN_MIN_STEP", "INITIAL_SAMPLINGS"]
 
 #: the local stage's searches (``[local] method``)
 LOCAL_METHODS = ("slsqp", "pattern")
+#: generation 1 (``[algorithm] initial``): uniform random, or aimed at the target window by the
+#: cheap 1DOF estimate (:mod:`.seeding`)
+INITIAL_SAMPLINGS = ("uniform", "window")
 #: the pattern search stops when its step (bound-normalised) falls below this: 0.1 % of a range
 PATTERN_MIN_STEP = 1e-3
 
@@ -62,16 +65,18 @@ STAGES: Mapping[str, int] = {"ga": 0, "nsga2": 0, "sweep": 0, "local": 1}
 POPULATION_STAGES = ("ga", "nsga2")
 
 
-def population_algorithm(stage: str, pop_size: int):
-    """The pymoo algorithm of a population stage, with uniform random initial sampling."""
+def population_algorithm(stage: str, pop_size: int, sampling=None):
+    """The pymoo algorithm of a population stage; ``sampling`` makes generation 1 (default
+    uniform random, pymoo's ``FloatRandomSampling``; :class:`.seeding.WindowSampling` aims it)."""
     from pymoo.algorithms.moo.nsga2 import NSGA2
     from pymoo.algorithms.soo.nonconvex.ga import GA
     from pymoo.operators.sampling.rnd import FloatRandomSampling
 
+    sampling = FloatRandomSampling() if sampling is None else sampling
     if stage == "ga":
-        return GA(pop_size=pop_size, sampling=FloatRandomSampling(), eliminate_duplicates=True)
+        return GA(pop_size=pop_size, sampling=sampling, eliminate_duplicates=True)
     if stage == "nsga2":
-        return NSGA2(pop_size=pop_size, sampling=FloatRandomSampling(), eliminate_duplicates=True)
+        return NSGA2(pop_size=pop_size, sampling=sampling, eliminate_duplicates=True)
     raise ValueError(f"{stage!r} is not a population stage; choose from {', '.join(POPULATION_STAGES)}")
 
 

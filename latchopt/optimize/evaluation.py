@@ -28,6 +28,7 @@ from .objectives import (
     NEEDS,
     OBJECTIVES,
     WINDOW,
+    BandGrid,
     BiasPlan,
     Plan,
     ResetPlan,
@@ -73,6 +74,8 @@ def plan(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | None = None) -
                 reset=ResetPlan(**spec.reset) if spec.reset else None)  # load_problem fills [reset] in
     recorded = tuple(o.name for o in OBJECTIVES.values() if o.recorded(base))
     needs = frozenset(WINDOW.needs).union(*(OBJECTIVES[n].needs for n in recorded))
+    if spec.bias_band:  # the window holds at the band's biases too
+        needs |= {"band"}
     if "wafer" in needs and spec.scatter is None:  # load_problem demands [fab.yield]
         raise ValueError(f"{spec.name}: the yield objective needs a [fab.yield] wafer")
     # a searched bias: name the columns by the offset from the design's own bias
@@ -83,7 +86,7 @@ def plan(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | None = None) -
         spread=(SpreadPlan(_spread_biases(spec, design), None if spec.spread_biases else relative)
                 if "spread" in needs else None),
         wafer=WaferPlan(spec.scatter, spec.yield_window_g) if spec.scatter is not None and "wafer" in needs else None,
-        penalties=tuple((n, OBJECTIVES[n].penalty(spec)) for n in recorded))
+        penalties=tuple((n, OBJECTIVES[n].penalty(spec)) for n in recorded), band=spec.bias_band)
 
 
 def _spread_biases(spec: ProblemSpec, design: SensorDesign) -> tuple[float, ...]:
@@ -114,6 +117,24 @@ def _thresholds(p: Plan, done: dict[str, Any]) -> Thresholds:
     return Thresholds(tuple(grid), nominal, latches, sims)
 
 
+def _band(p: Plan, done: dict[str, Any]) -> BandGrid:
+    """T(mu1) at each band bias and pulse (the shared table's value at the design's own bias)."""
+    table: Thresholds = done["thresholds"]
+    found: list[tuple[float, int, float]] = []
+    sims = 0
+    for b in p.band:
+        at = p.design.replace(etch_bias=b) if b != p.design.etch_bias else None
+        for i, pulse in enumerate(p.pulses):
+            if at is None:
+                t = table.grid[i][0]
+            else:
+                r = latch_threshold(at, p.mu[0], pulse=pulse, criterion=p.criterion, xtol_g=p.xtol_g, max_g=p.max_g)
+                sims += r.simulations
+                t = r.threshold_g if r.latches else p.non_latching_g
+            found.append((b, i, t))
+    return BandGrid(tuple(found), all(t < p.non_latching_g for _, _, t in found), sims)
+
+
 def _bias(p: Plan, done: dict[str, Any]) -> BiasSensitivity:
     assert p.bias is not None
     return bias_sensitivity(p.design, p.mu[0], step=p.bias.step, pulse=p.pulses[0], nominal=done["thresholds"].nominal,
@@ -125,6 +146,7 @@ def _spread(p: Plan, done: dict[str, Any]) -> SpreadGrid:
     table: Thresholds = done["thresholds"]
     grid: list[float] = []
     found: list[tuple[float, int, float, float]] = []
+    band = {(b, i): t for b, i, t in done["band"].found} if "band" in done else {}
     sims = 0
     for b in p.spread.biases:
         at = p.design.replace(etch_bias=b) if b != p.design.etch_bias else None
@@ -132,6 +154,9 @@ def _spread(p: Plan, done: dict[str, Any]) -> SpreadGrid:
             for j, mu in enumerate(p.mu):
                 if at is None:  # the design's own bias: the shared table
                     t = table.grid[i][j]
+                elif j == 0 and (b, i) in band:  # searched for the window's band already
+                    t = band[(b, i)]
+                    found.append((b, i, mu, t))
                 else:
                     r = latch_threshold(at, mu, pulse=pulse, criterion=p.criterion, xtol_g=p.xtol_g, max_g=p.max_g)
                     sims += r.simulations
@@ -158,7 +183,7 @@ def _reset(p: Plan, done: dict[str, Any]) -> ResetCheck:
 
 
 _EVALUATIONS: dict[str, Callable[[Plan, dict[str, Any]], Any]] = {
-    "thresholds": _thresholds, "bias": _bias, "spread": _spread, "wafer": _wafer, "reset": _reset}
+    "thresholds": _thresholds, "band": _band, "bias": _bias, "spread": _spread, "wafer": _wafer, "reset": _reset}
 assert tuple(_EVALUATIONS) == NEEDS
 
 

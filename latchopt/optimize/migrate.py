@@ -49,6 +49,7 @@ from ..errors import RunError
 from .algorithms import ALGORITHMS, POPULATION_STAGES, STAGES, population_algorithm
 from .history import GENERATION_EVENT, rebuild_generations
 from .objectives import objective_columns
+from .seeding import initial_sampling
 from .specs import RunSpec, load_run
 
 __all__ = ["migrate", "chained_lines", "ADOPT_ULPS"]
@@ -216,7 +217,7 @@ def migrate(path: str | Path, spec: RunSpec | None = None, *, progress=print) ->
             stage = stages[0]
             done = max((g["generation"] for g in gens if g["stage"] == stage), default=0)
             r = _Run(spec, rd, progress)
-            algorithm = population_algorithm(stage, spec.pop_size)
+            algorithm = population_algorithm(stage, spec.pop_size, initial_sampling(spec))
             problem = LatchProblem(spec.problem, None)
             algorithm.setup(problem, termination=MaximumGenerationTermination(done + 1), seed=spec.seed,
                             verbose=False)

@@ -90,6 +90,7 @@ __all__ = [
     "Results",
     "Thresholds",
     "SpreadGrid",
+    "BandGrid",
     "NEEDS",
     "OBJECTIVES",
     "WINDOW",
@@ -109,11 +110,12 @@ __all__ = [
 ]
 
 #: the evaluations an objective may need, in the order an evaluation runs them (each may reuse
-#: the ones before): the table T(mu) over the plan's pulses at the design's own bias, the
+#: the ones before): the table T(mu) over the plan's pulses at the design's own bias, T(mu1) at
+#: the biases of the window's band ([constraint] bias_band; needed by the window itself), the
 #: bias difference of bias_sensitivity, the bias grid of threshold_spread, the wafer samples of
 #: the yield and the [reset] check. A plan holds the settings of each (Plan.bias, .spread,
 #: .wafer, .reset), and Results the outcome of each under the same name.
-NEEDS = ("thresholds", "bias", "spread", "wafer", "reset")
+NEEDS = ("thresholds", "band", "bias", "spread", "wafer", "reset")
 
 
 # ---- the plan: what one evaluation computes, resolved from the spec once ---------------------
@@ -181,6 +183,7 @@ class Plan:
     wafer: WaferPlan | None = None
     reset: ResetPlan | None = None
     penalties: tuple[tuple[str, float], ...] = ()
+    band: tuple[float, ...] = ()  # m: etch biases the window holds at too ([constraint] bias_band)
 
     def penalty(self, name: str) -> float:
         """The penalty of the recorded objective ``name``."""
@@ -216,10 +219,20 @@ class SpreadGrid:
 
 
 @dataclass(frozen=True)
+class BandGrid:
+    """The window's band: T(mu1) (g) at each band bias and pulse, as (bias, pulse index, T)."""
+
+    found: tuple[tuple[float, int, float], ...]
+    latches: bool
+    simulations: int
+
+
+@dataclass(frozen=True)
 class Results:
     """The outcome of each evaluation of a plan (None where the plan does not need it)."""
 
     thresholds: Thresholds
+    band: BandGrid | None = None
     bias: BiasSensitivity | None = None
     spread: SpreadGrid | None = None
     wafer: YieldResult | None = None
@@ -229,11 +242,12 @@ class Results:
     def latches(self) -> bool:
         """Whether every threshold the plan asked for latches (a bias difference included)."""
         return (self.thresholds.latches and (self.bias is None or math.isfinite(self.bias.value))
-                and (self.spread is None or self.spread.latches))
+                and (self.spread is None or self.spread.latches) and (self.band is None or self.band.latches))
 
     @property
     def simulations(self) -> int:
-        return sum(r.simulations for r in (self.thresholds, self.bias, self.spread, self.wafer) if r is not None)
+        return sum(r.simulations for r in (self.thresholds, self.band, self.bias, self.spread, self.wafer)
+                   if r is not None)
 
 
 # ---- declarations ------------------------------------------------------------------------------
@@ -378,8 +392,17 @@ def _footprint(plan: Plan, results: Results) -> dict[str, float]:
 
 
 def _threshold_error(plan: Plan, results: Results) -> dict[str, float]:
-    """|T(mu1) - target| (g), the quantity of the window (Eq 4.33); the worst case over the pulses."""
-    return {"threshold_error_g": max(abs(row[0] - plan.target_g) for row in results.thresholds.grid)}
+    """|T(mu1) - target| (g), the quantity of the window (Eq 4.33); the worst case over the pulses
+    and, with a [constraint] bias_band, over its biases too (their thresholds are recorded)."""
+    out: dict[str, float] = {}
+    errors = [abs(row[0] - plan.target_g) for row in results.thresholds.grid]
+    if results.band is not None:
+        several = len(plan.pulses) > 1
+        for b, i, t in results.band.found:
+            out[bias_threshold_column(b, plan.mu[0], plan.pulses[i].duration if several else None)] = t
+            errors.append(abs(t - plan.target_g))
+    out["threshold_error_g"] = max(errors)
+    return out
 
 
 def _duration_spread(plan: Plan, results: Results) -> dict[str, float]:

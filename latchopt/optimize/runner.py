@@ -56,6 +56,7 @@ from .history import GENERATION_EVENT, apply_generation, generation_row, rebuild
 from .objectives import WINDOW_CONSTRAINT_COLUMN, objective_columns, threshold_column
 from .parallel import Evaluator, design_key
 from .result import result_table
+from .seeding import initial_sampling
 from .specs import RunSpec, project_root
 from .state import capture, restore
 
@@ -242,7 +243,7 @@ class _Run:
         spec = self.spec
         problem = LatchProblem(spec.problem, evaluator)
         done = max((g["generation"] for g in gens if g["stage"] == stage), default=0)
-        algorithm = population_algorithm(stage, spec.pop_size)
+        algorithm = population_algorithm(stage, spec.pop_size, initial_sampling(spec, self.progress))
         # pymoo's n_gen runs one ahead of completed generations: its own termination is set
         # one further and our loop counts generations (== algorithm.next() calls)
         algorithm.setup(problem, termination=MaximumGenerationTermination(max(spec.generations, done) + 1),

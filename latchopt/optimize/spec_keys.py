@@ -29,7 +29,7 @@ from ..fab.robust import DEFAULT_BIAS_STEP, MAX_YIELD_SAMPLES, WaferScatter
 from ..model.dynamics.simulate import CRITERIA, DEFAULT_CRITERION, MAX_FRICTION
 from ..model.pulses import MAX_PULSE_DURATION, MIN_PULSE_DURATION, PULSE_SHAPES
 from ..units import DIMENSIONS, check_address, check_number, show
-from .algorithms import ALGORITHMS, LOCAL_METHODS, PATTERN_MIN_STEP
+from .algorithms import ALGORITHMS, INITIAL_SAMPLINGS, LOCAL_METHODS, PATTERN_MIN_STEP
 from .objectives import OBJECTIVES
 
 __all__ = ["Key", "KeyTable", "PROBLEM_KEYS", "RUN_KEYS", "REQUIRED", "ALWAYS", "spec_field", "record",
@@ -371,6 +371,9 @@ _p("constraint.target_g", "number", "the target threshold at friction.mu[0]", de
    lo_open=True, hi=MAX_G, field="target_g")
 _p("constraint.window_g", "number", "feasible when |T(mu[0]) - target_g| <= window_g (Eq 4.33); 0 leaves it "
    "unconstrained", default=3.0, unit="g", lo=0.0, hi=MAX_G, field="window_g")
+_p("constraint.bias_band", "numbers", "etch biases at which the window must hold too (at friction.mu[0], every "
+   "pulse duration): a window that survives the fab's scatter", default=(), default_text="none",
+   dimension="length", lo=0.0, hi=MAX_FAB_LENGTH, max_len=MAX_SPREAD_BIASES, field="bias_band")
 _p("search.max_g", "number", "the highest amplitude searched; a design that does not latch there is infeasible "
    "(must exceed constraint.target_g)", default=1000.0, unit="g", lo=0.0, lo_open=True, hi=MAX_G, field="max_g")
 _p("search.xtol_g", "number", "the precision of the threshold search (below search.max_g)", default=0.01, unit="g",
@@ -424,6 +427,9 @@ _r("algorithm.pop_size", "integer", "the population", default=100, lo=2, hi=100_
 # it stays in the fingerprint, as every archive recorded it
 _r("algorithm.elitism", "integer", "the thesis GA's elite (MATLAB ga); pymoo's survival is elitist by "
    "construction, so only 2 is accepted", default=2, lo=2, hi=2, field="elitism")
+_r("algorithm.initial", "text", "generation 1: \"uniform\" random, or \"window\": designs whose cheap 1DOF "
+   "threshold estimate meets constraint.target_g (latchopt.optimize.seeding)", default="uniform",
+   choices=INITIAL_SAMPLINGS)
 _r("termination.generations", "integer", "generations of the population stage", default=10, lo=0, hi=100_000,
    field="generations")
 _r("local.method", "text", "the local stage's search", default="slsqp", choices=LOCAL_METHODS,

@@ -231,6 +231,7 @@ class ProblemSpec:
     scatter: WaferScatter | None = spec_field(default=None)  # the wafer of the yield objective ([fab.yield])
     yield_window_g: float = spec_field(default=0.0)  # g, the yield's window around target_g
     reset: dict = spec_field(default_factory=dict)  # [reset]: actuator, mu, peak_temperature_limit (K), ...
+    bias_band: tuple[float, ...] = _pk("constraint.bias_band")  # m: the window holds at these biases too
     #: the keys declared without a field of their own: {TOML path: value}
     options: dict = spec_field(default_factory=dict)
 
@@ -438,6 +439,17 @@ def load_problem(path: str | Path) -> ProblemSpec:
     window_g = _problem_key(where, constraint, "constraint.window_g")
     max_g = _problem_key(where, search, "search.max_g")
     xtol_g = _problem_key(where, search, "search.xtol_g")
+    bias_band: tuple[float, ...] = ()
+    if "bias_band" in constraint:
+        key = PROBLEM_KEYS["constraint.bias_band"]
+        raw = _list(where, key.path, constraint["bias_band"], max_len=key.max_len, what="etch biases")
+        bias_band = tuple(key.check(v, where=where, label=f"{key.path}[{i}]") for i, v in enumerate(raw))
+        if len(set(bias_band)) != len(bias_band):
+            raise SpecError(f"{where}: constraint.bias_band = {show(raw)} lists a bias twice")
+        if window_g == 0:
+            raise SpecError(f"{where}: constraint.bias_band needs a window (constraint.window_g > 0)")
+        box = [(n, (lo, hi)) for n, lo, hi in zip(names, lower, upper, strict=True)]
+        _check_biases(where, "constraint.bias_band", base_design, box, lambda d: bias_band)
     if not max_g > target_g:
         raise SpecError(f"{where}: search.max_g = {max_g:g} must exceed constraint.target_g = {target_g:g}")
     if not xtol_g < max_g:
@@ -453,7 +465,7 @@ def load_problem(path: str | Path) -> ProblemSpec:
         base=base, pulse_duration=duration, mu=mu, objectives=objectives,
         target_g=target_g, window_g=window_g, max_g=max_g, xtol_g=xtol_g, description=description,
         criterion=criterion, pulse_kind=kind, pulse_durations=durations, pulse_samples=samples, **fab,
-        reset=reset, options=PROBLEM_KEYS.read_options(data, where),
+        reset=reset, bias_band=bias_band, options=PROBLEM_KEYS.read_options(data, where),
     )
 
 

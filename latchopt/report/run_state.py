@@ -83,6 +83,7 @@ def replay_findings(rd: RunDirectory, meta: dict, contents: JournalContents) -> 
     from ..optimize.algorithms import ALGORITHMS, POPULATION_STAGES, population_algorithm
     from ..optimize.evaluation import LatchProblem
     from ..optimize.runner import _Run
+    from ..optimize.seeding import initial_sampling
 
     spec = _spec_of(meta)
     if spec is None:
@@ -96,7 +97,7 @@ def replay_findings(rd: RunDirectory, meta: dict, contents: JournalContents) -> 
     if not contents.chained:
         done = max((r["generation"] for r in contents.rows if r["stage"] == stages[0]), default=0)
     r = _Run(spec, rd, lambda s: None)
-    algorithm = population_algorithm(stages[0], spec.pop_size)
+    algorithm = population_algorithm(stages[0], spec.pop_size, initial_sampling(spec))
     problem = LatchProblem(spec.problem, None)
     algorithm.setup(problem, termination=MaximumGenerationTermination(done + 1), seed=spec.seed, verbose=False)
     try:

@@ -1,0 +1,377 @@
+"""``design``: from a datasheet target to a checked design, in one command.
+
+    python -m latchopt design --threshold 250g --pulse half-sine:2ms [--tolerance 5g] [--bias 1um]
+        [--mu 0.3,0.6] [--minimise footprint[,friction_sensitivity,...]] [--out DIR]
+
+It writes the problem and run specs it uses into DIR (``problem.toml``, ``run.toml``), runs the
+search into ``DIR/run/`` (an archive like any other: ``python -m latchopt run DIR/run.toml
+--out DIR/run --generations N`` extends it, and the same ``design`` command resumes it), and
+ends with the datasheet of the chosen design (single objective) or of each end of the front
+(:mod:`latchopt.report.datasheet`), printed and written to ``DIR/datasheet.json`` and
+``DIR/datasheet.png``.
+
+* The search runs under the full criterion (``--criterion first-stop`` gives the thesis rule)
+  over the Table 4.3 box, with generation 1 aimed at the target (``[algorithm] initial =
+  "window"``, :mod:`latchopt.optimize.seeding`).
+* ``--bias``: every threshold is of the as-built design (``[fixed] etch_bias``), and the
+  datasheet gives the band over the bias +- 0.5 um.
+* Every input is checked before anything is written: one line and status 2 otherwise.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+import time
+from pathlib import Path
+
+from ..errors import InputError, LatchoptError
+from ..model.dynamics.simulate import CRITERIA, MAX_FRICTION
+from ..model.pulses import PULSE_SHAPES
+from ..report.datasheet import BAND_HALF_WIDTH
+from ..units import parse_quantity, show, show_path
+from .common import ProgressLine, UserError, check_run_dir, emit, parse_pulse
+
+__all__ = ["add_commands"]
+
+#: the design box: Table 4.3 (the thesis' optimisation bounds)
+VARIABLES = ("Lf", "Wf", "Hm", "wl", "ll")
+#: --tolerance without a value: a fraction of the threshold (250 g -> 5 g)
+DEFAULT_TOLERANCE = 0.02
+#: the search's default budget: ~3 min on 2 cores for a 250 g, 2 ms target under "full"
+DEFAULT_POP_SIZE = 24
+DEFAULT_GENERATIONS = 10
+#: highest threshold searched, as a multiple of the target (a design that does not latch there
+#: is infeasible)
+MAX_G_FACTOR = 4.0
+
+
+def add_commands(sub) -> None:
+    p = sub.add_parser("design", help="from a datasheet target to a checked design: specs, search, datasheet")
+    p.add_argument("--threshold", required=True, metavar="G", help="the threshold to latch at: 250g (or 250)")
+    p.add_argument("--tolerance", default=None, metavar="G",
+                   help=f"the window half-width: 5g [{DEFAULT_TOLERANCE:.0%} of the threshold]")
+    p.add_argument("--pulse", default="half-sine:5.9ms", metavar="KIND:DURATION",
+                   help=f"the shock: {', '.join(PULSE_SHAPES)} with a duration (half-sine:2ms) [half-sine:5.9ms]")
+    p.add_argument("--bias", default=None, metavar="LENGTH",
+                   help="the expected etch bias (total width lost), e.g. 1um: thresholds are of the as-built "
+                        "design [none: as drawn]")
+    p.add_argument("--band", default=None, metavar="LENGTH",
+                   help=f"with --bias: the window must hold over the bias +- this [{BAND_HALF_WIDTH * 1e6:g}um]; "
+                        "0 checks the bias alone")
+    p.add_argument("--mu", default="0.3,0.6", help="friction coefficients; the window is checked at the first "
+                                                   "[0.3,0.6]")
+    p.add_argument("--minimise", "--minimize", dest="minimise", default="footprint",
+                   help="objectives, comma-separated (footprint, friction_sensitivity, threshold_spread, ...) "
+                        "[footprint]")
+    p.add_argument("--criterion", default="full", help=f"latch criterion: {' or '.join(CRITERIA)} [full]")
+    p.add_argument("--pop-size", type=int, default=None, help=f"population [{DEFAULT_POP_SIZE}]")
+    p.add_argument("--generations", type=int, default=None, help=f"generations [{DEFAULT_GENERATIONS}]")
+    p.add_argument("--seed", type=int, default=None, help="seed of the search [1]")
+    p.add_argument("--n-jobs", type=int, default=None, help="parallel workers [2, capped to the machine]")
+    p.add_argument("--name", default=None, help="the design's name [design-<T>g-<pulse>]")
+    p.add_argument("--out", default=None, metavar="DIR", help="where the specs, archive and datasheet go "
+                                                              "[designs/NAME/]")
+    p.add_argument("--fresh", action="store_true", help="start the search over (old results moved aside)")
+    p.add_argument("--json", action="store_true", help="print the datasheet as JSON")
+    p.set_defaults(func=cmd_design)
+
+
+def _g(option: str, text: str) -> float:
+    """An amplitude in g from '250g' or '250' (finite, > 0)."""
+    raw = text.strip()
+    number = raw[:-1].strip() if raw.endswith("g") else raw
+    try:
+        value = parse_quantity(number, "dimensionless")
+    except InputError:
+        raise UserError(f"{option} = {show(text)} is not an acceleration in g (250g or 250)") from None
+    if not (math.isfinite(value) and value > 0):
+        raise UserError(f"{option} = {show(text)} must be a positive acceleration in g")
+    return value
+
+
+def _mu(text: str) -> tuple[float, ...]:
+    values = []
+    for part in text.split(","):
+        try:
+            v = float(part)
+        except ValueError:
+            raise UserError(f"--mu = {show(text)}: {show(part.strip())} is not a number") from None
+        if not (math.isfinite(v) and 0 <= v <= MAX_FRICTION):
+            raise UserError(f"--mu = {show(text)}: {show(part.strip())} must be in [0, {MAX_FRICTION:g}]")
+        values.append(v)
+    if len(set(values)) != len(values):
+        raise UserError(f"--mu = {show(text)} repeats a value")
+    return tuple(values)
+
+
+def _objectives(text: str) -> list[str]:
+    from ..optimize.objectives import OBJECTIVES
+
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise UserError(f"--minimise = {show(text)} names no objective; choose from {', '.join(OBJECTIVES)}")
+    for n in names:
+        if n not in OBJECTIVES:
+            raise UserError(f"--minimise = {show(text)}: unknown objective {show(n)}; choose from "
+                            f"{', '.join(OBJECTIVES)}")
+    if len(set(names)) != len(names):
+        raise UserError(f"--minimise = {show(text)} repeats an objective")
+    return names
+
+
+def _toml(value) -> str:
+    """A TOML value: strings and numbers as JSON writes them (a subset TOML reads alike)."""
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    return json.dumps(value)
+
+
+def _specs(args) -> tuple[str, str, str, dict]:
+    """(name, problem TOML, run TOML, target) from the command line, each value checked."""
+    from ..optimize.specs import check_run_name, check_run_setting
+    from ..report.datasheet import band_biases
+
+    threshold = _g("--threshold", args.threshold)
+    tolerance = _g("--tolerance", args.tolerance) if args.tolerance is not None else DEFAULT_TOLERANCE * threshold
+    if tolerance >= threshold:
+        raise UserError(f"--tolerance = {show(args.tolerance)} must be smaller than --threshold = "
+                        f"{show(args.threshold)} (a window reaching 0 g is no threshold)")
+    pulse = parse_pulse("--pulse", args.pulse)
+    if pulse.kind not in PULSE_SHAPES:
+        raise UserError(f"--pulse = {show(args.pulse)}: design takes a pulse shape with a duration "
+                        f"({', '.join(PULSE_SHAPES)}:DURATION), not a sampled trace")
+    mu = _mu(args.mu)
+    objectives = _objectives(args.minimise)
+    if args.criterion not in CRITERIA:
+        raise UserError(f"--criterion = {show(args.criterion)}: choose one of {', '.join(CRITERIA)}")
+    from ..model.design import TABLE_4_3_BOUNDS
+
+    narrowest = min(TABLE_4_3_BOUNDS[v][0] for v in ("Wf", "wl"))
+    bias = None
+    half = BAND_HALF_WIDTH
+    if args.band is not None:
+        if args.bias is None:
+            raise UserError(f"--band = {show(args.band)} is the band around --bias; give --bias too")
+        try:
+            half = parse_quantity(args.band, "length")
+        except InputError as exc:
+            raise UserError(f"--band = {show(args.band)}: {exc}") from None
+        if not (math.isfinite(half) and half >= 0):
+            raise UserError(f"--band = {show(args.band)} must be a length >= 0")
+    if args.bias is not None:
+        try:
+            bias = parse_quantity(args.bias, "length")
+        except InputError as exc:
+            raise UserError(f"--bias = {show(args.bias)}: {exc}") from None
+        if not (math.isfinite(bias) and bias >= 0):
+            raise UserError(f"--bias = {show(args.bias)} must be a length >= 0 (the total width lost)")
+        if max(band_biases(bias, half)) > 0.5 * narrowest:
+            raise UserError(f"--bias = {show(args.bias)}: the band up to {max(band_biases(bias, half)) * 1e6:g} um "
+                            f"is beyond half the narrowest line of the box ({narrowest * 1e6:g} um, Table 4.3)")
+    settings = {}
+    for field, option, default in (("pop_size", "--pop-size", DEFAULT_POP_SIZE),
+                                   ("generations", "--generations", DEFAULT_GENERATIONS),
+                                   ("seed", "--seed", 1), ("n_jobs", "--n-jobs", 2)):
+        value = getattr(args, field)
+        settings[field] = check_run_setting(field, default if value is None else value, name=option,
+                                            error=UserError)
+    dur = f"{pulse.duration * 1e3:g}ms"
+    name = args.name or (f"design-{threshold:g}g-{pulse.kind}-{dur}"
+                         + (f"-b{bias * 1e6:g}um" if bias is not None else ""))
+    name = check_run_name(name, where="--name", key="--name")
+    variables = "\n".join(f'{v} = "table4.3"' for v in VARIABLES)
+    fixed = 'base = "design2"' + (f"\netch_bias = {_toml(bias)}  # m: every threshold is of the as-built design"
+                                   if bias is not None else "")
+    fab = ""
+    if "threshold_spread" in objectives:
+        fab = f"\n[fab]\nspread_bias = {_toml(list(band_biases(bias, half)))}  # m: the datasheet's band\n"
+    band = ""
+    if bias is not None and half > 0:
+        others = [b for b in band_biases(bias, half) if b != bias]
+        band = f"\nbias_band = {_toml(others)}  # m: the window holds over the bias band too"
+    description = f"Latch at {threshold:g} +- {tolerance:g} g ({pulse.kind} {dur}); minimise " + ", ".join(objectives)
+    problem = f"""# Written by `python -m latchopt design` ({args.threshold} +- {tolerance:g} g, {pulse.kind} {dur}).
+name = {_toml(name)}
+description = {_toml(description)}
+objectives = {_toml(objectives)}
+criterion = {_toml(args.criterion)}
+
+[variables]
+{variables}
+
+[fixed]
+{fixed}
+
+[pulse]
+kind = {_toml(pulse.kind)}
+duration = {_toml(pulse.duration)}
+
+[friction]
+mu = {_toml(list(mu))}
+
+[constraint]
+target_g = {_toml(threshold)}
+window_g = {_toml(tolerance)}{band}
+
+[search]
+max_g = {_toml(max(MAX_G_FACTOR * threshold, 1000.0))}
+{fab}"""
+    algorithm = "ga" if len(objectives) == 1 else "nsga2"
+    run = f"""# Written by `python -m latchopt design`: extend with
+#   python -m latchopt run run.toml --out run --generations N   (in this folder)
+problem = "problem.toml"
+name = {_toml(name)}
+seed = {settings['seed']}
+n_jobs = {settings['n_jobs']}
+
+[algorithm]
+name = {_toml(algorithm)}
+pop_size = {settings['pop_size']}
+initial = "window"  # generation 1 aimed at the target by the 1DOF estimate
+
+[termination]
+generations = {settings['generations']}
+"""
+    target = {"threshold_g": threshold, "tolerance_g": tolerance, "pulse": pulse, "mu": mu,
+              "criterion": args.criterion, "bias": bias, "band": half,
+              "max_g": max(MAX_G_FACTOR * threshold, 1000.0)}
+    return name, problem, run, target
+
+
+def _write_new(path: Path, text: str) -> None:
+    """Write ``path`` atomically (a temporary file in its folder, then a rename)."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _chosen(rd, spec) -> list[tuple[str, dict]]:
+    """(why, result row) of the designs the datasheet describes: the best feasible design of a
+    single objective, or the feasible front's end in each objective."""
+    from ..optimize.objectives import OBJECTIVES, WINDOW_CONSTRAINT_COLUMN
+
+    res = rd.tables.read("result")
+    feasible = res[res["feasible"]] if res is not None and not res.empty else None
+    if feasible is None or feasible.empty:
+        ev = rd.tables.read("evaluations")
+        latching = ev[ev["latches"]] if ev is not None and not ev.empty else None
+        if latching is None or latching.empty:
+            return []
+        return [("closest (infeasible)", latching.loc[latching[WINDOW_CONSTRAINT_COLUMN].idxmin()].to_dict())]
+    out: list[tuple[str, dict]] = []
+    seen: set[tuple] = set()
+    for name in spec.problem.objectives:
+        col = OBJECTIVES[name].column
+        row = feasible.loc[feasible[col].idxmin()].to_dict()
+        key = tuple(row[v] for v in spec.problem.variables)
+        if key not in seen:
+            seen.add(key)
+            out.append((f"least {name}" if len(spec.problem.objectives) > 1 else "best", row))
+    return out
+
+
+def cmd_design(args) -> int:
+    from argparse import Namespace
+
+    from ..archive.rundir import RunDirectory
+    from ..model.design import SensorDesign
+    from ..optimize.specs import load_run
+    from ..report.datasheet import Target, datasheet, plot_datasheet, summary_lines
+    from .runs import cmd_run
+
+    name, problem_text, run_text, tgt = _specs(args)
+    out = check_run_dir("--out", args.out) if args.out is not None else Path("designs") / name
+    if not args.out:
+        check_run_dir("--out", str(out))
+    plot_path = out / "datasheet.png"
+    # the specs are checked as `run` will read them before anything is written
+    with tempfile.TemporaryDirectory() as tmp:
+        (Path(tmp) / "problem.toml").write_text(problem_text)
+        (Path(tmp) / "run.toml").write_text(run_text)
+        new = load_run(str(Path(tmp) / "run.toml"))
+    problem_path, run_path = out / "problem.toml", out / "run.toml"
+    if run_path.exists() or problem_path.exists():
+        try:
+            old = load_run(str(run_path))
+        except LatchoptError as exc:
+            raise UserError(f"--out {show_path(str(out))} holds specs that do not load ({exc}); "
+                            "give another --out DIR") from None
+        if old.fingerprint() != new.fingerprint():
+            raise UserError(f"--out {show_path(str(out))} holds the specs of another design ({old.problem.name}); "
+                            "give another --out DIR, or run that one with python -m latchopt run "
+                            f"{show_path(str(run_path))} --out {show_path(str(out / 'run'))}")
+    else:
+        out.mkdir(parents=True, exist_ok=True)
+        _write_new(problem_path, problem_text)
+        _write_new(run_path, run_text)
+    code = cmd_run(Namespace(name=str(run_path), out=str(out / "run"), generations=args.generations,
+                             pop_size=None, seed=None, n_jobs=args.n_jobs, backend=None, scheduler=None,
+                             fresh=args.fresh))
+    if code != 0:
+        return code
+    spec = load_run(str(run_path))
+    rd = RunDirectory(out / "run")
+    chosen = _chosen(rd, spec)
+    if not chosen:
+        emit(f"[{name}] no design latches below {tgt['max_g']:g} g yet; extend the search with --generations N")
+        return 1
+    target = Target(tgt["threshold_g"], tgt["tolerance_g"], tgt["pulse"], tgt["mu"], tgt["criterion"], tgt["bias"],
+                    spec.problem.xtol_g, tgt["max_g"], tgt["band"])
+    sheets = []
+    line = ProgressLine()
+    start = time.perf_counter()
+    for k, (why, row) in enumerate(chosen):
+        design = SensorDesign.from_dict({v: float(row[v]) for v in spec.problem.variables},
+                                        base=spec.problem.base_design())
+        def show_progress(s: str, k: int = k) -> None:
+            line(f"[{name}] design {k + 1}/{len(chosen)}: {s}")
+
+        sheet = datasheet(design, target, progress=show_progress)
+        sheet["chosen_as"] = why
+        sheets.append(sheet)
+    line.done(f"[{name}] datasheet of {len(sheets)} design{'s' if len(sheets) > 1 else ''} in "
+              f"{time.perf_counter() - start:.0f} s")
+    doc = {"name": name, "target": {"threshold_g": target.threshold_g, "tolerance_g": target.tolerance_g,
+                                    "pulse": {"kind": target.pulse.kind, "duration_s": target.pulse.duration},
+                                    "mu": list(target.mu), "criterion": target.criterion, "etch_bias_m": target.bias},
+           "run": str(out / "run"), "designs": sheets}
+    text = json.dumps(doc, indent=2, default=float)
+    _write_new(out / "datasheet.json", text + "\n")
+    plot_datasheet(sheets[0], target, plot_path, title=f"{name}: {sheets[0]['chosen_as']} design")
+    if args.json:
+        emit(text)
+        return 0
+    lines = [f"\n[{name}] datasheet ({len(sheets)} design{'s' if len(sheets) > 1 else ''}; "
+             f"{out / 'datasheet.json'}, {plot_path}):"]
+    for sheet in sheets:
+        lines.append(f"-- {sheet['chosen_as']} --")
+        lines += ["  " + s for s in summary_lines(sheet, target)]
+    if chosen[0][0].startswith("closest"):
+        lines.append(_why_infeasible(sheets[0], target))
+    emit(*lines)
+    return 0
+
+
+def _why_infeasible(sheet: dict, target) -> str:
+    """What the closest design says about the target: the window it would need."""
+    mu0 = f"{target.mu[0]:g}"
+    ts = [sheet["threshold_g"][mu0]]
+    if target.bias is not None and target.band > 0:
+        ts += sheet["bias_band"]["threshold_g"][mu0]
+    need = max(abs(t - target.threshold_g) for t in ts)
+    where = (f" over the etch bias band {', '.join(f'{b * 1e6:g}' for b in sheet['bias_band']['etch_bias_m'])} um"
+             if target.bias is not None and target.band > 0 else "")
+    return (f"No design found holds {target.threshold_g:g} +- {target.tolerance_g:g} g{where}; the closest needs "
+            f"+- {need:.1f} g. Widen --tolerance, narrow --band, or extend the search with --generations N.")
