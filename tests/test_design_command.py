@@ -64,8 +64,8 @@ def test_design_ends_with_a_feasible_design_and_its_datasheet(tmp_path):
     best = pd.read_parquet(out / "run" / "result.parquet").iloc[0]
     assert d["threshold_g"]["0.3"] == best["threshold_g_mu0.3"]  # the same search as the archive's
     assert abs(d["threshold_g"]["0.3"] - 250) <= 5
-    assert [round(t * 1e3, 3) for t in d["duration_curve"]["duration_s"]] == [0.5, 1, 2, 5, 10, 20]
-    assert d["duration_curve"]["threshold_g"][2] == d["threshold_g"]["0.3"]  # 2 ms: the target pulse
+    assert [round(t * 1e3, 3) for t in d["duration_curve"]["duration_s"]] == [0.5, 0.7, 1, 1.5, 2, 3, 5, 7, 10, 15, 20]
+    assert d["duration_curve"]["threshold_g"][4] == d["threshold_g"]["0.3"]  # 2 ms: the target pulse
     assert d["bias_band"]["etch_bias_m"] == [0.5e-6, 1e-6, 1.5e-6]
     assert set(d["reset"]) == {"rotational-thesis", "vbeam-thesis"} and "buckling_ratio" in d["latch"]
     assert "datasheet" in r.stdout and "footprint" in r.stdout

@@ -33,8 +33,9 @@ from ..model.threshold import latch_threshold
 __all__ = ["Target", "DURATIONS", "DEFAULT_BAND", "BAND_HALF_WIDTH", "band_biases", "datasheet", "plot_datasheet"]
 
 #: pulse durations (s) of the T(duration) curve: the range of shock specifications a datasheet
-#: quotes (drop tests ~0.5 ms, transport shocks tens of ms)
-DURATIONS = (0.5e-3, 1e-3, 2e-3, 5e-3, 10e-3, 20e-3)
+#: quotes (drop tests ~0.5 ms, transport shocks tens of ms), a 1-1.5-2-3-5-7 series (the curve
+#: dips below the quasi-static limit near the sensor's half period and rises to it beyond)
+DURATIONS = (0.5e-3, 0.7e-3, 1e-3, 1.5e-3, 2e-3, 3e-3, 5e-3, 7e-3, 10e-3, 15e-3, 20e-3)
 #: the etch biases (m) of the band without a given bias: Section 5.1 fits ~1 um
 DEFAULT_BAND = (0.5e-6, 1.0e-6, 1.5e-6)
 #: half-width (m) of the band around a given bias
@@ -184,8 +185,11 @@ def plot_datasheet(sheet: dict, target: Target, path: Path, title: str = "") -> 
     ax[0].set_ylabel("threshold (g)")
     ax[0].legend(fontsize=8)
     band = sheet["bias_band"]
-    for mu, ts in band["threshold_g"].items():
-        ax[1].plot([b * 1e6 for b in band["etch_bias_m"]], ts, "o-", label=f"T(µ {mu})")
+    for k, (mu, ts) in enumerate(band["threshold_g"].items()):
+        ax[1].plot([b * 1e6 for b in band["etch_bias_m"]], ts, "o-", color=f"C{k}", label=f"T(µ {mu})")
+        ax[1].plot([sheet["etch_bias_m"] * 1e6], [sheet["threshold_g"][mu]], "*", ms=12, color=f"C{k}")
+    ax[1].plot([], [], "k*", ms=10, ls="none", label="the design " + ("as built" if target.bias is not None
+                                                                      else "as drawn"))
     ax[1].set_xlabel("etch bias (µm, total width lost)")
     ax[1].set_ylabel("threshold (g)")
     ax[1].legend(fontsize=8)
