@@ -122,6 +122,15 @@ def test_with_a_bias_the_band_is_the_window_and_threshold_agrees(tmp_path):
     (("--threshold", "250g", "--band", "0.5um"), "--band"),
     (("--threshold", "250g", "--mu", "0.3,x"), "--mu"),
     (("--threshold", "250g", "--pop-size", "1"), "--pop-size"),
+    (("--threshold", "250g", "--generations", "0"), "--generations"),
+    (("--threshold", "3e5g"), "--threshold"),
+    (("--threshold", "250g", "--mu", "0.3,0.3000001"), "--mu"),
+    (("--threshold", "250g", "--minimise", "yield"), "--minimise"),
+    (("--threshold", "250g", "--minimise", "duration_spread"), "--minimise"),
+    (("--threshold", "250g", "--mu", "0.3", "--minimise", "friction_sensitivity"), "--minimise"),
+    (("--threshold", "250g", "--bias", "1um", "--band", "1um"), "--band"),
+    (("--threshold", "250g", "--name", ""), "--name"),
+    (("--threshold", "250g", "--name", "a/b"), "--name"),
 ])
 def test_bad_input_is_one_line_and_writes_nothing(tmp_path, argv, field):
     out = tmp_path / "d"
@@ -130,6 +139,31 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, argv, field):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and field in lines[0] and "Traceback" not in r.stderr, r.stderr
     assert not out.exists()
+
+
+@pytest.mark.parametrize("make", ["file", "link", "other files"])
+def test_a_run_folder_that_cannot_take_the_run_is_refused_before_any_spec_is_written(tmp_path, make):
+    out = tmp_path / "d"
+    out.mkdir()
+    if make == "file":
+        (out / "run").write_text("x")
+    elif make == "link":
+        (out / "run").symlink_to(tmp_path / "nowhere")
+    else:
+        (out / "run").mkdir()
+        (out / "run" / "notes.txt").write_text("mine")
+    r = cli("design", *TINY, "--out", str(out))
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "--out" in r.stderr, r.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["run"]  # no spec written
+
+
+def test_help_and_json_only_on_stdout(tmp_path):
+    assert cli("design", "--help").returncode == 0
+    r = cli("design", *TINY, "--out", str(tmp_path / "j"), "--json")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)  # nothing else on stdout: the run's lines went to stderr
+    assert doc["designs"][0]["chosen_as"] == "best" and "ga 1/1" in r.stderr
+    assert oct((tmp_path / "j" / "datasheet.json").stat().st_mode & 0o777) == "0o644"
 
 
 def test_the_default_tolerance_is_two_percent(tmp_path):
@@ -144,3 +178,6 @@ def test_the_default_tolerance_is_two_percent(tmp_path):
     assert target["tolerance_g"] == 5.0 and name == "design-250g-step-3ms"
     assert 'kind = "step"' in problem and "window_g = 5.0" in problem and "bias_band" not in problem
     assert math.isclose(target["pulse"].duration, 3e-3)
+    args.threshold = "1e5"
+    assert _specs(args)[0] == "design-100000g-step-3ms"
+

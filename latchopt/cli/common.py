@@ -251,7 +251,15 @@ class ProgressLine:
             self.stream.write("\r\x1b[K" + text)
             self.stream.flush()
 
+    def clear(self) -> None:
+        if self.live:
+            self.stream.write("\r\x1b[K")
+            self.stream.flush()
+
     def done(self, text: str) -> None:
         if self.live:
             self.stream.write("\r\x1b[K")
-        emit(text)
+        if self.stream is sys.stdout:
+            emit(text)
+        else:
+            print(text, file=self.stream, flush=True)

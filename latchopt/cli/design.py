@@ -20,9 +20,12 @@ ends with the datasheet of the chosen design (single objective) or of each end o
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import math
 import os
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -46,13 +49,15 @@ DEFAULT_GENERATIONS = 10
 #: highest threshold searched, as a multiple of the target (a design that does not latch there
 #: is infeasible)
 MAX_G_FACTOR = 4.0
+#: highest target: its search reaches MAX_G_FACTOR x it, at most the specs' 1e6 g
+MAX_THRESHOLD_G = 1e6 / MAX_G_FACTOR
 
 
 def add_commands(sub) -> None:
     p = sub.add_parser("design", help="from a datasheet target to a checked design: specs, search, datasheet")
     p.add_argument("--threshold", required=True, metavar="G", help="the threshold to latch at: 250g (or 250)")
     p.add_argument("--tolerance", default=None, metavar="G",
-                   help=f"the window half-width: 5g [{DEFAULT_TOLERANCE:.0%} of the threshold]")
+                   help=f"the window half-width: 5g [{DEFAULT_TOLERANCE * 100:g} %% of the threshold]")
     p.add_argument("--pulse", default="half-sine:5.9ms", metavar="KIND:DURATION",
                    help=f"the shock: {', '.join(PULSE_SHAPES)} with a duration (half-sine:2ms) [half-sine:5.9ms]")
     p.add_argument("--bias", default=None, metavar="LENGTH",
@@ -77,6 +82,11 @@ def add_commands(sub) -> None:
     p.add_argument("--fresh", action="store_true", help="start the search over (old results moved aside)")
     p.add_argument("--json", action="store_true", help="print the datasheet as JSON")
     p.set_defaults(func=cmd_design)
+
+
+def _label(x: float) -> str:
+    """A number as a run name takes it: 250 -> '250', 1e5 -> '1e05' (no '+')."""
+    return f"{x:g}".replace("+", "")
 
 
 def _g(option: str, text: str) -> float:
@@ -104,6 +114,10 @@ def _mu(text: str) -> tuple[float, ...]:
         values.append(v)
     if len(set(values)) != len(values):
         raise UserError(f"--mu = {show(text)} repeats a value")
+    if len({f"{v:g}" for v in values}) != len(values):  # the tables name a column per mu by its %g
+        alike = ", ".join(f"{v:g}" for v in values)
+        raise UserError(f"--mu = {show(text)}: two values look alike in 6 digits ({alike}); give friction "
+                        "coefficients that differ in 6 significant digits")
     return tuple(values)
 
 
@@ -119,7 +133,17 @@ def _objectives(text: str) -> list[str]:
                             f"{', '.join(OBJECTIVES)}")
     if len(set(names)) != len(names):
         raise UserError(f"--minimise = {show(text)} repeats an objective")
+    for n in names:
+        if n in NEEDS_A_SPEC:
+            raise UserError(f"--minimise = {show(text)}: {n} {NEEDS_A_SPEC[n]}; write a problem spec for it "
+                            "(docs/specs.md) and run it with python -m latchopt run")
     return names
+
+
+#: objectives a design target cannot state on its own
+NEEDS_A_SPEC = {"yield": "needs a wafer model ([fab.yield]: bias scatter, friction range)",
+                "duration_spread": "needs several pulse durations",
+                "reset_margin": "needs a [reset] actuator table"}
 
 
 def _toml(value) -> str:
@@ -139,6 +163,9 @@ def _specs(args) -> tuple[str, str, str, dict]:
     from ..report.datasheet import band_biases
 
     threshold = _g("--threshold", args.threshold)
+    if threshold > MAX_THRESHOLD_G:
+        raise UserError(f"--threshold = {show(args.threshold)} must be at most {MAX_THRESHOLD_G:g} g (the search "
+                        f"reaches {MAX_G_FACTOR:g} x the target, at most 1e6 g)")
     tolerance = _g("--tolerance", args.tolerance) if args.tolerance is not None else DEFAULT_TOLERANCE * threshold
     if tolerance >= threshold:
         raise UserError(f"--tolerance = {show(args.tolerance)} must be smaller than --threshold = "
@@ -149,6 +176,8 @@ def _specs(args) -> tuple[str, str, str, dict]:
                         f"({', '.join(PULSE_SHAPES)}:DURATION), not a sampled trace")
     mu = _mu(args.mu)
     objectives = _objectives(args.minimise)
+    if "friction_sensitivity" in objectives and len(mu) < 2:
+        raise UserError(f"--minimise friction_sensitivity needs two --mu values (got --mu = {show(args.mu)})")
     if args.criterion not in CRITERIA:
         raise UserError(f"--criterion = {show(args.criterion)}: choose one of {', '.join(CRITERIA)}")
     from ..model.design import TABLE_4_3_BOUNDS
@@ -173,7 +202,8 @@ def _specs(args) -> tuple[str, str, str, dict]:
         if not (math.isfinite(bias) and bias >= 0):
             raise UserError(f"--bias = {show(args.bias)} must be a length >= 0 (the total width lost)")
         if max(band_biases(bias, half)) > 0.5 * narrowest:
-            raise UserError(f"--bias = {show(args.bias)}: the band up to {max(band_biases(bias, half)) * 1e6:g} um "
+            what = f"--band = {show(args.band)}" if args.band is not None else f"--bias = {show(args.bias)}"
+            raise UserError(f"{what}: the band up to {max(band_biases(bias, half)) * 1e6:g} um "
                             f"is beyond half the narrowest line of the box ({narrowest * 1e6:g} um, Table 4.3)")
     settings = {}
     for field, option, default in (("pop_size", "--pop-size", DEFAULT_POP_SIZE),
@@ -182,10 +212,17 @@ def _specs(args) -> tuple[str, str, str, dict]:
         value = getattr(args, field)
         settings[field] = check_run_setting(field, default if value is None else value, name=option,
                                             error=UserError)
+    if settings["generations"] < 1:
+        raise UserError(f"--generations = {settings['generations']}: a design needs at least one generation")
     dur = f"{pulse.duration * 1e3:g}ms"
-    name = args.name or (f"design-{threshold:g}g-{pulse.kind}-{dur}"
-                         + (f"-b{bias * 1e6:g}um" if bias is not None else ""))
-    name = check_run_name(name, where="--name", key="--name")
+    if args.name is not None and not args.name:
+        raise UserError("--name = '' is empty: give a name, or leave --name out for design-<T>g-<pulse>")
+    name = args.name or (f"design-{_label(threshold)}g-{pulse.kind}-{_label(pulse.duration * 1e3)}ms"
+                         + (f"-b{_label(bias * 1e6)}um" if bias is not None else ""))
+    try:
+        name = check_run_name(name, key="--name")
+    except LatchoptError as exc:
+        raise UserError(str(exc)) from None
     variables = "\n".join(f'{v} = "table4.3"' for v in VARIABLES)
     fixed = 'base = "design2"' + (f"\netch_bias = {_toml(bias)}  # m: every threshold is of the as-built design"
                                    if bias is not None else "")
@@ -246,15 +283,44 @@ generations = {settings['generations']}
 
 
 def _write_new(path: Path, text: str) -> None:
-    """Write ``path`` atomically (a temporary file in its folder, then a rename)."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """Write ``path`` atomically, readable by all as the archive's files are."""
+    from ..archive.atomic import atomic_write_bytes
+
+    atomic_write_bytes(path, text.encode())
+
+
+def _finite(obj):
+    """The datasheet with a threshold that was not found (inf: no latching below max_g) as null."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    return obj
+
+
+def _check_archive_dir(out: Path) -> None:
+    """``DIR/run`` can take the run: absent, an empty directory or a run (as the runner checks)."""
+    from ..archive.rundir import RunDirectory
+
+    run = out / "run"
+    if run.is_symlink() or (os.path.lexists(run) and not run.is_dir()):
+        raise UserError(f"--out {show_path(str(out))}: {show_path(str(run))} is a file or a link, not the run's "
+                        "directory; give another --out DIR")
+    rd = RunDirectory(run)
+    if run.is_dir() and not rd.is_empty() and not rd.exists():
+        raise UserError(f"--out {show_path(str(out))}: {show_path(str(run))} is not empty and holds no run; "
+                        "nothing was changed; give another --out DIR")
+
+
+def _differences(old, new) -> str:
+    """What differs between the run spec in DIR and the one this command asks for."""
+    if old.problem.to_dict() != new.problem.to_dict():
+        return f"the specs of another design ({old.problem.description or old.problem.name})"
+    diff = [f"{f} {getattr(old, f)} (asked: {getattr(new, f)})" for f in ("pop_size", "seed", "algorithm")
+            if getattr(old, f) != getattr(new, f)]
+    return "the same design searched with " + (", ".join(diff) or "other run settings")
 
 
 def _chosen(rd, spec) -> list[tuple[str, dict]]:
@@ -285,6 +351,7 @@ def _chosen(rd, spec) -> list[tuple[str, dict]]:
 def cmd_design(args) -> int:
     from argparse import Namespace
 
+    from ..archive.atomic import atomic_write_bytes
     from ..archive.rundir import RunDirectory
     from ..model.design import SensorDesign
     from ..optimize.specs import load_run
@@ -295,12 +362,17 @@ def cmd_design(args) -> int:
     out = check_run_dir("--out", args.out) if args.out is not None else Path("designs") / name
     if not args.out:
         check_run_dir("--out", str(out))
+    _check_archive_dir(out)
     plot_path = out / "datasheet.png"
     # the specs are checked as `run` will read them before anything is written
     with tempfile.TemporaryDirectory() as tmp:
         (Path(tmp) / "problem.toml").write_text(problem_text)
         (Path(tmp) / "run.toml").write_text(run_text)
-        new = load_run(str(Path(tmp) / "run.toml"))
+        try:
+            new = load_run(str(Path(tmp) / "run.toml"))
+        except LatchoptError as exc:  # a combination the options cannot say (each was checked)
+            raise UserError(f"design: the problem it would write is refused: {str(exc).replace(tmp + '/', '')}") \
+                from None
     problem_path, run_path = out / "problem.toml", out / "run.toml"
     if run_path.exists() or problem_path.exists():
         try:
@@ -309,28 +381,31 @@ def cmd_design(args) -> int:
             raise UserError(f"--out {show_path(str(out))} holds specs that do not load ({exc}); "
                             "give another --out DIR") from None
         if old.fingerprint() != new.fingerprint():
-            raise UserError(f"--out {show_path(str(out))} holds the specs of another design ({old.problem.name}); "
-                            "give another --out DIR, or run that one with python -m latchopt run "
-                            f"{show_path(str(run_path))} --out {show_path(str(out / 'run'))}")
+            raise UserError(f"--out {show_path(str(out))} holds {_differences(old, new)}; give another --out DIR, "
+                            f"or continue that one with python -m latchopt run {show_path(str(run_path))} --out "
+                            f"{show_path(str(out / 'run'))}")
     else:
         out.mkdir(parents=True, exist_ok=True)
         _write_new(problem_path, problem_text)
         _write_new(run_path, run_text)
-    code = cmd_run(Namespace(name=str(run_path), out=str(out / "run"), generations=args.generations,
-                             pop_size=None, seed=None, n_jobs=args.n_jobs, backend=None, scheduler=None,
-                             fresh=args.fresh))
+    # with --json, stdout holds the datasheet alone: the run's lines go to stderr
+    with contextlib.redirect_stdout(sys.stderr) if args.json else contextlib.nullcontext():
+        code = cmd_run(Namespace(name=str(run_path), out=str(out / "run"), generations=args.generations,
+                                 pop_size=None, seed=None, n_jobs=args.n_jobs, backend=None, scheduler=None,
+                                 fresh=args.fresh))
     if code != 0:
         return code
     spec = load_run(str(run_path))
     rd = RunDirectory(out / "run")
     chosen = _chosen(rd, spec)
     if not chosen:
-        emit(f"[{name}] no design latches below {tgt['max_g']:g} g yet; extend the search with --generations N")
+        print(f"[{name}] no design latches below {tgt['max_g']:g} g yet; extend the search with --generations N",
+              file=sys.stderr if args.json else sys.stdout)
         return 1
     target = Target(tgt["threshold_g"], tgt["tolerance_g"], tgt["pulse"], tgt["mu"], tgt["criterion"], tgt["bias"],
                     spec.problem.xtol_g, tgt["max_g"], tgt["band"])
     sheets = []
-    line = ProgressLine()
+    line = ProgressLine(sys.stderr if args.json else sys.stdout)
     start = time.perf_counter()
     for k, (why, row) in enumerate(chosen):
         design = SensorDesign.from_dict({v: float(row[v]) for v in spec.problem.variables},
@@ -347,9 +422,11 @@ def cmd_design(args) -> int:
                                     "pulse": {"kind": target.pulse.kind, "duration_s": target.pulse.duration},
                                     "mu": list(target.mu), "criterion": target.criterion, "etch_bias_m": target.bias},
            "run": str(out / "run"), "designs": sheets}
-    text = json.dumps(doc, indent=2, default=float)
+    text = json.dumps(_finite(doc), indent=2, default=float, allow_nan=False)
     _write_new(out / "datasheet.json", text + "\n")
-    plot_datasheet(sheets[0], target, plot_path, title=f"{name}: {sheets[0]['chosen_as']} design")
+    png = io.BytesIO()
+    plot_datasheet(sheets[0], target, png, title=f"{name}: {sheets[0]['chosen_as']} design")
+    atomic_write_bytes(plot_path, png.getvalue())
     if args.json:
         emit(text)
         return 0
@@ -373,5 +450,7 @@ def _why_infeasible(sheet: dict, target) -> str:
     need = max(abs(t - target.threshold_g) for t in ts)
     where = (f" over the etch bias band {', '.join(f'{b * 1e6:g}' for b in sheet['bias_band']['etch_bias_m'])} um"
              if target.bias is not None and target.band > 0 else "")
+    fixes = [f"widen --tolerance (to {need:.1f}g)" if need < target.threshold_g else "",
+             "narrow --band" if where else "", "extend the search with --generations N"]
     return (f"No design found holds {target.threshold_g:g} +- {target.tolerance_g:g} g{where}; the closest needs "
-            f"+- {need:.1f} g. Widen --tolerance, narrow --band, or extend the search with --generations N.")
+            f"+- {need:.1f} g: " + ", ".join(f for f in fixes if f) + ".")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+import time
 import warnings
 
 from ..units import check_number, one_line
@@ -91,7 +92,7 @@ def cmd_calibrate(args) -> int:
     from ..archive.atomic import atomic_write_bytes
     from ..errors import InputError
     from ..fab.calibrate import calibrate, read_measurements
-    from .common import check_plot_path, read_criterion
+    from .common import ProgressLine, check_plot_path, read_criterion
 
     plot = check_plot_path("--plot", args.plot) if args.plot is not None else None
     bias = None if args.bias is None else check_number("--bias", args.bias, lo=0.0, hi=1e-4, dimension="length",
@@ -102,11 +103,15 @@ def cmd_calibrate(args) -> int:
         measurements = read_measurements(args.data)  # errors name the file, line and column
     except InputError as exc:
         raise UserError(str(exc)) from None
+    line = ProgressLine(sys.stderr)  # one updating line on a terminal
+    start = time.perf_counter()
     try:
-        cal = calibrate(measurements, criterion=criterion, bias=bias,
-                        progress=lambda line: print(f"[calibrate] {line}", file=sys.stderr, flush=True))
+        cal = calibrate(measurements, criterion=criterion, bias=bias, progress=lambda s: line(f"[calibrate] {s}"))
     except InputError as exc:
+        line.clear()
         raise UserError(f"{one_line(args.data)}: {exc}") from None
+    line.done(f"[calibrate] {cal.thresholds_computed} 2DOF thresholds ({cal.simulations} simulations) in "
+              f"{time.perf_counter() - start:.0f} s")
     if plot is not None:
         from ..report.plots import plot_calibration
 
@@ -123,6 +128,7 @@ def cmd_calibrate(args) -> int:
                                           f"{cal.etch_bias_ci[1] * 1e6:.3f}] um")]
     lines += [f"  mu {c}: {v:.4f}, 95 % interval [{cal.mu_ci[c][0]:.4f}, {cal.mu_ci[c][1]:.4f}]"
               for c, v in cal.mu.items()]
+    lines.append(f"  fit: {cal.fit_quality}")
     lines.append(f"  chi2 {cal.chi2:.4g} on {cal.dof} degrees of freedom; residuals (fitted - measured):")
     lines += [f"    {d} {c}: measured {m:.3f} g, fitted {f:.3f} g, residual {f - m:+.3f} g"
               for d, c, m, f in zip(cal.designs, cal.conditions, cal.measured_g, cal.fitted_g, strict=True)]

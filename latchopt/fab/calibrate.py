@@ -15,6 +15,24 @@ on its own condition's mu only, so the Jacobian is assembled row by row from two
 differences (0.02 um, 0.01: some 0.7 g and 1 g on Design 2, far above the 0.002 g search
 noise) instead of one full model evaluation per unknown.
 
+Cost (issue 22: a fit in minutes). Measured on a 4-row case, 2 designs x 2 conditions, with
+``python benchmarks/bench_calibrate.py``; see docs/fabrication.md):
+
+* the same fit on the single-factor 1DOF model first (A.2.2, ~1 ms a threshold) gives the
+  start: it lands within a few % of the 2DOF optimum, which then takes 2-3 iterations;
+* after the first Jacobian by differences, Broyden's rank-one update along each step: one
+  threshold per row per iteration instead of three; the covariance still comes from
+  differences at the optimum;
+* a threshold belongs to (design, pulse, b, mu), so rows of one design under conditions whose
+  mu coincide share it;
+* the fit stops when a full Gauss-Newton step promises less than the noise of the cost
+  (thresholds known to 0.002 g), where scipy's relative tolerances alone would chase that
+  noise with ever smaller trust-region steps.
+
+Dropped: warm-starting each threshold search from the nearest one already found, moved along
+the Jacobian (6.6 simulations a search against 6.3 from the 1DOF start), and the full-secant
+search (252 simulations against 266 for the fit).
+
 Uncertainties: 95 % intervals from the Gauss-Newton covariance at the optimum,
 (J^T J)^-1 with J the sigma-scaled Jacobian, times the residual variance chi^2 / (n - p) when
 no sigma_g is given. That is the linearised (Wald) interval; the thresholds are close to
@@ -37,7 +55,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..errors import DesignError, InputError
+from ..errors import DesignError, InputError, IntegrationError
 from ..model.design import SensorDesign
 from ..model.dynamics.simulate import CRITERIA
 from ..model.pulses import Pulse, half_sine, pulse_from_text
@@ -55,6 +73,10 @@ MAX_MEASUREMENTS = 1000
 _BIAS_STEP = 0.02e-6  # m, forward-difference step of the bias
 _MU_STEP = 0.01  # forward-difference step of a friction coefficient
 _XTOL_G = 0.002  # threshold precision (g) inside the fit
+#: the fit's stop, besides the noise rule of ``settled`` (in calibrate): scipy's relative change
+#: of x or of the cost, as tight as before; the 95 % intervals are 100-1000x wider than either
+_FIT_XTOL = 1e-6
+_FIT_FTOL = 1e-8
 _MU_BOUNDS = (0.0, 2.0)
 _MIN_LINE = 0.5e-6  # m: the narrowest as-built line the fit may assume
 _RANK_LIMIT = 1e6  # condition number of J above which b and mu are not separable
@@ -95,10 +117,36 @@ class Calibration:
     criterion: str
     bias_fixed: bool
     thresholds_computed: int
+    simulations: int = 0  # of every threshold search of the fit
+    sigma_known: bool = False  # every measurement gave its sigma_g
 
     @property
     def residuals_g(self) -> tuple[float, ...]:
         return tuple(f - m for f, m in zip(self.fitted_g, self.measured_g, strict=True))
+
+    @property
+    def fit_quality(self) -> str:
+        """What chi^2 says, in a sentence: with every sigma_g given, how likely a fit this poor is
+        if the model and the sigmas are right (the chi^2 distribution's tail); without them, the
+        residuals set the scatter, so chi^2 is only their sum of squares (g^2)."""
+        rms = math.sqrt(sum(r * r for r in self.residuals_g) / len(self.residuals_g))
+        if self.dof <= 0:
+            return (f"{len(self.measured_g)} thresholds for as many unknowns: the fit passes through every "
+                    "measurement and cannot test the model; the intervals are not defined without spare data")
+        if not self.sigma_known:
+            return (f"no sigma_g given: chi2 {self.chi2:.4g} is the sum of squared residuals in g^2 (rms "
+                    f"{rms:.3g} g over {self.dof} spare degree(s) of freedom); the intervals take that scatter "
+                    "as the measurements' own, so they widen with a poor fit; give sigma_g to test the model")
+        from scipy.stats import chi2 as chi2_dist
+
+        p = float(chi2_dist.sf(self.chi2, self.dof))
+        if p >= 0.05:
+            return (f"chi2 {self.chi2:.4g} on {self.dof} degree(s) of freedom (p = {p:.2g}): the residuals "
+                    "are as large as the given sigma_g make likely; the model fits these data")
+        return (f"chi2 {self.chi2:.4g} on {self.dof} degree(s) of freedom: if the model and the given sigma_g were "
+                f"right, a fit this poor would happen with probability {p:.2g}; either the sigma_g are too "
+                f"small (the residuals' rms is {rms:.3g} g) or one etch bias and one mu per condition cannot "
+                "reproduce these thresholds (a model error: damping, the pulse, the criterion)")
 
     def to_dict(self) -> dict:
         return {"etch_bias": self.etch_bias, "etch_bias_ci": list(self.etch_bias_ci), "mu": dict(self.mu),
@@ -107,7 +155,8 @@ class Calibration:
                 "measurements": [{"design": d, "condition": c, "measured_g": m, "fitted_g": f, "residual_g": f - m}
                                  for d, c, m, f in zip(self.designs, self.conditions, self.measured_g, self.fitted_g,
                                                        strict=True)],
-                "thresholds_computed": self.thresholds_computed}
+                "thresholds_computed": self.thresholds_computed, "simulations": self.simulations,
+                "fit_quality": self.fit_quality}
 
 
 def _design(text: str, where: str, base: Path) -> SensorDesign:
@@ -221,55 +270,110 @@ def calibrate(measurements: list[Measurement], *, criterion: str = "full", bias:
     index = {c: i for i, c in enumerate(conditions)}
     sigma = np.array([m.sigma_g if m.sigma_g is not None else 1.0 for m in measurements])
     measured = np.array([m.threshold_g for m in measurements])
-    cache: dict[tuple[int, float, float], float] = {}
-
-    def threshold(i: int, b: float, mu: float) -> float:
-        key = (i, b, mu)
-        if key not in cache:
-            m = measurements[i]
-            try:
-                built = m.design.replace(etch_bias=float(b))
-            except DesignError as exc:
-                raise CalibrationError(f"etch bias {b * 1e6:.4g} um is impossible for {m.design_name}: {exc}") from None
-            r = latch_threshold(built, mu, pulse=m.pulse, criterion=criterion, xtol_g=_XTOL_G)
-            # a design that stops latching is far from any measurement: its max_g stands in
-            cache[key] = r.threshold_g if r.latches else 1000.0
-        return cache[key]
+    # a threshold belongs to (design, pulse, b, mu), not to a row: rows of one design and pulse
+    # under conditions whose mu coincide (the start, and the differences) share it
+    sensors = {key: k for k, key in enumerate(dict.fromkeys((m.design, m.pulse) for m in measurements))}
+    row_sensor = [sensors[(m.design, m.pulse)] for m in measurements]
+    counts = {"simulations": 0, "thresholds": 0}
 
     def unpack(x):
         b = bias if bias is not None else x[0] * 1e-6
         mus = x[1:] if bias is None else x
         return b, mus
 
-    def residuals(x):
-        b, mus = unpack(x)
-        t = np.array([threshold(i, b, float(mus[index[m.condition]])) for i, m in enumerate(measurements)])
-        if progress is not None:
-            progress(f"bias {b * 1e6:.4f} um, mu " + ", ".join(f"{c} {float(v):.4f}" for c, v in zip(conditions, mus,
-                                                                                                       strict=True))
-                     + f": rms residual {float(np.sqrt(np.mean((t - measured) ** 2))):.3f} g")
-        return (t - measured) / sigma
+    def model_fit(model: str, rule: str, x0: np.ndarray, report: Callable[[str], None] | None):
+        """least_squares of the thresholds of ``model`` under ``rule`` from ``x0``: (fit, the
+        Jacobian by differences at its optimum, the thresholds there)."""
+        cache: dict[tuple[int, float, float], float] = {}
 
-    def jacobian(x):
-        b, mus = unpack(x)
-        jac = np.zeros((n, p))
-        for i, m in enumerate(measurements):
-            c = index[m.condition]
-            mu = float(mus[c])
-            t0 = threshold(i, b, mu)
-            # forward differences, stepping back at an upper bound
-            dmu = _MU_STEP if mu + _MU_STEP <= _MU_BOUNDS[1] else -_MU_STEP
-            jac[i, c + (bias is None)] = (threshold(i, b, mu + dmu) - t0) / dmu / sigma[i]
-            if bias is None:
-                db = _BIAS_STEP if b + _BIAS_STEP <= limit else -_BIAS_STEP
-                jac[i, 0] = (threshold(i, b + db, mu) - t0) / (db * 1e6) / sigma[i]
-        return jac
+        def threshold(i: int, b: float, mu: float) -> float:
+            key = (row_sensor[i], b, mu)
+            if key not in cache:
+                m = measurements[i]
+                try:
+                    built = m.design.replace(etch_bias=float(b))
+                except DesignError as exc:
+                    raise CalibrationError(f"etch bias {b * 1e6:.4g} um is impossible for {m.design_name}: "
+                                           f"{exc}") from None
+                r = latch_threshold(built, mu, pulse=m.pulse, model=model, criterion=rule, xtol_g=_XTOL_G)
+                if model == "2dof":
+                    counts["simulations"] += r.simulations
+                    counts["thresholds"] += 1
+                # a design that stops latching is far from any measurement: its max_g stands in
+                cache[key] = r.threshold_g if r.latches else 1000.0
+            return cache[key]
+
+        def residuals(x, quiet=False):
+            b, mus = unpack(x)
+            t = np.array([threshold(i, b, float(mus[index[m.condition]])) for i, m in enumerate(measurements)])
+            if report is not None and not quiet:
+                report(f"bias {b * 1e6:.4f} um, mu " + ", ".join(f"{c} {float(v):.4f}" for c, v in
+                                                                 zip(conditions, mus, strict=True))
+                       + f": rms residual {float(np.sqrt(np.mean((t - measured) ** 2))):.3f} g "
+                       f"({counts['thresholds']} thresholds)")
+            return (t - measured) / sigma
+
+        def differences(x):
+            """The Jacobian by forward differences: two thresholds per row (fewer where shared)."""
+            b, mus = unpack(x)
+            jac = np.zeros((n, p))
+            for i, m in enumerate(measurements):
+                c = index[m.condition]
+                mu = float(mus[c])
+                t0 = threshold(i, b, mu)
+                # forward differences, stepping back at an upper bound
+                dmu = _MU_STEP if mu + _MU_STEP <= _MU_BOUNDS[1] else -_MU_STEP
+                jac[i, c + (bias is None)] = (threshold(i, b, mu + dmu) - t0) / dmu / sigma[i]
+                if bias is None:
+                    db = _BIAS_STEP if b + _BIAS_STEP <= limit else -_BIAS_STEP
+                    jac[i, 0] = (threshold(i, b + db, mu) - t0) / (db * 1e6) / sigma[i]
+            return jac
+
+        last: dict = {}
+
+        def jacobian(x):
+            """Differences at the start, then Broyden's rank-one update along each step (the
+            thresholds are close to linear in b and mu, so the secant along the step is what
+            changed): one threshold per row per iteration instead of three."""
+            r = residuals(x, quiet=True)
+            if not last:
+                jac = differences(x)
+            else:
+                dx, dr = x - last["x"], r - last["r"]
+                step = float(dx @ dx)
+                jac = last["jac"] + np.outer(dr - last["jac"] @ dx, dx) / step if step > 0 else last["jac"]
+            last.update(x=np.array(x, dtype=float), r=r, jac=jac)
+            return jac
+
+        def settled(intermediate_result) -> None:
+            """Stop when a full Gauss-Newton step promises less than the noise of the cost: the
+            thresholds are known to _XTOL_G, so a smaller improvement is not one (scipy's
+            relative ftol and xtol would chase that noise with ever smaller steps)."""
+            f, jac = intermediate_result.fun, last.get("jac")
+            if jac is None:
+                return
+            gain = jac @ np.linalg.lstsq(jac, f, rcond=None)[0]
+            promised = 0.5 * float(gain @ gain)
+            noise = float(np.sum(np.abs(f) * _XTOL_G / sigma) + 0.5 * np.sum((_XTOL_G / sigma) ** 2))
+            if promised < noise:
+                raise StopIteration
+
+        fit = least_squares(residuals, x0, jac=jacobian, bounds=(lo, hi), x_scale="jac", xtol=_FIT_XTOL,
+                            ftol=_FIT_FTOL, callback=settled)
+        b, mus = unpack(fit.x)
+        t_fit = tuple(threshold(i, b, float(mus[index[m.condition]])) for i, m in enumerate(measurements))
+        return fit, differences(fit.x), t_fit
 
     x0 = np.array(([] if bias is not None else [min(start_bias, 0.5 * limit) * 1e6]) + [start_mu] * len(conditions))
     lo = ([] if bias is not None else [0.0]) + [_MU_BOUNDS[0]] * len(conditions)
     hi = ([] if bias is not None else [limit * 1e6]) + [_MU_BOUNDS[1]] * len(conditions)
-    fit = least_squares(residuals, x0, jac=jacobian, bounds=(lo, hi), x_scale="jac", xtol=1e-6, ftol=1e-8)
-    jac = jacobian(fit.x)
+    # the same fit on the single-factor 1DOF model first (A.2.2, ~1 ms a threshold): it lands
+    # within a few % of the 2DOF optimum, which then needs 2-3 iterations instead of ~8
+    try:
+        x0 = model_fit("1dof-single", "first-stop", x0, None)[0].x
+    except (CalibrationError, IntegrationError, ValueError):  # a self-locking latch: the plain start
+        pass
+    fit, jac, t_fit = model_fit("2dof", criterion, x0, progress)
     singular = np.linalg.svd(jac, compute_uv=False)
     if singular[-1] <= 0 or singular[0] / singular[-1] > _RANK_LIMIT:
         designs = sorted({m.design_name for m in measurements})
@@ -289,12 +393,12 @@ def calibrate(measurements: list[Measurement], *, criterion: str = "full", bias:
         mu_half = half[1:]
     else:
         b_ci, mu_half = (b, b), half
-    t_fit = tuple(threshold(i, b, float(mus[index[m.condition]])) for i, m in enumerate(measurements))
     return Calibration(
         etch_bias=float(b), etch_bias_ci=(float(b_ci[0]), float(b_ci[1])),
         mu={c: float(mus[k]) for c, k in index.items()},
         mu_ci={c: (float(mus[k] - mu_half[k]), float(mus[k] + mu_half[k])) for c, k in index.items()},
         fitted_g=t_fit, measured_g=tuple(float(v) for v in measured),
         conditions=tuple(m.condition for m in measurements), designs=tuple(m.design_name for m in measurements),
-        chi2=chi2, dof=dof, criterion=criterion, bias_fixed=bias is not None, thresholds_computed=len(cache),
+        chi2=chi2, dof=dof, criterion=criterion, bias_fixed=bias is not None,
+        thresholds_computed=counts["thresholds"], simulations=counts["simulations"], sigma_known=known,
     )

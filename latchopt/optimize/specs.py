@@ -413,6 +413,9 @@ def load_problem(path: str | Path) -> ProblemSpec:
     if twice is not None:
         raise SpecError(f"{where}: friction.mu = {show(mu_list)} lists a coefficient twice ({twice:g}); "
                         "give each once")
+    if len({f"{m:g}" for m in mu}) != len(mu):  # the tables name a column per mu by its %g
+        raise SpecError(f"{where}: friction.mu = {show(mu_list)}: two coefficients look alike in 6 digits "
+                        f"({', '.join(f'{m:g}' for m in mu)}); give values that differ in 6 significant digits")
 
     key = PROBLEM_KEYS["objectives"]
     known = key.options  # the registry as it is now: objectives may be registered at run time

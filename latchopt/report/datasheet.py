@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import BinaryIO, Callable
 
 from ..model.curve import threshold_curve
 from ..model.design import SensorDesign
@@ -166,7 +166,7 @@ def summary_lines(sheet: dict, target: Target) -> list[str]:
     return lines
 
 
-def plot_datasheet(sheet: dict, target: Target, path: Path, title: str = "") -> None:
+def plot_datasheet(sheet: dict, target: Target, path: Path | BinaryIO, title: str = "") -> None:
     """T against pulse duration and against etch bias, with the target window (PNG/SVG/PDF)."""
     from .plots import plt
 
@@ -195,5 +195,5 @@ def plot_datasheet(sheet: dict, target: Target, path: Path, title: str = "") -> 
     ax[1].legend(fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, format="png")
     plt.close(fig)
