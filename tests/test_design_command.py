@@ -50,9 +50,11 @@ def test_seeds_meet_the_target_by_their_estimate_and_repeat(tmp_path):
 
 def test_design_ends_with_a_feasible_design_and_its_datasheet(tmp_path):
     out = tmp_path / "d"
-    r = cli("design", *TINY, "--out", str(out))
+    r = cli("design", *TINY, "--out", str(out), "--json")
     assert r.returncode == 0, r.stderr
-    assert "generation 1: 6 of 6 designs aimed at 250 g" in r.stdout
+    assert "generation 1: 6 of 6 designs aimed at 250 g" in r.stderr  # --json: the run's lines on stderr
+    assert json.loads(r.stdout) == json.loads((out / "datasheet.json").read_text())  # and stdout is the JSON
+    assert oct((out / "datasheet.json").stat().st_mode & 0o777) == "0o644"
     gens = pd.read_parquet(out / "run" / "evaluations.parquet")
     assert gens[gens.generation == 1].feasible.any()  # generation 1 already holds feasible designs
     spec = load_run(str(out / "run.toml"))  # the specs it wrote load as any other
@@ -68,11 +70,11 @@ def test_design_ends_with_a_feasible_design_and_its_datasheet(tmp_path):
     assert d["duration_curve"]["threshold_g"][4] == d["threshold_g"]["0.3"]  # 2 ms: the target pulse
     assert d["bias_band"]["etch_bias_m"] == [0.5e-6, 1e-6, 1.5e-6]
     assert set(d["reset"]) == {"rotational-thesis", "vbeam-thesis"} and "buckling_ratio" in d["latch"]
-    assert "datasheet" in r.stdout and "footprint" in r.stdout
-    # the same command again: the finished run is shown, the specs are not rewritten
+    # the same command again (as text): the finished run is shown, the specs are not rewritten
     before = {p.name: p.stat().st_mtime_ns for p in out.glob("*.toml")}
     again = cli("design", *TINY, "--out", str(out))
     assert again.returncode == 0 and "This run is finished" in again.stdout
+    assert "datasheet" in again.stdout and "footprint: " in again.stdout
     assert {p.name: p.stat().st_mtime_ns for p in out.glob("*.toml")} == before
     # another target into the same folder is refused, and nothing changes
     other = cli("design", "--threshold", "200g", "--pulse", "half-sine:2ms", "--out", str(out))
@@ -87,7 +89,7 @@ def test_with_a_bias_the_band_is_the_window_and_threshold_agrees(tmp_path):
     the command says so and gives the closest design's datasheet, whose band `threshold`
     reproduces on the as-built design."""
     out = tmp_path / "b"
-    r = cli("design", *TINY, "--bias", "1um", "--out", str(out))
+    r = cli("design", *TINY[:4], "--pop-size", "4", "--generations", "1", "--bias", "1um", "--out", str(out))
     assert r.returncode == 0, r.stderr
     spec = load_run(str(out / "run.toml")).problem
     assert spec.bias_band == (0.5e-6, 1.5e-6) and spec.base["etch_bias"] == 1e-6
@@ -157,13 +159,9 @@ def test_a_run_folder_that_cannot_take_the_run_is_refused_before_any_spec_is_wri
     assert sorted(p.name for p in out.iterdir()) == ["run"]  # no spec written
 
 
-def test_help_and_json_only_on_stdout(tmp_path):
-    assert cli("design", "--help").returncode == 0
-    r = cli("design", *TINY, "--out", str(tmp_path / "j"), "--json")
-    assert r.returncode == 0, r.stderr
-    doc = json.loads(r.stdout)  # nothing else on stdout: the run's lines went to stderr
-    assert doc["designs"][0]["chosen_as"] == "best" and "ga 1/1" in r.stderr
-    assert oct((tmp_path / "j" / "datasheet.json").stat().st_mode & 0o777) == "0o644"
+def test_help():
+    r = cli("design", "--help")
+    assert r.returncode == 0 and "--threshold" in r.stdout and "2 % of the threshold" in r.stdout
 
 
 def test_the_default_tolerance_is_two_percent(tmp_path):
