@@ -102,6 +102,17 @@ def _g(option: str, text: str) -> float:
     return value
 
 
+def _length(option: str, text: str, what: str = "") -> float:
+    """A length >= 0 (m) from '1um', '0.5um', ..."""
+    try:
+        value = parse_quantity(text, "length")
+    except InputError as exc:
+        raise UserError(f"{option} = {show(text)}: {exc}") from None
+    if not (math.isfinite(value) and value >= 0):
+        raise UserError(f"{option} = {show(text)} must be a length >= 0{what}")
+    return value
+
+
 def _mu(text: str) -> tuple[float, ...]:
     values = []
     for part in text.split(","):
@@ -188,19 +199,9 @@ def _specs(args) -> tuple[str, str, str, dict]:
     if args.band is not None:
         if args.bias is None:
             raise UserError(f"--band = {show(args.band)} is the band around --bias; give --bias too")
-        try:
-            half = parse_quantity(args.band, "length")
-        except InputError as exc:
-            raise UserError(f"--band = {show(args.band)}: {exc}") from None
-        if not (math.isfinite(half) and half >= 0):
-            raise UserError(f"--band = {show(args.band)} must be a length >= 0")
+        half = _length("--band", args.band)
     if args.bias is not None:
-        try:
-            bias = parse_quantity(args.bias, "length")
-        except InputError as exc:
-            raise UserError(f"--bias = {show(args.bias)}: {exc}") from None
-        if not (math.isfinite(bias) and bias >= 0):
-            raise UserError(f"--bias = {show(args.bias)} must be a length >= 0 (the total width lost)")
+        bias = _length("--bias", args.bias, " (the total width lost)")
         if max(band_biases(bias, half)) > 0.5 * narrowest:
             what = f"--band = {show(args.band)}" if args.band is not None else f"--bias = {show(args.bias)}"
             raise UserError(f"{what}: the band up to {max(band_biases(bias, half)) * 1e6:g} um "
