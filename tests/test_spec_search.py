@@ -133,3 +133,66 @@ def test_generations_0_on_a_finished_run_changes_nothing(reference, tmp_path):
     r = cli_forked("run", str(spec), "--out", str(out), "--generations", "0")
     assert r.returncode == 0 and "This run is finished" in r.stdout, r.stderr
     assert _tree(out) == before
+
+
+# ---- a non-editable install: the shipped specs are package data --------------------------------
+@pytest.fixture
+def installed(tmp_path, monkeypatch):
+    """The package as a wheel installs it: no problems/ beside latchopt/, the shipped specs in
+    latchopt/shipped/ (copies of the checkout's .toml files, as the wheel carries them)."""
+    from latchopt import paths
+
+    site = tmp_path / "site"
+    for kind in ("problems", "runs"):
+        (site / "latchopt" / "shipped" / kind).mkdir(parents=True)
+        for p in (CHECKOUT / kind).glob("*.toml"):
+            shutil.copy(p, site / "latchopt" / "shipped" / kind / p.name)
+    monkeypatch.setattr(paths, "CHECKOUT", site)
+    monkeypatch.setattr(paths, "SHIPPED", site / "latchopt" / "shipped")
+    user = tmp_path / "user"
+    user.mkdir()
+    monkeypatch.chdir(user)
+    return site / "latchopt" / "shipped"
+
+
+def test_an_installed_package_finds_its_shipped_specs_and_writes_no_archive_into_itself(installed):
+    from latchopt import paths
+    from latchopt.cli.common import UserError, run_directory
+
+    assert paths.installed() and spec_roots() == (installed,)
+    assert find_spec("friction-sensitivity", "problem") == installed / "problems" / "friction-sensitivity.toml"
+    spec = load_run("ga-friction")  # a shipped run finds its shipped problem
+    assert spec.problem.name == "friction-sensitivity"
+    assert run_directory("ga-friction", spec, write=False) == installed / "runs" / "ga-friction"
+    with pytest.raises(UserError, match="shipped with the installed package") as exc:
+        run_directory("ga-friction", spec, write=True)
+    assert "--out" in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_a_wheel_carries_the_shipped_specs_not_the_archives(tmp_path):
+    """Built from a copy of the sources (setuptools writes build/ into the tree it builds)."""
+    import subprocess
+    import sys
+    import zipfile
+
+    src = tmp_path / "src"
+    src.mkdir()
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy(CHECKOUT / name, src / name)
+    shutil.copytree(CHECKOUT / "latchopt", src / "latchopt", symlinks=True,
+                    ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    for kind in ("problems", "runs"):
+        (src / kind).mkdir()
+        for p in (CHECKOUT / kind).glob("*.toml"):
+            shutil.copy(p, src / kind / p.name)
+    (src / "runs" / "ga-friction").mkdir()
+    (src / "runs" / "ga-friction" / "evaluations.parquet").write_bytes(b"an archive")
+    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "--no-index",
+                        "-q", "-w", str(tmp_path / "dist"), str(src)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    (wheel,) = (tmp_path / "dist").glob("latchopt-*.whl")
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for kind in ("problems", "runs"):
+        shipped = {f"latchopt/shipped/{kind}/{p.name}" for p in (CHECKOUT / kind).glob("*.toml")}
+        assert shipped and shipped <= names, kind
+    assert not [n for n in names if n.endswith(".parquet")]

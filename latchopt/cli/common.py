@@ -188,7 +188,7 @@ def run_directory(name: str, spec, *, write: bool) -> Path:
     runs/ of its own): from a user's project folder, run it there or give ``--out``.
     """
     from ..optimize.specs import find_run_spec
-    from ..paths import CHECKOUT, spec_roots
+    from ..paths import CHECKOUT, installed, shipped_root, spec_roots
 
     spec_path = find_run_spec(name)
     folder = spec_path.parent
@@ -196,9 +196,14 @@ def run_directory(name: str, spec, *, write: bool) -> Path:
     if path.is_symlink() or path.resolve().parent != folder.resolve():
         raise UserError(f"{path} leads outside {folder} (a symlink or a name with a path in it); "
                         "give the run directory explicitly with --out DIR")
-    shipped = folder.resolve() == (CHECKOUT / "runs").resolve()
+    shipped_runs = shipped_root() / "runs"
+    shipped = folder.resolve() == shipped_runs.resolve()
+    here = Path.cwd()
+    if write and shipped and installed():
+        raise UserError(f"{name} is a run spec shipped with the installed package: its archive is not written "
+                        f"into the installation ({one_line(str(shipped_runs))}); copy {one_line(str(spec_path))} "
+                        f"into {one_line(str(here / 'runs'))}/ to run it there, or give --out DIR")
     if write and shipped and spec_roots()[0].resolve() != CHECKOUT:
-        here = Path.cwd()
         raise UserError(f"{name} is a shipped run: its archive {one_line(str(CHECKOUT / 'runs' / spec.name))} is not "
                         f"written from the project folder {one_line(str(here))}; copy {one_line(str(spec_path))} "
                         f"into {one_line(str(here / 'runs'))}/ to run it there, or give --out DIR")

@@ -20,7 +20,7 @@ from ..optimize.specs import (
     load_run,
     machine_jobs,
 )
-from ..paths import CHECKOUT, spec_roots
+from ..paths import shipped_root, spec_roots
 from ..report.summary import generations_done, run_summary
 from ..units import one_line, show, show_path
 from .common import UserError, check_run_dir, run_directory
@@ -223,7 +223,7 @@ def cmd_list(args) -> int:
         listed: set[Path] = set()
         for root in roots:
             where = root / folder
-            origin = "shipped" if root.resolve() == CHECKOUT else "here"
+            origin = "shipped" if root.resolve() == shipped_root().resolve() else "here"
             if where.resolve() in listed:  # a link to a folder already listed (e.g. to the shipped runs)
                 print(f"{kind} ({origin}, {one_line(str(where))}): the folder listed above")
                 continue
