@@ -17,7 +17,7 @@ from latchopt import SensorDesign
 from latchopt.optimize.seeding import SEED_GRID, aimed_designs, cheap_threshold
 from latchopt.optimize.specs import load_problem, load_run
 
-TINY = ("--threshold", "250g", "--pulse", "half-sine:2ms", "--pop-size", "6", "--generations", "1")
+TINY = ("--threshold", "250g", "--pulse", "half-sine:2ms", "--pop-size", "6", "--generations", "1", "--polls", "1")
 
 
 def _problem(tmp_path, body=""):
@@ -59,6 +59,7 @@ def test_design_ends_with_a_feasible_design_and_its_datasheet(tmp_path):
     assert gens[gens.generation == 1].feasible.any()  # generation 1 already holds feasible designs
     spec = load_run(str(out / "run.toml"))  # the specs it wrote load as any other
     assert spec.problem.criterion == "full" and spec.options["algorithm.initial"] == "window"
+    assert spec.algorithm == "hybrid" and spec.local_method == "pattern" and spec.local_maxiter == 1
     sheet = json.loads((out / "datasheet.json").read_text())
     assert (out / "datasheet.png").stat().st_size > 10_000
     d = sheet["designs"][0]
@@ -67,7 +68,8 @@ def test_design_ends_with_a_feasible_design_and_its_datasheet(tmp_path):
     assert d["threshold_g"]["0.3"] == best["threshold_g_mu0.3"]  # the same search as the archive's
     assert abs(d["threshold_g"]["0.3"] - 250) <= 5
     assert [round(t * 1e3, 3) for t in d["duration_curve"]["duration_s"]] == [0.5, 0.7, 1, 1.5, 2, 3, 5, 7, 10, 15, 20]
-    assert d["duration_curve"]["threshold_g"][4] == d["threshold_g"]["0.3"]  # 2 ms: the target pulse
+    # 2 ms, the target pulse: the curve's search (0.01 g) brackets the same threshold as the archive's
+    assert abs(d["duration_curve"]["threshold_g"][4] - d["threshold_g"]["0.3"]) <= 0.01
     assert d["bias_band"]["etch_bias_m"] == [0.5e-6, 1e-6, 1.5e-6]
     assert set(d["reset"]) == {"rotational-thesis", "vbeam-thesis"} and "buckling_ratio" in d["latch"]
     # the same command again (as text): the finished run is shown, the specs are not rewritten
@@ -89,7 +91,8 @@ def test_with_a_bias_the_band_is_the_window_and_threshold_agrees(tmp_path):
     the command says so and gives the closest design's datasheet, whose band `threshold`
     reproduces on the as-built design."""
     out = tmp_path / "b"
-    r = cli("design", *TINY[:4], "--pop-size", "4", "--generations", "1", "--bias", "1um", "--out", str(out))
+    r = cli("design", *TINY[:4], "--pop-size", "4", "--generations", "1", "--polls", "1", "--bias", "1um",
+            "--out", str(out))
     assert r.returncode == 0, r.stderr
     spec = load_run(str(out / "run.toml")).problem
     assert spec.bias_band == (0.5e-6, 1.5e-6) and spec.base["etch_bias"] == 1e-6
@@ -105,7 +108,8 @@ def test_with_a_bias_the_band_is_the_window_and_threshold_agrees(tmp_path):
     d = sheet["design"]
     sets = [f"--set={k}={d[k]!r}" for k in ("Lf", "Wf", "Hm", "wl", "ll")]
     for b, t in zip(band["etch_bias_m"], band["threshold_g"]["0.3"], strict=True):
-        th = cli("threshold", *sets, f"--set=etch_bias={b!r}", "--pulse", "half-sine:2ms", "--mu", "0.3", "--json")
+        th = cli("threshold", *sets, f"--set=etch_bias={b!r}", "--pulse", "half-sine:2ms", "--mu", "0.3", "--json",
+                 "--xtol", repr(sheet["xtol_g"]))
         assert th.returncode == 0, th.stderr
         assert json.loads(th.stdout)["thresholds"]["0.3"]["threshold_g"] == t, b  # the same search
 
@@ -171,7 +175,7 @@ def test_the_default_tolerance_is_two_percent(tmp_path):
 
     args = Namespace(threshold="250", tolerance=None, pulse="step:3ms", bias=None, band=None, mu="0.3",
                      minimise="footprint", criterion="first-stop", pop_size=None, generations=None, seed=None,
-                     n_jobs=None, name=None)
+                     n_jobs=None, name=None, local_maxiter=None)
     name, problem, run, target = _specs(args)
     assert target["tolerance_g"] == 5.0 and name == "design-250g-step-3ms"
     assert 'kind = "step"' in problem and "window_g = 5.0" in problem and "bias_band" not in problem

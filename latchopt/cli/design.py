@@ -21,6 +21,7 @@ ends with the datasheet of the chosen design (single objective) or of each end o
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import io
 import json
 import math
@@ -46,6 +47,10 @@ DEFAULT_TOLERANCE = 0.02
 #: the search's default budget: ~3 min on 2 cores for a 250 g, 2 ms target under "full"
 DEFAULT_POP_SIZE = 24
 DEFAULT_GENERATIONS = 10
+#: one objective: the GA, then a pattern search from its best design of this many polls (the
+#: GA's offspring rarely stay inside a +-2 % window; at 250 g, 2 ms the pattern search took the
+#: footprint from 4.27 to 3.93 mm^2, docs/design.md)
+DEFAULT_POLLS = 30
 #: highest threshold searched, as a multiple of the target (a design that does not latch there
 #: is infeasible)
 MAX_G_FACTOR = 4.0
@@ -74,6 +79,8 @@ def add_commands(sub) -> None:
     p.add_argument("--criterion", default="full", help=f"latch criterion: {' or '.join(CRITERIA)} [full]")
     p.add_argument("--pop-size", type=int, default=None, help=f"population [{DEFAULT_POP_SIZE}]")
     p.add_argument("--generations", type=int, default=None, help=f"generations [{DEFAULT_GENERATIONS}]")
+    p.add_argument("--polls", type=int, default=None, dest="local_maxiter",
+                   help=f"one objective: pattern-search polls after the GA [{DEFAULT_POLLS}]")
     p.add_argument("--seed", type=int, default=None, help="seed of the search [1]")
     p.add_argument("--n-jobs", type=int, default=None, help="parallel workers [2, capped to the machine]")
     p.add_argument("--name", default=None, help="the design's name [design-<T>g-<pulse>]")
@@ -209,7 +216,8 @@ def _specs(args) -> tuple[str, str, str, dict]:
     settings = {}
     for field, option, default in (("pop_size", "--pop-size", DEFAULT_POP_SIZE),
                                    ("generations", "--generations", DEFAULT_GENERATIONS),
-                                   ("seed", "--seed", 1), ("n_jobs", "--n-jobs", 2)):
+                                   ("seed", "--seed", 1), ("n_jobs", "--n-jobs", 2),
+                                   ("local_maxiter", "--polls", DEFAULT_POLLS)):
         value = getattr(args, field)
         settings[field] = check_run_setting(field, default if value is None else value, name=option,
                                             error=UserError)
@@ -261,7 +269,9 @@ window_g = {_toml(tolerance)}{band}
 [search]
 max_g = {_toml(max(MAX_G_FACTOR * threshold, 1000.0))}
 {fab}"""
-    algorithm = "ga" if len(objectives) == 1 else "nsga2"
+    algorithm = "hybrid" if len(objectives) == 1 else "nsga2"
+    local = (f"\n[local]\nmethod = \"pattern\"  # from the GA's best design, feasibility first\n"
+             f"maxiter = {settings['local_maxiter']}\n" if algorithm == "hybrid" else "")
     run = f"""# Written by `python -m latchopt design`: extend with
 #   python -m latchopt run run.toml --out run --generations N   (in this folder)
 problem = "problem.toml"
@@ -276,7 +286,7 @@ initial = "window"  # generation 1 aimed at the target by the 1DOF estimate
 
 [termination]
 generations = {settings['generations']}
-"""
+{local}"""
     target = {"threshold_g": threshold, "tolerance_g": tolerance, "pulse": pulse, "mu": mu,
               "criterion": args.criterion, "bias": bias, "band": half,
               "max_g": max(MAX_G_FACTOR * threshold, 1000.0)}
@@ -414,7 +424,9 @@ def cmd_design(args) -> int:
         def show_progress(s: str, k: int = k) -> None:
             line(f"[{name}] design {k + 1}/{len(chosen)}: {s}")
 
-        sheet = datasheet(design, target, progress=show_progress)
+        # the precision the archive found this design's thresholds at (the local stage's is finer)
+        xtol = float(row.get("xtol_g", spec.problem.xtol_g))
+        sheet = datasheet(design, dataclasses.replace(target, xtol_g=xtol), progress=show_progress)
         sheet["chosen_as"] = why
         sheets.append(sheet)
     line.done(f"[{name}] datasheet of {len(sheets)} design{'s' if len(sheets) > 1 else ''} in "

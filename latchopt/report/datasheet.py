@@ -100,6 +100,7 @@ def datasheet(design: SensorDesign, target: Target, progress: Callable[[str], No
     sheet: dict = {
         "design": {k: v for k, v in design.to_dict().items()},
         "criterion": target.criterion,
+        "xtol_g": target.xtol_g,
         "pulse": {"kind": target.pulse.kind, "duration_s": target.pulse.duration},
         "etch_bias_m": design.etch_bias,
         "threshold_g": nominal,
