@@ -133,3 +133,39 @@ def test_a_joint_fit_never_steps_to_a_negative_bias():
         rows.append(Measurement(name, d, "c", 1.05 * latch_threshold(d, 0.3, criterion="first-stop").threshold_g))
     cal = calibrate(rows, criterion="first-stop")
     assert cal.etch_bias >= 0.0
+
+
+@pytest.mark.core
+def test_a_threshold_at_the_search_ceiling_is_refused_before_any_fit():
+    rows = [Measurement("design1", SensorDesign.named("design1"), "a", 30.0),
+            Measurement("design2", SensorDesign.named("design2"), "a", 1000.0, line=3)]
+    with pytest.raises(CalibrationError, match="line 3: threshold_g = 1000 g .* search ceiling of 1000 g"):
+        calibrate(rows)
+
+
+@pytest.mark.parametrize("sigma, words", [(None, "no sigma_g given"), (0.5, "probability"), (50.0, "fits these")])
+def test_the_fit_quality_says_what_chi2_means(sigma, words):
+    """One sentence, from chi2, the degrees of freedom and whether sigma_g was given (the chi2
+    tail when it was): a Calibration built by hand, no fit."""
+    from latchopt.fab.calibrate import Calibration
+
+    cal = Calibration(etch_bias=1e-6, etch_bias_ci=(0.5e-6, 1.5e-6), mu={"a": 0.3}, mu_ci={"a": (0.2, 0.4)},
+                      fitted_g=(30.0, 70.0, 40.0), measured_g=(32.0, 68.0, 40.5), conditions=("a", "a", "a"),
+                      designs=("d1", "d2", "d1"), chi2=(4 + 4 + 0.25) / (sigma or 1.0) ** 2, dof=1,
+                      criterion="full", bias_fixed=False, thresholds_computed=0, sigma_known=sigma is not None)
+    assert words in cal.fit_quality and "\n" not in cal.fit_quality
+    if sigma == 0.5:  # chi2 33 on 1 dof: the tail, 9.2e-9 (1 - erf(sqrt(33 / 2)))
+        import math
+
+        assert f"{math.erfc(math.sqrt(33 / 2)):.2g}" in cal.fit_quality, cal.fit_quality
+
+
+def test_cli_json_is_strict_when_the_intervals_are_undefined(tmp_path):
+    """Two rows for two unknowns (bias fixed: one mu per condition): no spare degree of freedom,
+    so the intervals are NaN in Python and null in the JSON (which has no NaN)."""
+    data = tmp_path / "two.csv"
+    data.write_text("design,condition,threshold_g\ndesign1,a,30\ndesign2,b,75\n")
+    r = cli("calibrate", str(data), "--bias", "1um", "--criterion", "first-stop", "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout, parse_constant=lambda c: pytest.fail(f"non-JSON constant {c}"))
+    assert out["mu_ci"]["a"] == [None, None] and "cannot test the model" in out["fit_quality"]

@@ -295,8 +295,14 @@ def test_a_band_left_out_leaves_the_fingerprint_as_it_was(tmp_path):
 
 @pytest.mark.parametrize("band, message", [
     ('["0.5um", "0.5um"]', "lists a bias twice"), ("[]", "non-empty list"), ('["1s"]', "length"),
-    ('["-1um"]', "bias_band"), ('["3um"]', "bias_band")])
+    ('["-1um"]', "bias_band"), ('["3um"]', "bias_band"), ('["0.5um", "0.5000001um"]', "look alike")])
 def test_a_bad_band_is_one_line(tmp_path, band, message):
     with pytest.raises(SpecError, match=message) as exc:
         _spec(tmp_path, BAND.replace("WINDOW", "5").replace('["0.5um", "1.5um"]', band))
     assert "\n" not in str(exc.value) and "p.toml" in str(exc.value)
+
+
+def test_friction_coefficients_that_print_alike_are_refused(tmp_path):
+    """The tables name a column per mu by its %g: 0.6 and 0.6000004 would share one."""
+    with pytest.raises(SpecError, match=r"look alike in 6 digits \(0\.6\)"):
+        _spec(tmp_path, BAND.replace("WINDOW", "5").replace("mu = [0.3, 0.6]", "mu = [0.3, 0.6, 0.6000004]"))

@@ -645,10 +645,11 @@ def test_cli_subprocess(subprocess_results, work, i):
     assert after == before
 
 
-def test_broken_pipe_is_quiet(tmp_path):
-    """`simulate ... | head`: the reader has gone; no traceback, nothing on stderr."""
+@pytest.mark.parametrize("argv", [["simulate", "--accel", "120"], ["list"]])
+def test_broken_pipe_is_quiet(tmp_path, argv):
+    """`simulate ... | head`, `list | head`: the reader has gone; no traceback, nothing on stderr."""
     with open(tmp_path / "err", "w+") as err:
-        p = subprocess.Popen([sys.executable, "-m", "latchopt", "simulate", "--accel", "120"],
+        p = subprocess.Popen([sys.executable, "-m", "latchopt", *argv],
                              stdout=subprocess.PIPE, stderr=err, cwd=ROOT)
         p.stdout.close()  # the reader is gone before anything is written
         code = p.wait(timeout=300)

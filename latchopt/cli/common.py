@@ -10,6 +10,7 @@ own errors (an unknown option, a missing value, an invalid choice).
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from pathlib import Path
@@ -241,6 +242,18 @@ def add_design_args(p: argparse.ArgumentParser) -> None:
                    help="latch criterion: full (the whole event; default for 2dof) or first-stop (A.2.5, the "
                         "thesis numbers; the only one of the 1DOF models)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def json_ready(obj):
+    """``obj`` with every non-finite float as None (JSON has no NaN or inf: a threshold not found,
+    an interval not defined)."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_ready(v) for v in obj]
+    return obj
 
 
 class ProgressLine:

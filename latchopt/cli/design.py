@@ -36,7 +36,7 @@ from ..model.dynamics.simulate import CRITERIA, MAX_FRICTION
 from ..model.pulses import PULSE_SHAPES
 from ..report.datasheet import BAND_HALF_WIDTH
 from ..units import parse_quantity, show, show_path
-from .common import ProgressLine, UserError, check_run_dir, emit, parse_pulse
+from .common import ProgressLine, UserError, check_run_dir, emit, json_ready, parse_pulse
 
 __all__ = ["add_commands"]
 
@@ -300,17 +300,6 @@ def _write_new(path: Path, text: str) -> None:
     atomic_write_bytes(path, text.encode())
 
 
-def _finite(obj):
-    """The datasheet with a threshold that was not found (inf: no latching below max_g) as null."""
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    return obj
-
-
 def _check_archive_dir(out: Path) -> None:
     """``DIR/run`` can take the run: absent, an empty directory or a run (as the runner checks)."""
     from ..archive.rundir import RunDirectory
@@ -435,7 +424,7 @@ def cmd_design(args) -> int:
                                     "pulse": {"kind": target.pulse.kind, "duration_s": target.pulse.duration},
                                     "mu": list(target.mu), "criterion": target.criterion, "etch_bias_m": target.bias},
            "run": str(out / "run"), "designs": sheets}
-    text = json.dumps(_finite(doc), indent=2, default=float, allow_nan=False)
+    text = json.dumps(json_ready(doc), indent=2, default=float, allow_nan=False)
     _write_new(out / "datasheet.json", text + "\n")
     png = io.BytesIO()
     plot_datasheet(sheets[0], target, png, title=f"{name}: {sheets[0]['chosen_as']} design")

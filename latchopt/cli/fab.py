@@ -92,7 +92,7 @@ def cmd_calibrate(args) -> int:
     from ..archive.atomic import atomic_write_bytes
     from ..errors import InputError
     from ..fab.calibrate import calibrate, read_measurements
-    from .common import ProgressLine, check_plot_path, read_criterion
+    from .common import ProgressLine, check_plot_path, json_ready, read_criterion
 
     plot = check_plot_path("--plot", args.plot) if args.plot is not None else None
     bias = None if args.bias is None else check_number("--bias", args.bias, lo=0.0, hi=1e-4, dimension="length",
@@ -119,7 +119,7 @@ def cmd_calibrate(args) -> int:
         plot_calibration(cal, png, title=f"{args.data}: criterion {criterion}")
         atomic_write_bytes(plot, png.getvalue())
     if args.json:
-        emit(json.dumps({"data": args.data, **cal.to_dict()}))
+        emit(json.dumps(json_ready({"data": args.data, **cal.to_dict()}), allow_nan=False))
         return 0
     b = cal.etch_bias * 1e6
     lines = [f"{args.data}: {len(cal.measured_g)} thresholds, {len(cal.mu)} condition(s), criterion {criterion}",

@@ -73,6 +73,7 @@ MAX_MEASUREMENTS = 1000
 _BIAS_STEP = 0.02e-6  # m, forward-difference step of the bias
 _MU_STEP = 0.01  # forward-difference step of a friction coefficient
 _XTOL_G = 0.002  # threshold precision (g) inside the fit
+_MAX_G = 1000.0  # the fit's search ceiling (g): latch_threshold's default
 #: the fit's stop, besides the noise rule of ``settled`` (in calibrate): scipy's relative change
 #: of x or of the cost, as tight as before; the 95 % intervals are 100-1000x wider than either
 _FIT_XTOL = 1e-6
@@ -249,6 +250,11 @@ def calibrate(measurements: list[Measurement], *, criterion: str = "full", bias:
         raise ValueError(f"unknown criterion {criterion!r}; choose one of {', '.join(CRITERIA)}")
     if not measurements:
         raise CalibrationError("no measurements to calibrate against")
+    high = next((m for m in measurements if m.threshold_g >= _MAX_G), None)
+    if high is not None:  # the model's searches stop there: such a threshold cannot be fitted
+        where = f"line {high.line}: " if high.line else ""
+        raise CalibrationError(f"{where}threshold_g = {high.threshold_g:g} g ({high.design_name}, {high.condition}) is "
+                               f"at or above the fit's search ceiling of {_MAX_G:g} g")
     conditions = sorted({m.condition for m in measurements})
     limit = _width_limit(measurements)
     if bias is not None:
@@ -295,12 +301,13 @@ def calibrate(measurements: list[Measurement], *, criterion: str = "full", bias:
                 except DesignError as exc:
                     raise CalibrationError(f"etch bias {b * 1e6:.4g} um is impossible for {m.design_name}: "
                                            f"{exc}") from None
-                r = latch_threshold(built, mu, pulse=m.pulse, model=model, criterion=rule, xtol_g=_XTOL_G)
+                r = latch_threshold(built, mu, pulse=m.pulse, model=model, criterion=rule, xtol_g=_XTOL_G,
+                                    max_g=_MAX_G)
                 if model == "2dof":
                     counts["simulations"] += r.simulations
                     counts["thresholds"] += 1
                 # a design that stops latching is far from any measurement: its max_g stands in
-                cache[key] = r.threshold_g if r.latches else 1000.0
+                cache[key] = r.threshold_g if r.latches else _MAX_G
             return cache[key]
 
         def residuals(x, quiet=False):

@@ -413,9 +413,11 @@ def load_problem(path: str | Path) -> ProblemSpec:
     if twice is not None:
         raise SpecError(f"{where}: friction.mu = {show(mu_list)} lists a coefficient twice ({twice:g}); "
                         "give each once")
-    if len({f"{m:g}" for m in mu}) != len(mu):  # the tables name a column per mu by its %g
-        raise SpecError(f"{where}: friction.mu = {show(mu_list)}: two coefficients look alike in 6 digits "
-                        f"({', '.join(f'{m:g}' for m in mu)}); give values that differ in 6 significant digits")
+    labels = [f"{m:g}" for m in mu]
+    alike = sorted({x for x in labels if labels.count(x) > 1})
+    if alike:  # the tables name a column per mu by its %g
+        raise SpecError(f"{where}: friction.mu = {show(mu_list)}: coefficients look alike in 6 digits "
+                        f"({', '.join(alike)}); give values that differ in 6 significant digits")
 
     key = PROBLEM_KEYS["objectives"]
     known = key.options  # the registry as it is now: objectives may be registered at run time
@@ -449,6 +451,9 @@ def load_problem(path: str | Path) -> ProblemSpec:
         bias_band = tuple(key.check(v, where=where, label=f"{key.path}[{i}]") for i, v in enumerate(raw))
         if len(set(bias_band)) != len(bias_band):
             raise SpecError(f"{where}: constraint.bias_band = {show(raw)} lists a bias twice")
+        if len({f"{b * 1e6:.6g}" for b in bias_band}) != len(bias_band):  # a column per bias, by its um
+            raise SpecError(f"{where}: constraint.bias_band = {show(raw)}: two biases look alike in 6 digits of um; "
+                            "give biases that differ in 6 significant digits")
         if window_g == 0:
             raise SpecError(f"{where}: constraint.bias_band needs a window (constraint.window_g > 0)")
         box = [(n, (lo, hi)) for n, lo, hi in zip(names, lower, upper, strict=True)]
