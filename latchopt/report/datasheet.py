@@ -29,6 +29,7 @@ from ..model.curve import threshold_curve
 from ..model.design import SensorDesign
 from ..model.pulses import PULSE_SHAPES, Pulse
 from ..model.threshold import latch_threshold
+from ..optimize.specs import SPREAD_HALF_RANGE
 
 __all__ = ["Target", "DURATIONS", "DEFAULT_BAND", "BAND_HALF_WIDTH", "band_biases", "datasheet", "plot_datasheet"]
 
@@ -38,8 +39,8 @@ __all__ = ["Target", "DURATIONS", "DEFAULT_BAND", "BAND_HALF_WIDTH", "band_biase
 DURATIONS = (0.5e-3, 0.7e-3, 1e-3, 1.5e-3, 2e-3, 3e-3, 5e-3, 7e-3, 10e-3, 15e-3, 20e-3)
 #: the etch biases (m) of the band without a given bias: Section 5.1 fits ~1 um
 DEFAULT_BAND = (0.5e-6, 1.0e-6, 1.5e-6)
-#: half-width (m) of the band around a given bias
-BAND_HALF_WIDTH = 0.5e-6
+#: half-width (m) of the band around a given bias: threshold_spread's default band
+BAND_HALF_WIDTH = SPREAD_HALF_RANGE
 
 
 @dataclass(frozen=True)
@@ -55,7 +56,7 @@ class Target:
     bias: float | None = None
     xtol_g: float = 0.01
     max_g: float = 1000.0
-    band: float = 0.5e-6  # m: half-width of the band around ``bias``
+    band: float = BAND_HALF_WIDTH  # m: half-width of the band around ``bias``
 
 
 def band_biases(bias: float | None, half: float = BAND_HALF_WIDTH) -> tuple[float, ...]:
