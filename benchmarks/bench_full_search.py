@@ -5,14 +5,15 @@
 Cases: Design 2 at mu = 0.3 with a 5.9 ms and a 20 ms half-sine, and ``--designs`` designs
 drawn from the Table 4.3 box (scipy Sobol, seed 20261221, the first points of the sequence)
 at mu = 0.3 and 0.6, 5.9 ms. Each case is searched to 0.01 g under first-stop
-(``method="margin"``), full with the default search (``method="margin"``) and full with
-``method="full-secant"``, timed alternately so all three see the same machine drift. Prints
+(``method="margin"``), and under full with the default search (``method="margin"``), with
+``method="full-secant"`` and with ``method="matched"`` (guided by the 1DOF "full" event), timed
+alternately so all four see the same machine drift. Prints
 simulations, seconds (best and median of the rounds) and the ratios full / first-stop, then
 the median over the box: over all designs and over those that latch below 1000 g under both
 criteria (a design that latches under neither costs one simulation at 1000 g, a full one
 ~5x a first-stop one, which says nothing about the searches). Each full threshold T is
-checked: latched at T + 0.01 g and not at T - 0.01 g; disagreements between the two full
-searches beyond 0.01 g are counted (a non-monotone latched(amplitude) can give a different,
+checked: latched at T + 0.01 g and not at T - 0.01 g; disagreements of the other full
+searches with ``margin`` beyond 0.01 g are counted (a non-monotone latched(amplitude) can give a different,
 equally valid crossing).
 One core: numba compiled, no threads.
 """
@@ -36,7 +37,9 @@ from latchopt.model.pulses import half_sine  # noqa: E402
 
 SEED = 20261221
 SEARCHES: dict[str, dict[str, Any]] = {"first-stop": dict(criterion="first-stop"), "full": dict(criterion="full"),
-            "full-secant": dict(criterion="full", method="full-secant")}
+            "full-secant": dict(criterion="full", method="full-secant"),
+            "matched": dict(criterion="full", method="matched")}
+FULL = [s for s in SEARCHES if s != "first-stop"]
 
 
 def box_designs(n: int) -> list[SensorDesign]:
@@ -77,11 +80,10 @@ def line(label, res) -> str:
     return " | ".join(parts)
 
 
-def ratios(res) -> tuple[float, float, float, float]:
-    """(full / first-stop, full-secant / first-stop) of the best and median seconds."""
-    fs, fu, nw = (res[s][1] for s in SEARCHES)
-    return (min(fu) / min(fs), statistics.median(fu) / statistics.median(fs),
-            min(nw) / min(fs), statistics.median(nw) / statistics.median(fs))
+def ratios(res) -> dict[str, tuple[float, float]]:
+    """{full search: (best, median) seconds / first-stop's}."""
+    fs = res["first-stop"][1]
+    return {s: (min(res[s][1]) / min(fs), statistics.median(res[s][1]) / statistics.median(fs)) for s in FULL}
 
 
 def main() -> None:
@@ -91,22 +93,22 @@ def main() -> None:
     ap.add_argument("--box-rounds", type=int, default=1, help="repetitions of each box case")
     args = ap.parse_args()
     d2 = SensorDesign.named("design2")
-    latch_threshold(d2, 0.3)  # load the compiled kernel
-    print(f"load average {os.getloadavg()[0]:.2f}; seconds as best/median; ratios vs first-stop "
-          "(best, median): full, full-secant")
+    for kw in SEARCHES.values():
+        latch_threshold(d2, 0.3, **kw)  # load the compiled kernels
+    print(f"load average {os.getloadavg()[0]:.2f}; seconds as best/median; ratios vs first-stop (best/median)")
     for duration in (5.9e-3, 20e-3):
         pulse = half_sine(duration)
         res = run_case(d2, 0.3, pulse, args.rounds)
         r = ratios(res)
         print(line(f"Design 2 {duration * 1e3:4.1f} ms", res))
-        print(f"{'':16s} full/first-stop {r[0]:.2f}/{r[1]:.2f}, full-secant/first-stop {r[2]:.2f}/{r[3]:.2f}; "
-              f"simulations {res['full'][0].simulations / res['first-stop'][0].simulations:.2f}, "
-              f"{res['full-secant'][0].simulations / res['first-stop'][0].simulations:.2f}; valid "
-              f"{valid(d2, 0.3, pulse, res['full'][0])}, {valid(d2, 0.3, pulse, res['full-secant'][0])}")
+        print(f"{'':16s} " + ", ".join(
+            f"{s}/first-stop {r[s][0]:.2f}/{r[s][1]:.2f} (simulations "
+            f"{res[s][0].simulations / res['first-stop'][0].simulations:.2f}, valid {valid(d2, 0.3, pulse, res[s][0])})"
+            for s in FULL))
     pulse = half_sine()
     box: dict[float, list] = {0.3: [], 0.6: []}
-    invalid = {"full": 0, "full-secant": 0}
-    differ: list[float] = []
+    invalid = dict.fromkeys(FULL, 0)
+    differ: dict[str, list[float]] = {s: [] for s in FULL if s != "full"}
     for i, design in enumerate(box_designs(args.designs)):
         for mu in box:
             res = run_case(design, mu, pulse, args.box_rounds)
@@ -116,9 +118,11 @@ def main() -> None:
                 if not valid(design, mu, pulse, res[s][0]):
                     invalid[s] += 1
                     print(f"   {s}: threshold {res[s][0].threshold_g!r} g NOT valid")
-            a, b = res["full"][0].threshold_g, res["full-secant"][0].threshold_g
-            if a != b and not abs(a - b) <= 0.01:
-                differ.append(b - a)
+            a = res["full"][0].threshold_g
+            for s in differ:
+                b = res[s][0].threshold_g
+                if a != b and not abs(a - b) <= 0.01:
+                    differ[s].append(b - a)
     print(f"box of {args.designs} designs, 5.9 ms, 0.01 g:")
     for mu, cases in box.items():
         both = [c for c in cases if c["first-stop"][0].latches and c["full"][0].latches]
@@ -128,21 +132,18 @@ def main() -> None:
             sims = {s: statistics.median(c[s][0].simulations for c in sub) for s in SEARCHES}
             secs = {s: sum(statistics.median(c[s][1]) for c in sub) for s in SEARCHES}
             rs = [ratios(c) for c in sub]
-            nr = {s: statistics.median(c[s][0].simulations / c["first-stop"][0].simulations for c in sub)
-                  for s in ("full", "full-secant")}
-            print(f"  mu {mu} {label:10s} ({len(sub):2d}): median simulations first-stop {sims['first-stop']:.1f}, "
-                  f"full {sims['full']:.1f}, full-secant {sims['full-secant']:.1f}; total s "
-                  f"{secs['first-stop']:.2f} / {secs['full']:.2f} / {secs['full-secant']:.2f}; median ratio "
-                  f"of seconds full {statistics.median(r[1] for r in rs):.2f}, "
-                  f"full-secant {statistics.median(r[3] for r in rs):.2f}; of simulations full {nr['full']:.2f}, "
-                  f"full-secant {nr['full-secant']:.2f}")
-    print(f"  thresholds failing latched(T + 0.01) and not latched(T - 0.01): full {invalid['full']}, "
-          f"full-secant {invalid['full-secant']}")
-    if differ:
-        print(f"  full-secant differs from full by > 0.01 g in {len(differ)} of {2 * args.designs}: "
-              f"largest {max(differ, key=abs):+.4f} g")
-    else:
-        print("  full-secant agrees with full within 0.01 g everywhere")
+            print(f"  mu {mu} {label:10s} ({len(sub):2d}): median simulations "
+                  + ", ".join(f"{s} {sims[s]:.1f}" for s in SEARCHES) + "; total s "
+                  + " / ".join(f"{secs[s]:.2f}" for s in SEARCHES) + "; median ratio of seconds "
+                  + ", ".join(f"{s} {statistics.median(r[s][1] for r in rs):.2f}" for s in FULL))
+    print("  thresholds failing latched(T + 0.01) and not latched(T - 0.01): "
+          + ", ".join(f"{s} {n}" for s, n in invalid.items()))
+    for s, d in differ.items():
+        if d:
+            print(f"  {s} differs from full by > 0.01 g in {len(d)} of {2 * args.designs}: "
+                  f"largest {max(d, key=abs):+.4f} g")
+        else:
+            print(f"  {s} agrees with full within 0.01 g everywhere")
 
 
 if __name__ == "__main__":

@@ -157,7 +157,7 @@ def test_outcomes_of_the_issue_examples(design2):
 def test_bad_criterion_is_refused(design2):
     with pytest.raises(ValueError, match="unknown criterion 'last-stop'"):
         simulate(design2, 100, 0.3, criterion="last-stop")
-    with pytest.raises(ValueError, match="needs the 2dof model"):
+    with pytest.raises(ValueError, match="needs the 2dof or the 1dof-single model"):
         latch_threshold(design2, 0.3, model="1dof", criterion="full")
     # the 1DOF models carry the first-stop rule only, and take it by default
     assert latch_threshold(design2, 0.3, model="1dof-single").criterion == "first-stop"

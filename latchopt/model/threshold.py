@@ -16,6 +16,15 @@ Two searches:
   Same start as ``margin`` under "full"; it returns a bracket of the same width, usually in
   fewer simulations. Not the default: the archived full-criterion runs were made with
   ``margin`` and a non-monotone latched(amplitude) can give a different (equally valid) crossing.
+* ``method="matched"`` (opt-in, criterion "full" only): a "full" search guided by the
+  single-factor 1DOF model's own "full" event (:mod:`.dynamics.one_dof_full`, ~0.1 ms a run;
+  its threshold is 0-0.31 % below the 2DOF one on the sampled Table 4.3 box). The 2DOF
+  not-latched margin at an amplitude a, matched to the amplitude a' where the 1DOF margin
+  is the same, predicts the 2DOF threshold as a T1 / a' (T1 the 1DOF threshold): the two
+  margins agree in shape, jumps included, to within a few percent of the remaining travel.
+  See :func:`_search_matched`. Median 3-4 simulations on the box, against 10-16 for
+  ``margin``; same bracket width, so an equally valid threshold, which may differ from
+  ``margin``'s by up to ``xtol``.
 * ``method="thesis"``: the guess-and-test search of A.2.5 ``find_thresh`` (start at the
   guess, 2 g steps halved on overshoot, stop when hi - lo < 0.1 g, threshold = hi); it
   first tests ``max_g`` as A.2.5 does.
@@ -143,7 +152,7 @@ class _Oracle:
 
 
 #: the threshold searches (see the module docstring); "margin" is the default
-METHODS = ("margin", "thesis", "full-secant")
+METHODS = ("margin", "thesis", "full-secant", "matched")
 
 
 def check_method(method: str, criterion: str, model: str) -> None:
@@ -151,8 +160,8 @@ def check_method(method: str, criterion: str, model: str) -> None:
     (resolved) and ``model``: "full-secant" searches only the 2DOF criterion "full"."""
     if method not in METHODS:
         raise ValueError(f"unknown threshold method {method!r}; choose " + ", ".join(repr(m) for m in METHODS))
-    if method == "full-secant" and (criterion != "full" or model != "2dof"):
-        raise ValueError(f"method 'full-secant' searches the 2dof criterion 'full' (got model {model!r}, "
+    if method in ("full-secant", "matched") and (criterion != "full" or model != "2dof"):
+        raise ValueError(f"method {method!r} searches the 2dof criterion 'full' (got model {model!r}, "
                          f"criterion {criterion!r}); use method 'margin'")
 
 
@@ -182,6 +191,11 @@ def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *,
     first_step = 0.02  # relative first step from the guess
     slope = None
     start_slope = None  # full-secant: the 1DOF slope, trusted only at the 1DOF start
+    if method == "matched":
+        cheap = _Oracle(design, mu, pulse, "1dof-single", tolerances, damping, "full")
+        oracle = _Oracle(design, mu, pulse, model, tolerances, damping, criterion)
+        bracket, guess_g = _search_matched(oracle, cheap, max_g, xtol_g)
+        return _result(bracket, oracle, time.perf_counter() - start, max_g, mu, method, guess_g, criterion)
     if guess_g is None:
         guess_g = 100.0
         if model == "2dof" and method in ("margin", "full-secant"):
@@ -214,7 +228,10 @@ def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *,
         # not paying gives way to bisection sooner
         patience = 0.5 if criterion == "first-stop" else 0.25
         bracket = _search_margin(oracle, guess_g, max_g, xtol_g, first_step, slope, patience)
-    seconds = time.perf_counter() - start
+    return _result(bracket, oracle, time.perf_counter() - start, max_g, mu, method, guess_g, criterion)
+
+
+def _result(bracket, oracle, seconds, max_g, mu, method, guess_g, criterion) -> ThresholdResult:
     if bracket is None:
         return ThresholdResult(math.inf, (max_g, math.inf), len(oracle.history), seconds, False, mu, method,
                                tuple(oracle.history), guess_g, criterion)
@@ -488,4 +505,120 @@ def _search_full(oracle, guess, max_g, xtol, slope=None):
                 x = est + pad if last_latched else est - pad
         if not (lo < x < hi) or min(abs(x - a) for a in pts) < 0.25 * xtol:
             x = 0.5 * (lo + hi)
+        last_latched = probe(x) > 0
+
+
+#: matched: the 1DOF "full" threshold is found to this fraction of the 2DOF search's xtol (its
+#: runs are ~0.1 ms), and the matched amplitude to MATCH_RTOL of it
+MATCH_XTOL = 0.01
+MATCH_RTOL = 1e-7
+#: matched: the 2DOF threshold lies above the 1DOF one, by 0.002-0.31 % on the sampled Table
+#: 4.3 box (one design 0.004 % below); when the first probe, at the 1DOF threshold, latches,
+#: the next goes this fraction below it
+MATCH_BELOW = 2e-4
+#: matched: a 2DOF margin is matched to the 1DOF margin on [1 - MATCH_SPAN, 1) x T1
+MATCH_SPAN = 0.05
+
+
+def _search_matched(oracle, cheap, max_g, xtol):
+    """``method="matched"``: ((lo, hi) or None, start g), the "full" threshold guided by 1DOF "full".
+
+    * The 1DOF "full" threshold T1 is found first (``cheap``, by :func:`_search_full` to
+      MATCH_XTOL x ``xtol``). The first 2DOF
+      probe is at T1, which lies just below the 2DOF threshold (see MATCH_BELOW).
+    * From the highest not-latched 2DOF point (a, m), the amplitude a' < T1 where the 1DOF
+      margin equals m is found (Brent's method on the cheap margin); a T1 / a' is the
+      estimate. Below the threshold the two margins (travel short of ybar at the farthest
+      point) agree to a few percent, also where they jump at the threshold (the mass sticks
+      short of the latch's resistance peak), because the travel is set by the mass and its
+      suspension, which the two models share; what differs is the latch's inertia.
+    * The probe after a latched one goes just below the estimate, after a not-latched one just
+      above it (0.45 ``xtol``), so a good estimate closes the bracket in two probes.
+    * A bisection safeguard: when three probes have not halved the bracket, or no estimate
+      lies inside it, bisect. A 1DOF model that fails (a self-locking latch) or does not
+      latch below ``max_g`` hands over to :func:`_search_full` from its usual start.
+    """
+    from scipy.optimize import brentq
+
+    def handover():
+        guess = quasi_static_threshold(oracle.design, oracle.kw["mu"])
+        guess = float(min(guess, max_g)) if math.isfinite(guess) else max_g
+        return _search_full(oracle, guess, max_g, xtol), guess
+
+    start = quasi_static_threshold(cheap.design, cheap.kw["mu"])
+    try:
+        cheap_bracket = _search_full(cheap, float(min(start, max_g)) if math.isfinite(start) else max_g, max_g,
+                                     MATCH_XTOL * xtol)
+    except IntegrationError:
+        return handover()
+    if cheap_bracket is None:
+        return handover()
+    top, T1 = cheap_bracket  # the highest 1DOF amplitude that does not latch, and T1
+
+    def m1(a):
+        return cheap(a).latch_margin
+
+    pad = 0.45 * xtol
+    pts: dict[float, float] = {}
+
+    def probe(x):
+        pts[x] = oracle(x).latch_margin
+        return pts[x]
+
+    def estimate():
+        below = [a for a, m in pts.items() if m <= 0]
+        if not below:
+            return None
+        a = max(below)
+        m = pts[a]
+        if m1(top) <= m:  # the 2DOF mass came closer than the 1DOF one ever does below T1
+            return a
+        low = (1.0 - MATCH_SPAN) * T1
+        if m1(low) > m:
+            return None
+        a_matched = brentq(lambda x: m1(x) - m, low, top, xtol=MATCH_RTOL * T1)
+        return a * T1 / a_matched
+
+    def guided():
+        try:
+            return estimate()
+        except IntegrationError:  # a 1DOF run failed below T1: go on without the guide
+            return None
+
+    x = T1
+    last_latched = probe(x) > 0
+    widths: list[float] = []
+    while True:
+        below = [a for a, v in pts.items() if v <= 0]
+        above = [a for a, v in pts.items() if v > 0]
+        lo = max(below) if below else None
+        hi = min(above) if above else None
+        if lo is not None and hi is not None and hi - lo <= xtol:
+            return (lo, hi), T1
+        est = guided()
+        if hi is None:  # nothing latched yet: go just above the estimate, or march up
+            assert lo is not None  # one probe at least
+            step = max(4 * xtol, 1e-3 * lo)
+            x = est + pad if est is not None and lo < est + pad < lo + 64 * step else lo + step
+            if x >= max_g:
+                if max_g in pts:
+                    return None, T1
+                x = max_g
+        elif lo is None:  # nothing below: step down, doubling
+            x = max(hi * (1.0 - MATCH_BELOW * 2 ** len(above)), 0.5 * hi)
+            if hi <= xtol:
+                return (0.0, hi), T1
+        else:
+            widths.append(hi - lo)
+            if est is None or not (lo < est < hi) or (len(widths) >= 3 and widths[-1] > 0.5 * widths[-3]):
+                x = 0.5 * (lo + hi)
+                widths.clear()
+            else:
+                x = est - pad if last_latched else est + pad
+                if not (lo < x < hi):
+                    x = est + pad if last_latched else est - pad
+                if not (lo < x < hi):
+                    x = 0.5 * (lo + hi)
+        if x in pts:
+            x = 0.5 * (lo + hi) if lo is not None and hi is not None else x * (1 + 1e-3)
         last_latched = probe(x) > 0

@@ -15,9 +15,10 @@ from ..design import LumpedParameters, SensorDesign
 from ..pulses import G, Pulse, half_sine
 from . import field as F
 from . import kernel as K
+from . import one_dof_full as O
 
 __all__ = ["Tolerances", "SimulationResult", "simulate", "MODELS", "CRITERIA", "DEFAULT_CRITERION",
-           "resolve_criterion", "parameter_vector"]
+           "resolve_criterion", "parameter_vector", "FULL_MODELS"]
 
 #: model name -> kernel code. "1dof" is the printed A.2.2 force (factor 2 in F and in 2F/M);
 #: "1dof-single" carries the single factor of Eq 4.13.
@@ -43,20 +44,26 @@ _REASONS = {
 }
 
 
+#: the models with a "full" event: the 2DOF kernel, and the single-factor 1DOF model with its
+#: slaved latch (:mod:`.one_dof_full`, a cheap fidelity of the 2DOF one)
+FULL_MODELS = ("2dof", "1dof-single")
+
+
 def resolve_criterion(criterion: str | None, model: str = "2dof") -> str:
     """The latch criterion to use: ``None`` means "full" for the 2DOF model.
 
-    The 1DOF models (A.2.2) carry only the first-stop rule: their slaved latch has no
-    separation or stick of its own to follow, so ``None`` means "first-stop" there and
-    "full" is refused.
+    The 1DOF models (A.2.2) default to the first-stop rule, which their thesis numbers use:
+    ``None`` means "first-stop" there. "1dof-single" also has a "full" event
+    (:mod:`.one_dof_full`: reversal, stick and release of the mass on the slaved latches), a
+    cheap fidelity of the 2DOF one; the printed "1dof" (factor 2) refuses it.
     """
     if criterion is None:
         return DEFAULT_CRITERION if model == "2dof" else "first-stop"
     if criterion not in CRITERIA:
         raise ValueError(f"unknown criterion {criterion!r}; choose one of {', '.join(CRITERIA)}")
-    if criterion == "full" and model != "2dof":
-        raise ValueError(f"criterion 'full' needs the 2dof model (got model {model!r}); "
-                         "the 1DOF models only have criterion 'first-stop'")
+    if criterion == "full" and model not in FULL_MODELS:
+        raise ValueError(f"criterion 'full' needs the 2dof or the 1dof-single model (got model {model!r}); "
+                         "the printed 1DOF model only has criterion 'first-stop'")
     return criterion
 
 _PHASES = {F.PHASE_PRE_CONTACT: "pre-contact", F.PHASE_CONTACT: "contact", F.PHASE_POST_LATCH: "post-latch"}
@@ -294,6 +301,10 @@ def simulate(design: SensorDesign | LumpedParameters, accel_g: float, mu: float 
     if trajectory:
         post = post_latch_time if post_latch_time is not None else pulse.duration + 1.0 / lp.natural_frequency
     p = parameter_vector(lp, accel_g * G, mu, pulse, model, tolerances, damping, post, criterion)
+    if model != "2dof" and criterion == "full":
+        if trajectory:
+            raise ValueError("trajectory: the 1dof-single 'full' event records none; simulate the 2dof model")
+        return _one_dof_full(lp, p, accel_g, mu, pulse)
     # (Pulse keeps times/shape C-contiguous: the kernel views its arrays by raw pointer)
     res, rows = K.simulate_event(p, (pulse.code, pulse.duration, pulse.times, pulse.shape), pulse.breakpoints(),
                                  bool(trajectory))
@@ -329,3 +340,29 @@ def simulate(design: SensorDesign | LumpedParameters, accel_g: float, mu: float 
         mass_reversals=int(res[K.R_MASS_REVERSALS]),
         trajectory=traj,
     )
+
+
+def _one_dof_full(lp: LumpedParameters, p: np.ndarray, accel_g: float, mu: float, pulse: Pulse) -> SimulationResult:
+    """The single-factor 1DOF model's "full" event (:mod:`.one_dof_full`) as a SimulationResult."""
+    res = O.simulate_one_dof_full(p, (pulse.code, pulse.duration, pulse.times, pulse.shape), pulse.breakpoints(),
+                                  O.RTOL, O.ATOL_POSITION, O.ATOL_VELOCITY, O.MAX_STEP_FRACTION * pulse.duration,
+                                  pulse.duration + O.END_PERIODS / lp.natural_frequency, O.MAX_STEPS)
+    code = int(res[O.R1_OUTCOME])
+    outcome = {O.OUT1_LATCHED: "latched", O.OUT1_NOT_LATCHED: "not latched", O.OUT1_TIMED_OUT: "timed out"}.get(
+        code, "failed")
+    t_end = float(res[O.R1_T_END])
+    failure = reason = ""
+    if outcome == "failed":
+        failure = O.FAILURES.get(int(res[O.R1_FAILURE]), "integration failed") + f" at t = {t_end:.9g} s"
+    elif outcome == "not latched":
+        reason = _REASONS[K.SETTLED_ENERGY]
+    elif outcome == "timed out":
+        reason = f"undecided at pulse end + {O.END_PERIODS:g} / f_n (1dof-single 'full')"
+    return SimulationResult(
+        outcome=outcome, accel_g=accel_g, mu=mu, model="1dof-single",
+        contact_time=float(res[O.R1_T_CONTACT]), end_time=t_end, end_travel=float(res[O.R1_Y_END]),
+        end_velocity=float(res[O.R1_V_END]), min_contact_velocity=float(res[O.R1_V_MIN]),
+        max_bounce=0.0, peak_contact_force=math.nan, contact_losses=0, sticks=int(res[O.R1_STICKS]),
+        steps=int(res[O.R1_STEPS]), rejected_steps=0, events=0, ybar=lp.ybar, failure=failure, criterion="full",
+        reason=reason, max_travel=float(res[O.R1_Y_MAX]), mass_sticks=int(res[O.R1_STICKS]),
+        mass_reversals=int(res[O.R1_REVERSALS]))
