@@ -248,6 +248,7 @@ def pytest_configure(config):
 
         t0 = time.perf_counter()
         simulate(SensorDesign.named("design2"), 100.0, 0.3)
+        simulate(SensorDesign.named("design2"), 100.0, 0.3, model="1dof-single", criterion="full")
         seconds = time.perf_counter() - t0
         reporter = config.pluginmanager.get_plugin("terminalreporter")
         if reporter is not None and seconds > 5:

@@ -113,6 +113,15 @@ def resistance(y, s, p):
 
 
 @compiled
+def self_locks(y, p):
+    """Whether the slaved latch self-locks at travel y: cos th <= mu sin th (R_+ infinite)."""
+    sn = (p[P_YBAR] - y) / (2.0 * p[P_R])
+    if sn >= 1.0 or sn <= -1.0:
+        return False
+    return math.sqrt(1.0 - sn * sn) - p[P_MU] * sn <= 0.0
+
+
+@compiled
 def latch_energy(y, p):
     """kl x^2 (J): the two slaved latches' spring energy at travel y."""
     r = p[P_R]
@@ -278,6 +287,10 @@ def simulate_one_dof_full(p, pulse, breaks, rtol, atol_y, atol_v, hmax, t_end, m
             res[R1_OUTCOME] = OUT1_FAILED
             res[R1_FAILURE] = FAIL1_STEP_BUDGET
             break
+        if contact == 1 and s == 1 and self_locks(y, p):
+            res[R1_OUTCOME] = OUT1_FAILED
+            res[R1_FAILURE] = FAIL1_SELF_LOCK
+            break
         hit = False
         while nb < breaks.shape[0] and breaks[nb] <= t:
             nb += 1
@@ -374,10 +387,6 @@ def simulate_one_dof_full(p, pulse, breaks, rtol, atol_y, atol_v, hmax, t_end, m
         elif first == _EV_BACK:
             s = -1
             h = 1e-8
-        if contact == 1 and s == 1 and math.isinf(resistance(y, 1, p)):
-            res[R1_OUTCOME] = OUT1_FAILED
-            res[R1_FAILURE] = FAIL1_SELF_LOCK
-            break
         if t >= p[P_TPULSE] and first < 0:
             e = 0.5 * p[P_M] * v * v + 0.5 * p[P_K] * y * y + latch_energy(y, p)
             if e < e_latch:

@@ -31,7 +31,12 @@ off-contact segment starts is checking them all along it. A run that reaches a g
 time limit raises instead of returning an outcome. 5-60 s per run at rtol 1e-8 on Design 2
 (5.9 and 20 ms) and the random designs of tests/test_reference.py.
 
-Neither shares anything with the compiled kernel but the lumped parameters, so agreement
+:func:`reference_one_dof_full` is the single-factor 1DOF model's "full" event
+(:mod:`.one_dof_full`) written the same way: the latch slaved to the mass (Eq 4.13's
+geometry), the mass sliding forward, back or stuck, each switch a located event, the
+energy proof after the pulse. Under a second per run.
+
+None shares anything with the compiled kernel but the lumped parameters, so agreement
 with either is a real check. Used by the tests (marked slow where they take minutes) and benchmarks.
 """
 
@@ -42,11 +47,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
 
 from ..design import LumpedParameters, SensorDesign
 from ..pulses import G, Pulse, half_sine
 
-__all__ = ["reference_simulate", "ReferenceResult"]
+__all__ = ["reference_simulate", "ReferenceResult", "reference_one_dof_full"]
 
 
 @dataclass(frozen=True)
@@ -516,3 +522,122 @@ def _full_event(lp: LumpedParameters, accel, mu: float, T: float, breaks: list[f
         if name in ("mass reversal", "regained") and sy == 0:
             log.append((float(t), "mass stuck", contact, sx, sy, *s.tolist()))
         log.append((float(t), name, contact, sx, sy, *s.tolist()))
+
+
+def reference_one_dof_full(design: SensorDesign | LumpedParameters, accel_g: float, mu: float, *,
+                           pulse: Pulse | None = None, rtol: float = 1e-10) -> ReferenceResult:
+    """The single-factor 1DOF "full" event (see :mod:`.one_dof_full`) with scipy DOP853.
+
+    Modes: off contact (y < yc), sliding forward / back (friction sign s = sgn v), stuck
+    (v = 0 while R_-(y) <= M a(t) - k y <= R_+(y)). R_s(y) = 2 kl x (sin + s mu cos) /
+    (cos - s mu sin), x = 2r cos - r - di, sin = (ybar - y)/2r. Ends latched at y = ybar,
+    not latched when after the pulse M v^2/2 + k y^2/2 + kl x^2 < k ybar^2/2 + kl (r - di)^2
+    (checked at each segment end and on a time grid), "timed out" 20 periods after the pulse.
+    """
+    pulse = pulse if pulse is not None else half_sine()
+    lp = design if isinstance(design, LumpedParameters) else design.lumped()
+    M, k, kl, r, di, ybar, yc = lp.M, lp.k, lp.kl, lp.r, lp.di, lp.ybar, lp.yc
+    T = pulse.duration
+    amp = accel_g * G
+    t_limit = T + 20.0 / lp.natural_frequency
+    breaks = sorted(float(b) for b in pulse.breakpoints() if 0.0 < b < t_limit)
+
+    def accel(t):
+        if not 0.0 <= t <= T:
+            return 0.0
+        return amp * (math.sin(math.pi * t / T) if pulse.kind == "half-sine" else float(pulse(t)))
+
+    def deflection(y):
+        sn = min(max((ybar - y) / (2 * r), -1.0), 1.0)
+        return 2 * r * math.sqrt(1 - sn * sn) - r - di, sn
+
+    def resist(y, s_):
+        x, sn = deflection(y)
+        if x <= 0:
+            return 0.0
+        cs = math.sqrt(1 - sn * sn)
+        den = cs - s_ * mu * sn
+        return math.inf if den <= 0 else 2 * kl * x * (sn + s_ * mu * cs) / den
+
+    def energy(y, v):
+        x, _ = deflection(y)
+        return 0.5 * M * v * v + 0.5 * k * y * y + (kl * x * x if x > 0 else 0.0)
+
+    e_latch = 0.5 * k * ybar * ybar + kl * (r - di) ** 2
+    t, y, v = 0.0, 0.0, 0.0
+    mode = "free"  # "free", "forward", "back", "stuck"
+    contact_time = math.nan
+    nfev = 0
+    while True:
+        if t >= T and energy(y, v) < e_latch:
+            return ReferenceResult("not latched", contact_time, t, y, v, nfev, "energy")
+        if t >= t_limit:
+            return ReferenceResult("timed out", contact_time, t, y, v, nfev)
+        t_stop = min([b for b in breaks if b > t + 1e-15] + [t_limit])
+        if mode == "stuck":  # y, v held: the release functions depend on t only (a grid, then Brent)
+            releases = ((lambda tt, y=y: resist(y, 1) - (M * accel(tt) - k * y), "forward"),
+                        (lambda tt, y=y: (M * accel(tt) - k * y) - resist(y, -1), "back"))
+            grid = np.arange(t, t_stop, STUCK_MASS_STEP * T).tolist() + [t_stop]
+            hit = None
+            for a_, b_ in zip(grid[:-1], grid[1:], strict=True):
+                for fn, new_mode in releases:
+                    if fn(b_) < 0.0:
+                        tt = brentq(fn, a_, b_, xtol=1e-15)
+                        hit = (tt, new_mode) if hit is None or tt < hit[0] else hit
+                if hit is not None or (b_ >= T and energy(y, 0.0) < e_latch):
+                    break
+            if hit is not None:
+                t, mode = hit
+            else:  # held to the segment's end, or to where the energy proof applies
+                t = b_
+            continue
+        s_ = {"forward": 1.0, "back": -1.0}.get(mode, 0.0)
+
+        def f(tt, z, s_=s_, touching=mode != "free"):
+            force = M * accel(tt) - k * z[0]
+            if touching:
+                force -= resist(z[0], s_)
+            return [z[1], force / M]
+
+        events = []
+        if mode == "free":
+            def enter(tt, z):
+                return yc - z[0]
+            enter.terminal, enter.direction = True, -1
+            events.append(enter)
+        else:
+            def latch(tt, z):
+                return ybar - z[0]
+
+            def leave(tt, z):
+                return z[0] - yc
+
+            def reverse(tt, z, s_=s_):
+                return s_ * z[1]
+            for e in (latch, leave, reverse):
+                e.terminal, e.direction = True, -1
+            events += [latch, leave, reverse]
+        sol = solve_ivp(f, (t, t_stop), [y, v], method="DOP853", rtol=rtol, atol=[1e-15, 1e-10], events=events,
+                        max_step=T / 200)
+        nfev += sol.nfev
+        t, y, v = float(sol.t[-1]), float(sol.y[0, -1]), float(sol.y[1, -1])
+        fired = [i for i, te in enumerate(sol.t_events) if te.size]
+        if not fired:
+            continue
+        name = events[min(fired, key=lambda i: sol.t_events[i][0])].__name__
+        if name == "enter":
+            mode, contact_time = "forward", (contact_time if contact_time == contact_time else t)
+            y = yc
+        elif name == "latch":
+            return ReferenceResult("latched", contact_time, t, y, v, nfev)
+        elif name == "leave":
+            mode, y = "free", yc
+        else:  # reverse: v = 0 in contact, Coulomb decision
+            v = 0.0
+            drive = M * accel(t) - k * y
+            if drive > resist(y, 1):
+                mode = "forward"
+            elif drive < resist(y, -1):
+                mode = "back"
+            else:
+                mode = "stuck"

@@ -1,0 +1,168 @@
+"""The single-factor 1DOF model's "full" event (latchopt/model/dynamics/one_dof_full.py) and the
+"matched" threshold search it guides (latchopt/model/threshold.py).
+
+Checks: a closed form (step pulse without friction: the energy condition), the slow-pulse limit
+(the quasi-static threshold), convergence in the tolerances, an independent scipy transcription
+(reference.reference_one_dof_full), the gap to the 2DOF "full" threshold, and the matched
+search's thresholds against the archived full-criterion front.
+"""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy.optimize import minimize_scalar
+
+from latchopt import SensorDesign, latch_threshold, simulate
+from latchopt.model.dynamics import one_dof_full as O
+from latchopt.model.dynamics.reference import reference_one_dof_full
+from latchopt.model.dynamics.simulate import DEFAULT_TOLERANCES, parameter_vector
+from latchopt.model.pulses import G, half_sine, step
+from latchopt.model.threshold import quasi_static_threshold
+
+pytestmark = pytest.mark.core
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def one_dof_threshold(design, mu, pulse=None, xtol_g=1e-5):
+    return latch_threshold(design, mu, pulse=pulse, model="1dof-single", criterion="full", xtol_g=xtol_g)
+
+
+def test_step_pulse_without_friction_latches_at_the_energy_condition(design2):
+    """mu = 0, a long step: no friction, so the mass reaches ybar iff the work M A y beats the
+    stored energy k y^2/2 + kl x(y)^2 (two latches) at every y on the way; else it turns back
+    and oscillates under the constant force without ever getting further."""
+    lp = design2.lumped()
+
+    def stored(y):
+        sn = (lp.ybar - y) / (2 * lp.r)
+        x = 2 * lp.r * math.sqrt(1 - sn * sn) - lp.r - lp.di
+        return 0.5 * lp.k * y * y + (lp.kl * x * x if y > lp.yc else 0.0)
+
+    # the needed acceleration max_y stored(y) / (M y): a kink at yc, smooth beyond it
+    res = minimize_scalar(lambda y: -stored(y) / (lp.M * y), bounds=(lp.yc, lp.ybar), method="bounded",
+                          options={"xatol": 1e-16})
+    closed = max(-res.fun, stored(lp.ybar) / (lp.M * lp.ybar)) / G
+    t = one_dof_threshold(design2, 0.0, pulse=step(20e-3))
+    assert t.threshold_g == pytest.approx(closed, rel=1e-5)
+
+
+@pytest.mark.parametrize("mu", [0.3, 0.6])
+def test_a_slow_pulse_latches_at_the_quasi_static_threshold(design2, mu):
+    """A half-sine 400x the suspension period pushes the mass through the latch quasi-statically."""
+    qs = quasi_static_threshold(design2, mu)
+    t = one_dof_threshold(design2, mu, pulse=half_sine(0.4))
+    assert t.threshold_g == pytest.approx(qs, rel=2e-3)
+
+
+def test_ten_times_tighter_moves_the_threshold_by_less_than_1e_5(design2):
+    lp = design2.lumped()
+    pulse = half_sine()
+
+    def latched(a, scale):
+        p = parameter_vector(lp, a * G, 0.3, pulse, "1dof-single", DEFAULT_TOLERANCES, 0.0, None, "full")
+        res = O.simulate_one_dof_full(p, (pulse.code, pulse.duration, pulse.times, pulse.shape),
+                                      pulse.breakpoints(), O.RTOL * scale, O.ATOL_POSITION * scale,
+                                      O.ATOL_VELOCITY * scale, O.MAX_STEP_FRACTION * pulse.duration,
+                                      pulse.duration + O.END_PERIODS / lp.natural_frequency, O.MAX_STEPS)
+        return res[O.R1_OUTCOME] == O.OUT1_LATCHED
+
+    def threshold(scale):
+        lo, hi = 100.0, 110.0
+        while hi - lo > 1e-6:
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if latched(mid, scale) else (mid, hi)
+        return hi
+
+    assert threshold(0.1) == pytest.approx(threshold(1.0), rel=1e-5)
+
+
+@pytest.mark.parametrize("name, mu, duration", [("design2", 0.3, 5.9e-3), ("design2", 0.6, 20e-3),
+                                                ("table4.4", 0.3, 5.9e-3), ("table4.4", 0.6, 20e-3)])
+def test_the_compiled_event_agrees_with_the_scipy_transcription(name, mu, duration):
+    design = SensorDesign.named(name)
+    pulse = half_sine(duration)
+    t = one_dof_threshold(design, mu, pulse=pulse)
+    # the transcription decides both sides of the compiled threshold alike, 1e-4 of it away
+    assert reference_one_dof_full(design, t.threshold_g * (1 + 1e-4), mu, pulse=pulse).latched
+    assert not reference_one_dof_full(design, t.threshold_g * (1 - 1e-4), mu, pulse=pulse).latched
+    a = 1.05 * t.threshold_g
+    ref = reference_one_dof_full(design, a, mu, pulse=pulse)
+    fast = simulate(design, a, mu, pulse=pulse, model="1dof-single", criterion="full")
+    assert fast.latched and fast.end_time == pytest.approx(ref.end_time, rel=1e-5)
+    quiet = simulate(design, 0.5 * t.threshold_g, mu, pulse=pulse, model="1dof-single", criterion="full")
+    assert quiet.outcome == "not latched"
+    assert quiet.reason == "after the pulse the energy is below the spring energy at ybar"
+
+
+@pytest.mark.parametrize("name, mu", [("design2", 0.3), ("design2", 0.6), ("table4.4", 0.3)])
+def test_the_1dof_full_threshold_lies_just_below_the_2dof_one(name, mu):
+    """The documented bound (docs/criterion.md): 0-0.31 % below on the sampled box, here < 0.5 %."""
+    design = SensorDesign.named(name)
+    t1 = one_dof_threshold(design, mu).threshold_g
+    t2 = latch_threshold(design, mu, criterion="full").threshold_g
+    assert t2 * (1 - 5e-3) < t1 < t2 * (1 + 1e-4)
+
+
+def test_bad_model_criterion_method_combinations_are_refused(design2):
+    with pytest.raises(ValueError, match="needs the 2dof or the 1dof-single model"):
+        simulate(design2, 100, 0.3, model="1dof", criterion="full")
+    with pytest.raises(ValueError, match="records none"):
+        simulate(design2, 100, 0.3, model="1dof-single", criterion="full", trajectory=True)
+    with pytest.raises(ValueError, match="method 'matched' searches the 2dof criterion 'full'"):
+        latch_threshold(design2, 0.3, criterion="first-stop", method="matched")
+    with pytest.raises(ValueError, match="method 'matched' searches the 2dof criterion 'full'"):
+        latch_threshold(design2, 0.3, model="1dof-single", criterion="full", method="matched")
+
+
+def _valid(design, mu, pulse, r):
+    """The bracket of r: latched at its top, not at its bottom, at most 0.01 g apart."""
+    lo, hi = r.bracket
+    assert hi - lo <= 0.01 + 1e-12
+    return (simulate(design, hi, mu, pulse=pulse, criterion="full").latched
+            and not simulate(design, lo, mu, pulse=pulse, criterion="full").latched)
+
+
+@pytest.mark.parametrize("duration", [5.9e-3, 20e-3])
+def test_matched_finds_a_valid_threshold_of_design2(design2, duration):
+    pulse = half_sine(duration)
+    m = latch_threshold(design2, 0.3, pulse=pulse, method="matched")
+    ref = latch_threshold(design2, 0.3, pulse=pulse)
+    assert m.method == "matched" and m.criterion == "full"
+    assert _valid(design2, 0.3, pulse, m)
+    assert abs(m.threshold_g - ref.threshold_g) <= 0.01
+
+
+def test_matched_reproduces_the_archived_full_front_within_its_precision():
+    """Three designs of runs/nsga2-footprint-full (searched with "margin"), both mu."""
+    table = pd.read_parquet(ROOT / "runs" / "nsga2-footprint-full" / "result.parquet")
+    base = SensorDesign.named("design2")
+    for _, row in table.iloc[[0, len(table) // 2, len(table) - 1]].iterrows():
+        design = base.replace(**{k: float(row[k]) for k in ("Lf", "Wf", "Hm", "wl", "ll")})
+        for mu in (0.3, 0.6):
+            archived = float(row[f"threshold_g_mu{mu}"])
+            m = latch_threshold(design, mu, method="matched")
+            assert abs(m.threshold_g - archived) <= 0.01
+            assert _valid(design, mu, half_sine(), m)
+            # and the archived threshold itself is still one under today's kernel
+            assert simulate(design, archived + 0.01, mu, criterion="full").latched
+            assert not simulate(design, archived - 0.01, mu, criterion="full").latched
+
+
+def test_matched_hands_over_when_the_slaved_latch_self_locks(design2):
+    """Past mu = cot th at first contact the 1DOF force has no finite value near contact: the search falls back to
+    "full-secant" and still brackets a valid threshold (or none below max_g)."""
+    lp = design2.lumped()
+    sn = (lp.ybar - lp.yc) / (2 * lp.r)
+    mu = 1.05 * math.sqrt(1 - sn * sn) / sn  # just past cos = mu sin at first contact
+    cheap = simulate(design2, 200, mu, model="1dof-single", criterion="full")
+    assert cheap.outcome == "failed" and "self-locks" in cheap.failure
+    m = latch_threshold(design2, mu, method="matched", max_g=400.0)
+    f = latch_threshold(design2, mu, method="full-secant", max_g=400.0)
+    assert m.latches == f.latches
+    if m.latches:
+        assert _valid(design2, mu, half_sine(), m)
+    assert np.isfinite(m.guess_g)
