@@ -603,7 +603,6 @@ def reference_one_dof_full(design: SensorDesign | LumpedParameters, accel_g: flo
         if mode == "free":
             def enter(tt, z):
                 return yc - z[0]
-            enter.terminal, enter.direction = True, -1
             events.append(enter)
         else:
             def latch(tt, z):
@@ -614,9 +613,10 @@ def reference_one_dof_full(design: SensorDesign | LumpedParameters, accel_g: flo
 
             def reverse(tt, z, s_=s_):
                 return s_ * z[1]
-            for e in (latch, leave, reverse):
-                e.terminal, e.direction = True, -1
             events += [latch, leave, reverse]
+        for e in events:  # each a terminal switch, found as its function falls through zero
+            e.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads event attributes
+            e.direction = -1  # type: ignore[attr-defined]
         sol = solve_ivp(f, (t, t_stop), [y, v], method="DOP853", rtol=rtol, atol=[1e-15, 1e-10], events=events,
                         max_step=T / 200)
         nfev += sol.nfev
