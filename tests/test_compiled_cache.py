@@ -19,8 +19,9 @@ from latchopt.model import compiled_cache as C
 
 PACKAGE_DIR = Path(latchopt.__file__).resolve().parent
 KERNEL = "latchopt.model.dynamics.kernel"
-#: the kernel's own modules (driver, field, RODAS4 step), compiled into its machine code
-KERNEL_MODULES = (KERNEL, "latchopt.model.dynamics.field", "latchopt.model.dynamics.rodas")
+#: the compiled modules of dynamics/ (driver, field, RODAS4 step; the 1DOF "full" event)
+KERNEL_MODULES = (KERNEL, "latchopt.model.dynamics.field", "latchopt.model.dynamics.rodas",
+                  "latchopt.model.dynamics.one_dof_full")
 
 
 def _module_name(path: Path) -> str:

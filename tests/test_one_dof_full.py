@@ -166,3 +166,40 @@ def test_matched_hands_over_when_the_slaved_latch_self_locks(design2):
     if m.latches:
         assert _valid(design2, mu, half_sine(), m)
     assert np.isfinite(m.guess_g)
+
+
+SPEC = """name = "tiny-matched"
+criterion = "{criterion}"
+objectives = ["footprint", "friction_sensitivity"]
+[variables]
+Wf = ["6um", "8um"]
+[search]
+{method}
+"""
+
+
+def _spec(tmp_path, criterion="full", method=""):
+    path = tmp_path / "p.toml"
+    path.write_text(SPEC.format(criterion=criterion, method=method))
+    return path
+
+
+def test_search_method_is_a_spec_key_that_keeps_old_fingerprints(tmp_path):
+    from latchopt.errors import SpecError
+    from latchopt.optimize.evaluation import evaluate_design
+    from latchopt.optimize.specs import load_problem
+
+    plain = load_problem(_spec(tmp_path))
+    said = load_problem(_spec(tmp_path, method='method = "margin"'))
+    matched = load_problem(_spec(tmp_path, method='method = "matched"'))
+    assert plain.search_method == said.search_method == "margin" and matched.search_method == "matched"
+    assert plain.to_dict() == said.to_dict() and "method" not in str(plain.to_dict())
+    assert matched.to_dict() != plain.to_dict()  # an archive says which search made it
+    a, b = evaluate_design(plain, (7e-6,)), evaluate_design(matched, (7e-6,))
+    for mu in (0.3, 0.6):
+        assert abs(a[f"threshold_g_mu{mu}"] - b[f"threshold_g_mu{mu}"]) <= 0.01
+    assert b["simulations"] < a["simulations"]
+    with pytest.raises(SpecError, match=r'p\.toml: search\.method = "matched" searches criterion "full"'):
+        load_problem(_spec(tmp_path, criterion="first-stop", method='method = "matched"'))
+    with pytest.raises(SpecError, match=r"search\.method"):
+        load_problem(_spec(tmp_path, method='method = "secant"'))

@@ -111,15 +111,15 @@ class BiasSensitivity:
 
 def bias_sensitivity(design: SensorDesign, mu: float, *, step: float = DEFAULT_BIAS_STEP, pulse: Pulse | None = None,
                      criterion: str | None = None, xtol_g: float = 0.01, max_g: float = 1000.0,
-                     nominal: ThresholdResult | None = None) -> BiasSensitivity:
+                     nominal: ThresholdResult | None = None, method: str = "margin") -> BiasSensitivity:
     """|dT/db| / T (per um) of ``design`` at its own ``etch_bias`` b0 and friction ``mu``.
 
     Central difference (T(b0 + h) - T(b0 - h)) / 2h, forward (T(b0 + h) - T(b0)) / h when
-    b0 < h. ``nominal`` reuses an already found T(b0). A bias past the narrowest line or a
-    design that does not latch gives ``inf``.
+    b0 < h. ``nominal`` reuses an already found T(b0); ``method`` is latch_threshold's. A bias
+    past the narrowest line or a design that does not latch gives ``inf``.
     """
     h = check_number("bias_step", step, lo=0.0, lo_open=True, hi=_MAX_BIAS, dimension="length")
-    kw: dict[str, Any] = dict(pulse=pulse, criterion=criterion, xtol_g=xtol_g, max_g=max_g)
+    kw: dict[str, Any] = dict(pulse=pulse, criterion=criterion, xtol_g=xtol_g, max_g=max_g, method=method)
     b0 = design.etch_bias
     t0 = nominal if nominal is not None else latch_threshold(design, mu, **kw)
     sims = 0 if nominal is not None else t0.simulations

@@ -45,7 +45,7 @@ from .design import LumpedParameters, SensorDesign
 from .dynamics.simulate import DEFAULT_TOLERANCES, SimulationResult, Tolerances, resolve_criterion, simulate
 from .pulses import G, Pulse
 
-__all__ = ["METHODS", "ThresholdResult", "check_method", "latch_threshold", "friction_sensitivity",
+__all__ = ["METHODS", "SEARCH_METHODS", "ThresholdResult", "check_method", "latch_threshold", "friction_sensitivity",
            "quasi_static_threshold"]
 
 
@@ -153,6 +153,8 @@ class _Oracle:
 
 #: the threshold searches (see the module docstring); "margin" is the default
 METHODS = ("margin", "thesis", "full-secant", "matched")
+#: the searches a problem spec may name (search.method): the archives' and the guided one
+SEARCH_METHODS = ("margin", "matched")
 
 
 def check_method(method: str, criterion: str, model: str) -> None:

@@ -70,7 +70,7 @@ def plan(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | None = None) -
     base = Plan(point=tuple((v, float(xv)) for v, xv in zip(spec.variables, x, strict=True)), design=design,
                 objectives=tuple(spec.objectives), mu=tuple(spec.mu), pulses=tuple(spec.pulses()),
                 criterion=spec.criterion, xtol_g=xtol_g if xtol_g is not None else spec.xtol_g, max_g=spec.max_g,
-                target_g=spec.target_g, window_g=spec.window_g,
+                target_g=spec.target_g, window_g=spec.window_g, method=spec.search_method,
                 reset=ResetPlan(**spec.reset) if spec.reset else None)  # load_problem fills [reset] in
     recorded = tuple(o.name for o in OBJECTIVES.values() if o.recorded(base))
     needs = frozenset(WINDOW.needs).union(*(OBJECTIVES[n].needs for n in recorded))
@@ -108,7 +108,8 @@ def _thresholds(p: Plan, done: dict[str, Any]) -> Thresholds:
         for mu in p.mu:
             # no guess: the search starts from the (cheap) single-factor 1DOF threshold
             # (a neighbouring threshold as the start took as many or more simulations)
-            r = latch_threshold(p.design, mu, pulse=pulse, xtol_g=p.xtol_g, max_g=p.max_g, criterion=p.criterion)
+            r = latch_threshold(p.design, mu, pulse=pulse, xtol_g=p.xtol_g, max_g=p.max_g, criterion=p.criterion,
+                                method=p.method)
             nominal = nominal or r
             sims += r.simulations
             latches = latches and r.latches
@@ -128,7 +129,8 @@ def _band(p: Plan, done: dict[str, Any]) -> BandGrid:
             if at is None:
                 t = table.grid[i][0]
             else:
-                r = latch_threshold(at, p.mu[0], pulse=pulse, criterion=p.criterion, xtol_g=p.xtol_g, max_g=p.max_g)
+                r = latch_threshold(at, p.mu[0], pulse=pulse, criterion=p.criterion, xtol_g=p.xtol_g, max_g=p.max_g,
+                                    method=p.method)
                 sims += r.simulations
                 t = r.threshold_g if r.latches else p.non_latching_g
             found.append((b, i, t))
@@ -138,7 +140,7 @@ def _band(p: Plan, done: dict[str, Any]) -> BandGrid:
 def _bias(p: Plan, done: dict[str, Any]) -> BiasSensitivity:
     assert p.bias is not None
     return bias_sensitivity(p.design, p.mu[0], step=p.bias.step, pulse=p.pulses[0], nominal=done["thresholds"].nominal,
-                            criterion=p.criterion, xtol_g=p.xtol_g, max_g=p.max_g)
+                            criterion=p.criterion, xtol_g=p.xtol_g, max_g=p.max_g, method=p.method)
 
 
 def _spread(p: Plan, done: dict[str, Any]) -> SpreadGrid:
@@ -158,7 +160,8 @@ def _spread(p: Plan, done: dict[str, Any]) -> SpreadGrid:
                     t = band[(b, i)]
                     found.append((b, i, mu, t))
                 else:
-                    r = latch_threshold(at, mu, pulse=pulse, criterion=p.criterion, xtol_g=p.xtol_g, max_g=p.max_g)
+                    r = latch_threshold(at, mu, pulse=pulse, criterion=p.criterion, xtol_g=p.xtol_g, max_g=p.max_g,
+                                        method=p.method)
                     sims += r.simulations
                     t = r.threshold_g if r.latches else p.non_latching_g
                     found.append((b, i, mu, t))

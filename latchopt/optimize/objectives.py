@@ -184,6 +184,7 @@ class Plan:
     reset: ResetPlan | None = None
     penalties: tuple[tuple[str, float], ...] = ()
     band: tuple[float, ...] = ()  # m: etch biases the window holds at too ([constraint] bias_band)
+    method: str = "margin"  # latch_threshold's search ([search] method)
 
     def penalty(self, name: str) -> float:
         """The penalty of the recorded objective ``name``."""

@@ -28,6 +28,7 @@ from ..errors import SpecError
 from ..fab.robust import DEFAULT_BIAS_STEP, MAX_YIELD_SAMPLES, WaferScatter
 from ..model.dynamics.simulate import CRITERIA, DEFAULT_CRITERION, MAX_FRICTION
 from ..model.pulses import MAX_PULSE_DURATION, MIN_PULSE_DURATION, PULSE_SHAPES
+from ..model.threshold import SEARCH_METHODS
 from ..units import DIMENSIONS, check_address, check_number, show
 from .algorithms import ALGORITHMS, INITIAL_SAMPLINGS, LOCAL_METHODS, PATTERN_MIN_STEP
 from .objectives import OBJECTIVES
@@ -378,6 +379,9 @@ _p("search.max_g", "number", "the highest amplitude searched; a design that does
    "(must exceed constraint.target_g)", default=1000.0, unit="g", lo=0.0, lo_open=True, hi=MAX_G, field="max_g")
 _p("search.xtol_g", "number", "the precision of the threshold search (below search.max_g)", default=0.01, unit="g",
    lo=0.0, lo_open=True, hi=MAX_G, field="xtol_g")
+_p("search.method", "text", "the threshold search: \"margin\" (every archive's), or \"matched\" for criterion "
+   "\"full\" (guided by the 1DOF \"full\" event: a third of the simulations, thresholds equally valid to "
+   "search.xtol_g)", default="margin", choices=SEARCH_METHODS, field="search_method")
 _p("fab.bias_step", "number", "half-step of the bias_sensitivity difference", default=DEFAULT_BIAS_STEP,
    dimension="length", lo=MIN_BIAS_STEP, hi=MAX_FAB_LENGTH, field="bias_step")
 _p("fab.spread_bias", "numbers", "the etch biases of threshold_spread (each once)", default=(),

@@ -232,6 +232,7 @@ class ProblemSpec:
     yield_window_g: float = spec_field(default=0.0)  # g, the yield's window around target_g
     reset: dict = spec_field(default_factory=dict)  # [reset]: actuator, mu, peak_temperature_limit (K), ...
     bias_band: tuple[float, ...] = _pk("constraint.bias_band")  # m: the window holds at these biases too
+    search_method: str = _pk("search.method")  # latch_threshold's method: "margin" or "matched" (criterion "full")
     #: the keys declared without a field of their own: {TOML path: value}
     options: dict = spec_field(default_factory=dict)
 
@@ -396,8 +397,13 @@ def load_problem(path: str | Path) -> ProblemSpec:
         listed = raw if isinstance(raw, list) else [raw]
         if isinstance(raw, list):
             _list(where, key.path, raw, max_len=key.max_len, what="durations")
-        values = tuple(key.check(v, where=where, label=f"{key.path}{f'[{i}]' if isinstance(raw, list) else ''}")
-                       for i, v in enumerate(listed))
+        try:
+            values = tuple(key.check(v, where=where, label=f"{key.path}{f'[{i}]' if isinstance(raw, list) else ''}")
+                           for i, v in enumerate(listed))
+        except SpecError as err:  # a listed duration: name the whole list too
+            if not isinstance(raw, list):
+                raise
+            raise SpecError(f"{err} (pulse.duration = {show(raw)})") from None
         if len({duration_threshold_column(d, 0.0) for d in values}) != len(values):
             raise SpecError(f"{where}: pulse.duration = {show(raw)} lists a duration twice")
         duration = values[0]
@@ -444,6 +450,10 @@ def load_problem(path: str | Path) -> ProblemSpec:
     window_g = _problem_key(where, constraint, "constraint.window_g")
     max_g = _problem_key(where, search, "search.max_g")
     xtol_g = _problem_key(where, search, "search.xtol_g")
+    search_method = _problem_key(where, search, "search.method")
+    if search_method == "matched" and criterion != "full":
+        raise SpecError(f"{where}: search.method = \"matched\" searches criterion \"full\" (criterion is "
+                        f"{criterion!r}); use search.method = \"margin\"")
     bias_band: tuple[float, ...] = ()
     if "bias_band" in constraint:
         key = PROBLEM_KEYS["constraint.bias_band"]
@@ -473,7 +483,7 @@ def load_problem(path: str | Path) -> ProblemSpec:
         base=base, pulse_duration=duration, mu=mu, objectives=objectives,
         target_g=target_g, window_g=window_g, max_g=max_g, xtol_g=xtol_g, description=description,
         criterion=criterion, pulse_kind=kind, pulse_durations=durations, pulse_samples=samples, **fab,
-        reset=reset, bias_band=bias_band, options=PROBLEM_KEYS.read_options(data, where),
+        reset=reset, bias_band=bias_band, search_method=search_method, options=PROBLEM_KEYS.read_options(data, where),
     )
 
 

@@ -57,8 +57,8 @@ def table_4_4(problem: ProblemSpec, best: pd.Series) -> pd.DataFrame:
     for label, name in (("Design 2", "design2"), ("thesis optimum (Table 4.4), our model", "table4.4")):
         d = SensorDesign.named(name)
         # under the run's own physics, so the rows compare like with like
-        t3 = latch_threshold(d, 0.3, pulse=problem.pulses()[0], criterion=problem.criterion).threshold_g
-        t6 = latch_threshold(d, 0.6, pulse=problem.pulses()[0], criterion=problem.criterion).threshold_g
+        t3, t6 = (latch_threshold(d, mu, pulse=problem.pulses()[0], criterion=problem.criterion,
+                                  method=problem.search_method).threshold_g for mu in (0.3, 0.6))
         rows.append(_row(label, d, t3, t6))
     ours = _design_from_row(problem, best)
     rows.append(_row("latchopt optimum", ours, float(best[threshold_column(0.3)]), float(best[threshold_column(0.6)])))
