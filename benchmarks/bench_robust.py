@@ -1,6 +1,6 @@
 """Cost of one robust evaluation (issue 14) against a plain one, in one run.
 
-    python benchmarks/bench_robust.py [--rounds 5] [--criterion full|first-stop]
+    python benchmarks/bench_robust.py [--rounds 5] [--criterion full|first-stop] [--method margin|matched]
 
 For each design (Design 2, the Table 4.4 optimum, latchopt's friction optimum), at the
 expected etch bias of 1 um:
@@ -38,9 +38,10 @@ ROBUST_TARGET_S = 0.5
 YIELD_TARGET_S = 1.2  # 60 s for 100 evaluations on 2 cores
 
 
-def _spec(tmp: Path, name: str, objectives: list[str], criterion: str, extra: str = ""):
+def _spec(tmp: Path, name: str, objectives: list[str], criterion: str, extra: str = "", method: str = "margin"):
     p = tmp / f"{name}.toml"
     p.write_text(f'objectives = {objectives!r}\ncriterion = "{criterion}"\n'.replace("'", '"')
+                 + f'[search]\nmethod = "{method}"\n'
                  + '[variables]\nLf = "table4.3"\nWf = "table4.3"\nHm = "table4.3"\nwl = "table4.3"\nll = "table4.3"\n'
                  + '[fixed]\netch_bias = "1um"\n[constraint]\nwindow_g = 3.0\n' + extra)
     return load_problem(p)
@@ -50,20 +51,21 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--criterion", default="full", choices=("full", "first-stop"))
+    ap.add_argument("--method", default="margin", choices=("margin", "matched"), help="search.method of the specs")
     args = ap.parse_args()
     import tempfile
 
     with tempfile.TemporaryDirectory() as tmp:
         specs = {
-            "plain": _spec(Path(tmp), "plain", ["friction_sensitivity"], args.criterion),
+            "plain": _spec(Path(tmp), "plain", ["friction_sensitivity"], args.criterion, method=args.method),
             "robust": _spec(Path(tmp), "robust", ["friction_sensitivity", "bias_sensitivity", "threshold_spread"],
-                            args.criterion, '[fab]\nspread_bias = ["0.5um", "1um", "1.5um"]\n'),
+                            args.criterion, '[fab]\nspread_bias = ["0.5um", "1um", "1.5um"]\n', method=args.method),
         }
     y = load_problem(ROOT / "problems" / "yield-100g.toml")
     from dataclasses import replace
 
     specs["yield"] = replace(y, criterion=args.criterion)
-    print(f"criterion {args.criterion}; best / median of {args.rounds} rounds (s), one core")
+    print(f"criterion {args.criterion}, search {args.method}; best / median of {args.rounds} rounds (s), one core")
     evaluate_design(specs["plain"], tuple(getattr(SensorDesign.named("design2"), v) for v in specs["plain"].variables))
     for name in DESIGNS:
         d = SensorDesign.named(name)

@@ -203,3 +203,18 @@ def test_search_method_is_a_spec_key_that_keeps_old_fingerprints(tmp_path):
         load_problem(_spec(tmp_path, criterion="first-stop", method='method = "matched"'))
     with pytest.raises(SpecError, match=r"search\.method"):
         load_problem(_spec(tmp_path, method='method = "secant"'))
+
+
+def test_a_neighbouring_bias_starts_from_the_nominal_ratio():
+    """like=: the search of the same design at another etch bias starts at its T1 x (T / T1) of
+    the nominal search; the threshold is as valid and the same to the search's precision."""
+    nominal_design = SensorDesign.named("table4.4").replace(etch_bias=1e-6)
+    nominal = latch_threshold(nominal_design, 0.3, method="matched")
+    assert nominal.cheap_ratio == nominal.threshold_g / nominal.cheap_g and 1.0 <= nominal.cheap_ratio < 1.005
+    assert latch_threshold(nominal_design, 0.3).cheap_ratio is None  # "margin" has no 1DOF guide
+    shifted = nominal_design.replace(etch_bias=0.9e-6)
+    guided = latch_threshold(shifted, 0.3, method="matched", like=nominal)
+    alone = latch_threshold(shifted, 0.3, method="matched")
+    assert guided.guess_g == pytest.approx(nominal.cheap_ratio * guided.cheap_g - 0.0045, abs=1e-9)
+    assert abs(guided.threshold_g - alone.threshold_g) <= 0.01
+    assert _valid(shifted, 0.3, half_sine(), guided)

@@ -134,7 +134,7 @@ def bias_sensitivity(design: SensorDesign, mu: float, *, step: float = DEFAULT_B
         except DesignError:
             values.append(math.inf)  # the line is gone: no sensor to differentiate
             continue
-        r = latch_threshold(shifted, mu, **kw)
+        r = latch_threshold(shifted, mu, like=t0 if method == "matched" else None, **kw)
         sims += r.simulations
         values.append(r.threshold_g)
     if not (t0.latches and all(math.isfinite(v) for v in values)):

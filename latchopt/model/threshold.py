@@ -63,6 +63,7 @@ class ThresholdResult:
     history: tuple = field(default=(), repr=False)  # ((accel_g, margin_m, outcome), ...)
     guess_g: float = math.nan  # where the search started (g)
     criterion: str = "full"  # latch criterion the thresholds were found under
+    cheap_g: float = math.nan  # method "matched": the 1DOF "full" threshold that guided it (g)
 
     def to_dict(self) -> dict:
         return {
@@ -75,7 +76,16 @@ class ThresholdResult:
             "method": self.method,
             "guess_g": self.guess_g,
             "criterion": self.criterion,
+            **({"cheap_g": self.cheap_g} if math.isfinite(self.cheap_g) else {}),
         }
+
+    @property
+    def cheap_ratio(self) -> float | None:
+        """T / T1 of a "matched" search (T1 its 1DOF "full" threshold), None otherwise: what a
+        search of a neighbouring design (another etch bias, same mu and pulse) may start from."""
+        if self.latches and math.isfinite(self.cheap_g) and self.cheap_g > 0:
+            return self.threshold_g / self.cheap_g
+        return None
 
 
 def quasi_static_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3) -> float:
@@ -171,7 +181,8 @@ def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *,
                     model: str = "2dof",
                     method: str = "margin", xtol_g: float | None = None, guess_g: float | None = None,
                     max_g: float = 1000.0, tolerances: Tolerances = DEFAULT_TOLERANCES,
-                    damping: float = 0.0, criterion: str | None = None) -> ThresholdResult:
+                    damping: float = 0.0, criterion: str | None = None,
+                    like: ThresholdResult | None = None) -> ThresholdResult:
     """Smallest latching amplitude (g) of ``design`` at friction ``mu``.
 
     ``criterion``: "full" (default for the 2DOF model) or "first-stop" (A.2.5, the thesis
@@ -180,6 +191,8 @@ def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *,
     ``guess_g`` warm-starts the search. Default: for the 2DOF model, the single-factor 1DOF
     threshold (see the module docstring; its cost is included in ``seconds``), under "full"
     capped at the quasi-static threshold; otherwise 100 g, as A.2.5 starts.
+    ``like`` (method "matched" only): a "matched" result of a neighbouring design at the same
+    mu and pulse (another etch bias); its ratio to its 1DOF threshold places the first probes.
     """
     criterion = resolve_criterion(criterion, model)
     check_method(method, criterion, model)
@@ -196,8 +209,9 @@ def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *,
     if method == "matched":
         cheap = _Oracle(design, mu, pulse, "1dof-single", tolerances, damping, "full")
         oracle = _Oracle(design, mu, pulse, model, tolerances, damping, criterion)
-        bracket, guess_g = _search_matched(oracle, cheap, max_g, xtol_g)
-        return _result(bracket, oracle, time.perf_counter() - start, max_g, mu, method, guess_g, criterion)
+        ratio = like.cheap_ratio if like is not None else None
+        bracket, guess_g, t1 = _search_matched(oracle, cheap, max_g, xtol_g, ratio)
+        return _result(bracket, oracle, time.perf_counter() - start, max_g, mu, method, guess_g, criterion, t1)
     if guess_g is None:
         guess_g = 100.0
         if model == "2dof" and method in ("margin", "full-secant"):
@@ -233,13 +247,13 @@ def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *,
     return _result(bracket, oracle, time.perf_counter() - start, max_g, mu, method, guess_g, criterion)
 
 
-def _result(bracket, oracle, seconds, max_g, mu, method, guess_g, criterion) -> ThresholdResult:
+def _result(bracket, oracle, seconds, max_g, mu, method, guess_g, criterion, cheap_g=math.nan) -> ThresholdResult:
     if bracket is None:
         return ThresholdResult(math.inf, (max_g, math.inf), len(oracle.history), seconds, False, mu, method,
-                               tuple(oracle.history), guess_g, criterion)
+                               tuple(oracle.history), guess_g, criterion, cheap_g)
     lo, hi = bracket
     return ThresholdResult(hi, (lo, hi), len(oracle.history), seconds, True, mu, method, tuple(oracle.history),
-                           guess_g, criterion)
+                           guess_g, criterion, cheap_g)
 
 
 def _one_dof_start(design, mu, pulse, xtol, max_g, tolerances, damping):
@@ -522,8 +536,8 @@ MATCH_BELOW = 2e-4
 MATCH_SPAN = 0.05
 
 
-def _search_matched(oracle, cheap, max_g, xtol):
-    """``method="matched"``: ((lo, hi) or None, start g), the "full" threshold guided by 1DOF "full".
+def _search_matched(oracle, cheap, max_g, xtol, ratio=None):
+    """``method="matched"``: ((lo, hi) or None, start g, T1 g), the "full" threshold guided by 1DOF "full".
 
     * The 1DOF "full" threshold T1 is found first (``cheap``, by :func:`_search_full` to
       MATCH_XTOL x ``xtol``). The first 2DOF
@@ -536,6 +550,10 @@ def _search_matched(oracle, cheap, max_g, xtol):
       suspension, which the two models share; what differs is the latch's inertia.
     * The probe after a latched one goes just below the estimate, after a not-latched one just
       above it (0.45 ``xtol``), so a good estimate closes the bracket in two probes.
+    * ``ratio`` (T / T1 of a neighbouring design's search, see ``ThresholdResult.cheap_ratio``)
+      places the first probe at ratio x T1 - 0.45 ``xtol``, and, when that latches, the next
+      0.9 ``xtol`` below it, then T1: T / T1 changes by ~3e-5 over 0.1 um of etch bias on Design 2,
+      Table 4.4 and the hybrid optimum, so two probes usually close the bracket.
     * A bisection safeguard: when three probes have not halved the bracket, or no estimate
       lies inside it, bisect. A 1DOF model that fails (a self-locking latch) or does not
       latch below ``max_g`` hands over to :func:`_search_full` from its usual start.
@@ -545,7 +563,7 @@ def _search_matched(oracle, cheap, max_g, xtol):
     def handover():
         guess = quasi_static_threshold(oracle.design, oracle.kw["mu"])
         guess = float(min(guess, max_g)) if math.isfinite(guess) else max_g
-        return _search_full(oracle, guess, max_g, xtol), guess
+        return _search_full(oracle, guess, max_g, xtol), guess, math.nan
 
     start = quasi_static_threshold(cheap.design, cheap.kw["mu"])
     try:
@@ -587,7 +605,7 @@ def _search_matched(oracle, cheap, max_g, xtol):
         except IntegrationError:  # a 1DOF run failed below T1: go on without the guide
             return None
 
-    x = T1
+    x0 = x = T1 if ratio is None else min(max(ratio * T1 - pad, xtol), max_g)
     last_latched = probe(x) > 0
     widths: list[float] = []
     while True:
@@ -596,7 +614,7 @@ def _search_matched(oracle, cheap, max_g, xtol):
         lo = max(below) if below else None
         hi = min(above) if above else None
         if lo is not None and hi is not None and hi - lo <= xtol:
-            return (lo, hi), T1
+            return (lo, hi), x0, T1
         est = guided()
         if hi is None:  # nothing latched yet: go just above the estimate, or march up
             assert lo is not None  # one probe at least
@@ -604,12 +622,16 @@ def _search_matched(oracle, cheap, max_g, xtol):
             x = est + pad if est is not None and lo < est + pad < lo + 64 * step else lo + step
             if x >= max_g:
                 if max_g in pts:
-                    return None, T1
+                    return None, x0, T1
                 x = max_g
         elif lo is None:  # nothing below: step down, doubling
             x = max(hi * (1.0 - MATCH_BELOW * 2 ** len(above)), 0.5 * hi)
+            if ratio is not None and len(above) == 1:
+                x = hi - 2 * pad
+            elif ratio is not None and len(above) == 2 and T1 < hi:
+                x = T1  # the prior was high: start over from the 1DOF threshold, below as a rule
             if hi <= xtol:
-                return (0.0, hi), T1
+                return (0.0, hi), x0, T1
         else:
             widths.append(hi - lo)
             if est is None or not (lo < est < hi) or (len(widths) >= 3 and widths[-1] > 0.5 * widths[-3]):

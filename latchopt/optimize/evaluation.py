@@ -23,7 +23,7 @@ from pymoo.core.problem import Problem
 
 from ..fab.robust import BiasSensitivity, YieldResult, bias_sensitivity, latch_yield
 from ..model.design import SensorDesign
-from ..model.threshold import latch_threshold
+from ..model.threshold import ThresholdResult, latch_threshold
 from .objectives import (
     NEEDS,
     OBJECTIVES,
@@ -101,10 +101,12 @@ def _spread_biases(spec: ProblemSpec, design: SensorDesign) -> tuple[float, ...]
 # ---- the evaluations a plan may need (objectives.NEEDS), each run once ---------------------------
 def _thresholds(p: Plan, done: dict[str, Any]) -> Thresholds:
     grid: list[tuple[float, ...]] = []
+    searches: list[tuple[ThresholdResult, ...]] = []
     nominal = None  # the search at the nominal pulse and mu1
     latches, sims = True, 0
     for pulse in p.pulses:
         row = []
+        found = []
         for mu in p.mu:
             # no guess: the search starts from the (cheap) single-factor 1DOF threshold
             # (a neighbouring threshold as the start took as many or more simulations)
@@ -114,8 +116,16 @@ def _thresholds(p: Plan, done: dict[str, Any]) -> Thresholds:
             sims += r.simulations
             latches = latches and r.latches
             row.append(r.threshold_g if r.latches else p.non_latching_g)
+            found.append(r)
         grid.append(tuple(row))
-    return Thresholds(tuple(grid), nominal, latches, sims)
+        searches.append(tuple(found))
+    return Thresholds(tuple(grid), nominal, latches, sims, tuple(searches))
+
+
+def _like(p: Plan, table: Thresholds, pulse: int, mu: int) -> ThresholdResult | None:
+    """The shared table's search at (pulse, mu), which a "matched" search of the same design at
+    another etch bias starts from (``latch_threshold(like=...)``); None for other searches."""
+    return table.searches[pulse][mu] if p.method == "matched" and table.searches else None
 
 
 def _band(p: Plan, done: dict[str, Any]) -> BandGrid:
@@ -130,7 +140,7 @@ def _band(p: Plan, done: dict[str, Any]) -> BandGrid:
                 t = table.grid[i][0]
             else:
                 r = latch_threshold(at, p.mu[0], pulse=pulse, criterion=p.criterion, xtol_g=p.xtol_g, max_g=p.max_g,
-                                    method=p.method)
+                                    method=p.method, like=_like(p, table, i, 0))
                 sims += r.simulations
                 t = r.threshold_g if r.latches else p.non_latching_g
             found.append((b, i, t))
@@ -161,7 +171,7 @@ def _spread(p: Plan, done: dict[str, Any]) -> SpreadGrid:
                     found.append((b, i, mu, t))
                 else:
                     r = latch_threshold(at, mu, pulse=pulse, criterion=p.criterion, xtol_g=p.xtol_g, max_g=p.max_g,
-                                        method=p.method)
+                                        method=p.method, like=_like(p, table, i, j))
                     sims += r.simulations
                     t = r.threshold_g if r.latches else p.non_latching_g
                     found.append((b, i, mu, t))

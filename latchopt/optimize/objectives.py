@@ -206,6 +206,7 @@ class Thresholds:
     nominal: ThresholdResult | None
     latches: bool
     simulations: int
+    searches: tuple[tuple[ThresholdResult, ...], ...] = ()  # the searches of the grid, pulse x mu
 
 
 @dataclass(frozen=True)
