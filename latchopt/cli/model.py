@@ -249,8 +249,8 @@ def add_commands(sub) -> None:
     add_design_args(p)
     p.add_argument("--mu", nargs="+", default=["0.3", "0.6"], help="friction coefficients [0.3 0.6]")
     p.add_argument("--method", choices=list(METHODS), default="margin",
-                   help="search: margin (default), thesis (A.2.5's find_thresh) or full-secant (criterion full, "
-                        "2dof; docs/performance.md)")
+                   help="search: margin (default), thesis (A.2.5's find_thresh), or for criterion full and 2dof "
+                        "full-secant or matched (guided by the 1DOF full event, ~3 simulations; docs/criterion.md)")
     p.add_argument("--xtol", default=None, help="bracket width in g [0.01; thesis 0.1]")
     p.add_argument("--guess", default=None,
                    help="starting guess in g [the 1DOF single-factor threshold; 100 for --method thesis]")

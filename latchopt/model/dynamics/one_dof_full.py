@@ -60,7 +60,8 @@ R1_STEPS = 7
 R1_STICKS = 8
 R1_REVERSALS = 9
 R1_FAILURE = 10  # FAIL1_* code, 0 unless failed
-N1_RESULT = 11
+R1_PEAK_FORCE = 11  # largest R_s / 2 (N): one latch's force along the travel, as the 1DOF first-stop F1
+N1_RESULT = 12
 
 FAIL1_SELF_LOCK = 1
 FAIL1_STEP_BUDGET = 2
@@ -353,6 +354,9 @@ def simulate_one_dof_full(p, pulse, breaks, rtol, atol_y, atol_v, hmax, t_end, m
         if contact == 1:
             if y > res[R1_Y_MAX]:
                 res[R1_Y_MAX] = y
+            f_one = 0.5 * resistance(y, s if s != 0 else 1, p)
+            if f_one > res[R1_PEAK_FORCE]:
+                res[R1_PEAK_FORCE] = f_one
             if s == 1 and v < res[R1_V_MIN]:
                 res[R1_V_MIN] = v
         # next step size (events restart it small, as the mode changes the field)

@@ -362,7 +362,7 @@ def _one_dof_full(lp: LumpedParameters, p: np.ndarray, accel_g: float, mu: float
         outcome=outcome, accel_g=accel_g, mu=mu, model="1dof-single",
         contact_time=float(res[O.R1_T_CONTACT]), end_time=t_end, end_travel=float(res[O.R1_Y_END]),
         end_velocity=float(res[O.R1_V_END]), min_contact_velocity=float(res[O.R1_V_MIN]),
-        max_bounce=0.0, peak_contact_force=math.nan, contact_losses=0, sticks=int(res[O.R1_STICKS]),
+        max_bounce=0.0, peak_contact_force=float(res[O.R1_PEAK_FORCE]), contact_losses=0, sticks=int(res[O.R1_STICKS]),
         steps=int(res[O.R1_STEPS]), rejected_steps=0, events=0, ybar=lp.ybar, failure=failure, criterion="full",
         reason=reason, max_travel=float(res[O.R1_Y_MAX]), mass_sticks=int(res[O.R1_STICKS]),
         mass_reversals=int(res[O.R1_REVERSALS]))
