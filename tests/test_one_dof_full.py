@@ -136,20 +136,22 @@ def test_matched_finds_a_valid_threshold_of_design2(design2, duration):
     assert abs(m.threshold_g - ref.threshold_g) <= 0.01
 
 
-def test_matched_reproduces_the_archived_full_front_within_its_precision():
-    """Three designs of runs/nsga2-footprint-full (searched with "margin"), both mu."""
+def test_the_archived_full_front_holds_under_both_searches():
+    """Three designs of runs/nsga2-footprint-full (searched with "matched"), both mu: each
+    archived T latches at T + 0.01 g and not at T - 0.01 g, and "margin" and "matched" find it
+    again within 0.01 g."""
     table = pd.read_parquet(ROOT / "runs" / "nsga2-footprint-full" / "result.parquet")
     base = SensorDesign.named("design2")
     for _, row in table.iloc[[0, len(table) // 2, len(table) - 1]].iterrows():
         design = base.replace(**{k: float(row[k]) for k in ("Lf", "Wf", "Hm", "wl", "ll")})
         for mu in (0.3, 0.6):
             archived = float(row[f"threshold_g_mu{mu}"])
-            m = latch_threshold(design, mu, method="matched")
-            assert abs(m.threshold_g - archived) <= 0.01
-            assert _valid(design, mu, half_sine(), m)
-            # and the archived threshold itself is still one under today's kernel
             assert simulate(design, archived + 0.01, mu, criterion="full").latched
             assert not simulate(design, archived - 0.01, mu, criterion="full").latched
+            for method in ("margin", "matched"):
+                r = latch_threshold(design, mu, method=method)
+                assert abs(r.threshold_g - archived) <= 0.01
+                assert _valid(design, mu, half_sine(), r)
 
 
 def test_matched_hands_over_when_the_slaved_latch_self_locks(design2):

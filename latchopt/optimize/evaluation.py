@@ -40,6 +40,7 @@ from .objectives import (
     duration_threshold_column,
     threshold_column,
 )
+from .screening import screened_record
 from .specs import SPREAD_HALF_RANGE, ProblemSpec
 
 if TYPE_CHECKING:
@@ -56,7 +57,8 @@ def evaluate_design(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | Non
     """
     start = time.perf_counter()
     p = plan(spec, x, xtol_g)  # the only reading of the spec
-    rec = record(p, run(p))
+    screened = screened_record(p) if p.screen != "none" else None
+    rec = screened if screened is not None else record(p, run(p))
     rec["seconds"] = time.perf_counter() - start
     rec["worker"] = os.getpid()
     return rec
@@ -70,7 +72,7 @@ def plan(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | None = None) -
     base = Plan(point=tuple((v, float(xv)) for v, xv in zip(spec.variables, x, strict=True)), design=design,
                 objectives=tuple(spec.objectives), mu=tuple(spec.mu), pulses=tuple(spec.pulses()),
                 criterion=spec.criterion, xtol_g=xtol_g if xtol_g is not None else spec.xtol_g, max_g=spec.max_g,
-                target_g=spec.target_g, window_g=spec.window_g, method=spec.search_method,
+                target_g=spec.target_g, window_g=spec.window_g, method=spec.search_method, screen=spec.screen,
                 reset=ResetPlan(**spec.reset) if spec.reset else None)  # load_problem fills [reset] in
     recorded = tuple(o.name for o in OBJECTIVES.values() if o.recorded(base))
     needs = frozenset(WINDOW.needs).union(*(OBJECTIVES[n].needs for n in recorded))
@@ -250,14 +252,22 @@ def record(p: Plan, results: Results) -> dict:
 
 
 def objective_vector(spec: ProblemSpec, rec: dict) -> list[float]:
-    """pymoo's F row of one record: the spec's objectives, in order (penalties: module docstring)."""
-    if spec.window_g == 0 and not rec["latches"]:
+    """pymoo's F row of one record: the spec's objectives, in order (penalties: module docstring;
+    a screened record, which has no 2DOF values, takes the penalties too)."""
+    if (spec.window_g == 0 and not rec["latches"]) or _is_screened(rec):
         return [OBJECTIVES[o].penalty(spec) for o in spec.objectives]
     return [rec[OBJECTIVES[o].column] for o in spec.objectives]
 
 
+def _is_screened(rec: dict) -> bool:
+    """A record of the screening fidelity (:mod:`.screening`), not of the 2DOF model."""
+    return isinstance(rec.get("fidelity"), str)
+
+
 def constraint_vector(spec: ProblemSpec, rec: dict) -> list[float]:
-    """pymoo's G row of one record."""
+    """pymoo's G row of one record (a screened one carries the smallest violation its bound allows)."""
+    if _is_screened(rec):
+        return [rec[WINDOW.column]]
     quantity = rec[OBJECTIVES[WINDOW.quantity].column]
     return [WINDOW.value(quantity, rec["latches"], rec.get("resettable", True), window_g=spec.window_g,
                          reset_required=bool(spec.reset.get("required")))]

@@ -185,6 +185,7 @@ class Plan:
     penalties: tuple[tuple[str, float], ...] = ()
     band: tuple[float, ...] = ()  # m: etch biases the window holds at too ([constraint] bias_band)
     method: str = "margin"  # latch_threshold's search ([search] method)
+    screen: str = "none"  # the screening fidelity ([search] screen; see optimize.screening)
 
     def penalty(self, name: str) -> float:
         """The penalty of the recorded objective ``name``."""

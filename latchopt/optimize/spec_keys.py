@@ -32,6 +32,7 @@ from ..model.threshold import SEARCH_METHODS
 from ..units import DIMENSIONS, check_address, check_number, show
 from .algorithms import ALGORITHMS, INITIAL_SAMPLINGS, LOCAL_METHODS, PATTERN_MIN_STEP
 from .objectives import OBJECTIVES
+from .screening import SCREENS
 
 __all__ = ["Key", "KeyTable", "PROBLEM_KEYS", "RUN_KEYS", "REQUIRED", "ALWAYS", "spec_field", "record",
            "omission_values", "omitted", "render_spec_keys_markdown", "MAX_G", "MAX_FRICTION_VALUES",
@@ -382,6 +383,9 @@ _p("search.xtol_g", "number", "the precision of the threshold search (below sear
 _p("search.method", "text", "the threshold search: \"margin\" (every archive's), or \"matched\" for criterion "
    "\"full\" (guided by the 1DOF \"full\" event: a third of the simulations, thresholds equally valid to "
    "search.xtol_g)", default="margin", choices=SEARCH_METHODS, field="search_method")
+_p("search.screen", "text", "a cheap fidelity that skips the 2DOF evaluation of designs sure to miss the window: "
+   "\"none\", or \"1dof-single\" (criterion \"full\"; its rows say fidelity = \"1dof-single\" and are never "
+   "feasible; optimize/screening.py)", default="none", choices=SCREENS, field="screen")
 _p("fab.bias_step", "number", "half-step of the bias_sensitivity difference", default=DEFAULT_BIAS_STEP,
    dimension="length", lo=MIN_BIAS_STEP, hi=MAX_FAB_LENGTH, field="bias_step")
 _p("fab.spread_bias", "numbers", "the etch biases of threshold_spread (each once)", default=(),

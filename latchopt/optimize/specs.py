@@ -31,7 +31,7 @@ from ..model.pulses import MAX_PULSE_DURATION, PULSE_SHAPES, Pulse, read_pulse_c
 from ..paths import project_root, spec_roots
 from ..units import check_address, check_number, one_line, read_toml, show, show_key, show_path
 from .algorithms import ALGORITHMS
-from .objectives import duration_threshold_column
+from .objectives import OBJECTIVES, WINDOW, duration_threshold_column
 from .spec_keys import (
     ALWAYS,
     BACKENDS,
@@ -233,6 +233,7 @@ class ProblemSpec:
     reset: dict = spec_field(default_factory=dict)  # [reset]: actuator, mu, peak_temperature_limit (K), ...
     bias_band: tuple[float, ...] = _pk("constraint.bias_band")  # m: the window holds at these biases too
     search_method: str = _pk("search.method")  # latch_threshold's method: "margin" or "matched" (criterion "full")
+    screen: str = _pk("search.screen")  # the screening fidelity: "none" or "1dof-single" (optimize.screening)
     #: the keys declared without a field of their own: {TOML path: value}
     options: dict = spec_field(default_factory=dict)
 
@@ -454,6 +455,10 @@ def load_problem(path: str | Path) -> ProblemSpec:
     if search_method == "matched" and criterion != "full":
         raise SpecError(f"{where}: search.method = \"matched\" searches criterion \"full\" (criterion is "
                         f"{criterion!r}); use search.method = \"margin\"")
+    screen = _problem_key(where, search, "search.screen")
+    if screen != "none" and criterion != "full":
+        raise SpecError(f"{where}: search.screen = {show(screen)} screens criterion \"full\" (criterion is "
+                        f"{criterion!r}); use search.screen = \"none\"")
     bias_band: tuple[float, ...] = ()
     if "bias_band" in constraint:
         key = PROBLEM_KEYS["constraint.bias_band"]
@@ -468,6 +473,15 @@ def load_problem(path: str | Path) -> ProblemSpec:
             raise SpecError(f"{where}: constraint.bias_band needs a window (constraint.window_g > 0)")
         box = [(n, (lo, hi)) for n, lo, hi in zip(names, lower, upper, strict=True)]
         _check_biases(where, "constraint.bias_band", base_design, box, lambda d: bias_band)
+    if screen != "none":
+        from .screening import screenable
+
+        needs = frozenset(WINDOW.needs).union(*(OBJECTIVES[n].needs for n in objectives))
+        needs |= {"band"} if bias_band else set()
+        needs |= {"reset"} if reset else set()
+        why = screenable(objectives, needs, window_g)
+        if why:
+            raise SpecError(f"{where}: search.screen = {show(screen)} {why}")
     if not max_g > target_g:
         raise SpecError(f"{where}: search.max_g = {max_g:g} must exceed constraint.target_g = {target_g:g}")
     if not xtol_g < max_g:
@@ -483,7 +497,8 @@ def load_problem(path: str | Path) -> ProblemSpec:
         base=base, pulse_duration=duration, mu=mu, objectives=objectives,
         target_g=target_g, window_g=window_g, max_g=max_g, xtol_g=xtol_g, description=description,
         criterion=criterion, pulse_kind=kind, pulse_durations=durations, pulse_samples=samples, **fab,
-        reset=reset, bias_band=bias_band, search_method=search_method, options=PROBLEM_KEYS.read_options(data, where),
+        reset=reset, bias_band=bias_band, search_method=search_method, screen=screen,
+        options=PROBLEM_KEYS.read_options(data, where),
     )
 
 

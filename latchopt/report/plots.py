@@ -169,3 +169,26 @@ def plot_actuator_optimisation(ev, path, title: str = ""):
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def plot_front_overlay(fronts, path, x: str = "footprint_mm2", y: str = "friction_sensitivity",
+                       title: str = "", note: str = ""):
+    """Pareto fronts of one problem under different rules, overlaid: ``fronts`` maps a label
+    to its result table (the final front's rows); footprint (mm²) against S, log S."""
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for (label, table), (colour, marker) in zip(fronts.items(), (("C0", "o"), ("C3", "s"), ("C2", "^")),
+                                                 strict=False):
+        rows = table.sort_values(x)
+        ax.plot(rows[x], rows[y], marker=marker, ms=4, lw=0.8, color=colour, label=f"{label} ({len(rows)} designs)")
+    ax.set_yscale("log")
+    ax.set_xlabel("sensor footprint (mm²)")
+    ax.set_ylabel("friction sensitivity S = T(0.6)/T(0.3) - 1")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(loc="upper right")
+    if note:
+        ax.text(0.01, 0.01, note, transform=ax.transAxes, fontsize=7, va="bottom")
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
