@@ -67,7 +67,8 @@ def test_ten_times_tighter_moves_the_threshold_by_less_than_1e_5(design2):
         res = O.simulate_one_dof_full(p, (pulse.code, pulse.duration, pulse.times, pulse.shape),
                                       pulse.breakpoints(), O.RTOL * scale, O.ATOL_POSITION * scale,
                                       O.ATOL_VELOCITY * scale, O.MAX_STEP_FRACTION * pulse.duration,
-                                      pulse.duration + O.END_PERIODS / lp.natural_frequency, O.MAX_STEPS)
+                                      pulse.duration + O.END_PERIODS / lp.natural_frequency,
+                                      DEFAULT_TOLERANCES.max_steps, O.MAX_STEP_PERIODS / lp.natural_frequency)
         return res[O.R1_OUTCOME] == O.OUT1_LATCHED
 
     def threshold(scale):
@@ -80,11 +81,15 @@ def test_ten_times_tighter_moves_the_threshold_by_less_than_1e_5(design2):
     assert threshold(0.1) == pytest.approx(threshold(1.0), rel=1e-5)
 
 
-@pytest.mark.parametrize("name, mu, duration", [("design2", 0.3, 5.9e-3), ("design2", 0.6, 20e-3),
-                                                ("table4.4", 0.3, 5.9e-3), ("table4.4", 0.6, 20e-3)])
-def test_the_compiled_event_agrees_with_the_scipy_transcription(name, mu, duration):
+@pytest.mark.parametrize("name, mu, kind, duration", [
+    ("design2", 0.3, "half-sine", 5.9e-3), ("design2", 0.6, "half-sine", 20e-3), ("table4.4", 0.3, "half-sine", 5.9e-3),
+    ("table4.4", 0.6, "half-sine", 20e-3), ("design2", 0.6, "step", 5.9e-3), ("design1", 0.6, "step", 20e-3),
+    ("design1", 0.5, "triangle", 5.9e-3)])
+def test_the_compiled_event_agrees_with_the_scipy_transcription(name, mu, kind, duration):
+    from latchopt.model.pulses import PULSE_SHAPES
+
     design = SensorDesign.named(name)
-    pulse = half_sine(duration)
+    pulse = PULSE_SHAPES[kind](duration)
     t = one_dof_threshold(design, mu, pulse=pulse)
     # the transcription decides both sides of the compiled threshold alike, 1e-4 of it away
     assert reference_one_dof_full(design, t.threshold_g * (1 + 1e-4), mu, pulse=pulse).latched
@@ -110,7 +115,7 @@ def test_the_1dof_full_threshold_lies_just_below_the_2dof_one(name, mu):
 def test_bad_model_criterion_method_combinations_are_refused(design2):
     with pytest.raises(ValueError, match="needs the 2dof or the 1dof-single model"):
         simulate(design2, 100, 0.3, model="1dof", criterion="full")
-    with pytest.raises(ValueError, match="records none"):
+    with pytest.raises(ValueError, match="records no trajectory"):
         simulate(design2, 100, 0.3, model="1dof-single", criterion="full", trajectory=True)
     with pytest.raises(ValueError, match="method 'matched' searches the 2dof criterion 'full'"):
         latch_threshold(design2, 0.3, criterion="first-stop", method="matched")
@@ -220,3 +225,41 @@ def test_a_neighbouring_bias_starts_from_the_nominal_ratio():
     assert guided.guess_g == pytest.approx(nominal.cheap_ratio * guided.cheap_g - 0.0045, abs=1e-9)
     assert abs(guided.threshold_g - alone.threshold_g) <= 0.01
     assert _valid(shifted, 0.3, half_sine(), guided)
+
+
+def test_a_step_that_passes_ybar_and_back_latches():
+    """Design 1, 20 ms step, mu 0.6, 33.83 g: the mass crosses ybar and reverses inside one step
+    of the integrator; the farthest point is the reversal, so the latch is found before it (the
+    attacker's case, in both the compiled event and the transcription)."""
+    d1 = SensorDesign.named("design1")
+    fast = simulate(d1, 33.83, 0.6, pulse=step(20e-3), model="1dof-single", criterion="full")
+    ref = reference_one_dof_full(d1, 33.83, 0.6, pulse=step(20e-3))
+    assert fast.latched and ref.latched
+    assert fast.end_time == pytest.approx(ref.end_time, rel=1e-4)
+    assert fast.latch_margin > 0 and fast.max_travel <= d1.lumped().ybar
+
+
+def test_first_contact_and_farthest_travel_are_reported_as_the_2dof_model_does(design2):
+    never = simulate(design2, 10, 0.3, model="1dof-single", criterion="full")
+    both = simulate(design2, 10, 0.3)
+    assert never.outcome == "not latched" and math.isnan(never.contact_time)
+    assert math.isfinite(never.max_travel) and never.max_travel == pytest.approx(both.max_travel, rel=1e-3)
+    # a two-period pulse: first contact in the first period, not the last one
+    t = np.linspace(0, 20e-3, 401)
+    from latchopt.model.pulses import sampled
+
+    two = sampled(t, np.sin(2 * np.pi * t / 10e-3).clip(0))
+    r1 = simulate(design2, 150, 0.3, pulse=two, model="1dof-single", criterion="full")
+    r2 = simulate(design2, 150, 0.3, pulse=two)
+    assert r1.contact_time == pytest.approx(r2.contact_time, rel=1e-3)
+
+
+def test_bad_search_settings_are_refused(design2):
+    with pytest.raises(ValueError, match="below 1e-09 x max_g"):
+        latch_threshold(design2, 0.3, method="matched", xtol_g=1e-12)
+    with pytest.raises(ValueError, match="give no guess"):
+        latch_threshold(design2, 0.3, method="matched", guess_g=50.0)
+    with pytest.raises(ValueError, match="like must be a ThresholdResult"):
+        latch_threshold(design2, 0.3, method="matched", like=104.3)
+    r = latch_threshold(design2, 0.3, method="matched")
+    assert r.cheap_simulations > 0 and r.simulations == len(r.history)

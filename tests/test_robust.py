@@ -315,3 +315,18 @@ def test_the_archived_bias_sensitivity_follows_from_its_thresholds():
     again = (front[lo] - front[hi]).abs() / (2 * h * 1e6) / front["threshold_g_mu0.3"]
     assert (again - front["bias_sensitivity_per_um"]).abs().max() < 1e-12
     assert (front["bias_sensitivity_per_um"] > 0).all() and front.feasible.all()
+
+
+def test_the_surface_yield_agrees_with_fresh_samples_within_its_stated_error():
+    """estimator "surface" (21 exact thresholds, a spline over (bias, mu), 16384 wafer points)
+    against 64 fresh samples classified by simulation (another Sobol seed): the two agree within
+    the surface's stated error plus twice the count's binomial error."""
+    from latchopt.fab.robust import SURFACE_SAMPLES, latch_yield_surface
+
+    design = SensorDesign.named("table4.4")
+    wafer = WaferScatter(1e-6, 0.3e-6, 0.55, 0.8, samples=64, seed=11)
+    surface = latch_yield_surface(design, wafer, 80.0, 5.0, criterion="full")
+    count = latch_yield(design, wafer, 80.0, 5.0, criterion="full")
+    assert surface.samples == SURFACE_SAMPLES and 0 < surface.value < 1 and 0 < surface.stderr < 0.1
+    assert abs(surface.value - count.value) <= surface.stderr + 2 * count.stderr
+    assert surface.simulations < count.simulations

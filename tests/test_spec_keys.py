@@ -36,7 +36,8 @@ def test_allowed_keys_come_from_the_declarations():
     assert PROBLEM_KEYS.allowed("") == {"name", "description", "variables", "fixed", "pulse", "friction",
                                         "objectives", "constraint", "search", "criterion", "fab", "reset"}
     assert PROBLEM_KEYS.allowed("fab") == {"bias_step", "spread_bias", "yield"}
-    assert PROBLEM_KEYS.allowed("fab.yield") == {"bias_mean", "bias_sigma", "mu", "samples", "seed", "window_g"}
+    assert PROBLEM_KEYS.allowed("fab.yield") == {"bias_mean", "bias_sigma", "mu", "samples", "seed", "window_g",
+                                                 "estimator"}
     assert RUN_KEYS.allowed("") == {"name", "description", "problem", "algorithm", "termination", "seed", "n_jobs",
                                     "backend", "scheduler", "hypervolume", "local", "sweep"}
     assert RUN_KEYS.allowed("local") == {"maxiter", "start", "fd_step", "xtol_g", "method", "step"}

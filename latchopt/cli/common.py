@@ -239,8 +239,8 @@ def add_design_args(p: argparse.ArgumentParser) -> None:
                    help=f"pulse duration, ms or with a unit (0.1s) [5.9 ms]; at most {MAX_PULSE_DURATION:g} s")
     p.add_argument("--model", choices=list(MODELS), default="2dof")
     p.add_argument("--criterion", default=None, metavar="|".join(CRITERIA),
-                   help="latch criterion: full (the whole event; default for 2dof) or first-stop (A.2.5, the "
-                        "thesis numbers; the only one of the 1DOF models)")
+                   help="latch criterion: full (the whole event; default for 2dof; also 1dof-single) or "
+                        "first-stop (A.2.5, the thesis numbers; the default of the 1DOF models)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 

@@ -40,7 +40,7 @@ from ..model.threshold import ThresholdResult, latch_threshold
 from ..units import check_number, show
 
 __all__ = ["WaferScatter", "YieldResult", "BiasSensitivity", "bias_sensitivity", "threshold_spread",
-           "latch_yield", "DEFAULT_BIAS_STEP", "MAX_YIELD_SAMPLES"]
+           "latch_yield", "latch_yield_surface", "YIELD_ESTIMATORS", "DEFAULT_BIAS_STEP", "MAX_YIELD_SAMPLES"]
 
 #: half-step of the bias difference (m): ~2 g on a 100 g sensor, 200x the 0.01 g search noise
 DEFAULT_BIAS_STEP = 0.1e-6
@@ -194,3 +194,88 @@ def latch_yield(design: SensorDesign, scatter: WaferScatter, target_g: float, wi
     n = len(inside)
     y = sum(inside) / n
     return YieldResult(y, math.sqrt(y * (1.0 - y) / n), n, low, high, unbuilt, sims, tuple(inside))
+
+
+#: estimator="surface": wafer quantiles of the bias nodes and the friction nodes (fractions of the
+#: range), and the Sobol samples the surrogate is integrated over
+SURFACE_BIAS_QUANTILES = (0.002, 0.03, 0.2, 0.5, 0.8, 0.97, 0.998)
+SURFACE_MU_FRACTIONS = (0.0, 0.5, 1.0)
+SURFACE_SAMPLES = 2**14
+#: the yield estimators: "count" classifies each wafer sample by simulation; "surface" integrates
+#: a response surface of T over (bias, mu) from exact thresholds at a grid
+YIELD_ESTIMATORS = ("count", "surface")
+
+
+def latch_yield_surface(design: SensorDesign, scatter: WaferScatter, target_g: float, window_g: float, *,
+                        pulse: Pulse | None = None, criterion: str | None = None,
+                        xtol_g: float = 0.01) -> YieldResult:
+    """The yield of :func:`latch_yield` from a response surface of T over (bias, mu).
+
+    Thresholds T(b, mu) are searched exactly ("matched" under "full", else "margin") at 5
+    biases (the wafer distribution's 0.2 / 5 / 50 / 95 / 99.8 % quantiles) x 3 friction
+    coefficients (the ends and the middle of U(mu_low, mu_high)): 15 thresholds, the shifted
+    biases started from their neighbour's T / T1. T is interpolated by a bicubic-in-b,
+    quadratic-in-mu spline (scipy RectBivariateSpline) and the yield integrated over
+    SURFACE_SAMPLES scrambled-Sobol wafer samples (the same points for every design: ``seed``).
+
+    The stated error (``stderr``) is not binomial: it is the wafer probability of the samples
+    whose classification the surrogate cannot vouch for, those within d(b, mu) + xtol of a
+    window edge, d being the difference between this spline and a coarser one (3 biases,
+    linear in mu) through a subset of the nodes (a conservative measure of the interpolation
+    error), plus the mass beyond the outer bias nodes unless T there is outside the window on
+    that side already (T falls with the bias), plus the QMC error of the integral, 1/sqrt(n).
+    Falls back to :func:`latch_yield` when a node does not latch or its bias leaves no line.
+    """
+    from scipy.interpolate import RectBivariateSpline
+    from scipy.stats import qmc, truncnorm
+
+    target = check_number("target_g", target_g, lo=0.0, lo_open=True, hi=1e6)
+    window = check_number("window_g", window_g, lo=0.0, lo_open=True, hi=target, hi_open=True)
+    lo, hi = target - window, target + window
+    a = (0.0 - scatter.bias_mean) / scatter.bias_sigma
+    b_nodes = truncnorm.ppf(SURFACE_BIAS_QUANTILES, a, np.inf, loc=scatter.bias_mean, scale=scatter.bias_sigma)
+    mu_nodes = np.array([scatter.mu_low + f * (scatter.mu_high - scatter.mu_low) for f in SURFACE_MU_FRACTIONS])
+    if scatter.mu_high == scatter.mu_low:
+        mu_nodes = np.array([scatter.mu_low - 1e-3, scatter.mu_low, scatter.mu_low + 1e-3])
+    method = "matched" if (criterion or "full") == "full" else "margin"
+    grid = np.empty((b_nodes.size, mu_nodes.size))
+    sims = 0
+    for j, mu in enumerate(mu_nodes):
+        previous: dict[int, ThresholdResult] = {}
+        mid = b_nodes.size // 2
+        for i in [*range(mid, -1, -1), *range(mid + 1, b_nodes.size)]:  # from the middle out, each from its neighbour
+            try:
+                device = design.replace(etch_bias=float(b_nodes[i]))
+            except DesignError:
+                return latch_yield(design, scatter, target, window, pulse=pulse, criterion=criterion)
+            like = previous.get(i + 1 if i < mid else i - 1)
+            r = latch_threshold(device, float(mu), pulse=pulse, criterion=criterion, xtol_g=xtol_g, method=method,
+                                like=like if method == "matched" else None)
+            sims += r.simulations
+            if not r.latches:
+                return latch_yield(design, scatter, target, window, pulse=pulse, criterion=criterion)
+            grid[i, j] = r.threshold_g
+            previous[i] = r
+    fine = RectBivariateSpline(b_nodes, mu_nodes, grid, kx=3, ky=2)
+    coarse = RectBivariateSpline(b_nodes[::2], mu_nodes, grid[::2], kx=3, ky=2)
+    u = qmc.Sobol(d=2, scramble=True, seed=scatter.seed).random_base2(int(SURFACE_SAMPLES).bit_length() - 1)
+    bias = truncnorm.ppf(u[:, 0], a, np.inf, loc=scatter.bias_mean, scale=scatter.bias_sigma)
+    mu = scatter.mu_low + u[:, 1] * (scatter.mu_high - scatter.mu_low)
+    t = fine(bias, mu, grid=False)
+    d = np.abs(t - coarse(bias, mu, grid=False)) + xtol_g
+    # a bias leaves a line when it is at most the narrowest drawn width less 1 nm (SensorDesign's rule)
+    built = bias <= min(design.Wf, design.wl) - 1e-9
+    inside = built & (t >= lo) & (t <= hi)
+    doubtful = built & ((np.abs(t - lo) <= d) | (np.abs(t - hi) <= d))
+    # beyond the outer nodes the spline extrapolates: doubtful unless T is already out on that side
+    below, above = bias < b_nodes[0], bias > b_nodes[-1]
+    if not (grid[0].min() > hi):  # at the smallest bias T is highest
+        doubtful |= built & below
+    if not (grid[-1].max() < lo):  # at the largest bias T is lowest
+        doubtful |= built & above
+    n = bias.size
+    y = float(inside.mean())
+    error = float(doubtful.mean()) + 1.0 / math.sqrt(n)
+    low = int((built & (t < lo)).sum())
+    high = int((built & (t > hi)).sum())
+    return YieldResult(y, error, n, low, high, int((~built).sum()), sims, ())

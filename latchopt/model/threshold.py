@@ -36,6 +36,7 @@ when nothing below it latched.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -64,6 +65,7 @@ class ThresholdResult:
     guess_g: float = math.nan  # where the search started (g)
     criterion: str = "full"  # latch criterion the thresholds were found under
     cheap_g: float = math.nan  # method "matched": the 1DOF "full" threshold that guided it (g)
+    cheap_simulations: int = 0  # method "matched": its 1DOF runs (``simulations`` counts the model's own)
 
     def to_dict(self) -> dict:
         return {
@@ -165,6 +167,9 @@ class _Oracle:
 METHODS = ("margin", "thesis", "full-secant", "matched")
 #: the searches a problem spec may name (search.method): the archives' and the guided one
 SEARCH_METHODS = ("margin", "matched")
+#: the narrowest bracket a search is asked for, relative to max_g: below ~1e-9 the bracket's ends
+#: are a few ulps apart and a midpoint can be an end
+MIN_RELATIVE_XTOL = 1e-9
 
 
 def check_method(method: str, criterion: str, model: str) -> None:
@@ -202,6 +207,14 @@ def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *,
         raise ValueError(f"xtol_g must be a positive number of g (got {xtol_g!r})")
     if not (math.isfinite(max_g) and max_g > 0):
         raise ValueError(f"max_g must be a positive number of g (got {max_g!r})")
+    if xtol_g < MIN_RELATIVE_XTOL * max_g:
+        raise ValueError(f"xtol_g = {xtol_g!r} g is below {MIN_RELATIVE_XTOL:g} x max_g = "
+                         f"{MIN_RELATIVE_XTOL * max_g:g} g: a bracket that narrow is a few rounding steps wide")
+    if like is not None and not isinstance(like, ThresholdResult):
+        raise ValueError(f"like must be a ThresholdResult of a matched search (got {like!r})")
+    if method == "matched" and guess_g is not None:
+        raise ValueError("guess_g: the matched search starts from the 1DOF 'full' threshold (or like=); "
+                         "give no guess")
     start = time.perf_counter()
     first_step = 0.02  # relative first step from the guess
     slope = None
@@ -211,7 +224,9 @@ def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *,
         oracle = _Oracle(design, mu, pulse, model, tolerances, damping, criterion)
         ratio = like.cheap_ratio if like is not None else None
         bracket, guess_g, t1 = _search_matched(oracle, cheap, max_g, xtol_g, ratio)
-        return _result(bracket, oracle, time.perf_counter() - start, max_g, mu, method, guess_g, criterion, t1)
+        return dataclasses.replace(
+            _result(bracket, oracle, time.perf_counter() - start, max_g, mu, method, guess_g, criterion, t1),
+            cheap_simulations=len(cheap.history))
     if guess_g is None:
         guess_g = 100.0
         if model == "2dof" and method in ("margin", "full-secant"):
@@ -616,10 +631,10 @@ def _search_matched(oracle, cheap, max_g, xtol, ratio=None):
         if lo is not None and hi is not None and hi - lo <= xtol:
             return (lo, hi), x0, T1
         est = guided()
-        if hi is None:  # nothing latched yet: go just above the estimate, or march up
+        if hi is None:  # nothing latched yet: go just above the estimate, or march up, doubling
             assert lo is not None  # one probe at least
-            step = max(4 * xtol, 1e-3 * lo)
-            x = est + pad if est is not None and lo < est + pad < lo + 64 * step else lo + step
+            step = max(4 * xtol, 1e-3 * lo) * 2 ** (len(below) - 1)
+            x = est + pad if est is not None and lo + pad < est < lo + 64 * step else lo + step
             if x >= max_g:
                 if max_g in pts:
                     return None, x0, T1
@@ -645,4 +660,6 @@ def _search_matched(oracle, cheap, max_g, xtol, ratio=None):
                     x = 0.5 * (lo + hi)
         if x in pts:
             x = 0.5 * (lo + hi) if lo is not None and hi is not None else x * (1 + 1e-3)
+        if x in pts and lo is not None and hi is not None:  # no representable point between: done
+            return (lo, hi), x0, T1
         last_latched = probe(x) > 0

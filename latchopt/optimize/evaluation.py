@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any, Callable
 import numpy as np
 from pymoo.core.problem import Problem
 
-from ..fab.robust import BiasSensitivity, YieldResult, bias_sensitivity, latch_yield
+from ..fab.robust import BiasSensitivity, YieldResult, bias_sensitivity, latch_yield, latch_yield_surface
 from ..model.design import SensorDesign
 from ..model.threshold import ThresholdResult, latch_threshold
 from .objectives import (
@@ -87,7 +87,8 @@ def plan(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | None = None) -
         bias=BiasPlan(spec.bias_step, relative) if "bias" in needs else None,
         spread=(SpreadPlan(_spread_biases(spec, design), None if spec.spread_biases else relative)
                 if "spread" in needs else None),
-        wafer=WaferPlan(spec.scatter, spec.yield_window_g) if spec.scatter is not None and "wafer" in needs else None,
+        wafer=(WaferPlan(spec.scatter, spec.yield_window_g, spec.yield_estimator)
+               if spec.scatter is not None and "wafer" in needs else None),
         penalties=tuple((n, OBJECTIVES[n].penalty(spec)) for n in recorded), band=spec.bias_band)
 
 
@@ -183,8 +184,8 @@ def _spread(p: Plan, done: dict[str, Any]) -> SpreadGrid:
 
 def _wafer(p: Plan, done: dict[str, Any]) -> YieldResult:
     assert p.wafer is not None
-    return latch_yield(p.design, p.wafer.scatter, p.target_g, p.wafer.window_g, pulse=p.pulses[0],
-                       criterion=p.criterion)
+    estimate = latch_yield_surface if p.wafer.estimator == "surface" else latch_yield
+    return estimate(p.design, p.wafer.scatter, p.target_g, p.wafer.window_g, pulse=p.pulses[0], criterion=p.criterion)
 
 
 def _reset(p: Plan, done: dict[str, Any]) -> ResetCheck:

@@ -143,6 +143,7 @@ class WaferPlan:
 
     scatter: WaferScatter
     window_g: float
+    estimator: str = "count"  # fab.yield.estimator: "count" or "surface"
 
 
 @dataclass(frozen=True)

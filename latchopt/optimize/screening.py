@@ -28,7 +28,7 @@ import math
 from ..model.threshold import latch_threshold
 from .objectives import OBJECTIVES, WINDOW, Plan, threshold_column
 
-__all__ = ["SCREENS", "SCREEN_BOUND", "SCREEN_XTOL_G", "screened_record", "screenable"]
+__all__ = ["SCREENS", "SCREEN_BOUND", "SCREEN_MAX_MU", "SCREEN_XTOL_G", "screened_record", "screenable"]
 
 #: the screens a problem spec may name ([search] screen)
 SCREENS = ("none", "1dof-single")
@@ -38,9 +38,17 @@ SCREEN_BOUND = (-1e-4, 4.7e-3)
 SCREEN_XTOL_G = 1e-3
 
 
-def screenable(objectives: tuple[str, ...], needs: frozenset[str], window_g: float) -> str:
-    """Why a plan cannot be screened ("" when it can): a window, and nothing but the shared
-    threshold table, none of it an objective (threshold_error would need the 2DOF value)."""
+#: the largest friction coefficient the bound was measured at (at mu 0.9-0.95 the gap is 2-10 %,
+#: and above ~0.947 the slaved latch self-locks where the 2DOF one latches)
+SCREEN_MAX_MU = 0.6
+
+
+def screenable(objectives: tuple[str, ...], needs: frozenset[str], window_g: float, mu: float = 0.3) -> str:
+    """Why a plan cannot be screened ("" when it can): a window at mu <= SCREEN_MAX_MU, and
+    nothing but the shared threshold table, none of it an objective (threshold_error would need
+    the 2DOF value)."""
+    if not mu <= SCREEN_MAX_MU:
+        return f"was measured up to friction.mu[0] = {SCREEN_MAX_MU:g} (got {mu:g}); screen none here"
     if window_g <= 0:
         return "needs a window (constraint.window_g > 0)"
     extra = sorted(needs - {"thresholds"})
@@ -53,7 +61,7 @@ def screenable(objectives: tuple[str, ...], needs: frozenset[str], window_g: flo
 
 def screened_record(p: Plan) -> dict | None:
     """The screened record of ``p`` (module docstring), or None when the 2DOF model must decide."""
-    if screenable(p.objectives, p.needs, p.window_g):
+    if screenable(p.objectives, p.needs, p.window_g, p.mu[0]):
         return None
     pulse = p.pulses[0]
     cheap = latch_threshold(p.design, p.mu[0], pulse=pulse, model="1dof-single", criterion="full",

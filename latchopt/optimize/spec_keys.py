@@ -25,7 +25,7 @@ from typing import Any, Iterator, Mapping
 
 from ..actuators.reset import ACTUATORS, PLASTIC_LIMIT
 from ..errors import SpecError
-from ..fab.robust import DEFAULT_BIAS_STEP, MAX_YIELD_SAMPLES, WaferScatter
+from ..fab.robust import DEFAULT_BIAS_STEP, MAX_YIELD_SAMPLES, YIELD_ESTIMATORS, WaferScatter
 from ..model.dynamics.simulate import CRITERIA, DEFAULT_CRITERION, MAX_FRICTION
 from ..model.pulses import MAX_PULSE_DURATION, MIN_PULSE_DURATION, PULSE_SHAPES
 from ..model.threshold import SEARCH_METHODS
@@ -405,6 +405,10 @@ _p("fab.yield.seed", "integer", "the seed of the wafer's Sobol points", default=
    field="scatter")
 _p("fab.yield.window_g", "number", "the yield's window around constraint.target_g (below it)", default=None,
    default_text="constraint.window_g", unit="g", lo=0.0, lo_open=True, hi=MAX_G, field="yield_window_g")
+_p("fab.yield.estimator", "text", "how the yield is found: \"count\" classifies each wafer sample by simulation "
+   "(binomial error); \"surface\" integrates a response surface of T over (bias, mu) from 21 exact thresholds "
+   "(criterion \"full\"; fab/robust.py latch_yield_surface)", default="count", choices=YIELD_ESTIMATORS,
+   field="yield_estimator")
 _p("reset.actuator", "text", "the thesis actuator of the reset check (a [reset] table turns the check on)",
    default="rotational-thesis",
    choices=ACTUATORS, field="reset")

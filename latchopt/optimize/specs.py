@@ -28,6 +28,7 @@ from ..errors import DesignError, InputError, SpecError
 from ..fab.robust import WaferScatter
 from ..model.design import DESIGN_VARIABLES, FIELD_DIMENSIONS, TABLE_4_3_BOUNDS, SensorDesign, check_field
 from ..model.pulses import MAX_PULSE_DURATION, PULSE_SHAPES, Pulse, read_pulse_csv, sampled
+from ..model.threshold import MIN_RELATIVE_XTOL
 from ..paths import project_root, spec_roots
 from ..units import check_address, check_number, one_line, read_toml, show, show_key, show_path
 from .algorithms import ALGORITHMS
@@ -230,6 +231,7 @@ class ProblemSpec:
     spread_biases: tuple[float, ...] = _pk("fab.spread_bias")  # m, the biases of threshold_spread
     scatter: WaferScatter | None = spec_field(default=None)  # the wafer of the yield objective ([fab.yield])
     yield_window_g: float = spec_field(default=0.0)  # g, the yield's window around target_g
+    yield_estimator: str = _pk("fab.yield.estimator")  # "count" or "surface" (fab.robust)
     reset: dict = spec_field(default_factory=dict)  # [reset]: actuator, mu, peak_temperature_limit (K), ...
     bias_band: tuple[float, ...] = _pk("constraint.bias_band")  # m: the window holds at these biases too
     search_method: str = _pk("search.method")  # latch_threshold's method: "margin" or "matched" (criterion "full")
@@ -479,13 +481,16 @@ def load_problem(path: str | Path) -> ProblemSpec:
         needs = frozenset(WINDOW.needs).union(*(OBJECTIVES[n].needs for n in objectives))
         needs |= {"band"} if bias_band else set()
         needs |= {"reset"} if reset else set()
-        why = screenable(objectives, needs, window_g)
+        why = screenable(objectives, needs, window_g, mu[0])
         if why:
             raise SpecError(f"{where}: search.screen = {show(screen)} {why}")
     if not max_g > target_g:
         raise SpecError(f"{where}: search.max_g = {max_g:g} must exceed constraint.target_g = {target_g:g}")
     if not xtol_g < max_g:
         raise SpecError(f"{where}: search.xtol_g = {xtol_g:g} must be smaller than search.max_g = {max_g:g}")
+    if xtol_g < MIN_RELATIVE_XTOL * max_g:
+        raise SpecError(f"{where}: search.xtol_g = {xtol_g:g} must be at least {MIN_RELATIVE_XTOL:g} x search.max_g "
+                        f"= {MIN_RELATIVE_XTOL * max_g:g} g (a narrower bracket is a few rounding steps wide)")
     if "yield" in objectives:
         window = fab["yield_window_g"] or window_g  # its own window, else the constraint's
         if not 0 < window < target_g:
@@ -589,6 +594,7 @@ def _fab(where: str, data: dict, objectives: tuple[str, ...], base: SensorDesign
     seed = _problem_key(where, table, "fab.yield.seed")
     if "window_g" in table:
         out["yield_window_g"] = value("fab.yield.window_g", table["window_g"])
+    out["yield_estimator"] = _problem_key(where, table, "fab.yield.estimator")
     out["scatter"] = WaferScatter(mean, sigma, mu_lo, mu_hi, samples, seed)
     return out
 

@@ -82,11 +82,11 @@ _EV_BACK = 5  # D - R_- (stuck)
 #: Design 2 threshold by 6e-7 of itself (tests/test_one_dof_full.py checks 1e-5), far inside
 #: the 0.01 g precision of the searches; a run costs ~0.1 ms.
 RTOL = 1e-7
-ATOL_POSITION = 1e-11  # m; travel is ~10 um, the latch gap r + di - ... ~1 um
+ATOL_POSITION = 1e-11  # m; against a travel ybar of ~150 um and a latch engagement r - di of ~25 um
 ATOL_VELOCITY = 1e-6  # m/s
-MAX_STEP_FRACTION = 1e-2  # x pulse duration
+MAX_STEP_FRACTION = 1e-2  # x pulse duration: the step cap during the pulse
+MAX_STEP_PERIODS = 1e-2  # x 1/f_n: the step cap after it, where the pulse no longer sets the scale
 END_PERIODS = 20.0  # undecided runs end at pulse end + 20 / f_n, "timed out" (not latched)
-MAX_STEPS = 200_000
 
 _SAFETY = 0.9
 _LOCATE_ITERATIONS = 80
@@ -225,12 +225,17 @@ def _event_value(ev, t, y, v, s, p, pulse):
 
 
 @compiled
-def _locate(ev, t0, h, y0, v0, a0, y1, v1, a1, s, p, pulse):
-    """Fraction of the step where event ``ev`` turns <= 0 (Illinois method on the interpolant)."""
+def _locate(ev, t0, h, y0, v0, a0, y1, v1, a1, s, p, pulse, b_end=1.0):
+    """Fraction theta in (0, b_end] of the step where event ``ev`` turns <= 0 (Illinois method on
+    the interpolant); <= 0 at ``b_end`` by the caller's check."""
     a = 0.0
     ga = _event_value(ev, t0, y0, v0, s, p, pulse)
-    b = 1.0
-    gb = _event_value(ev, t0 + h, y1, v1, s, p, pulse)
+    b = b_end
+    if b_end < 1.0:
+        yb, vb = _hermite(b_end, h, y0, v0, a0, y1, v1, a1)
+        gb = _event_value(ev, t0 + b_end * h, yb, vb, s, p, pulse)
+    else:
+        gb = _event_value(ev, t0 + h, y1, v1, s, p, pulse)
     side = 0
     for _ in range(_LOCATE_ITERATIONS):
         if b - a <= _LOCATE_XTOL:
@@ -265,8 +270,11 @@ def _slide_after_stop(t, y, p, pulse):
 
 
 @compiled
-def simulate_one_dof_full(p, pulse, breaks, rtol, atol_y, atol_v, hmax, t_end, max_steps):
-    """Integrate one shock event of the single-factor 1DOF model under "full"; the result vector (R1_*)."""
+def simulate_one_dof_full(p, pulse, breaks, rtol, atol_y, atol_v, hmax, t_end, max_steps, hmax_after=0.0):
+    """Integrate one shock event of the single-factor 1DOF model under "full"; the result vector (R1_*).
+
+    ``hmax`` caps the step during the pulse, ``hmax_after`` (if larger) after it, where only the
+    suspension's own period sets the scale."""
     res = np.zeros(N1_RESULT)
     res[R1_T_CONTACT] = np.nan
     res[R1_Y_MAX] = -np.inf
@@ -277,6 +285,7 @@ def simulate_one_dof_full(p, pulse, breaks, rtol, atol_y, atol_v, hmax, t_end, m
     contact = 0
     s = 1
     h = min(hmax, 1e-6)
+    h_cap = hmax
     nb = 0
     steps = 0
     e_latch = 0.5 * p[P_K] * p[P_YBAR] * p[P_YBAR] + p[P_KL] * (p[P_R] - p[P_DI]) ** 2
@@ -292,6 +301,7 @@ def simulate_one_dof_full(p, pulse, breaks, rtol, atol_y, atol_v, hmax, t_end, m
             res[R1_OUTCOME] = OUT1_FAILED
             res[R1_FAILURE] = FAIL1_SELF_LOCK
             break
+        h_cap = hmax if t < p[P_TPULSE] else max(hmax, hmax_after)
         hit = False
         while nb < breaks.shape[0] and breaks[nb] <= t:
             nb += 1
@@ -336,6 +346,13 @@ def simulate_one_dof_full(p, pulse, breaks, rtol, atol_y, atol_v, hmax, t_end, m
                 if th < theta:
                     theta = th
                     first = ev
+        if first == _EV_REVERSE and s == 1:
+            # the mass may have passed ybar and come back inside the step: its farthest point is
+            # the reversal, where the step's end sign of ybar - y does not look
+            y_rev, v_rev = _hermite(theta, h, y, v, a0, y1, v1, a1)
+            if y_rev >= p[P_YBAR]:
+                theta = _locate(_EV_LATCH, t, h, y, v, a0, y1, v1, a1, s, p, pulse, theta)
+                first = _EV_LATCH
         if first >= 0 and theta < 1.0:
             h_ev = theta * h
             if contact == 1 and s == 0:
@@ -351,9 +368,9 @@ def simulate_one_dof_full(p, pulse, breaks, rtol, atol_y, atol_v, hmax, t_end, m
         y = y1
         v = v1
         steps += 1
+        if y > res[R1_Y_MAX]:
+            res[R1_Y_MAX] = y
         if contact == 1:
-            if y > res[R1_Y_MAX]:
-                res[R1_Y_MAX] = y
             f_one = 0.5 * resistance(y, s if s != 0 else 1, p)
             if f_one > res[R1_PEAK_FORCE]:
                 res[R1_PEAK_FORCE] = f_one
@@ -365,14 +382,15 @@ def simulate_one_dof_full(p, pulse, breaks, rtol, atol_y, atol_v, hmax, t_end, m
                 h = h_used * min(5.0, _SAFETY * err ** -0.2)
             else:
                 h = h_used * 5.0 if not hit else max(h_used, 1e-7)
-            h = min(h, hmax)
+            h = min(h, h_cap)
         if first == _EV_LATCH:
             res[R1_OUTCOME] = OUT1_LATCHED
             break
         if first == _EV_ENTER:
             contact = 1
             s = 1
-            res[R1_T_CONTACT] = t
+            if math.isnan(res[R1_T_CONTACT]):
+                res[R1_T_CONTACT] = t
             y = p[P_YC]
             h = min(h, 1e-7)
         elif first == _EV_LEAVE:

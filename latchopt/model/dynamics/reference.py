@@ -617,10 +617,17 @@ def reference_one_dof_full(design: SensorDesign | LumpedParameters, accel_g: flo
         for e in events:  # each a terminal switch, found as its function falls through zero
             e.terminal = True  # type: ignore[attr-defined]  # solve_ivp reads event attributes
             e.direction = -1  # type: ignore[attr-defined]
+        t_start = t
         sol = solve_ivp(f, (t, t_stop), [y, v], method="DOP853", rtol=rtol, atol=[1e-15, 1e-10], events=events,
-                        max_step=T / 200)
+                        max_step=T / 200, dense_output=True)
         nfev += sol.nfev
         t, y, v = float(sol.t[-1]), float(sol.y[0, -1]), float(sol.y[1, -1])
+        if mode == "forward" and y >= ybar:
+            # passed ybar and came back inside one step (scipy sees a sign change only between
+            # step ends): the farthest point is this segment's end, so the crossing lies before it
+            dense = sol.sol
+            t_latch = brentq(lambda tt, dense=dense: ybar - float(dense(tt)[0]), t_start, t, xtol=1e-15)
+            return ReferenceResult("latched", contact_time, t_latch, ybar, float(dense(t_latch)[1]), nfev)
         fired = [i for i, te in enumerate(sol.t_events) if te.size]
         if not fired:
             continue

@@ -286,8 +286,8 @@ def simulate(design: SensorDesign | LumpedParameters, accel_g: float, mu: float 
     trajectory : also return the whole trajectory (t, y, v, x, u, F_N, phase) as a DataFrame,
         continued through the post-latch phase (A.2.5 ``shock_final``).
     post_latch_time : end of the recorded post-latch phase (s); default pulse end + 1/f_n.
-    criterion : "full" (default for 2dof) or "first-stop" (A.2.5; the only one of the 1DOF
-        models); see ``CRITERIA``.
+    criterion : "full" (default for 2dof) or "first-stop" (A.2.5; the default of the 1DOF
+        models; "1dof-single" also has "full", :mod:`.one_dof_full`); see ``CRITERIA``.
     """
     criterion = resolve_criterion(criterion, model)
     accel_g = _check_number("accel_g", accel_g, 0.0)
@@ -303,8 +303,9 @@ def simulate(design: SensorDesign | LumpedParameters, accel_g: float, mu: float 
     p = parameter_vector(lp, accel_g * G, mu, pulse, model, tolerances, damping, post, criterion)
     if model != "2dof" and criterion == "full":
         if trajectory:
-            raise ValueError("trajectory: the 1dof-single 'full' event records none; simulate the 2dof model")
-        return _one_dof_full(lp, p, accel_g, mu, pulse)
+            raise ValueError("trajectory = True: the 1dof-single 'full' event records no trajectory (a trajectory, "
+                             "CSV or plot needs the 2dof model)")
+        return _one_dof_full(lp, p, accel_g, mu, pulse, tolerances)
     # (Pulse keeps times/shape C-contiguous: the kernel views its arrays by raw pointer)
     res, rows = K.simulate_event(p, (pulse.code, pulse.duration, pulse.times, pulse.shape), pulse.breakpoints(),
                                  bool(trajectory))
@@ -342,11 +343,18 @@ def simulate(design: SensorDesign | LumpedParameters, accel_g: float, mu: float 
     )
 
 
-def _one_dof_full(lp: LumpedParameters, p: np.ndarray, accel_g: float, mu: float, pulse: Pulse) -> SimulationResult:
-    """The single-factor 1DOF model's "full" event (:mod:`.one_dof_full`) as a SimulationResult."""
+def _one_dof_full(lp: LumpedParameters, p: np.ndarray, accel_g: float, mu: float, pulse: Pulse,
+                  tolerances: Tolerances) -> SimulationResult:
+    """The single-factor 1DOF model's "full" event (:mod:`.one_dof_full`) as a SimulationResult.
+
+    Its own tolerances (O.RTOL, O.ATOL_*: an explicit method on a smooth field) are scaled by
+    ``tolerances.rtol`` against the default's, and ``tolerances.max_steps`` bounds its steps."""
+    scale = tolerances.rtol / DEFAULT_TOLERANCES.rtol
+    period = 1.0 / lp.natural_frequency
     res = O.simulate_one_dof_full(p, (pulse.code, pulse.duration, pulse.times, pulse.shape), pulse.breakpoints(),
-                                  O.RTOL, O.ATOL_POSITION, O.ATOL_VELOCITY, O.MAX_STEP_FRACTION * pulse.duration,
-                                  pulse.duration + O.END_PERIODS / lp.natural_frequency, O.MAX_STEPS)
+                                  O.RTOL * scale, O.ATOL_POSITION * scale, O.ATOL_VELOCITY * scale,
+                                  O.MAX_STEP_FRACTION * pulse.duration, pulse.duration + O.END_PERIODS * period,
+                                  tolerances.max_steps, O.MAX_STEP_PERIODS * period)
     code = int(res[O.R1_OUTCOME])
     outcome = {O.OUT1_LATCHED: "latched", O.OUT1_NOT_LATCHED: "not latched", O.OUT1_TIMED_OUT: "timed out"}.get(
         code, "failed")
