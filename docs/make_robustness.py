@@ -25,7 +25,7 @@ sys.path.insert(0, str(ROOT))
 import pandas as pd  # noqa: E402
 
 from latchopt import SensorDesign, latch_threshold  # noqa: E402
-from latchopt.fab.robust import latch_yield  # noqa: E402
+from latchopt.fab.robust import latch_yield, latch_yield_surface  # noqa: E402
 from latchopt.optimize.specs import load_problem  # noqa: E402
 
 BIASES_UM = (0.0, 0.5, 1.0, 1.5)
@@ -63,7 +63,7 @@ def main() -> None:
     assert scatter is not None
     fresh = replace(scatter, samples=FRESH_SAMPLES, seed=FRESH_SEED)
     head = ["design"] + [f"T b={b:g} µm µ={m:g}" for b in BIASES_UM for m in MUS] + [
-        f"yield ({scatter.samples} samples)", f"yield ({FRESH_SAMPLES} fresh)"]
+        f"yield ({scatter.samples} samples)", f"yield ({FRESH_SAMPLES} fresh)", "yield (surface)"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     sources = []
     for label, (design, source) in designs.items():
@@ -77,7 +77,11 @@ def main() -> None:
                     cells.append("not built")
         for sc in (scatter, fresh):
             y = latch_yield(design, sc, wafer.target_g, wafer.yield_window_g)
-            cells.append(f"{y.value:.3f} ± {y.stderr:.3f}")
+            fresh_y = y
+            cells.append(f"{y.value:.3f} ± {y.stderr:.3f} ({y.simulations} sims)")
+        y = latch_yield_surface(design, scatter, wafer.target_g, wafer.yield_window_g)
+        agree = "" if abs(y.value - fresh_y.value) <= y.stderr + 2 * fresh_y.stderr else " **disagrees**"
+        cells.append(f"{y.value:.3f} ± {y.stderr:.3f} ({y.simulations} sims){agree}")
         lines.append("| " + " | ".join(cells) + " |")
         geo = ", ".join(f"{v} {getattr(design, v) * 1e6:.4g} µm" for v in VARIABLES)
         sources.append(f"- {label}: {geo} ({source})")
@@ -89,7 +93,12 @@ def main() -> None:
         "as-built widths Wf - b and wl - b. Yield: the fraction of wafer samples b ~ N(1 µm, 0.3 µm) (truncated "
         "at 0), µ ~ U(0.55, 0.8) whose threshold lies in 100 ± 5 g, ± its binomial Monte-Carlo standard error; "
         f"the {scatter.samples} samples of problems/yield-100g.toml and {FRESH_SAMPLES} fresh ones (seed "
-        f"{FRESH_SEED}).",
+        f"{FRESH_SEED}). Yield (surface): `fab.yield.estimator = \"surface\"` (latchopt/fab/robust.py "
+        "latch_yield_surface): 21 exact thresholds at 7 bias quantiles x 3 friction values, a spline over (b, µ) "
+        "integrated over 16384 wafer points; its ± is a stated error, the wafer probability of the points the "
+        "spline cannot classify for sure (within the difference to a coarser spline of a window edge) plus the "
+        "QMC error; '**disagrees**' marks a surface yield farther from the 256-sample count than that error plus "
+        "twice the count's.",
         "",
         *lines,
         "",
