@@ -154,9 +154,8 @@ def _accel(t, y, v, contact, s, p, pulse):
 
 @compiled
 def _step(t, y, v, h, contact, s, p, pulse):
-    """One Dormand-Prince 5(4) step: (y1, v1, error estimate of y, of v)."""
-    if contact == 1 and s == 0:
-        return y, v, 0.0, 0.0
+    """One Dormand-Prince 5(4) step: (y1, v1, error estimate of y, of v). Never taken stuck: the
+    driver holds a stuck mass itself."""
     k1y = v
     k1v = _accel(t, y, v, contact, s, p, pulse)
     y2 = y + h * (k1y / 5.0)
