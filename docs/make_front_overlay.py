@@ -1,5 +1,5 @@
 """Draw docs/fronts-full-vs-first-stop.png: the friction-footprint front under the full
-criterion (runs/nsga2-footprint-full) over its first-stop twin (runs/nsga2-footprint).
+criterion (runs/nsga2-footprint) over its first-stop twin (runs/nsga2-footprint-thesis).
 
     python docs/make_front_overlay.py
 
@@ -17,8 +17,8 @@ import pandas as pd
 from latchopt.report.plots import plot_front_overlay
 
 ROOT = Path(__file__).resolve().parents[1]
-RUNS = {"full criterion (nsga2-footprint-full)": "nsga2-footprint-full",
-        "first-stop, the thesis' rule (nsga2-footprint)": "nsga2-footprint"}
+RUNS = {"full criterion (nsga2-footprint)": "nsga2-footprint",
+        "first-stop, the thesis' rule (nsga2-footprint-thesis)": "nsga2-footprint-thesis"}
 OUT = ROOT / "docs" / "fronts-full-vs-first-stop.png"
 
 

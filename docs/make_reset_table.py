@@ -26,10 +26,10 @@ def _archived() -> dict[str, SensorDesign]:
     """The archived optima, as built: each run's own fixed etch bias is kept."""
     from latchopt.optimize.specs import load_run
 
-    picks = {"hybrid-friction-full": [("", lambda r: r.iloc[0])],
-             "nsga2-footprint": [("lowest S", lambda r: r.loc[r.friction_sensitivity.idxmin()]),
+    picks = {"hybrid-friction": [("", lambda r: r.iloc[0])],
+             "nsga2-footprint-thesis": [("lowest S", lambda r: r.loc[r.friction_sensitivity.idxmin()]),
                                  ("smallest", lambda r: r.loc[r.footprint_mm2.idxmin()])],
-             "nsga2-footprint-full": [("lowest S", lambda r: r.loc[r.friction_sensitivity.idxmin()]),
+             "nsga2-footprint": [("lowest S", lambda r: r.loc[r.friction_sensitivity.idxmin()]),
                                       ("smallest", lambda r: r.loc[r.footprint_mm2.idxmin()])],
              "nsga2-robust": [("lowest bias sensitivity", lambda r: r.loc[r.bias_sensitivity_per_um.idxmin()])],
              "yield-100g": [("", lambda r: r.iloc[0])]}

@@ -7,8 +7,8 @@ samples the optimiser saw, and on 256 fresh samples (seed 2), which a design tun
 cannot have been fitted to. Writes docs/robustness.md and prints it.
 
 The designs: Design 2 and the Table 4.4 optimum (the thesis), latchopt's friction optimum
-(named "hybrid-friction", first-stop rule) and its full-criterion twin
-(runs/hybrid-friction-full), the nsga2-robust front design with the smallest bias
+(named "hybrid-friction-thesis", first-stop rule) and its full-criterion twin
+(runs/hybrid-friction), the nsga2-robust front design with the smallest bias
 sensitivity among those with S <= 0.05, and the yield-100g optimum.
 """
 
@@ -53,8 +53,9 @@ def main() -> None:
     designs = {
         "Design 2": (SensorDesign.named("design2"), "named design2"),
         "Table 4.4 optimum": (SensorDesign.named("table4.4"), "named table4.4"),
-        "latchopt friction optimum (first-stop)": (SensorDesign.named("hybrid-friction"), "named hybrid-friction"),
-        "latchopt friction optimum (full)": _from_result("hybrid-friction-full"),
+        "latchopt friction optimum (first-stop)": (SensorDesign.named("hybrid-friction-thesis"),
+                                                   "named hybrid-friction-thesis"),
+        "latchopt friction optimum (full)": _from_result("hybrid-friction"),
         "nsga2-robust pick": _from_result("nsga2-robust", _robust_pick),
         "yield-100g optimum": _from_result("yield-100g"),
     }

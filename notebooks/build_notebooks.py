@@ -16,6 +16,7 @@ def nb(cells):
 
 
 SETUP = """
+import json
 from pathlib import Path
 import pandas as pd
 import matplotlib.pyplot as plt
@@ -25,12 +26,16 @@ RUNS = Path("..") / "runs" if (Path("..") / "runs").is_dir() else Path("runs")
 
 pareto = [
     "md:# Friction sensitivity vs footprint: the Pareto front (thesis Section 6.3)\n"
-    "Loads the archived `nsga2-footprint` run with pandas, picks a design on the front and simulates it.",
+    "Loads the archived main job, `nsga2-footprint` (the full latch criterion), with pandas, picks a design on "
+    "the front and simulates it. Set `RUN = \"nsga2-footprint-thesis\"` for its twin under the thesis' "
+    "first-stop rule.",
     SETUP,
     """
-front = pd.read_parquet(RUNS / "nsga2-footprint" / "result.parquet")
-evals = pd.read_parquet(RUNS / "nsga2-footprint" / "evaluations.parquet")
-gens = pd.read_parquet(RUNS / "nsga2-footprint" / "generations.parquet")
+RUN = "nsga2-footprint"
+CRITERION = json.loads((RUNS / RUN / "run.json").read_text())["criterion"]  # the criterion the run optimised
+front = pd.read_parquet(RUNS / RUN / "result.parquet")
+evals = pd.read_parquet(RUNS / RUN / "evaluations.parquet")
+gens = pd.read_parquet(RUNS / RUN / "generations.parquet")
 print(f"{len(evals)} evaluations, {int(evals.feasible.sum())} feasible, front of {len(front)} designs")
 front[["Lf", "Wf", "Hm", "wl", "ll", "threshold_g_mu0.3", "threshold_g_mu0.6", "friction_sensitivity", "footprint_mm2"]].head()
 """,
@@ -62,14 +67,14 @@ pd.Series({"Lf (mm)": design.Lf * 1e3, "Wf (µm)": design.Wf * 1e6, "Hm (mm)": d
 mus = [0.1, 0.3, 0.6, 0.8]
 curve, guess = [], pick["threshold_g_mu0.3"]
 for mu in mus:
-    guess = latch_threshold(design, mu, guess_g=guess, criterion="first-stop").threshold_g
+    guess = latch_threshold(design, mu, guess_g=guess, criterion=CRITERION).threshold_g
     curve.append(guess)
-base = [latch_threshold(d2, mu, guess_g=100, criterion="first-stop").threshold_g for mu in mus]
+base = [latch_threshold(d2, mu, guess_g=100, criterion=CRITERION).threshold_g for mu in mus]
 plt.plot(mus, curve, "o-", label="picked design"); plt.plot(mus, base, "s--", label="Design 2")
 plt.xlabel("friction coefficient µ"); plt.ylabel("threshold (g)"); plt.legend(); plt.ylim(0, None)
 """,
     """
-r = simulate(design, 1.1 * curve[1], 0.3, trajectory=True, criterion="first-stop")
+r = simulate(design, 1.1 * curve[1], 0.3, trajectory=True, criterion=CRITERION)
 tr = r.trajectory
 fig, ax = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
 ax[0].plot(tr.t * 1e3, tr.y * 1e6); ax[0].set_ylabel("mass y (µm)")
@@ -161,7 +166,7 @@ compare = [
     SETUP,
     """
 runs = {}
-for name in ["ga-friction", "hybrid-friction", "gradient-design2", "nsga2-footprint"]:
+for name in ["ga-friction", "hybrid-friction-thesis", "gradient-design2", "nsga2-footprint-thesis"]:
     p = RUNS / name
     if (p / "result.parquet").is_file():  # finished archives only
         runs[name] = {t: pd.read_parquet(p / f"{t}.parquet") for t in ("evaluations", "generations", "result")}
@@ -182,8 +187,8 @@ ax.set_yscale("log"); ax.set_xlabel("generation / gradient step (in order)"); ax
 """,
     """
 # the hybrid's gradient stage starts where its GA stopped
-if "hybrid-friction" in runs:
-    ev = runs["hybrid-friction"]["evaluations"]
+if "hybrid-friction-thesis" in runs:
+    ev = runs["hybrid-friction-thesis"]["evaluations"]
     print(ev.groupby("stage").apply(lambda d: d[d.feasible].friction_sensitivity.min(), include_groups=False))
 """,
 ]
@@ -192,7 +197,7 @@ criterion = [
     "md:# The latch criterion: the whole shock event against the first stop (A.2.5)\n"
     "The thesis ends every run at the mass' first stop. The *full* criterion (latchopt's default) follows the "
     "whole event. Here: the archived threshold-vs-duration curves (`python -m latchopt curve --design NAME --mu 0.3 "
-    "--out runs/curves/NAME`), and the optimum of `hybrid-friction` against its full-criterion twin.",
+    "--out runs/curves/NAME`), and the optimum of `hybrid-friction-thesis` against its full-criterion twin.",
     SETUP,
     """
 from latchopt.model.threshold import quasi_static_threshold
@@ -220,7 +225,7 @@ for name, df in curves.items():
 """,
     """
 rows = {}
-for name in ("hybrid-friction", "hybrid-friction-full"):
+for name in ("hybrid-friction-thesis", "hybrid-friction"):
     r = pd.read_parquet(RUNS / name / "result.parquet").iloc[0]
     rows[name] = r[["Lf", "Wf", "Hm", "wl", "ll", "threshold_g_mu0.3", "threshold_g_mu0.6",
                     "friction_sensitivity", "footprint_mm2"]]

@@ -18,7 +18,7 @@ ARCHIVED = sorted(p.parent.name for p in (ROOT / "runs").glob("*/run.json"))
 
 @pytest.mark.core
 def test_there_are_archives():
-    assert "nsga2-footprint" in ARCHIVED
+    assert "nsga2-footprint-thesis" in ARCHIVED
 
 
 @pytest.mark.parametrize("name", ARCHIVED)
@@ -150,7 +150,7 @@ def test_every_archived_run_resumes_from_its_checkpoint(name, tmp_path):
     meta = json.loads((out / "run.json").read_text())
     meta["status"] = "interrupted"
     (out / "run.json").write_text(json.dumps(meta))
-    # an archive run for part of its spec's budget (nsga2-footprint-full) resumes to what it holds
+    # an archive run for part of its spec's budget (nsga2-footprint) resumes to what it holds
     done, budget = meta.get("generations_done"), load_run(name, ROOT).generations
     extra = ["--generations", str(done)] if isinstance(done, int) and 0 < done < budget else []
     r = cli("run", name, "--out", str(out), *extra, env={"LATCHOPT_KEY_FILE": str(tmp_path / "key")})
@@ -166,3 +166,40 @@ def test_every_archived_run_resumes_from_its_checkpoint(name, tmp_path):
     assert gens.elapsed_s[pop].equals(old.elapsed_s[pop])
     new = pd.read_parquet(out / "evaluations.parquet")
     assert new.simulations.sum() == pd.read_parquet(ROOT / "runs" / name / "evaluations.parquet").simulations.sum()
+
+
+@pytest.mark.slow  # a real generation of the main job under the full criterion (~20-40 s on 2 cores)
+def test_the_main_job_is_the_full_criterion_and_extends_by_a_generation(tmp_path):
+    """`run nsga2-footprint` shows the full-criterion archive; extended by one generation, the
+    archived rows stay bit for bit and the new rows are 2DOF "full" thresholds (each latches at
+    T + xtol and not at T - xtol under the full criterion)."""
+    import shutil
+
+    from conftest import cli_forked as cli
+
+    spec = load_run("nsga2-footprint", ROOT)
+    assert spec.problem.criterion == "full" and spec.problem.screen == "none"
+    assert load_run("nsga2-footprint-thesis", ROOT).problem.criterion == "first-stop"
+    shown = cli("run", "nsga2-footprint", cwd=ROOT)
+    assert shown.returncode == 0 and "latch criterion: full" in shown.stdout and "finished" in shown.stdout
+    out = tmp_path / "nsga2-footprint"
+    shutil.copytree(ROOT / "runs" / "nsga2-footprint", out)
+    archived = pd.read_parquet(out / "evaluations.parquet")
+    done = int(archived.generation.max())
+    r = cli("run", "nsga2-footprint", "--out", str(out), "--generations", str(done + 1),
+            env={"LATCHOPT_KEY_FILE": str(tmp_path / "key")})
+    assert r.returncode == 0, r.stderr
+    ev = pd.read_parquet(out / "evaluations.parquet")
+    pd.testing.assert_frame_equal(ev[ev.generation <= done].reset_index(drop=True), archived)
+    new = ev[ev.generation == done + 1]
+    assert len(new) == spec.pop_size and (new.criterion == "full").all()
+    assert "fidelity" not in ev  # no screened (cheap-fidelity) rows: every row is a 2DOF evaluation
+    pulse = spec.problem.pulses()[0]
+    for _, row in new[~new.cached].head(2).iterrows():
+        design = SensorDesign.from_dict({v: row[v] for v in spec.problem.variables}, base=spec.problem.base_design())
+        for mu in spec.problem.mu:
+            t = row[threshold_column(mu)]
+            if t < NON_LATCHING_FACTOR * spec.problem.max_g:
+                _threshold_reproduced(design, t, mu, row["xtol_g"], pulse, "nsga2-footprint", "full")
+    meta = json.loads((out / "run.json").read_text())
+    assert meta["criterion"] == "full" and meta["sessions"][-1]["from_generation"] == done

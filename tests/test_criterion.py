@@ -72,9 +72,9 @@ def test_first_stop_is_the_pre_criterion_code_bit_for_bit():
 
 
 def test_first_stop_records_keep_the_archived_columns():
-    spec = load_run(str(REPO / "runs" / "hybrid-friction.toml"))
+    spec = load_run(str(REPO / "runs" / "hybrid-friction-thesis.toml"))
     assert spec.problem.criterion == "first-stop"
-    table = pd.read_parquet(REPO / "runs" / "hybrid-friction" / "evaluations.parquet")
+    table = pd.read_parquet(REPO / "runs" / "hybrid-friction-thesis" / "evaluations.parquet")
     row = table[table["latches"]].iloc[0]
     rec = evaluate_design(spec.problem, tuple(float(row[v]) for v in spec.problem.variables))
     assert "criterion" not in rec and set(rec) <= set(table.columns) | {"worker"}

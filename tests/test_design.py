@@ -98,3 +98,10 @@ def test_unknown_field_and_name():
         SensorDesign.from_dict({"bogus": 1.0})
     with pytest.raises(DesignError, match="unknown design 'nope'"):
         SensorDesign.named("nope")
+
+
+@pytest.mark.core
+def test_a_renamed_design_is_refused_with_its_new_name():
+    with pytest.raises(DesignError, match="now named 'hybrid-friction-thesis'"):
+        SensorDesign.named("hybrid-friction")
+    assert SensorDesign.named("hybrid-friction-thesis").wl == pytest.approx(3e-6)

@@ -18,7 +18,7 @@ from latchopt.mask.rules import DesignRules, drc
 from latchopt.model.design import DESIGN_VARIABLES, SensorDesign
 
 ROOT = Path(__file__).parent.parent
-FRONT = ROOT / "runs" / "nsga2-footprint" / "result.csv"
+FRONT = ROOT / "runs" / "nsga2-footprint-thesis" / "result.csv"
 UM = 1e-6
 
 
@@ -163,7 +163,7 @@ def test_layout_command(tmp_path):
     assert r.returncode == 0, r.stderr
     assert out.is_file() and png.stat().st_size > 1000
     assert "OUTSIDE" not in r.stdout and "footprint: drawn 1.17546e-05" in r.stdout
-    r = cli("layout", "--run", str(ROOT / "runs" / "nsga2-footprint"), "--index", "3", "--bias", "1um",
+    r = cli("layout", "--run", str(ROOT / "runs" / "nsga2-footprint-thesis"), "--index", "3", "--bias", "1um",
             "--out", str(tmp_path / "front.gds"))
     assert r.returncode == 0, r.stderr
     assert "OUTSIDE" not in r.stdout
@@ -172,8 +172,8 @@ def test_layout_command(tmp_path):
 @pytest.mark.parametrize("args, words", [
     (["--design", "nosuch"], ["--design", "nosuch"]),
     (["--run", "nosuchrun", "--index", "0"], ["--run", "nosuchrun"]),
-    (["--run", "nsga2-footprint", "--index", "100000"], ["--index", "100000"]),
-    (["--run", "nsga2-footprint", "--index", "-1"], ["--index", "-1"]),
+    (["--run", "nsga2-footprint-thesis", "--index", "100000"], ["--index", "100000"]),
+    (["--run", "nsga2-footprint-thesis", "--index", "-1"], ["--index", "-1"]),
     (["--design", "table4.4", "--bias", "1.5um"], ["--bias", "1.5um", "3 um"]),
     (["--bias", "nan"], ["--bias", "nan"]),
     (["--bias=-1um"], ["--bias", "-1um"]),
@@ -272,7 +272,7 @@ def test_a_picture_through_a_dangling_link_replaces_the_link(tmp_path):
 def test_damaged_or_incomplete_result_rows_are_one_line(tmp_path):
     import shutil
 
-    root = Path(__file__).parent.parent / "runs" / "nsga2-footprint"
+    root = Path(__file__).parent.parent / "runs" / "nsga2-footprint-thesis"
     run = tmp_path / "run"
     run.mkdir()
     shutil.copy(root / "run.json", run)

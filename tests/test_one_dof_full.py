@@ -142,10 +142,10 @@ def test_matched_finds_a_valid_threshold_of_design2(design2, duration):
 
 
 def test_the_archived_full_front_holds_under_both_searches():
-    """Three designs of runs/nsga2-footprint-full (searched with "matched"), both mu: each
+    """Three designs of runs/nsga2-footprint (searched with "matched"), both mu: each
     archived T latches at T + 0.01 g and not at T - 0.01 g, and "margin" and "matched" find it
     again within 0.01 g."""
-    table = pd.read_parquet(ROOT / "runs" / "nsga2-footprint-full" / "result.parquet")
+    table = pd.read_parquet(ROOT / "runs" / "nsga2-footprint" / "result.parquet")
     base = SensorDesign.named("design2")
     for _, row in table.iloc[[0, len(table) // 2, len(table) - 1]].iterrows():
         design = base.replace(**{k: float(row[k]) for k in ("Lf", "Wf", "Hm", "wl", "ll")})

@@ -70,14 +70,14 @@ def test_memo_never_simulates_a_design_twice(fs_spec, optimum):
 
 
 def test_shipped_specs_load():
-    for name in ("ga-friction", "nsga2-footprint", "hybrid-friction", "gradient-design2"):
+    for name in ("ga-friction", "nsga2-footprint-thesis", "hybrid-friction-thesis", "gradient-design2"):
         spec = load_run(name, ROOT)
         assert spec.problem.variables == ("Lf", "Wf", "Hm", "wl", "ll")
     assert load_problem(ROOT / "problems" / "threshold-target.toml").target_g == 250
 
 
 def test_fingerprint_ignores_budget_but_not_seed():
-    a = load_run("nsga2-footprint", ROOT)
+    a = load_run("nsga2-footprint-thesis", ROOT)
     import dataclasses
 
     assert dataclasses.replace(a, generations=99, n_jobs=1).fingerprint() == a.fingerprint()

@@ -137,6 +137,39 @@ def test_bad_spec_fails_before_any_simulation(tmp_path):
 
 def test_list_and_show(reference):
     r = cli("list")
-    assert r.returncode == 0 and "nsga2-footprint" in r.stdout and "friction-sensitivity" in r.stdout
+    assert r.returncode == 0 and "nsga2-footprint-thesis" in r.stdout and "friction-sensitivity" in r.stdout
     r = cli("show", str(reference[0]))
     assert r.returncode == 0 and "front:" in r.stdout and "generations done: 3" in r.stdout
+
+
+def test_a_run_moved_to_a_new_name_is_renamed_in_run_json_only(reference, specs, tmp_path):
+    """The name is outside the fingerprint: a finished archive moved under a new spec name is the
+    same run; run.json takes the new name and records the old one; journal and tables untouched."""
+    out = tmp_path / "run"
+    shutil.copytree(reference[0], out)
+    shutil.copy(specs / "tiny-nsga2.toml", specs / "renamed-run.toml")
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.name != "run.json"}
+    r = cli("run", str(specs / "renamed-run.toml"), "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "under the name 'tiny-nsga2'" in r.stdout and "This run is finished" in r.stdout
+    assert "formerly named: tiny-nsga2" in r.stdout
+    meta = json.loads((out / "run.json").read_text())
+    assert meta["name"] == meta["spec"]["name"] == "renamed-run"
+    assert [(x["from"], x["to"]) for x in meta["renames"]] == [("tiny-nsga2", "renamed-run")]
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.name != "run.json"} == before
+    again = cli("run", str(specs / "renamed-run.toml"), "--out", str(out))  # renamed once only
+    assert again.returncode == 0 and "under the name" not in again.stdout
+    assert len(json.loads((out / "run.json").read_text())["renames"]) == 1
+    assert cli("verify", str(out)).returncode == 0
+
+
+def test_an_unfinished_run_renamed_records_the_old_name_in_its_session(reference, specs, tmp_path):
+    out = tmp_path / "run"
+    shutil.copytree(reference[0], out)
+    shutil.copy(specs / "tiny-nsga2.toml", specs / "renamed-run.toml")
+    r = cli("run", str(specs / "renamed-run.toml"), "--out", str(out), "--generations", "4")
+    assert r.returncode == 0, r.stderr
+    meta = json.loads((out / "run.json").read_text())
+    assert meta["name"] == "renamed-run" and "renames" not in meta
+    assert meta["sessions"][-1]["renamed_from"] == "tiny-nsga2"
+    assert "renamed_from" not in meta["sessions"][0]

@@ -31,13 +31,15 @@ def workspace(tmp_path, monkeypatch):
 def test_the_users_folder_comes_first_then_the_shipped_specs(workspace):
     assert spec_roots() == (workspace, CHECKOUT)
     assert find_spec("my-run") == Path("runs/my-run.toml").absolute()
-    assert find_spec("nsga2-footprint") == CHECKOUT / "runs" / "nsga2-footprint.toml"
+    assert find_spec("nsga2-footprint-thesis") == CHECKOUT / "runs" / "nsga2-footprint-thesis.toml"
     assert find_spec("friction-sensitivity", "problem") == CHECKOUT / "problems" / "friction-sensitivity.toml"
     # the user's footprint-friction shadows the shipped one
     assert find_spec("footprint-friction", "problem") == workspace / "problems" / "footprint-friction.toml"
     assert load_run("my-run").problem.name == "tiny"
     assert load_run("on-shipped").problem.name == "footprint-friction-full"
-    assert load_run("nsga2-footprint").problem.name == "footprint-friction"  # the shipped run, its shipped problem
+    # the shipped runs, their shipped problems
+    assert load_run("nsga2-footprint-thesis").problem.name == "footprint-friction"
+    assert load_run("nsga2-footprint").problem.name == "footprint-friction-full"
 
 
 def test_a_name_found_nowhere_says_where_it_looked(workspace):
@@ -45,7 +47,7 @@ def test_a_name_found_nowhere_says_where_it_looked(workspace):
         find_spec("no-such-run")
     msg = str(err.value)
     assert "\n" not in msg and str(workspace / "runs") in msg and str(CHECKOUT / "runs") in msg
-    assert "my-run" in msg and "nsga2-footprint" in msg  # known names from both folders
+    assert "my-run" in msg and "nsga2-footprint-thesis" in msg  # known names from both folders
 
 
 def test_list_shows_where_each_spec_comes_from_and_show_finds_a_shipped_run(workspace):
@@ -59,8 +61,8 @@ def test_list_shows_where_each_spec_comes_from_and_show_finds_a_shipped_run(work
     ff = [s for s in lines[shipped:] if s.split() and s.split()[0] == "footprint-friction"]
     assert ff and ff[0].endswith("[shadowed by the one above]")
     assert f"runs (shipped, {CHECKOUT / 'runs'}):" in lines and any(s.split()[:1] == ["my-run"] for s in lines)
-    r = cli_forked("show", "nsga2-footprint", cwd=workspace)
-    assert r.returncode == 0 and "nsga2-footprint" in r.stdout, r.stderr
+    r = cli_forked("show", "nsga2-footprint-thesis", cwd=workspace)
+    assert r.returncode == 0 and "nsga2-footprint-thesis" in r.stdout, r.stderr
 
 
 def test_the_checkout_itself_is_searched_once(monkeypatch):

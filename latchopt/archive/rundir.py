@@ -89,7 +89,7 @@ def _probe(pid: int) -> tuple[bool, dict]:
 _META_TYPES: dict[str, type | tuple[type, ...]] = {
     "name": str, "fingerprint": str, "status": str, "command": str, "spec": dict, "sessions": list,
     "resumed": list, "generations_done": int, "evaluations": int, "pid": int, "seed": int, "criterion": str,
-    "run_id": str, "journal": dict, "signature": dict,
+    "run_id": str, "journal": dict, "signature": dict, "renames": list,
 }
 
 
@@ -337,12 +337,14 @@ class RunDirectory:
     def write_meta(self, meta: dict) -> None:
         atomic_write_bytes(self.run_json, (json.dumps(meta, indent=2, default=str) + "\n").encode())
 
-    def begin_session(self, meta: dict, *, command: str, from_generation: int, **identity) -> dict:
+    def begin_session(self, meta: dict, *, command: str, from_generation: int, renamed_from: str | None = None,
+                      **identity) -> dict:
         """``meta`` updated for a new session of this run (not written).
 
         Appends a session record (start time, command, git commit, first generation) so an
         extended or resumed run says which code made which generations, and sets status
         "running" with this pid. ``identity`` (name, fingerprint, spec, seed) is stored as is.
+        ``renamed_from``: the name run.json held before this session, when the run was renamed.
         """
         now = _dt.datetime.now(_dt.timezone.utc).isoformat()
         meta = dict(meta) if meta else {"started": now, "resumed": []}
@@ -355,11 +357,29 @@ class RunDirectory:
                                  "note": "last session before per-session records"}]
         commit = git_commit(CHECKOUT)  # the code that ran, wherever the run directory is
         versions = package_versions()
-        meta.setdefault("sessions", []).append({"started": now, "command": command, "git_commit": commit,
-                                                "from_generation": from_generation, "platform": machine(),
-                                                "versions": versions})
+        session = {"started": now, "command": command, "git_commit": commit, "from_generation": from_generation,
+                   "platform": machine(), "versions": versions}
+        if renamed_from is not None:
+            session["renamed_from"] = renamed_from
+        meta.setdefault("sessions", []).append(session)
         meta.update(identity, versions=versions, git_commit=commit, status="running", command=command,
                     pid=os.getpid())
+        return meta
+
+    def record_rename(self, *, name: str, spec: dict, command: str) -> dict:
+        """Give a finished run a new name in run.json, recording the old one; the new meta.
+
+        A run's name is outside its fingerprint, so ``git mv runs/OLD runs/NEW`` (with its spec
+        file) moves an archive; only run.json's ``name`` and ``spec`` say the old name. They
+        change here, with a ``renames`` record (from, to, time, command); the journal, the
+        checkpoint and the tables are not touched. Hold the lock.
+        """
+        meta = self.read_meta()
+        now = _dt.datetime.now(_dt.timezone.utc).isoformat()
+        meta.setdefault("renames", []).append({"from": meta.get("name"), "to": name, "at": now, "command": command,
+                                               "git_commit": git_commit(CHECKOUT)})
+        meta.update(name=name, spec=spec)
+        self.write_meta(meta)
         return meta
 
     def end_session(self, status: str, **fields) -> None:

@@ -259,7 +259,8 @@ def add_commands(sub) -> None:
 
     p = sub.add_parser("curve", help="threshold against pulse duration (the datasheet curve), both criteria")
     p.add_argument("--design", default="design2",
-                   help="named design (design1, design2, table4.4, ga-best, hybrid-friction) or a TOML file [design2]")
+                   help="named design (design1, design2, table4.4, ga-best, hybrid-friction-thesis) or a TOML "
+                        "file [design2]")
     p.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="override a design field, SI or with units: Lf=2mm, wl=3um (repeatable)")
     p.add_argument("--mu", default="0.3", help=f"friction coefficient (0-{MAX_FRICTION:g}) [0.3]")

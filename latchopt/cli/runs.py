@@ -110,6 +110,15 @@ def cmd_run(args) -> int:
     done = journal_state(rd, meta)[0] if meta and meta.get("fingerprint") == spec.fingerprint() else 0
     if (not args.fresh and meta.get("status") == "finished" and meta.get("fingerprint") == spec.fingerprint()
             and (spec.algorithm == "gradient" or spec.generations <= done)):
+        if meta.get("name") != spec.name:  # moved to a new name: run.json takes it (no table changes)
+            old = meta.get("name")
+            rd.acquire()
+            try:
+                meta = rd.record_rename(name=spec.name, spec=spec.to_dict(), command=_command_line(args))
+            finally:
+                rd.release()
+            print(f"[{spec.name}] {path} held this run under the name {old!r} (same spec fingerprint "
+                  f"{spec.fingerprint()}); run.json now names it {spec.name!r} and records the rename")
         _print_summary(rd, meta)
         extend = ("" if spec.algorithm in ("gradient", "sweep") else
                   f"To extend it to {done + 10} generations: {_command_line(args, generations=done + 10)}\n")

@@ -229,7 +229,11 @@ class SensorDesign:
     # ---- construction -------------------------------------------------------------------
     @classmethod
     def named(cls, name: str) -> "SensorDesign":
-        """A design from the thesis: ``design1``, ``design2``, ``table4.4`` or ``ga-best``."""
+        """A named design (:data:`NAMED_DESIGNS`): the thesis' ``design1``, ``design2``, ``table4.4``,
+        ``ga-best``, and latchopt's first-stop optimum ``hybrid-friction-thesis``."""
+        if isinstance(name, str) and name.lower() in RENAMED_DESIGNS:
+            raise DesignError(f"design {show(name)} is now named {RENAMED_DESIGNS[name.lower()]!r} (latchopt's "
+                              "first-stop friction optimum; the run hybrid-friction is now the full-criterion one)")
         try:
             values = NAMED_DESIGNS[name.lower()]
         except (KeyError, AttributeError):
@@ -474,8 +478,12 @@ NAMED_DESIGNS: dict[str, dict[str, Any]] = {
     "design1": dict(t=20e-6, Lf=1.945e-3, Wf=12e-6, Hm=2.025e-3, wl=8e-6, ll=460e-6),
     "table4.4": dict(t=20e-6, Lf=2e-3, Wf=20.5e-6, Hm=2.25e-3, wl=3e-6, ll=600e-6),
     "ga-best": dict(t=20e-6, Lf=1869e-6, Wf=18.4e-6, Hm=2.607e-3, wl=6.36e-6, ll=379e-6),
-    # latchopt's friction optimum: runs/hybrid-friction/result.csv (python -m latchopt run
-    # hybrid-friction; first-stop rule), S = 0.0051 against Table 4.4's 0.006
-    "hybrid-friction": dict(t=20e-6, Lf=0.0017868397959318837, Wf=1.9587488917265737e-05, Hm=0.002999999999999999,
-                            wl=3.0000000000000005e-06, ll=0.0006),
+    # latchopt's friction optimum under the thesis' first-stop rule: runs/hybrid-friction-thesis/
+    # result.csv (python -m latchopt run hybrid-friction-thesis), S = 0.0051 against Table 4.4's 0.006
+    "hybrid-friction-thesis": dict(t=20e-6, Lf=0.0017868397959318837, Wf=1.9587488917265737e-05,
+                                   Hm=0.002999999999999999, wl=3.0000000000000005e-06, ll=0.0006),
 }
+
+#: names that were renamed: refused with the new name (runs/curves/hybrid-friction-thesis/curve.csv
+#: still says the name it was made under)
+RENAMED_DESIGNS = {"hybrid-friction": "hybrid-friction-thesis"}

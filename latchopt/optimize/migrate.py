@@ -57,7 +57,7 @@ __all__ = ["migrate", "chained_lines", "ADOPT_ULPS"]
 #: how far (rounding steps per variable, at the scale of its upper bound) a replayed offspring may
 #: be from the journal's design for the journal's to be kept. Another CPU's np.power in pymoo's SBX
 #: moves offspring by 1-2 steps (issue 20: 1.2e-16 to 2.9e-16 relative; migrating the archives
-#: here: at most 1.5 steps, in 899 of 14,000 nsga2-footprint designs); a flipped tournament or a
+#: here: at most 1.5 steps, in 899 of 14,000 nsga2-footprint-thesis designs); a flipped tournament or a
 #: different mutation gives a different design, millions of steps away
 ADOPT_ULPS = 4
 

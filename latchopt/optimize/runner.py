@@ -629,7 +629,12 @@ def run(spec: RunSpec, out: str | Path | None = None, *, fresh: bool = False, pr
         # the workers (or the cluster) first: an unreachable scheduler is refused before run.json changes
         with _start(Evaluator(spec.problem, spec.n_jobs, spec.backend, spec.scheduler, on_record=r.on_record,
                               memo=r.memo())) as evaluator:
+            renamed = _renamed_from(meta, spec.name)
+            if renamed:
+                progress(f"[{spec.name}] {rd.path} held this run under the name {renamed!r} (same spec fingerprint "
+                         f"{spec.fingerprint()}); run.json now names it {spec.name!r} and records the rename")
             meta = rd.begin_session(meta, command=command or " ".join(["python -m latchopt"] + sys.argv[1:]),
+                                    renamed_from=renamed,
                                     from_generation=_generations_done(gens), name=spec.name,
                                     fingerprint=spec.fingerprint(), spec=spec.to_dict(), seed=spec.seed,
                                     criterion=spec.problem.criterion, run_id=r.run_id)
@@ -657,6 +662,17 @@ def run(spec: RunSpec, out: str | Path | None = None, *, fresh: bool = False, pr
         raise
     finally:
         rd.release()
+
+
+def _renamed_from(meta: dict, name: str) -> str | None:
+    """The name run.json gave this run when it differs from ``name``, else None.
+
+    A run's name is not part of its fingerprint (``RunSpec.name`` is unhashed), so an archive
+    moved to a new name (``git mv runs/OLD runs/NEW`` with its spec) resumes as itself; the
+    session that first runs it under the new name records the old one.
+    """
+    old = meta.get("name") if meta else None
+    return old if isinstance(old, str) and old != name else None
 
 
 def _interrupted(exc: BaseException) -> bool:

@@ -17,7 +17,7 @@ the bound's evidence) and its record is a *screened* one:
 
 Every other design is evaluated as without screening, by the 2DOF model. The bound: T2 / T1 - 1
 spans -4e-5 .. 3.1e-3 on the 40-design Table 4.3 box at mu 0.3 and 0.6 (docs/criterion.md) and
--7.1e-5 .. 2.5e-3 on 400 thresholds of the designs NSGA-II visited in nsga2-footprint-full
+-7.1e-5 .. 2.5e-3 on 400 thresholds of the designs NSGA-II visited in nsga2-footprint
 (``benchmarks/bench_screening.py``); SCREEN_BOUND widens that by half on each side.
 """
 

@@ -17,6 +17,11 @@ def run_summary(rd: RunDirectory, meta: dict) -> list[str]:
              f"status: {meta.get('status', 'not started')}"
              + (f", started {meta.get('started')}" if meta.get("started") else "")
              + (f", finished {meta.get('finished')}" if meta.get("finished") else "")]
+    old_names = [s["renamed_from"] for s in meta.get("sessions") or [] if isinstance(s.get("renamed_from"), str)]
+    old_names += [r["from"] for r in meta.get("renames") or []
+                  if isinstance(r, dict) and isinstance(r.get("from"), str)]
+    if old_names:
+        lines.append(f"formerly named: {', '.join(old_names)} (same run and fingerprint; run.json records when)")
     gens = rd.tables.read_or_none("generations")
     ev = rd.tables.read_or_none("evaluations")
     if gens is not None and len(gens):

@@ -18,7 +18,7 @@ import pandas as pd
 from latchopt import SensorDesign, latch_threshold, simulate
 
 runs = Path(__file__).resolve().parents[2] / "runs"
-table = pd.read_parquet(runs / "nsga2-footprint" / "evaluations.parquet")
+table = pd.read_parquet(runs / "nsga2-footprint-thesis" / "evaluations.parquet")
 rows = table[table["latches"]].drop_duplicates(subset=["Lf", "Wf", "Hm", "wl", "ll"]).iloc[::700][:16]
 pins = []
 for _, row in rows.iterrows():
