@@ -33,7 +33,7 @@ from latchopt.optimize.evaluation import evaluate_design  # noqa: E402
 from latchopt.optimize.specs import load_problem  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-DESIGNS = ("design2", "table4.4", "hybrid-friction")
+DESIGNS = ("design2", "table4.4", "hybrid-friction-thesis")
 ROBUST_TARGET_S = 0.5
 YIELD_TARGET_S = 1.2  # 60 s for 100 evaluations on 2 cores
 

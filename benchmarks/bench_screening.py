@@ -1,7 +1,7 @@
 """How far the cheap 1DOF "full" fidelity is from the 2DOF thresholds an optimisation visits,
 and what a screening by it would discard (issue 21, item 2).
 
-    python benchmarks/bench_screening.py [--run nsga2-footprint-full] [--sample 400] [--seed 1] [--dir DIR]
+    python benchmarks/bench_screening.py [--run nsga2-footprint] [--sample 400] [--seed 1] [--dir DIR]
 
 Reads the run's journal table (evaluations.parquet: every 2DOF "full" evaluation NSGA-II made)
 and its final front (result.parquet). For a random sample of the evaluations that latch below
@@ -40,7 +40,7 @@ def cheap(design, mu, max_g):
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--run", default="nsga2-footprint-full")
+    ap.add_argument("--run", default="nsga2-footprint")
     ap.add_argument("--sample", type=int, default=400)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--dir", help="the run directory under runs/ [the run's name]")

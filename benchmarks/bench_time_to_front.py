@@ -1,6 +1,6 @@
 """Time to the front: plain NSGA-II against NSGA-II screened by the 1DOF "full" fidelity (issue 21, item 2).
 
-    python benchmarks/bench_time_to_front.py [--run nsga2-footprint-full] [--generations 140]
+    python benchmarks/bench_time_to_front.py [--run nsga2-footprint] [--generations 140]
                                              [--plain-dir DIR] [--out DIR]
 
 The plain curve is the archived run's own (``runs/RUN/generations.parquet``: hypervolume and
@@ -52,7 +52,7 @@ def first_reaching(c: pd.DataFrame, level: float, ref: float):
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--run", default="nsga2-footprint-full")
+    ap.add_argument("--run", default="nsga2-footprint")
     ap.add_argument("--generations", type=int, default=140)
     ap.add_argument("--plain-dir", help="the plain run's directory [runs/RUN]")
     ap.add_argument("--out", help="where the screened run goes [a temporary directory]")
