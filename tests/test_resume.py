@@ -152,7 +152,7 @@ def test_a_run_moved_to_a_new_name_is_renamed_in_run_json_only(reference, specs,
     r = cli("run", str(specs / "renamed-run.toml"), "--out", str(out))
     assert r.returncode == 0, r.stderr
     assert "under the name 'tiny-nsga2'" in r.stdout and "This run is finished" in r.stdout
-    assert "formerly named: tiny-nsga2" in r.stdout
+    assert "this run was named before: tiny-nsga2" in r.stdout
     meta = json.loads((out / "run.json").read_text())
     assert meta["name"] == meta["spec"]["name"] == "renamed-run"
     assert [(x["from"], x["to"]) for x in meta["renames"]] == [("tiny-nsga2", "renamed-run")]
@@ -173,3 +173,34 @@ def test_an_unfinished_run_renamed_records_the_old_name_in_its_session(reference
     assert meta["name"] == "renamed-run" and "renames" not in meta
     assert meta["sessions"][-1]["renamed_from"] == "tiny-nsga2"
     assert "renamed_from" not in meta["sessions"][0]
+
+
+@pytest.mark.parametrize("renames", [None, 1, "x", [1], [{"from": 5, "to": "b", "at": "t"}], [{"from": "a"}]])
+def test_a_damaged_renames_record_is_refused_in_one_line(reference, specs, tmp_path, renames):
+    out = tmp_path / "run"
+    shutil.copytree(reference[0], out)
+    meta = json.loads((out / "run.json").read_text())
+    meta["renames"] = renames
+    (out / "run.json").write_text(json.dumps(meta))
+    before = (out / "run.json").read_bytes()
+    shutil.copy(specs / "tiny-nsga2.toml", specs / "renamed-run.toml")
+    r = cli("run", str(specs / "renamed-run.toml"), "--out", str(out))
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "renames" in r.stderr, r.stderr
+    assert (out / "run.json").read_bytes() == before
+
+
+def test_a_nameless_run_json_is_not_renamed(reference, specs, tmp_path):
+    out = tmp_path / "run"
+    shutil.copytree(reference[0], out)
+    meta = json.loads((out / "run.json").read_text())
+    meta.pop("name")
+    (out / "run.json").write_text(json.dumps(meta))
+    before = (out / "run.json").read_bytes()
+    shutil.copy(specs / "tiny-nsga2.toml", specs / "renamed-run.toml")
+    r = cli("run", str(specs / "renamed-run.toml"), "--out", str(out))
+    assert r.returncode == 2 and "names no run" in r.stderr and (out / "run.json").read_bytes() == before
+
+
+def test_an_old_shipped_run_name_says_the_new_one():
+    r = cli("show", "nsga2-footprint-full")
+    assert r.returncode == 2 and "renamed 'nsga2-footprint'" in r.stderr

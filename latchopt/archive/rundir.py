@@ -100,12 +100,18 @@ def _meta_problem(meta) -> str:
         v = meta.get(key)
         if v is not None and (not isinstance(v, kind) or (kind is int and isinstance(v, bool))):
             return f"{key} = {str(v)[:40]!r} has the wrong type ({getattr(kind, '__name__', kind)} expected)"
-    for key in ("spec", "sessions"):
+    for key in ("spec", "sessions", "renames"):
         if key in meta and not isinstance(meta[key], _META_TYPES[key]):  # None included
             return f"{key} = {str(meta[key])[:40]!r} has the wrong type"
     sessions = meta.get("sessions") or []
     if not all(isinstance(x, dict) and isinstance(x.get("platform", {}), dict) for x in sessions):
         return "sessions holds something other than session records"
+    if not all(isinstance(x.get("renamed_from", ""), str) and x.get("renamed_from", "x") for x in sessions):
+        return "a session's renamed_from is not a name"
+    renames = meta.get("renames") or []
+    if not all(isinstance(x, dict) and all(isinstance(x.get(k), str) and x.get(k) for k in ("from", "to", "at"))
+               for x in renames):
+        return "renames holds something other than rename records (from, to, at)"
     spec = meta.get("spec") or {}
     problem = spec.get("problem", {})
     if not isinstance(problem, dict):
@@ -375,6 +381,9 @@ class RunDirectory:
         checkpoint and the tables are not touched. Hold the lock.
         """
         meta = self.read_meta()
+        if not (isinstance(meta.get("name"), str) and meta["name"]):
+            raise RunError(f"{self.run_json} is corrupt (it names no run: name = {str(meta.get('name'))[:40]!r}); "
+                           "nothing was changed. Restore it from a copy")
         now = _dt.datetime.now(_dt.timezone.utc).isoformat()
         meta.setdefault("renames", []).append({"from": meta.get("name"), "to": name, "at": now, "command": command,
                                                "git_commit": git_commit(CHECKOUT)})

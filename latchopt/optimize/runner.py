@@ -579,7 +579,9 @@ def run(spec: RunSpec, out: str | Path | None = None, *, fresh: bool = False, pr
     if fresh and not rd.is_empty():
         if not rd.holds_run(spec.name):
             raise RunError(f"--fresh: {out} does not hold a run named {spec.name!r} (its run.json says otherwise, "
-                           "or is missing), so it is not moved; nothing was changed. Use --out DIR")
+                           "or is missing), so it is not moved; nothing was changed. Use --out DIR (or, for an "
+                           f"archive moved here from another name, run {spec.name!r} once without --fresh: it "
+                           "takes the new name)")
         rd.acquire()  # refuse to move a directory another process is using
         rd.release()
         moved = rd.move_aside()

@@ -17,8 +17,11 @@ the bound's evidence) and its record is a *screened* one:
 
 Every other design is evaluated as without screening, by the 2DOF model. The bound: T2 / T1 - 1
 spans -4e-5 .. 3.1e-3 on the 40-design Table 4.3 box at mu 0.3 and 0.6 (docs/criterion.md) and
--7.1e-5 .. 2.5e-3 on 400 thresholds of the designs NSGA-II visited in nsga2-footprint
-(``benchmarks/bench_screening.py``); SCREEN_BOUND widens that by half on each side.
+-7.1e-5 .. 2.5e-3 on 400 thresholds of the designs NSGA-II visited in the first 40 ("margin")
+generations of the full-criterion footprint archive (``benchmarks/bench_screening.py``);
+SCREEN_BOUND widened that by half on each side. On the finished archive (runs/nsga2-footprint,
+800 thresholds) the range is -1.5e-4 .. 4.4e-3: 4 of 800 lie below the bound's -1e-4, by at
+most 0.005 % of T (docs/performance.md), and no front design would have been screened.
 """
 
 from __future__ import annotations

@@ -661,8 +661,17 @@ def find_spec(name_or_path: str | os.PathLike, kind: str = "run", root: Path | N
                             f"named {show_path(name_or_path)} in it cannot be found")
     known = sorted({q.stem for r in roots for q in (r / folder).glob("*.toml")})
     looked = " or ".join(one_line(str(c)) for c in candidates)
+    renamed = RENAMED_RUNS.get(name_or_path) if kind == "run" else None
+    if renamed:
+        raise SpecError(f"no run named {show_path(name_or_path)}: that shipped run was renamed {renamed!r} on "
+                        "2026-12-24 (docs/runs.md)")
     raise SpecError(f"no {kind} named {show_path(name_or_path)} ({looked} not found); "
                     f"known {kind}s: {', '.join(known)}")
+
+
+#: shipped runs that were renamed: a name looked up in vain says the new one. On 2026-12-24 the
+#: full-criterion twins became the main jobs and the first-stop runs took the -thesis suffix
+RENAMED_RUNS = {"nsga2-footprint-full": "nsga2-footprint", "hybrid-friction-full": "hybrid-friction"}
 
 
 def find_run_spec(name_or_path: str, root: Path | None = None) -> Path:

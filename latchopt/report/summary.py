@@ -20,8 +20,10 @@ def run_summary(rd: RunDirectory, meta: dict) -> list[str]:
     old_names = [s["renamed_from"] for s in meta.get("sessions") or [] if isinstance(s.get("renamed_from"), str)]
     old_names += [r["from"] for r in meta.get("renames") or []
                   if isinstance(r, dict) and isinstance(r.get("from"), str)]
+    old_names = [n for i, n in enumerate(old_names) if n != meta.get("name") and n not in old_names[:i]]
     if old_names:
-        lines.append(f"formerly named: {', '.join(old_names)} (same run and fingerprint; run.json records when)")
+        lines.append(f"this run was named before: {', '.join(old_names)} (the same archive, moved; run.json "
+                     "records when)")
     gens = rd.tables.read_or_none("generations")
     ev = rd.tables.read_or_none("evaluations")
     if gens is not None and len(gens):
