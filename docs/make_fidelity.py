@@ -11,7 +11,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from latchopt import SensorDesign, Tolerances, friction_sensitivity, latch_threshold, simulate  # noqa: E402
-from tests.test_fidelity import fig46_case  # noqa: E402
+from tests.test_fidelity import VIDEO_CASES, VIDEO_FRAME, fig46_case, video_case  # noqa: E402
 
 rows: list[tuple[str, str, str, str]] = []
 
@@ -140,6 +140,7 @@ def main() -> None:
         "   shows the threshold fixed to < 0.001 g once the factor is <= 1.",
     ]
     lines += fabricated_section()
+    lines += video_section()
     lines += actuator_section()
     Path(__file__).with_name("fidelity.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
@@ -320,6 +321,141 @@ def actuator_section() -> list[str]:
         "* [V-beam actuator: every thesis number](actuators-vbeam.md) (Section 4.7, Table 3.4, Fig 3.33).",
         "* [Rotational actuator: every thesis number](actuators-rotational.md) (Section 4.8, A.2.1, Figs 3.36-5.8).",
         "* [Robustness to the fab](robustness.md) (issue 14; `python docs/make_robustness.py`).",
+    ]
+    return out
+
+
+def _frames(t0: float, t1: float) -> str:
+    """The video frames (1-based, frame 1 at t = 0) with the mass in contact, between t0 and t1 (s)."""
+    first = math.ceil(t0 / VIDEO_FRAME) + 1
+    last = math.floor(t1 / VIDEO_FRAME) + 1
+    return f"{first}-{last}" if last >= first else "none"
+
+
+def _restitution(c, pulse_end: float) -> tuple[float, float, float]:
+    """(e, first landing after the pulse, its flight) of the bounces on the latch backs: the ratio of
+    successive flight times after the pulse is the coefficient of restitution (a flight lasts in
+    proportion to the landing speed under the spring's nearly constant pull)."""
+    iv = [ab for ab in c.closed_intervals if ab[0] > pulse_end and ab[0] < c.closure_time]
+    flights = [b0 - a1 for (_, a1), (b0, _) in zip(iv, iv[1:], strict=False)]
+    flights = [f for f in flights if f > 5e-6]
+    ratios = [b / a for a, b in zip(flights, flights[1:], strict=False)][:10]
+    return (sum(ratios) / len(ratios) if ratios else math.nan), (iv[0][1] if iv else math.nan), \
+        (flights[0] if flights else math.nan)
+
+
+def video_section() -> list[str]:
+    """Section 5.2 (high-speed video) and 3.1.2-3.1.3 (electrical closure) against the model."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from latchopt import simulate
+    from latchopt.model.closure import closure_timing
+
+    ms = 1e3
+    runs = {name: (video_case(name), video_case(name, damped=False)) for name in VIDEO_CASES}
+    rows = []
+    for name, (c, c0) in runs.items():
+        th = VIDEO_CASES[name]["thesis"]
+
+        def show_t(v):
+            return f"{v[0]:g}-{v[1]:g} ms" if isinstance(v, tuple) else f"~{v:g} ms"
+
+        rows.append((f"{name}: first contact (92 um)", show_t(th["contact"]),
+                     f"{c.first_contact_time * ms:.3f} ms", f"{c0.first_contact_time * ms:.3f} ms"))
+        rows.append((f"{name}: latched (150 um)", show_t(th["latch"]), f"{c.latch_time * ms:.3f} ms",
+                     f"{c0.latch_time * ms:.3f} ms"))
+        rows.append((f"{name}: video frames with the mass on the latch (frame 1 at t = 0)",
+                     "9-11" if name == "Design 1" else "not stated",
+                     _frames(c.first_contact_time, c.latch_time), _frames(c0.first_contact_time, c0.latch_time)))
+        rows.append((f"{name}: first electrical closure", show_t(th["first_closure"]) if "first_closure" in th
+                     else "not monitored", f"{c.first_closure_time * ms:.3f} ms",
+                     f"{c0.first_closure_time * ms:.3f} ms"))
+        rows.append((f"{name}: closed for good (100 us dwell), re-openings",
+                     f"{show_t(th['closure'])}, \"several\" bounces" if "closure" in th else "not monitored",
+                     f"{c.closure_time * ms:.3f} ms, {c.reopenings}",
+                     f"{c0.closure_time * ms:.3f} ms, {c0.reopenings}"))
+    c2 = runs["Design 2"][0]
+    e, landing, flight = _restitution(c2, VIDEO_CASES["Design 2"]["duration"])
+    need = 1 - flight / (VIDEO_CASES["Design 2"]["thesis"]["closure"] / ms - landing)
+    fig46 = simulate(fig46_case(), 120.0, 0.1, trajectory=True)
+    f46 = closure_timing(fig46_case(), 120.0, 0.1)
+
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    for ax, (name, (c, c0)) in zip(axes, runs.items(), strict=True):
+        for timing, style, label in ((c, "-", f"model, zeta {VIDEO_CASES[name]['zeta']} (Table 3.2)"),
+                                     (c0, "--", "model, no mass damping")):
+            tr = timing.result.trajectory
+            ax.plot(tr.t * ms, tr.y * 1e6, style, lw=1.0, label=label)
+        th = VIDEO_CASES[name]["thesis"]
+        for key, colour in (("contact", "C1"), ("latch", "C3"), ("first_closure", "C2"), ("closure", "C4")):
+            if key not in th:
+                continue
+            v = th[key]
+            if isinstance(v, tuple):
+                ax.axvspan(v[0], v[1], color=colour, alpha=0.15, label=f"thesis: {key} window")
+            else:
+                ax.axvline(v, color=colour, ls=":", lw=1.2, label=f"thesis: {key.replace('_', ' ')} ~{v:g} ms")
+        ax.axhline(92, color="0.5", lw=0.6)
+        ax.axhline(150, color="0.2", lw=0.6)
+        for k in range(40):
+            ax.axvline(k * VIDEO_FRAME * ms, color="0.85", lw=0.5, zorder=0)
+        ax.set_xlim(0, min(c.closure_time * ms * 1.15, 14))
+        ax.set_title(f"{name}: {VIDEO_CASES[name]['accel_g']:g} g, {VIDEO_CASES[name]['duration'] * ms:g} ms, "
+                     f"mu 0.1, 1 um bias")
+        ax.set_xlabel("time (ms; grey: video frames)")
+        ax.set_ylabel("mass travel (um; 92 contact, 150 latched)")
+        ax.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(Path(__file__).with_name("fidelity-video-5.2.png"), dpi=110)
+    plt.close(fig)
+
+    out = ["", "## High-speed video (Section 5.2) and electrical closure (Sections 3.1.2-3.1.3)", "",
+           "The two filmed cases with the inputs the thesis gives (5.2: the 1 um narrowing of 5.1, mu = 0.1, the",
+           "damping of the harmonic tests; the A.2.5 comments name 27.5 g / 7.52 ms and 103.72 g / 2.2 ms), the",
+           "mass damping ratio of Table 3.2 (c = 2 zeta sqrt(k M)), half-sine pulses, criterion full;",
+           "`latchopt.model.closure` times the circuit (closed while the mass rests on the metallised flat",
+           "backs, y < ybar after latching). `tests/test_fidelity.py` pins these event times. CLI:",
+           "`python -m latchopt simulate --design design2 --set etch_bias=1um --accel 103.72 --pulse",
+           "half-sine:2.2ms --mu 0.1 --damping-ratio 0.045 --closure --plot closure.png`.", "",
+           "| case | thesis | latchopt (Table 3.2 damping) | latchopt (no mass damping) |", "|---|---|---|---|"]
+    out += [f"| {a} | {b} | {cc} | {d} |" for a, b, cc, d in rows]
+    out += [
+        "",
+        "![the video cases](fidelity-video-5.2.png)",
+        "",
+        "* **Design 2 (frame-synchronised)**: first contact and latching fall inside the thesis' 0.75-1 ms",
+        "  window.",
+        "* **Design 1**: the thesis set its time zero by matching its own model, so its \"about 1.8 / 2.6 ms\"",
+        "  is no independent clock. Without mass damping the model has the mass on the latch in frames",
+        "  9-11, as Fig 5.2 says; the Table 3.2 damping (zeta 0.102) delays it by one frame. The latch's",
+        "  own measured damping (Table 3.3, zeta 0.0015) is not modelled in the sliding phase (A.2.5",
+        "  `latchfr` has none) and is negligible against its contact forces.",
+        f"* **First closure, Design 2**: {c2.first_closure_time * ms:.2f} ms against ~1.3 ms: after passing",
+        "  ybar the mass flies on to the 170 um frame stop of A.2.5 `shock_final` and back; the stop and its",
+        "  stiffness (kaxial) are the printed code's, not a measured geometry.",
+        f"* **Closed for good, Design 2**: {c2.closure_time * ms:.2f} ms after {c2.reopenings} re-openings, against",
+        "  2.9 ms and \"several\" bounces. Not tuned away; the cause is the latched contact of A.2.5:",
+        "  a linear axial spring (kaxial) whose only losses are viscous (the printed zm = 3e-7 and the",
+        "  Table 3.2 mass damping); no energy is lost in the impact itself. The model's flights after",
+        f"  the pulse shrink by e = {e:.3f} per bounce (the ratio of successive flight times: the",
+        "  effective coefficient of restitution of those viscous losses); its first",
+        f"  landing after the pulse ends at {landing * ms:.3f} ms with a {flight * 1e6:.0f} us flight, and the",
+        f"  geometric sum of the flights ends at 2.9 ms only with e ~ {need:.2f}. Nothing in the thesis",
+        "  measures a restitution (the impact of the mass on the Au-coated latch, the latch's bending and",
+        "  the squeeze film under the 2.5 x 3.1 mm mass all take energy the model does not), so none is",
+        "  assumed: the model's closure time is an upper bound for a contact that loses more per impact,",
+        "  and its first closure and its re-opening count are what a lossless latch would give.",
+        "* **Sliding-phase bounce (Fig 4.9, \"after about 40 us there is no longer any loss of contact\")**:",
+        "  in the Fig 4.6 case (A.2.3: 120 g, 5.9 ms, mu 0.1) our last loss of contact is",
+        f"  {(f46.last_sliding_loss_time - fig46.contact_time) * 1e6:.0f} us after first contact"
+        f" ({fig46.contact_losses} losses). The latch has no damping in",
+        "  A.2.5 `latchfr`, so its contact-mode oscillation persists; the thesis' own text says the",
+        "  bounce it saw grew with ode45's time step, and an explicit solver with MaxStep 0.1 us damps",
+        "  that oscillation numerically. Our step control resolves it (docs/performance.md), so the",
+        "  losses continue until the mass passes the latch.",
     ]
     return out
 

@@ -24,6 +24,55 @@ def fig46_case() -> LumpedParameters:
                             kc=base.kc, r=base.r, di=base.di, ybar=base.ybar, yc=base.yc)
 
 
+#: the Section 5.2 high-speed video cases (inputs recovered from 3.1.2, 5.2 and the A.2.5 comments
+#: "27.5g for hs video", "7.52ms for hs video", "103.72 for hs video"): the fabricated design at
+#: the 1 um narrowing of Section 5.1, mu 0.1 (the 5.2 fit), the mass damping ratio of Table 3.2.
+#: ``thesis`` holds what the text reports (ms): D1 "contact is made after about 1.8 ms and the
+#: device is latched after about 2.6 ms" (time zero matched to the model); D2 "first contact and
+#: latching both occur sometime between 0.75 and 1 ms, and electrical closure ... around 1.3 ms
+#: ... finally closes for good at 2.9 ms" (frame-synchronised)
+VIDEO_CASES = {
+    "Design 1": dict(design="design1", accel_g=27.5, duration=7.52e-3, zeta=0.102,
+                     thesis={"contact": 1.8, "latch": 2.6}),
+    "Design 2": dict(design="design2", accel_g=103.72, duration=2.2e-3, zeta=0.045,
+                     thesis={"contact": (0.75, 1.0), "latch": (0.75, 1.0), "first_closure": 1.3, "closure": 2.9}),
+}
+VIDEO_BIAS = 1e-6
+VIDEO_MU = 0.1
+#: the frame interval of the 4261 frames/s videos (Section 3.1.2: "0.235 ms"; Fig 5.2's stamps)
+VIDEO_FRAME = 1 / 4261
+
+
+def video_case(name: str, damped: bool = True):
+    """closure_timing of a Section 5.2 video case (with its Table 3.2 damping unless ``damped`` is False)."""
+    from latchopt.model.closure import closure_timing, damping_from_ratio
+
+    case = VIDEO_CASES[name]
+    design = SensorDesign.named(case["design"]).replace(etch_bias=VIDEO_BIAS)
+    c = damping_from_ratio(design, case["zeta"]) if damped else 0.0
+    return closure_timing(design, case["accel_g"], VIDEO_MU, pulse=half_sine(case["duration"]), damping=c)
+
+
+@pytest.mark.parametrize("name, pinned", [
+    # model event times (ms) of the committed code: first contact, latch, first closure, closure (100 us)
+    ("Design 1", (1.9366, 2.7400, 6.5673, 12.546)),
+    ("Design 2", (0.7781, 0.9531, 1.1146, 4.7981)),
+])
+def test_section_5_2_video_event_times_are_pinned(name, pinned):
+    """The Section 5.2 regression: the event times of both video cases (docs/fidelity.md)."""
+    c = video_case(name)
+    got = tuple(t * 1e3 for t in (c.first_contact_time, c.latch_time, c.first_closure_time, c.closure_time))
+    assert got == pytest.approx(pinned, rel=2e-3)
+    thesis = VIDEO_CASES[name]["thesis"]
+    if name == "Design 2":  # frame-synchronised: both events inside the thesis' window
+        lo, hi = thesis["contact"]
+        assert lo < got[0] < got[1] < hi
+        assert got[2] < thesis["first_closure"] < thesis["closure"] < got[3]  # see docs/fidelity.md
+    else:  # time zero was matched to the thesis' model: within two frames of its "about" times
+        assert abs(got[0] - thesis["contact"]) < 2 * VIDEO_FRAME * 1e3
+        assert abs(got[1] - thesis["latch"]) < 2 * VIDEO_FRAME * 1e3
+
+
 @pytest.fixture(scope="module")
 def design2_thresholds(design2):
     out = {}

@@ -44,10 +44,37 @@ def cmd_simulate(args) -> int:
     design = read_design(args)
     pulse = read_pulse(args)
     criterion = read_criterion(args)
+    if args.damping_ratio is not None:
+        if damping != 0.0:
+            raise UserError(f"--damping-ratio = {show(args.damping_ratio)} and --damping = {show(args.damping)} "
+                            "both set the mass damping; give one")
+        from ..model.closure import damping_from_ratio
+
+        damping = damping_from_ratio(design, number("--damping-ratio", args.damping_ratio, lo=0.0, hi=10.0))
+    timing = None
+    if args.closure:
+        if args.model != "2dof" or criterion != "full":
+            raise UserError(f"--closure times the flat-back contact of the 2dof model under criterion full (got "
+                            f"--model {args.model}, criterion {criterion})")
+        from ..model.closure import MAX_WINDOW
+
+        dwell = duration_option("--dwell", args.dwell if args.dwell is not None else "100us")
+        if dwell > MAX_WINDOW:
+            raise UserError(f"--dwell = {show(args.dwell)} is longer than the longest window searched, "
+                            f"{MAX_WINDOW:g} s")
+    elif args.dwell is not None:
+        raise UserError(f"--dwell = {show(args.dwell)} needs --closure")
     want = plot is not None or csv is not None or args.trajectory
     try:
-        r = simulate(design, accel, mu, pulse=pulse, model=args.model, damping=damping, trajectory=want,
-                     criterion=criterion)
+        if args.closure:
+            from ..model.closure import closure_timing
+
+            timing = closure_timing(design, accel, mu, pulse=pulse, damping=damping, dwell=dwell)
+            r = timing.result
+            assert r is not None
+        else:
+            r = simulate(design, accel, mu, pulse=pulse, model=args.model, damping=damping, trajectory=want,
+                         criterion=criterion)
     except ValueError as exc:
         raise UserError(str(exc)) from None
     out = {
@@ -59,14 +86,20 @@ def cmd_simulate(args) -> int:
         "end_time_s": r.end_time, "end_travel_m": r.end_travel, "end_velocity_m_s": r.end_velocity,
         "max_bounce_m": r.max_bounce, "peak_contact_force_N": r.peak_contact_force,
         "contact_losses": r.contact_losses, "max_travel_m": r.max_travel, "mass_sticks": r.mass_sticks,
-        "mass_reversals": r.mass_reversals, "steps": r.steps,
+        "mass_reversals": r.mass_reversals, "steps": r.steps, "damping_N_s_m": damping,
     }
+    if timing is not None:
+        out["closure"] = timing.to_dict()
     if plot is not None:
-        from ..report.plots import plot_trajectory
+        from ..report.plots import plot_closure, plot_trajectory
 
+        title = (f"{args.design}, {r.accel_g:g} g {describe_pulse(pulse)}, mu = {r.mu:g}, "
+                 f"criterion {r.criterion}: {r.outcome}")
         try:
-            plot_trajectory(r, plot, title=f"{args.design}, {r.accel_g:g} g {describe_pulse(pulse)}, mu = {r.mu:g}, "
-                                           f"criterion {r.criterion}: {r.outcome}")
+            if timing is not None and timing.latched:
+                plot_closure(timing, plot, title=title)
+            else:
+                plot_trajectory(r, plot, title=title)
         except OSError as exc:  # checked above, but the disk may still be full
             raise UserError(f"--plot = {show(args.plot)}: cannot write it ({exc.strerror or exc})") from None
         out["plot"] = str(plot)
@@ -98,6 +131,7 @@ def cmd_simulate(args) -> int:
               else "  no contact with the latch, ") + how,
              f"  largest bounce {r.max_bounce * 1e6:.3f} um, peak contact force {r.peak_contact_force * 1e3:.3f} mN,"
              f" {r.contact_losses} losses of contact",
+             *(_closure_lines(timing) if timing is not None else []),
              *([f"  trajectory plot: {plot}"] if plot is not None else []),
              *([f"  trajectory table (t s, y m, v m/s, x m, u m/s, F_N N, phase): {csv}"] if csv is not None else []))
         if args.trajectory and r.trajectory is not None:  # the table itself, after the summary
@@ -108,6 +142,20 @@ def cmd_simulate(args) -> int:
             emit(f"  trajectory, {len(r.trajectory)} rows (SI: t s, y m, v m/s, x m, u m/s, F_N N, phase), as CSV:",
                  text.getvalue().rstrip("\n"))
     return 0
+
+
+def _closure_lines(c) -> list[str]:
+    """The closure timing in the text output (ms)."""
+    if not c.latched:
+        return ["  no closure: the sensor did not latch"]
+    ms = 1e3
+    settled = (f"closed for {c.dwell * 1e6:g} us from {c.closure_time * ms:.4f} ms, after {c.reopenings} re-openings"
+               if c.closes else f"never closed for {c.dwell * 1e6:g} us up to {c.window_end * ms:.4g} ms "
+                                f"({c.reopenings} re-openings)")
+    last = (f"last sliding loss of contact {c.last_sliding_loss_time * ms:.4f} ms"
+            if c.last_sliding_loss_time == c.last_sliding_loss_time else "no loss of contact while sliding")
+    return [f"  circuit: first closes at {c.first_closure_time * ms:.4f} ms; {settled}",
+            f"  {last}; last opening {c.last_opening_time * ms:.4f} ms (window to {c.window_end * ms:.4g} ms)"]
 
 
 def cmd_threshold(args) -> int:
@@ -237,8 +285,17 @@ def add_commands(sub) -> None:
     p.add_argument("--accel", required=True, help=f"pulse amplitude in g (0-{MAX_G:g})")
     p.add_argument("--mu", default="0.3", help=f"friction coefficient (0-{MAX_FRICTION:g}) [0.3]")
     p.add_argument("--damping", default="0", help="viscous damping on the mass, N s/m (Eq 4.32) [0]")
+    p.add_argument("--damping-ratio", default=None,
+                   help="the mass damping as a ratio zeta, c = 2 zeta sqrt(k M) (Table 3.2: 0.102 Design 1, "
+                        "0.045 Design 2); instead of --damping")
+    p.add_argument("--closure", action="store_true",
+                   help="also time the electrical closure after latching: first closure, the closure that lasts "
+                        "--dwell, re-openings (2dof, criterion full; latchopt.model.closure)")
+    p.add_argument("--dwell", default=None,
+                   help="with --closure: how long the contact must stay closed to count, ms without a unit [100us]")
     p.add_argument("--plot", metavar="PNG",
-                   help="write a trajectory plot (mass, latch, contact force) to a .png, .pdf or .svg file")
+                   help="write a trajectory plot (mass, latch, contact force; with --closure the closure plot) to "
+                        "a .png, .pdf or .svg file")
     p.add_argument("--csv", metavar="CSV", help="write the trajectory (t, y, v, x, u, F_N, phase; SI) to a .csv file")
     p.add_argument("--trajectory", action="store_true",
                    help="print the trajectory (t, y, v, x, u, F_N, phase; SI): as CSV rows after the summary, or "

@@ -192,3 +192,42 @@ def plot_front_overlay(fronts, path, x: str = "footprint_mm2", y: str = "frictio
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def plot_closure(timing, path, title: str = ""):
+    """Electrical closure after latching: the travel with its events, and the flat-back contact
+    (y - ybar, nm) with the closed intervals shaded (latchopt.model.closure)."""
+    r = timing.result
+    if r is None or r.trajectory is None:
+        raise ValueError("closure_timing(...) keeps the trajectory a closure plot needs")
+    tr = r.trajectory
+    fig, ax = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
+    t = tr["t"] * 1e3
+    ax[0].plot(t, tr["y"] * 1e6, lw=0.8)
+    ax[0].axhline(r.ybar * 1e6, color="k", ls=":", lw=0.8, label="latched position ybar")
+    marks = [("first contact", timing.first_contact_time, "C1"), ("latched", timing.latch_time, "C3"),
+             ("first closure", timing.first_closure_time, "C2"),
+             (f"closed for {timing.dwell * 1e6:g} µs", timing.closure_time, "C4")]
+    for label, when, colour in marks:
+        if when == when:  # not NaN
+            for a in ax:
+                a.axvline(when * 1e3, color=colour, lw=0.9, ls="--", label=label if a is ax[0] else None)
+    ax[0].set_ylabel("mass travel y (µm)")
+    ax[0].legend(loc="lower right", fontsize=8)
+    post = tr[tr["phase"] == "post-latch"]
+    ax[1].plot(post["t"] * 1e3, (post["y"] - r.ybar) * 1e9, lw=0.5, color="C0")
+    for start, end in timing.closed_intervals:
+        ax[1].axvspan(start * 1e3, end * 1e3, color="C2", alpha=0.25, lw=0)
+    ax[1].axhline(0.0, color="k", lw=0.6)
+    ax[1].set_yscale("symlog", linthresh=1.0)  # nm compressions and um flights on one axis
+    ax[1].set_ylabel("y - ybar (nm, symlog); shaded: closed")
+    settled = timing.closure_time if timing.closes else timing.window_end
+    ax[1].set_xlim(0.0, min(timing.window_end, settled + max(0.3 * settled, 1e-3)) * 1e3)
+    ax[1].set_xlabel("time (ms)")
+    for a in ax:
+        a.grid(alpha=0.3)
+    fig.suptitle(title or f"closure {timing.closure_time * 1e3:.3f} ms, {timing.reopenings} re-openings")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
