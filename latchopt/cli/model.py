@@ -64,6 +64,7 @@ def cmd_simulate(args) -> int:
                             f"{MAX_WINDOW:g} s")
     elif args.dwell is not None:
         raise UserError(f"--dwell = {show(args.dwell)} needs --closure")
+    survival = _survival_options(args)
     want = plot is not None or csv is not None or args.trajectory
     try:
         if args.closure:
@@ -90,6 +91,16 @@ def cmd_simulate(args) -> int:
     }
     if timing is not None:
         out["closure"] = timing.to_dict()
+    checks = None
+    if survival is not None:
+        from ..model.survival import latch_survival
+
+        try:
+            checks = latch_survival(design, mu=mu, shock_g=accel if accel > 0 else None, pulse=pulse,
+                                    damping=damping, **survival)
+        except ValueError as exc:
+            raise UserError(str(exc)) from None
+        out["survival"] = _json_ready(checks.to_dict())
     if plot is not None:
         from ..report.plots import plot_closure, plot_trajectory
 
@@ -132,6 +143,7 @@ def cmd_simulate(args) -> int:
              f"  largest bounce {r.max_bounce * 1e6:.3f} um, peak contact force {r.peak_contact_force * 1e3:.3f} mN,"
              f" {r.contact_losses} losses of contact",
              *(_closure_lines(timing) if timing is not None else []),
+             *(_survival_lines(checks) if checks is not None else []),
              *([f"  trajectory plot: {plot}"] if plot is not None else []),
              *([f"  trajectory table (t s, y m, v m/s, x m, u m/s, F_N N, phase): {csv}"] if csv is not None else []))
         if args.trajectory and r.trajectory is not None:  # the table itself, after the summary
@@ -142,6 +154,41 @@ def cmd_simulate(args) -> int:
             emit(f"  trajectory, {len(r.trajectory)} rows (SI: t s, y m, v m/s, x m, u m/s, F_N N, phase), as CSV:",
                  text.getvalue().rstrip("\n"))
     return 0
+
+
+def _survival_options(args) -> dict | None:
+    """The latch-check options (--survival ...), checked; None without --survival."""
+    given = [o for o, v in (("--reverse-shock", args.reverse_shock), ("--effective-length-factor", args.k_factor),
+                            ("--safety-factor", args.safety_factor), ("--fracture-stress", args.fracture_stress))
+             if v is not None]
+    if not args.survival:
+        if given:
+            raise UserError(f"{given[0]} needs --survival")
+        return None
+    from ..model.survival import DEFAULT_SAFETY_FACTOR, FIXED_FREE, FRACTURE_STRESS
+
+    return dict(
+        reverse_shock_g=number("--reverse-shock", args.reverse_shock or "0", lo=0.0, hi=MAX_G),
+        effective_length_factor=number("--effective-length-factor", args.k_factor or str(FIXED_FREE), lo=0.1, hi=10.0),
+        safety_factor=number("--safety-factor", args.safety_factor or str(DEFAULT_SAFETY_FACTOR), lo=1.0, hi=100.0),
+        fracture_stress=number("--fracture-stress", args.fracture_stress or str(FRACTURE_STRESS), lo=1e6,
+                               lo_open=True, hi=1e12, dimension="pressure"))
+
+
+def _survival_lines(s) -> list[str]:
+    """The latch checks in the text output."""
+    verdict = "latch survives" if s.survives else f"latch FAILS ({s.limited_by})"
+    shock = f", landing after {s.shock_g:g} g {s.landing_load * 1e6:.0f} uN" if s.shock_g == s.shock_g else ""
+    return [f"  {verdict} (K {s.effective_length_factor:g}, safety factor {s.safety_factor:g}): buckling margin "
+            f"{s.buckling_margin:+.3g}, stress margin {s.stress_margin:+.3g}",
+            f"    loads per latch: preload {s.preload * 1e6:.1f} uN, reverse {s.reverse_shock_g:g} g "
+            f"{s.reverse_load * 1e6:.1f} uN{shock}; Euler load {s.euler_load * 1e6:.1f} uN"]
+
+
+def _json_ready(d: dict) -> dict:
+    """NaN as null and infinities as strings, for strict JSON."""
+    return {k: (None if isinstance(v, float) and math.isnan(v) else
+                (("inf" if v > 0 else "-inf") if isinstance(v, float) and math.isinf(v) else v)) for k, v in d.items()}
 
 
 def _closure_lines(c) -> list[str]:
@@ -181,6 +228,7 @@ def cmd_threshold(args) -> int:
         check_method(args.method, resolve_criterion(criterion, args.model), args.model)
     except ValueError as exc:
         raise UserError(f"--method {args.method}: {exc}") from None
+    survival = _survival_options(args)
     results = {}
     if not args.json:
         emit(f"{args.design}: {describe_pulse(pulse)} pulse, {args.model}, criterion {criterion}")
@@ -201,15 +249,27 @@ def cmd_threshold(args) -> int:
     s = None
     if 0.3 in results and 0.6 in results and results[0.3].latches and results[0.6].latches:
         s = friction_sensitivity(results[0.3].threshold_g, results[0.6].threshold_g)
+    checks = None
+    if survival is not None:  # at the first friction's threshold: the event just above it
+        from ..model.survival import latch_survival
+
+        first = results[mus[0]]
+        checks = latch_survival(design, mu=mus[0], shock_g=first.bracket[1] if first.latches else None,
+                                pulse=pulse, **survival)
     if args.json:
         obj = {"design": args.design, "method": args.method, "criterion": criterion,
                "pulse": {"kind": pulse.kind, "duration_s": pulse.duration},
                "thresholds": {f"{mu:g}": r.to_dict() for mu, r in results.items()}}
         if s is not None:
             obj["friction_sensitivity"] = s
+        if checks is not None:
+            obj["survival"] = _json_ready(checks.to_dict())
         emit(json.dumps(obj))
-    elif s is not None:
-        emit(f"friction sensitivity S = T(0.6)/T(0.3) - 1 = {s:.4f}")
+    else:
+        if s is not None:
+            emit(f"friction sensitivity S = T(0.6)/T(0.3) - 1 = {s:.4f}")
+        if checks is not None:
+            emit(f"latch checks at mu = {mus[0]:g}, its threshold's latching bracket end:", *_survival_lines(checks))
     return 0
 
 
@@ -278,6 +338,20 @@ def cmd_curve(args) -> int:
     return 0
 
 
+def add_survival_args(p, shock: str) -> None:
+    """The latch-check options (latchopt.model.survival) of simulate and threshold."""
+    p.add_argument("--survival", action="store_true",
+                   help=f"also check the latch as a column and a beam: buckling and fracture under the latched "
+                        f"preload, a --reverse-shock, and the landing and bend of {shock} (docs/survival.md)")
+    p.add_argument("--reverse-shock", default=None, help="with --survival: the rated reverse shock in g [0]")
+    p.add_argument("--effective-length-factor", dest="k_factor", default=None,
+                   help="with --survival: K of the latch's Euler load, 2 a free tip, 0.699 a tip held by a stuck "
+                        "catch [2]")
+    p.add_argument("--safety-factor", default=None, help="with --survival: the factor on every latch load [1.5]")
+    p.add_argument("--fracture-stress", default=None,
+                   help="with --survival: the latch's fracture strength, Pa or with a unit (7GPa) [7 GPa, Section 4.8]")
+
+
 def add_commands(sub) -> None:
     p = sub.add_parser("simulate", help="simulate one shock event")
     add_design_args(p)
@@ -296,6 +370,7 @@ def add_commands(sub) -> None:
     p.add_argument("--plot", metavar="PNG",
                    help="write a trajectory plot (mass, latch, contact force; with --closure the closure plot) to "
                         "a .png, .pdf or .svg file")
+    add_survival_args(p, "this shock")
     p.add_argument("--csv", metavar="CSV", help="write the trajectory (t, y, v, x, u, F_N, phase; SI) to a .csv file")
     p.add_argument("--trajectory", action="store_true",
                    help="print the trajectory (t, y, v, x, u, F_N, phase; SI): as CSV rows after the summary, or "
@@ -312,6 +387,7 @@ def add_commands(sub) -> None:
     p.add_argument("--guess", default=None,
                    help="starting guess in g [the 1DOF single-factor threshold; 100 for --method thesis]")
     p.add_argument("--max-g", default="1000", help=f"largest amplitude tried, at most {MAX_G:g} [1000]")
+    add_survival_args(p, "the first --mu's threshold")
     p.set_defaults(func=cmd_threshold)
 
     p = sub.add_parser("curve", help="threshold against pulse duration (the datasheet curve), both criteria")

@@ -35,9 +35,11 @@ from .objectives import (
     Results,
     SpreadGrid,
     SpreadPlan,
+    SurvivalPlan,
     Thresholds,
     WaferPlan,
     duration_threshold_column,
+    is_latching_threshold,
     threshold_column,
 )
 from .screening import screened_record
@@ -45,6 +47,7 @@ from .specs import SPREAD_HALF_RANGE, ProblemSpec
 
 if TYPE_CHECKING:
     from ..actuators.reset import ResetCheck
+    from ..model.survival import LatchSurvival
 
 __all__ = ["evaluate_design", "plan", "run", "record", "LatchProblem", "objective_vector", "constraint_vector"]
 
@@ -73,7 +76,8 @@ def plan(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | None = None) -
                 objectives=tuple(spec.objectives), mu=tuple(spec.mu), pulses=tuple(spec.pulses()),
                 criterion=spec.criterion, xtol_g=xtol_g if xtol_g is not None else spec.xtol_g, max_g=spec.max_g,
                 target_g=spec.target_g, window_g=spec.window_g, method=spec.search_method, screen=spec.screen,
-                reset=ResetPlan(**spec.reset) if spec.reset else None)  # load_problem fills [reset] in
+                reset=ResetPlan(**spec.reset) if spec.reset else None,  # load_problem fills [reset] in
+                survival=SurvivalPlan(**spec.survival) if spec.survival else None)
     recorded = tuple(o.name for o in OBJECTIVES.values() if o.recorded(base))
     needs = frozenset(WINDOW.needs).union(*(OBJECTIVES[n].needs for n in recorded))
     if spec.bias_band:  # the window holds at the band's biases too
@@ -198,8 +202,24 @@ def _reset(p: Plan, done: dict[str, Any]) -> ResetCheck:
                        check_buckling=r.check_buckling)
 
 
+def _survival(p: Plan, done: dict[str, Any]) -> LatchSurvival:
+    """The [survival] latch checks of the as-built design: static loads, and the landing and
+    sliding bend of a forward shock of shock_factor x T(mu1) at the nominal pulse (none when the
+    design does not latch at max_g)."""
+    from ..model.survival import latch_survival
+
+    s = p.survival
+    assert s is not None
+    t1 = done["thresholds"].grid[0][0]
+    shock = s.shock_factor * t1 if is_latching_threshold(t1, p.max_g) else None
+    return latch_survival(p.design, mu=p.mu[0], shock_g=shock, pulse=p.pulses[0],
+                          reverse_shock_g=s.reverse_shock_g, effective_length_factor=s.effective_length_factor,
+                          safety_factor=s.safety_factor, fracture_stress=s.fracture_stress)
+
+
 _EVALUATIONS: dict[str, Callable[[Plan, dict[str, Any]], Any]] = {
-    "thresholds": _thresholds, "band": _band, "bias": _bias, "spread": _spread, "wafer": _wafer, "reset": _reset}
+    "thresholds": _thresholds, "band": _band, "bias": _bias, "spread": _spread, "wafer": _wafer, "reset": _reset,
+    "survival": _survival}
 assert tuple(_EVALUATIONS) == NEEDS
 
 
@@ -245,7 +265,9 @@ def record(p: Plan, results: Results) -> dict:
     latches = results.latches
     rec[WINDOW.column] = WINDOW.value(values[WINDOW.quantity][OBJECTIVES[WINDOW.quantity].column], latches,
                                       rec.get("resettable", True), window_g=p.window_g,
-                                      reset_required=p.reset is not None and p.reset.required)
+                                      reset_required=p.reset is not None and p.reset.required,
+                                      survives=rec.get("latch_survives", True),
+                                      survival_required=p.survival is not None and p.survival.required)
     rec["latches"] = latches
     rec["feasible"] = bool(latches and rec[WINDOW.column] <= 0)
     rec["simulations"] = results.simulations
@@ -271,7 +293,8 @@ def constraint_vector(spec: ProblemSpec, rec: dict) -> list[float]:
         return [rec[WINDOW.column]]
     quantity = rec[OBJECTIVES[WINDOW.quantity].column]
     return [WINDOW.value(quantity, rec["latches"], rec.get("resettable", True), window_g=spec.window_g,
-                         reset_required=bool(spec.reset.get("required")))]
+                         reset_required=bool(spec.reset.get("required")), survives=rec.get("latch_survives", True),
+                         survival_required=bool(spec.survival.get("required")))]
 
 
 class LatchProblem(Problem):

@@ -76,6 +76,7 @@ if TYPE_CHECKING:
     from ..fab.robust import BiasSensitivity, WaferScatter, YieldResult
     from ..model.design import SensorDesign
     from ..model.pulses import Pulse
+    from ..model.survival import LatchSurvival
     from ..model.threshold import ThresholdResult
 
 __all__ = [
@@ -87,6 +88,7 @@ __all__ = [
     "SpreadPlan",
     "WaferPlan",
     "ResetPlan",
+    "SurvivalPlan",
     "Results",
     "Thresholds",
     "SpreadGrid",
@@ -115,7 +117,7 @@ __all__ = [
 #: bias difference of bias_sensitivity, the bias grid of threshold_spread, the wafer samples of
 #: the yield and the [reset] check. A plan holds the settings of each (Plan.bias, .spread,
 #: .wafer, .reset), and Results the outcome of each under the same name.
-NEEDS = ("thresholds", "band", "bias", "spread", "wafer", "reset")
+NEEDS = ("thresholds", "band", "bias", "spread", "wafer", "reset", "survival")
 
 
 # ---- the plan: what one evaluation computes, resolved from the spec once ---------------------
@@ -158,6 +160,20 @@ class ResetPlan:
 
 
 @dataclass(frozen=True)
+class SurvivalPlan:
+    """The [survival] latch checks (:func:`latchopt.model.survival.latch_survival`): the rated
+    reverse shock (g), the forward shock as a multiple of T(mu1), K, the safety factor, the
+    fracture strength (Pa), and whether a failing latch makes the design infeasible."""
+
+    reverse_shock_g: float = 0.0
+    shock_factor: float = 1.2
+    effective_length_factor: float = 2.0
+    safety_factor: float = 1.5
+    fracture_stress: float = 7e9
+    required: bool = False
+
+
+@dataclass(frozen=True)
 class Plan:
     """Everything one evaluation computes, resolved once from the spec and the design vector.
 
@@ -183,6 +199,7 @@ class Plan:
     spread: SpreadPlan | None = None
     wafer: WaferPlan | None = None
     reset: ResetPlan | None = None
+    survival: SurvivalPlan | None = None
     penalties: tuple[tuple[str, float], ...] = ()
     band: tuple[float, ...] = ()  # m: etch biases the window holds at too ([constraint] bias_band)
     method: str = "margin"  # latch_threshold's search ([search] method)
@@ -241,6 +258,7 @@ class Results:
     spread: SpreadGrid | None = None
     wafer: YieldResult | None = None
     reset: ResetCheck | None = None
+    survival: LatchSurvival | None = None
 
     @property
     def latches(self) -> bool:
@@ -250,8 +268,9 @@ class Results:
 
     @property
     def simulations(self) -> int:
-        return sum(r.simulations for r in (self.thresholds, self.band, self.bias, self.spread, self.wafer)
-                   if r is not None)
+        return (sum(r.simulations for r in (self.thresholds, self.band, self.bias, self.spread, self.wafer)
+                    if r is not None)
+                + (self.survival is not None and math.isfinite(self.survival.shock_g)))  # its one simulation
 
 
 # ---- declarations ------------------------------------------------------------------------------
@@ -330,11 +349,14 @@ class Constraint:
 
 
 def _window(threshold_error_g: float, latches: bool, resettable: bool = True, *, window_g: float,
-            reset_required: bool = False) -> float:
+            reset_required: bool = False, survives: bool = True, survival_required: bool = False) -> float:
     """g = |T(mu1) - target| - window (Eq 4.33), or -1 without a window; at least 1 for a design
-    that does not latch, or that [reset] required = true finds unresettable."""
+    that does not latch, that [reset] required = true finds unresettable, or whose latch fails
+    the checks [survival] required = true asks for."""
     g = threshold_error_g - window_g if window_g > 0 else -1.0
     if reset_required and not resettable:  # [reset] required = true: as bad as not latching
+        g = max(g, NON_LATCHING_VIOLATION)
+    if survival_required and not survives:  # [survival] required = true: likewise
         g = max(g, NON_LATCHING_VIOLATION)
     return g if latches else max(g, NON_LATCHING_VIOLATION)
 
@@ -460,6 +482,24 @@ def _reset_margin(plan: Plan, results: Results) -> dict[str, Any]:
     }
 
 
+def _latch_survival(plan: Plan, results: Results) -> dict[str, Any]:
+    """The [survival] checks: the shortfall -min(buckling margin, stress margin), minimised."""
+    s = results.survival
+    assert s is not None  # needs = ("survival",)
+    worst = min(s.buckling_margin, s.stress_margin)
+    return {"latch_survives": bool(s.survives), "latch_limited_by": s.limited_by,
+            "latch_survival_shortfall": -worst if math.isfinite(worst) else -1e6,
+            "latch_buckling_margin": s.buckling_margin, "latch_stress_margin": s.stress_margin}
+
+
+def _survival_line(o: Objective, row: Any, problem: Mapping) -> str | None:
+    if "latch_buckling_margin" not in row:
+        return None
+    verdict = "survives" if row["latch_survives"] else f"fails ({row['latch_limited_by']})"
+    return (f"  latch {verdict}: buckling margin {row['latch_buckling_margin']:+.3g}, stress margin "
+            f"{row['latch_stress_margin']:+.3g} (allowed / needed - 1 at the [survival] safety factor)")
+
+
 # ---- how show summarises them ---------------------------------------------------------------
 def _in_headline(o: Objective, row: Any, problem: Mapping) -> None:
     return None  # the best design's line of thresholds already shows it
@@ -533,6 +573,10 @@ for _o in (
               compute=_reset_margin, needs=("reset",),
               extra=("resettable", "reset_limited_by", "reset_current_mA", "reset_power_mW"),
               also_when=lambda plan: plan.reset is not None),  # whenever the spec has a [reset] table
+    Objective("latch_survival", "latch_survival_shortfall", "latch survival shortfall −min(buckling, stress margin)",
+              "", _yield_penalty, compute=_latch_survival, needs=("thresholds", "survival"),
+              extra=("latch_survives", "latch_limited_by", "latch_buckling_margin", "latch_stress_margin"),
+              also_when=lambda plan: plan.survival is not None, summary=Summary(best=_survival_line)),
 ):
     register(_o)
 

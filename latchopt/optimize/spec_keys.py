@@ -418,6 +418,19 @@ _p("reset.peak_temperature_limit", "number", "the actuator's highest allowed tem
    unit="K", lo=298.0, lo_open=True, hi=1687.0, hi_open=True, field="reset")
 _p("reset.check_buckling", "bool", "refuse an actuator that buckles", default=True, field="reset")
 _p("reset.required", "bool", "a design its actuator cannot reset is infeasible", default=False, field="reset")
+_p("survival.reverse_shock_g", "number", "the rated reverse shock on the latched mass, toward the latches "
+   "(latchopt.model.survival)", default=0.0, unit="g", lo=0.0, hi=MAX_G, field="survival")
+_p("survival.shock_factor", "number", "the forward shock simulated for the landing and the sliding bend, as a "
+   "multiple of T(mu1)", default=1.2, lo=1.0, hi=10.0, field="survival")
+_p("survival.effective_length_factor", "number", "K of the latch column's Euler load pi^2 E I / (K ll)^2: 2 a free "
+   "tip (fixed-free), 0.699 a tip held by a stuck catch (fixed-pinned)", default=2.0, lo=0.1, hi=10.0,
+   field="survival")
+_p("survival.safety_factor", "number", "the factor on every latch load before the checks", default=1.5, lo=1.0,
+   hi=100.0, field="survival")
+_p("survival.fracture_stress", "number", "the latch's fracture strength (Section 4.8: 7 GPa for silicon)",
+   default=7e9, unit="Pa", lo=1e6, lo_open=True, hi=1e12, field="survival")
+_p("survival.required", "bool", "a design whose latch buckles or breaks is infeasible", default=False,
+   field="survival")
 
 # ---- the run spec ----------------------------------------------------------------------------
 RUN_KEYS = KeyTable("run spec")

@@ -233,6 +233,7 @@ class ProblemSpec:
     yield_window_g: float = spec_field(default=0.0)  # g, the yield's window around target_g
     yield_estimator: str = _pk("fab.yield.estimator")  # "count" or "surface" (fab.robust)
     reset: dict = spec_field(default_factory=dict)  # [reset]: actuator, mu, peak_temperature_limit (K), ...
+    survival: dict = spec_field(default_factory=dict)  # [survival]: the latch checks (model.survival), SI
     bias_band: tuple[float, ...] = _pk("constraint.bias_band")  # m: the window holds at these biases too
     search_method: str = _pk("search.method")  # latch_threshold's method: "margin" or "matched" (criterion "full")
     screen: str = _pk("search.screen")  # the screening fidelity: "none" or "1dof-single" (optimize.screening)
@@ -444,6 +445,7 @@ def load_problem(path: str | Path) -> ProblemSpec:
 
     fab = _fab(where, data, objectives, base_design, names, lower, upper)
     reset = _reset(where, data, objectives, mu)
+    survival = _survival(where, data, objectives)
 
     constraint = _table(where, data, "constraint")
     _check_keys(f"{where} [constraint]", constraint, PROBLEM_KEYS.allowed("constraint"))
@@ -481,6 +483,7 @@ def load_problem(path: str | Path) -> ProblemSpec:
         needs = frozenset(WINDOW.needs).union(*(OBJECTIVES[n].needs for n in objectives))
         needs |= {"band"} if bias_band else set()
         needs |= {"reset"} if reset else set()
+        needs |= {"survival"} if survival else set()
         why = screenable(objectives, needs, window_g, mu[0])
         if why:
             raise SpecError(f"{where}: search.screen = {show(screen)} {why}")
@@ -502,7 +505,7 @@ def load_problem(path: str | Path) -> ProblemSpec:
         base=base, pulse_duration=duration, mu=mu, objectives=objectives,
         target_g=target_g, window_g=window_g, max_g=max_g, xtol_g=xtol_g, description=description,
         criterion=criterion, pulse_kind=kind, pulse_durations=durations, pulse_samples=samples, **fab,
-        reset=reset, bias_band=bias_band, search_method=search_method, screen=screen,
+        reset=reset, survival=survival, bias_band=bias_band, search_method=search_method, screen=screen,
         options=PROBLEM_KEYS.read_options(data, where),
     )
 
@@ -519,6 +522,16 @@ def _reset(where: str, data: dict, objectives: tuple[str, ...], mu: tuple[float,
         if key.section == "reset":
             out[key.name] = _problem_key(where, table, key.path, **({"default": max(mu)} if key.name == "mu" else {}))
     return out
+
+
+def _survival(where: str, data: dict, objectives: tuple[str, ...]) -> dict:
+    """The [survival] table of the latch checks (latchopt.model.survival): a table, even an
+    empty one, or the latch_survival objective turns them on."""
+    table = _table(where, data, "survival")
+    _check_keys(f"{where} [survival]", table, PROBLEM_KEYS.allowed("survival"))
+    if "survival" not in data and "latch_survival" not in objectives:
+        return {}
+    return {key.name: _problem_key(where, table, key.path) for key in PROBLEM_KEYS if key.section == "survival"}
 
 
 def _check_biases(where: str, key: str, base: SensorDesign, box: list[tuple[str, tuple[float, float]]],
