@@ -77,6 +77,9 @@ def add_commands(sub) -> None:
                    help="objectives, comma-separated (footprint, friction_sensitivity, threshold_spread, ...) "
                         "[footprint]")
     p.add_argument("--criterion", default="full", help=f"latch criterion: {' or '.join(CRITERIA)} [full]")
+    p.add_argument("--no-survival", action="store_true",
+                   help="leave out the latch checks (by default a design whose latch buckles or breaks under its "
+                        "preload, a reverse shock of the threshold, or its landing is infeasible: docs/survival.md)")
     p.add_argument("--pop-size", type=int, default=None, help=f"population [{DEFAULT_POP_SIZE}]")
     p.add_argument("--generations", type=int, default=None, help=f"generations [{DEFAULT_GENERATIONS}]")
     p.add_argument("--polls", type=int, default=None, dest="local_maxiter",
@@ -243,6 +246,10 @@ def _specs(args) -> tuple[str, str, str, dict]:
         others = [b for b in band_biases(bias, half) if b != bias]
         band = f"\nbias_band = {_toml(others)}  # m: the window holds over the bias band too"
     description = f"Latch at {threshold:g} +- {tolerance:g} g ({pulse.kind} {dur}); minimise " + ", ".join(objectives)
+    survival = ("" if args.no_survival else
+                f"\n[survival]  # a latch that buckles or breaks is infeasible (docs/survival.md)\n"
+                f"reverse_shock_g = {_toml(threshold)}  # rated: a reverse shock as large as the threshold\n"
+                "required = true\n")
     problem = f"""# Written by `python -m latchopt design` ({args.threshold} +- {tolerance:g} g, {pulse.kind} {dur}).
 name = {_toml(name)}
 description = {_toml(description)}
@@ -268,7 +275,7 @@ window_g = {_toml(tolerance)}{band}
 
 [search]
 max_g = {_toml(max(MAX_G_FACTOR * threshold, 1000.0))}
-{fab}"""
+{fab}{survival}"""
     algorithm = "hybrid" if len(objectives) == 1 else "nsga2"
     local = (f"\n[local]\nmethod = \"pattern\"  # from the GA's best design, feasibility first\n"
              f"maxiter = {settings['local_maxiter']}\n" if algorithm == "hybrid" else "")

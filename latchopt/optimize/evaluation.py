@@ -266,8 +266,8 @@ def record(p: Plan, results: Results) -> dict:
     rec[WINDOW.column] = WINDOW.value(values[WINDOW.quantity][OBJECTIVES[WINDOW.quantity].column], latches,
                                       rec.get("resettable", True), window_g=p.window_g,
                                       reset_required=p.reset is not None and p.reset.required,
-                                      survives=rec.get("latch_survives", True),
-                                      survival_required=p.survival is not None and p.survival.required)
+                                      survival_shortfall=(rec.get("latch_survival_shortfall")
+                                                          if p.survival is not None and p.survival.required else None))
     rec["latches"] = latches
     rec["feasible"] = bool(latches and rec[WINDOW.column] <= 0)
     rec["simulations"] = results.simulations
@@ -293,8 +293,9 @@ def constraint_vector(spec: ProblemSpec, rec: dict) -> list[float]:
         return [rec[WINDOW.column]]
     quantity = rec[OBJECTIVES[WINDOW.quantity].column]
     return [WINDOW.value(quantity, rec["latches"], rec.get("resettable", True), window_g=spec.window_g,
-                         reset_required=bool(spec.reset.get("required")), survives=rec.get("latch_survives", True),
-                         survival_required=bool(spec.survival.get("required")))]
+                         reset_required=bool(spec.reset.get("required")),
+                         survival_shortfall=(rec.get("latch_survival_shortfall")
+                                             if spec.survival.get("required") else None))]
 
 
 class LatchProblem(Problem):

@@ -349,15 +349,17 @@ class Constraint:
 
 
 def _window(threshold_error_g: float, latches: bool, resettable: bool = True, *, window_g: float,
-            reset_required: bool = False, survives: bool = True, survival_required: bool = False) -> float:
+            reset_required: bool = False, survival_shortfall: float | None = None) -> float:
     """g = |T(mu1) - target| - window (Eq 4.33), or -1 without a window; at least 1 for a design
-    that does not latch, that [reset] required = true finds unresettable, or whose latch fails
-    the checks [survival] required = true asks for."""
+    that does not latch, or that [reset] required = true finds unresettable. With [survival]
+    required = true (``survival_shortfall`` given: -min of the latch margins), also at least
+    that shortfall in units of the window, so g stays continuous across the latch's limit and a
+    gradient stage can follow it back."""
     g = threshold_error_g - window_g if window_g > 0 else -1.0
     if reset_required and not resettable:  # [reset] required = true: as bad as not latching
         g = max(g, NON_LATCHING_VIOLATION)
-    if survival_required and not survives:  # [survival] required = true: likewise
-        g = max(g, NON_LATCHING_VIOLATION)
+    if survival_shortfall is not None and math.isfinite(survival_shortfall):
+        g = max(g, survival_shortfall * max(window_g, 1.0))
     return g if latches else max(g, NON_LATCHING_VIOLATION)
 
 
@@ -488,7 +490,7 @@ def _latch_survival(plan: Plan, results: Results) -> dict[str, Any]:
     assert s is not None  # needs = ("survival",)
     worst = min(s.buckling_margin, s.stress_margin)
     return {"latch_survives": bool(s.survives), "latch_limited_by": s.limited_by,
-            "latch_survival_shortfall": -worst if math.isfinite(worst) else -1e6,
+            "latch_survival_shortfall": -worst if math.isfinite(worst) else -1e6,  # margins > -1: shortfall < 1
             "latch_buckling_margin": s.buckling_margin, "latch_stress_margin": s.stress_margin}
 
 

@@ -66,6 +66,11 @@ def band_biases(bias: float | None, half: float = BAND_HALF_WIDTH) -> tuple[floa
     return tuple(sorted({max(bias - half, 0.0), bias, bias + half}))
 
 
+#: the forward shock of the datasheet's latch checks, as a multiple of the threshold (the
+#: [survival] shock_factor default)
+SURVIVAL_SHOCK_FACTOR = 1.2
+
+
 def datasheet(design: SensorDesign, target: Target, progress: Callable[[str], None] | None = None) -> dict:
     """The datasheet of ``design`` against ``target`` as a JSON-ready dict (SI, g, mm^2)."""
     from ..actuators.reset import ACTUATORS, reset_check, reset_requirement
@@ -127,8 +132,15 @@ def datasheet(design: SensorDesign, target: Target, progress: Callable[[str], No
                                    "period_s": curve.period_s}
     mu_max = max(target.mu)
     req = reset_requirement(design, mu_max)
+    from ..model.survival import latch_survival
+
+    t1 = nominal[mu0]
+    checks = latch_survival(design, mu=target.mu[0], pulse=target.pulse, reverse_shock_g=target.threshold_g,
+                            shock_g=SURVIVAL_SHOCK_FACTOR * t1 if math.isfinite(t1) else None)
     sheet["latch"] = {"preload_N": req.preload, "buckling_ratio": req.latch_buckling_ratio,
-                      "buckles": req.latch_buckling_ratio >= 1.0, "mu": mu_max}
+                      "buckles": req.latch_buckling_ratio >= 1.0, "mu": mu_max,
+                      "survival": {k: (v if not isinstance(v, float) or math.isfinite(v) else None)
+                                   for k, v in checks.to_dict().items()}}
     resets = {}
     for name in ACTUATORS:
         c = reset_check(design, name, mu=mu_max)
@@ -161,6 +173,15 @@ def summary_lines(sheet: dict, target: Target) -> list[str]:
     latch = sheet["latch"]
     lines.append(f"latch column: preload {latch['preload_N'] * 1e6:.1f} uN = {latch['buckling_ratio']:.3g} x its "
                  f"Euler load (fixed-free){' BUCKLES' if latch['buckles'] else ''}")
+    s = latch.get("survival")
+    if s:
+        def margin(v):
+            return "inf" if v is None else f"{v:+.3g}"
+
+        lines.append(f"latch checks (reverse shock {s['reverse_shock_g']:g} g, forward {SURVIVAL_SHOCK_FACTOR:g} x T, "
+                     f"K {s['effective_length_factor']:g}, safety factor {s['safety_factor']:g}): "
+                     + ("survives" if s["survives"] else f"FAILS ({s['limited_by']})")
+                     + f"; buckling margin {margin(s['buckling_margin'])}, stress margin {margin(s['stress_margin'])}")
     for name, r in sheet["reset"].items():
         verdict = "resettable" if r["resettable"] else f"not resettable ({r['limited_by']})"
         cur = r["min_current_A"]
