@@ -180,6 +180,9 @@ def test_the_default_tolerance_is_two_percent(tmp_path):
     assert target["tolerance_g"] == 5.0 and name == "design-250g-step-3ms"
     assert 'kind = "step"' in problem and "window_g = 5.0" in problem and "bias_band" not in problem
     assert math.isclose(target["pulse"].duration, 3e-3)
+    assert "[survival]" in problem and "reverse_shock_g = 250.0" in problem and "required = true" in problem
+    args.no_survival = True
+    assert "[survival]" not in _specs(args)[1]
     args.threshold = "1e5"
     assert _specs(args)[0] == "design-100000g-step-3ms"
 

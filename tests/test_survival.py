@@ -137,6 +137,7 @@ def test_a_required_survival_makes_a_failing_latch_infeasible(tmp_path):
     strong = evaluate_design(spec, (8e-6,))
     assert strong["latch_survives"] and strong["latch_buckling_margin"] > 0 and strong["feasible"]
     assert strong["latch_survival_shortfall"] == -min(strong["latch_buckling_margin"], strong["latch_stress_margin"])
+    assert weak["latch_stress_margin"] == -1 and 0 < weak["latch_survival_shortfall"] < 1  # not saturated
     loose = _problem(tmp_path, '[survival]\n')  # recorded, not required
     assert evaluate_design(loose, (3e-6,))["feasible"] == (abs(weak["threshold_error_g"]) <= 30)
 
@@ -163,3 +164,14 @@ def test_bad_survival_options_are_one_line(args, name):
 
     r = cli("simulate", "--design", "design2", "--accel", "120", "--survival", *args)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and name in r.stderr, r.stderr
+
+
+@pytest.mark.core
+def test_the_shortfall_keeps_growing_past_the_euler_load():
+    """Past buckling the stress margin is -1 whatever the load; the shortfall must still follow the load."""
+    falls = [latch_survival(T44, reverse_shock_g=g) for g in (0.0, 50.0, 100.0, 200.0)]
+    assert all(s.stress_margin == -1 for s in falls)
+    shortfalls = [s.shortfall for s in falls]
+    assert shortfalls == sorted(shortfalls) and len(set(shortfalls)) == 4
+    ok = latch_survival(D2)
+    assert ok.shortfall == -min(ok.buckling_margin, ok.stress_margin) < 0

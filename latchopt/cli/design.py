@@ -246,7 +246,7 @@ def _specs(args) -> tuple[str, str, str, dict]:
         others = [b for b in band_biases(bias, half) if b != bias]
         band = f"\nbias_band = {_toml(others)}  # m: the window holds over the bias band too"
     description = f"Latch at {threshold:g} +- {tolerance:g} g ({pulse.kind} {dur}); minimise " + ", ".join(objectives)
-    survival = ("" if args.no_survival else
+    survival = ("" if getattr(args, "no_survival", False) else
                 f"\n[survival]  # a latch that buckles or breaks is infeasible (docs/survival.md)\n"
                 f"reverse_shock_g = {_toml(threshold)}  # rated: a reverse shock as large as the threshold\n"
                 "required = true\n")

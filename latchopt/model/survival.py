@@ -88,6 +88,10 @@ class LatchSurvival:
     buckling_margin : euler_load / (safety_factor x largest static load) - 1
     stress_margin : fracture_stress / (the largest stress at safety_factor x its load) - 1
     limited_by : "buckling", "stress" or "" (both margins > 0)
+    shortfall : -min(buckling margin, stress margin) (< 0 survives); a column past its Euler
+        load has an infinite stress (stress margin -1 whatever the load), so there the
+        shortfall takes the other stresses' margin: it keeps growing with the load, and an
+        optimiser's gradient can follow it back
     effective_length_factor, safety_factor, fracture_stress, reverse_shock_g, shock_g : the inputs
     """
 
@@ -104,6 +108,7 @@ class LatchSurvival:
     buckling_margin: float
     stress_margin: float
     limited_by: str
+    shortfall: float  # -min(margins), the buckled column's stress left to the buckling margin
     effective_length_factor: float
     safety_factor: float
     fracture_stress: float
@@ -121,7 +126,7 @@ class LatchSurvival:
 
     def to_dict(self) -> dict:
         """JSON-ready (SI; inf and NaN as they are, for the caller to map)."""
-        return {"survives": self.survives, "limited_by": self.limited_by,
+        return {"survives": self.survives, "limited_by": self.limited_by, "shortfall": self.shortfall,
                 "buckling_margin": self.buckling_margin, "stress_margin": self.stress_margin,
                 "preload_N": self.preload, "reverse_load_N": self.reverse_load, "landing_load_N": self.landing_load,
                 "tension_load_N": self.tension_load, "max_deflection_m": self.max_deflection,
@@ -198,6 +203,9 @@ def latch_survival(design: SensorDesign, *, mu: float = 0.3, shock_g: float | No
     stress = max(column, impact, sf * bending if bending == bending else 0.0)
     buckling_margin = p_cr / (sf * p_static) - 1 if p_static > 0 else math.inf
     stress_margin = sigma_f / stress - 1 if stress > 0 else math.inf
+    # the other stresses: what a buckled column's infinite stress hides (the shortfall's)
+    other = max(impact, sf * bending if bending == bending else 0.0)
+    other_margin = sigma_f / other - 1 if other > 0 else math.inf
     limited = "buckling" if buckling_margin <= 0 else ("stress" if stress_margin <= 0 else "")
     return LatchSurvival(
         preload=preload, reverse_load=reverse, landing_load=landing, tension_load=tension,
@@ -205,5 +213,6 @@ def latch_survival(design: SensorDesign, *, mu: float = 0.3, shock_g: float | No
         column_stress=_column_stress(p_static, p_cr, area, ecc, c, inertia),
         landing_stress=impact / sf if landing == landing else math.nan, bending_stress=bending,
         buckling_margin=buckling_margin, stress_margin=stress_margin, limited_by=limited,
+        shortfall=-min(buckling_margin, stress_margin if math.isfinite(column) else other_margin),
         effective_length_factor=k_eff, safety_factor=sf, fracture_stress=sigma_f,
         reverse_shock_g=reverse_shock_g, shock_g=math.nan if shock_g is None else shock_g)

@@ -485,12 +485,12 @@ def _reset_margin(plan: Plan, results: Results) -> dict[str, Any]:
 
 
 def _latch_survival(plan: Plan, results: Results) -> dict[str, Any]:
-    """The [survival] checks: the shortfall -min(buckling margin, stress margin), minimised."""
+    """The [survival] checks: the shortfall -min(buckling margin, stress margin), minimised
+    (:attr:`latchopt.model.survival.LatchSurvival.shortfall`)."""
     s = results.survival
     assert s is not None  # needs = ("survival",)
-    worst = min(s.buckling_margin, s.stress_margin)
     return {"latch_survives": bool(s.survives), "latch_limited_by": s.limited_by,
-            "latch_survival_shortfall": -worst if math.isfinite(worst) else -1e6,  # margins > -1: shortfall < 1
+            "latch_survival_shortfall": s.shortfall if math.isfinite(s.shortfall) else -1e6,  # < 1: margins > -1
             "latch_buckling_margin": s.buckling_margin, "latch_stress_margin": s.stress_margin}
 
 
