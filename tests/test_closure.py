@@ -135,3 +135,48 @@ def test_dwell_needs_closure():
 
     r = cli("simulate", "--design", "design2", "--accel", "120", "--dwell", "1ms")
     assert r.returncode == 2 and "--dwell" in r.stderr and "--closure" in r.stderr
+
+
+# ---- the closure_time objective --------------------------------------------------------------
+def _problem(tmp_path, extra: str, criterion: str = "full"):
+    from latchopt.optimize.specs import load_problem
+
+    text = (f'name = "toy"\nobjectives = ["friction_sensitivity", "closure_time"]\ncriterion = "{criterion}"\n'
+            '[variables]\nwl = ["3um", "8um"]\n[fixed]\nbase = "design2"\n[friction]\nmu = [0.3, 0.6]\n'
+            '[constraint]\ntarget_g = 100\nwindow_g = 30\n')
+    path = tmp_path / "toy.toml"
+    path.write_text(text + extra)
+    return load_problem(path)
+
+
+def test_the_closure_time_objective_is_the_closure_of_its_shock(tmp_path):
+    from latchopt.optimize.evaluation import evaluate_design, objective_vector
+
+    spec = _problem(tmp_path, '[closure]\nshock_factor = 1.5\ndwell = "50us"\n')
+    assert spec.closure == {"shock_factor": 1.5, "dwell": 50e-6}
+    rec = evaluate_design(spec, (8e-6,))
+    c = closure_timing(D2, 1.5 * rec["threshold_g_mu0.3"], 0.3, dwell=50e-6)
+    assert rec["closure_time_ms"] == pytest.approx(c.closure_time * 1e3, rel=1e-9)
+    assert rec["closure_reopenings"] == c.reopenings and rec["first_closure_ms"] < rec["closure_time_ms"]
+    assert objective_vector(spec, rec)[1] == rec["closure_time_ms"]
+
+
+@pytest.mark.core
+@pytest.mark.parametrize("extra, words", [
+    ('[closure]\nshock_factor = 0.5\n', "closure.shock_factor"), ('[closure]\ndwell = "2s"\n', "closure.dwell"),
+    ('[closure]\ndwell = "5um"\n', "closure.dwell"), ('[closure]\nspeed = 1\n', "speed"),
+])
+def test_bad_closure_keys_are_one_line(tmp_path, extra, words):
+    from latchopt.optimize.specs import SpecError
+
+    with pytest.raises(SpecError, match=words) as exc:
+        _problem(tmp_path, extra)
+    assert "\n" not in str(exc.value)
+
+
+@pytest.mark.core
+def test_closure_needs_the_full_criterion(tmp_path):
+    from latchopt.optimize.specs import SpecError
+
+    with pytest.raises(SpecError, match="criterion"):
+        _problem(tmp_path, "", criterion="first-stop")

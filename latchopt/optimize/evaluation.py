@@ -30,6 +30,7 @@ from .objectives import (
     WINDOW,
     BandGrid,
     BiasPlan,
+    ClosurePlan,
     Plan,
     ResetPlan,
     Results,
@@ -47,6 +48,7 @@ from .specs import SPREAD_HALF_RANGE, ProblemSpec
 
 if TYPE_CHECKING:
     from ..actuators.reset import ResetCheck
+    from ..model.closure import ClosureTiming
     from ..model.survival import LatchSurvival
 
 __all__ = ["evaluate_design", "plan", "run", "record", "LatchProblem", "objective_vector", "constraint_vector"]
@@ -77,7 +79,8 @@ def plan(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | None = None) -
                 criterion=spec.criterion, xtol_g=xtol_g if xtol_g is not None else spec.xtol_g, max_g=spec.max_g,
                 target_g=spec.target_g, window_g=spec.window_g, method=spec.search_method, screen=spec.screen,
                 reset=ResetPlan(**spec.reset) if spec.reset else None,  # load_problem fills [reset] in
-                survival=SurvivalPlan(**spec.survival) if spec.survival else None)
+                survival=SurvivalPlan(**spec.survival) if spec.survival else None,
+                closure=ClosurePlan(**spec.closure) if spec.closure else None)
     recorded = tuple(o.name for o in OBJECTIVES.values() if o.recorded(base))
     needs = frozenset(WINDOW.needs).union(*(OBJECTIVES[n].needs for n in recorded))
     if spec.bias_band:  # the window holds at the band's biases too
@@ -217,9 +220,22 @@ def _survival(p: Plan, done: dict[str, Any]) -> LatchSurvival:
                           safety_factor=s.safety_factor, fracture_stress=s.fracture_stress)
 
 
+def _closure(p: Plan, done: dict[str, Any]) -> ClosureTiming | None:
+    """The [closure] timing of a shock of shock_factor x T(mu1) at the nominal pulse (None when
+    the design does not latch at max_g)."""
+    from ..model.closure import closure_timing
+
+    c = p.closure
+    assert c is not None
+    t1 = done["thresholds"].grid[0][0]
+    if not is_latching_threshold(t1, p.max_g):
+        return None
+    return closure_timing(p.design, c.shock_factor * t1, p.mu[0], pulse=p.pulses[0], dwell=c.dwell)
+
+
 _EVALUATIONS: dict[str, Callable[[Plan, dict[str, Any]], Any]] = {
     "thresholds": _thresholds, "band": _band, "bias": _bias, "spread": _spread, "wafer": _wafer, "reset": _reset,
-    "survival": _survival}
+    "survival": _survival, "closure": _closure}
 assert tuple(_EVALUATIONS) == NEEDS
 
 

@@ -74,6 +74,7 @@ from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping
 if TYPE_CHECKING:
     from ..actuators.reset import ResetCheck
     from ..fab.robust import BiasSensitivity, WaferScatter, YieldResult
+    from ..model.closure import ClosureTiming
     from ..model.design import SensorDesign
     from ..model.pulses import Pulse
     from ..model.survival import LatchSurvival
@@ -89,6 +90,7 @@ __all__ = [
     "WaferPlan",
     "ResetPlan",
     "SurvivalPlan",
+    "ClosurePlan",
     "Results",
     "Thresholds",
     "SpreadGrid",
@@ -117,7 +119,7 @@ __all__ = [
 #: bias difference of bias_sensitivity, the bias grid of threshold_spread, the wafer samples of
 #: the yield and the [reset] check. A plan holds the settings of each (Plan.bias, .spread,
 #: .wafer, .reset), and Results the outcome of each under the same name.
-NEEDS = ("thresholds", "band", "bias", "spread", "wafer", "reset", "survival")
+NEEDS = ("thresholds", "band", "bias", "spread", "wafer", "reset", "survival", "closure")
 
 
 # ---- the plan: what one evaluation computes, resolved from the spec once ---------------------
@@ -174,6 +176,15 @@ class SurvivalPlan:
 
 
 @dataclass(frozen=True)
+class ClosurePlan:
+    """The [closure] timing (:func:`latchopt.model.closure.closure_timing`): the shock as a
+    multiple of T(mu1), and the dwell (s) a closed contact must last."""
+
+    shock_factor: float = 1.2
+    dwell: float = 100e-6
+
+
+@dataclass(frozen=True)
 class Plan:
     """Everything one evaluation computes, resolved once from the spec and the design vector.
 
@@ -200,6 +211,7 @@ class Plan:
     wafer: WaferPlan | None = None
     reset: ResetPlan | None = None
     survival: SurvivalPlan | None = None
+    closure: ClosurePlan | None = None
     penalties: tuple[tuple[str, float], ...] = ()
     band: tuple[float, ...] = ()  # m: etch biases the window holds at too ([constraint] bias_band)
     method: str = "margin"  # latch_threshold's search ([search] method)
@@ -259,6 +271,7 @@ class Results:
     wafer: YieldResult | None = None
     reset: ResetCheck | None = None
     survival: LatchSurvival | None = None
+    closure: ClosureTiming | None = None
 
     @property
     def latches(self) -> bool:
@@ -270,7 +283,8 @@ class Results:
     def simulations(self) -> int:
         return (sum(r.simulations for r in (self.thresholds, self.band, self.bias, self.spread, self.wafer)
                     if r is not None)
-                + (self.survival is not None and math.isfinite(self.survival.shock_g)))  # its one simulation
+                + (self.survival is not None and math.isfinite(self.survival.shock_g))  # its one simulation
+                + (self.closure is not None and self.closure.result is not None))
 
 
 # ---- declarations ------------------------------------------------------------------------------
@@ -494,6 +508,21 @@ def _latch_survival(plan: Plan, results: Results) -> dict[str, Any]:
             "latch_buckling_margin": s.buckling_margin, "latch_stress_margin": s.stress_margin}
 
 
+def _closure_penalty(problem) -> float:
+    # no closure within the longest window searched (1 s): worse than any closure found
+    return 2000.0
+
+
+def _closure_time(plan: Plan, results: Results) -> dict[str, Any]:
+    """The [closure] timing: the time (ms) the contact closes for the dwell, minimised."""
+    c = results.closure
+    if c is None or not c.closes:
+        return {"closure_time_ms": plan.penalty("closure_time"), "first_closure_ms": math.nan,
+                "closure_reopenings": -1}
+    return {"closure_time_ms": c.closure_time * 1e3, "first_closure_ms": c.first_closure_time * 1e3,
+            "closure_reopenings": c.reopenings}
+
+
 def _survival_line(o: Objective, row: Any, problem: Mapping) -> str | None:
     if "latch_buckling_margin" not in row:
         return None
@@ -579,6 +608,9 @@ for _o in (
               "", _yield_penalty, compute=_latch_survival, needs=("thresholds", "survival"),
               extra=("latch_survives", "latch_limited_by", "latch_buckling_margin", "latch_stress_margin"),
               also_when=lambda plan: plan.survival is not None, summary=Summary(best=_survival_line)),
+    Objective("closure_time", "closure_time_ms", "electrical closure time (contact closed for the dwell)", "ms",
+              _closure_penalty, compute=_closure_time, needs=("thresholds", "closure"),
+              extra=("first_closure_ms", "closure_reopenings"), also_when=lambda plan: plan.closure is not None),
 ):
     register(_o)
 

@@ -418,6 +418,11 @@ _p("reset.peak_temperature_limit", "number", "the actuator's highest allowed tem
    unit="K", lo=298.0, lo_open=True, hi=1687.0, hi_open=True, field="reset")
 _p("reset.check_buckling", "bool", "refuse an actuator that buckles", default=True, field="reset")
 _p("reset.required", "bool", "a design its actuator cannot reset is infeasible", default=False, field="reset")
+_p("closure.shock_factor", "number", "the shock whose electrical closure is timed, as a multiple of T(mu1) "
+   "(latchopt.model.closure; a [closure] table or the closure_time objective turns it on)", default=1.2, lo=1.0,
+   hi=10.0, field="closure")
+_p("closure.dwell", "number", "how long the contact must stay closed to count as closure", default=100e-6,
+   dimension="time", lo=0.0, lo_open=True, hi=1.0, field="closure")
 _p("survival.reverse_shock_g", "number", "the rated reverse shock on the latched mass, toward the latches "
    "(latchopt.model.survival)", default=0.0, unit="g", lo=0.0, hi=MAX_G, field="survival")
 _p("survival.shock_factor", "number", "the forward shock simulated for the landing and the sliding bend, as a "
@@ -428,7 +433,7 @@ _p("survival.effective_length_factor", "number", "K of the latch column's Euler 
 _p("survival.safety_factor", "number", "the factor on every latch load before the checks", default=1.5, lo=1.0,
    hi=100.0, field="survival")
 _p("survival.fracture_stress", "number", "the latch's fracture strength (Section 4.8: 7 GPa for silicon)",
-   default=7e9, unit="Pa", lo=1e6, lo_open=True, hi=1e12, field="survival")
+   default=7e9, dimension="pressure", lo=1e6, lo_open=True, hi=1e12, field="survival")
 _p("survival.required", "bool", "a design whose latch buckles or breaks is infeasible", default=False,
    field="survival")
 

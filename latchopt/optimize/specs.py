@@ -234,6 +234,7 @@ class ProblemSpec:
     yield_estimator: str = _pk("fab.yield.estimator")  # "count" or "surface" (fab.robust)
     reset: dict = spec_field(default_factory=dict)  # [reset]: actuator, mu, peak_temperature_limit (K), ...
     survival: dict = spec_field(default_factory=dict)  # [survival]: the latch checks (model.survival), SI
+    closure: dict = spec_field(default_factory=dict)  # [closure]: the closure timing (model.closure), SI
     bias_band: tuple[float, ...] = _pk("constraint.bias_band")  # m: the window holds at these biases too
     search_method: str = _pk("search.method")  # latch_threshold's method: "margin" or "matched" (criterion "full")
     screen: str = _pk("search.screen")  # the screening fidelity: "none" or "1dof-single" (optimize.screening)
@@ -446,6 +447,7 @@ def load_problem(path: str | Path) -> ProblemSpec:
     fab = _fab(where, data, objectives, base_design, names, lower, upper)
     reset = _reset(where, data, objectives, mu)
     survival = _survival(where, data, objectives)
+    closure = _closure(where, data, objectives, criterion)
 
     constraint = _table(where, data, "constraint")
     _check_keys(f"{where} [constraint]", constraint, PROBLEM_KEYS.allowed("constraint"))
@@ -484,6 +486,7 @@ def load_problem(path: str | Path) -> ProblemSpec:
         needs |= {"band"} if bias_band else set()
         needs |= {"reset"} if reset else set()
         needs |= {"survival"} if survival else set()
+        needs |= {"closure"} if closure else set()
         why = screenable(objectives, needs, window_g, mu[0])
         if why:
             raise SpecError(f"{where}: search.screen = {show(screen)} {why}")
@@ -505,7 +508,8 @@ def load_problem(path: str | Path) -> ProblemSpec:
         base=base, pulse_duration=duration, mu=mu, objectives=objectives,
         target_g=target_g, window_g=window_g, max_g=max_g, xtol_g=xtol_g, description=description,
         criterion=criterion, pulse_kind=kind, pulse_durations=durations, pulse_samples=samples, **fab,
-        reset=reset, survival=survival, bias_band=bias_band, search_method=search_method, screen=screen,
+        reset=reset, survival=survival, closure=closure, bias_band=bias_band, search_method=search_method,
+        screen=screen,
         options=PROBLEM_KEYS.read_options(data, where),
     )
 
@@ -532,6 +536,18 @@ def _survival(where: str, data: dict, objectives: tuple[str, ...]) -> dict:
     if "survival" not in data and "latch_survival" not in objectives:
         return {}
     return {key.name: _problem_key(where, table, key.path) for key in PROBLEM_KEYS if key.section == "survival"}
+
+
+def _closure(where: str, data: dict, objectives: tuple[str, ...], criterion: str) -> dict:
+    """The [closure] table of the closure_time objective (latchopt.model.closure)."""
+    table = _table(where, data, "closure")
+    _check_keys(f"{where} [closure]", table, PROBLEM_KEYS.allowed("closure"))
+    if "closure" not in data and "closure_time" not in objectives:
+        return {}
+    if criterion != "full":
+        raise SpecError(f"{where}: the closure timing follows the whole event: it needs criterion \"full\" "
+                        f"(criterion is {criterion!r})")
+    return {key.name: _problem_key(where, table, key.path) for key in PROBLEM_KEYS if key.section == "closure"}
 
 
 def _check_biases(where: str, key: str, base: SensorDesign, box: list[tuple[str, tuple[float, float]]],
