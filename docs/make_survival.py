@@ -143,6 +143,29 @@ def main() -> None:
         "|---|---|---|---|---|",
     ]
     lines += ["| " + " | ".join(r) + " |" for r in moves]
+    plain, held = _optimum("hybrid-friction"), _optimum("hybrid-friction-survival")
+    if plain is not None and held is not None:
+        rows = {r: pd.read_parquet(ROOT / "runs" / r / "result.parquet").iloc[0]
+                for r in ("hybrid-friction", "hybrid-friction-survival")}
+        s0, s1 = (rows[r]["friction_sensitivity"] for r in rows)
+        lines += [
+            "",
+            f"The friction optimum needs a latch far softer than its suspension: `hybrid-friction`'s kl is "
+            f"{plain.lumped().kl:.3g} N/m",
+            f"against k = {plain.lumped().k:.3g} N/m. A soft latch is a weak column, so the checks push it"
+            f" back: {held.wl * 1e6:.3g} x {held.ll * 1e6:.4g} um,",
+            f"kl = {held.lumped().kl:.3g} N/m, and S rises from {s0:.4f} to {s1:.4f} ({s1 / s0:.0f}x), at a"
+            f" footprint of {rows['hybrid-friction-survival']['footprint_mm2']:.1f} mm²",
+            "(Design 2 under the same criterion: S = 0.292). The optimum sits on both limits: the window's edge",
+            f"(T(0.3) = {rows['hybrid-friction-survival']['threshold_g_mu0.3']:.2f} g) and the free-tip column "
+            "(buckling margin just above 0). With a tip",
+            "held by a stuck catch (K 0.699) the Euler load is 8.2x higher and the optimum could move back",
+            "toward the soft latch; the default keeps the bound that holds whatever the catch does.",
+            "",
+            "The run: 1024 evaluations (700 GA, 54 SLSQP batches), 8 min on 2 cores, started at commit",
+            "972bf18; the closure_time objective (c92359a) was committed while it ran and is not used by",
+            "its spec. `python -m latchopt verify runs/hybrid-friction-survival` agrees.",
+        ]
     Path(__file__).with_name("survival.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
