@@ -89,7 +89,7 @@ def test_register_refuses_what_it_cannot_run(toy):
     with pytest.raises(ValueError, match="registered already"):
         register(MEAN_THRESHOLD)
     with pytest.raises(ValueError, match="needs"):
-        register(dataclasses.replace(MEAN_THRESHOLD, name="other", column="other_g", needs=("second_shock",)))
+        register(dataclasses.replace(MEAN_THRESHOLD, name="other", column="other_g", needs=("telepathy",)))
     with pytest.raises(ValueError, match="footprint_mm2"):
         register(dataclasses.replace(MEAN_THRESHOLD, name="other", column="footprint_mm2"))
     assert register(MEAN_THRESHOLD, replace=True) is MEAN_THRESHOLD
@@ -133,7 +133,8 @@ def fake_physics(monkeypatch):
 
 EVERY_OBJECTIVE = (
     'objectives = ["friction_sensitivity", "footprint", "threshold_error", "duration_spread", "bias_sensitivity",'
-    ' "threshold_spread", "yield", "reset_margin", "latch_survival", "closure_time"]\ncriterion = "full"\n'
+    ' "threshold_spread", "yield", "reset_margin", "latch_survival", "closure_time", "contact_opening"]\n'
+    'criterion = "full"\n'
     '[variables]\nwl = ["3um", "8um"]\n[fixed]\netch_bias = "1um"\n[pulse]\nduration = ["5.9ms", "2ms"]\n'
     '[fab]\nspread_bias = ["0.5um", "1um"]\n[fab.yield]\nbias_sigma = "0.3um"\nmu = [0.55, 0.8]\nsamples = 4\n'
     'window_g = 5\n[reset]\ncheck_buckling = false\n[survival]\nreverse_shock_g = 50\n')
@@ -174,7 +175,7 @@ def test_objectives_receive_the_plan_and_its_results_never_the_spec(tmp_path, mo
     monkeypatch.setattr(evaluation_module, "plan", counted)
     rec = evaluate_design(Guard(), (8e-6,))
     assert calls == [(8e-6,)]
-    assert set(seen) == set(OBJECTIVES)  # all ten are recorded
+    assert set(seen) == set(OBJECTIVES)  # all eleven are recorded
     for name, (args, kwargs) in seen.items():
         assert not kwargs and len(args) == 2, name
         plan, results = args

@@ -229,7 +229,8 @@ def emit(*lines: str) -> None:
 
 def add_design_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--design", default="design2",
-                   help="named design (design1, design2, table4.4, ga-best) or a TOML file [design2]")
+                   help="named design (design1, design2, table4.4, ga-best, hybrid-friction-thesis) or a TOML "
+                        "file [design2]")
     p.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="override a design field, SI or with units: Lf=2mm, wl=3um (repeatable)")
     p.add_argument("--pulse", default="half-sine", metavar="KIND[:DURATION] | FILE.csv",

@@ -20,6 +20,7 @@ from .common import (
     describe_pulse,
     duration_option,
     emit,
+    json_ready,
     number,
     read_criterion,
     read_design,
@@ -100,7 +101,7 @@ def cmd_simulate(args) -> int:
                                     damping=damping, **survival)
         except ValueError as exc:
             raise UserError(str(exc)) from None
-        out["survival"] = _json_ready(checks.to_dict())
+        out["survival"] = json_ready(checks.to_dict())
     if plot is not None:
         from ..report.plots import plot_closure, plot_trajectory
 
@@ -125,7 +126,7 @@ def cmd_simulate(args) -> int:
         # SI columns: t s, y m, v m/s, x m, u m/s, F_N N, phase
         out["trajectory"] = r.trajectory.to_dict("list")
     if args.json:
-        emit(json.dumps({k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in out.items()}))
+        emit(json.dumps(json_ready(out)))
     else:
         if r.latched:
             how = f"latched at {r.latch_time * 1e3:.4f} ms ({r.end_velocity:.4g} m/s through ybar)"
@@ -183,12 +184,6 @@ def _survival_lines(s) -> list[str]:
             f"{s.buckling_margin:+.3g}, stress margin {s.stress_margin:+.3g}",
             f"    loads per latch: preload {s.preload * 1e6:.1f} uN, reverse {s.reverse_shock_g:g} g "
             f"{s.reverse_load * 1e6:.1f} uN{shock}; Euler load {s.euler_load * 1e6:.1f} uN"]
-
-
-def _json_ready(d: dict) -> dict:
-    """NaN as null and infinities as strings, for strict JSON."""
-    return {k: (None if isinstance(v, float) and math.isnan(v) else
-                (("inf" if v > 0 else "-inf") if isinstance(v, float) and math.isinf(v) else v)) for k, v in d.items()}
 
 
 def _closure_lines(c) -> list[str]:
@@ -263,13 +258,43 @@ def cmd_threshold(args) -> int:
         if s is not None:
             obj["friction_sensitivity"] = s
         if checks is not None:
-            obj["survival"] = _json_ready(checks.to_dict())
+            obj["survival"] = json_ready(checks.to_dict())
         emit(json.dumps(obj))
     else:
         if s is not None:
             emit(f"friction sensitivity S = T(0.6)/T(0.3) - 1 = {s:.4f}")
         if checks is not None:
             emit(f"latch checks at mu = {mus[0]:g}, its threshold's latching bracket end:", *_survival_lines(checks))
+    return 0
+
+
+def cmd_second_shock(args) -> int:
+    from ..model.second_shock import second_shock
+
+    adhesion = number("--adhesion", args.adhesion, lo=0.0, hi=1.0, dimension="force")
+    damping = number("--damping", args.damping, lo=0.0, hi=MAX_DAMPING)
+    k = number("--effective-length-factor", args.k_factor, lo=0.1, hi=10.0)
+    sf = number("--safety-factor", args.safety_factor, lo=1.0, hi=100.0)
+    design = read_design(args)
+    pulse = read_pulse(args)
+    try:
+        s = second_shock(design, pulse=pulse, adhesion=adhesion, damping=damping, effective_length_factor=k,
+                         safety_factor=sf)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    if args.json:
+        emit(json.dumps(json_ready({"design": args.design, **s.to_dict(),
+                                    "buckles_at_rest": s.unlatch_reverse_g == -math.inf})))
+        return 0
+    unlatch = (f"{s.unlatch_reverse_g:.1f} g" if math.isfinite(s.unlatch_reverse_g)
+               else "none: the latch gives way at rest")
+    emit(f"{args.design}, latched: a second {describe_pulse(pulse)} shock",
+         f"  forward (latching direction): the contact opens from {s.opening_g:.2f} g (static lift-off "
+         f"{s.static_liftoff_g:.2f} g, dynamic amplification {s.peak_response:.3f}); the mass stays latched",
+         f"  reverse (onto the latches): the contact stays closed; the mass is freed only if a latch buckles: "
+         f"{unlatch} (Euler, K {k:g}, safety factor {sf:g})",
+         f"  latched preload {s.preload * 1e6:.1f} uN per latch"
+         + (f", contact adhesion {s.adhesion * 1e6:g} uN per latch" if s.adhesion else ""))
     return 0
 
 
@@ -389,6 +414,25 @@ def add_commands(sub) -> None:
     p.add_argument("--max-g", default="1000", help=f"largest amplitude tried, at most {MAX_G:g} [1000]")
     add_survival_args(p, "the first --mu's threshold")
     p.set_defaults(func=cmd_threshold)
+
+    p = sub.add_parser("second-shock", help="a second shock on a latched sensor: the level that opens the contact, "
+                       "the reverse shock that frees the mass (Section 3.1.4)")
+    p.add_argument("--design", default="design2",
+                   help="named design (design1, design2, table4.4, ga-best, hybrid-friction-thesis) or a TOML file "
+                        "[design2]")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="override a design field, SI or with units: Lf=2mm, etch_bias=1um (repeatable)")
+    p.add_argument("--pulse", default="half-sine", metavar="KIND[:DURATION] | FILE.csv",
+                   help="the second shock's pulse, as simulate takes it [half-sine]")
+    p.add_argument("--duration", default=None, help="pulse duration, ms or with a unit [5.9 ms]")
+    p.add_argument("--adhesion", default="0", help="pull-off force of the latched contact per latch, N or with a "
+                   "unit (10uN) [0: none; docs/fidelity.md]")
+    p.add_argument("--damping", default="0", help="viscous damping on the mass, N s/m, besides A.2.5's zm [0]")
+    p.add_argument("--effective-length-factor", dest="k_factor", default="2",
+                   help="K of the latch's Euler load for the reverse case [2: a free tip]")
+    p.add_argument("--safety-factor", default="1", help="the factor on the latch load for the reverse case [1]")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_second_shock)
 
     p = sub.add_parser("curve", help="threshold against pulse duration (the datasheet curve), both criteria")
     p.add_argument("--design", default="design2",

@@ -49,6 +49,7 @@ from .specs import SPREAD_HALF_RANGE, ProblemSpec
 if TYPE_CHECKING:
     from ..actuators.reset import ResetCheck
     from ..model.closure import ClosureTiming
+    from ..model.second_shock import SecondShock
     from ..model.survival import LatchSurvival
 
 __all__ = ["evaluate_design", "plan", "run", "record", "LatchProblem", "objective_vector", "constraint_vector"]
@@ -80,7 +81,8 @@ def plan(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | None = None) -
                 target_g=spec.target_g, window_g=spec.window_g, method=spec.search_method, screen=spec.screen,
                 reset=ResetPlan(**spec.reset) if spec.reset else None,  # load_problem fills [reset] in
                 survival=SurvivalPlan(**spec.survival) if spec.survival else None,
-                closure=ClosurePlan(**spec.closure) if spec.closure else None)
+                closure=ClosurePlan(**spec.closure) if spec.closure else None,
+                second_shock=spec.second_shock["adhesion"] if spec.second_shock else None)
     recorded = tuple(o.name for o in OBJECTIVES.values() if o.recorded(base))
     needs = frozenset(WINDOW.needs).union(*(OBJECTIVES[n].needs for n in recorded))
     if spec.bias_band:  # the window holds at the band's biases too
@@ -233,9 +235,17 @@ def _closure(p: Plan, done: dict[str, Any]) -> ClosureTiming | None:
     return closure_timing(p.design, c.shock_factor * t1, p.mu[0], pulse=p.pulses[0], dwell=c.dwell)
 
 
+def _second_shock(p: Plan, done: dict[str, Any]) -> SecondShock:
+    """The second shock on the latched design at the nominal pulse (model.second_shock)."""
+    from ..model.second_shock import second_shock
+
+    assert p.second_shock is not None
+    return second_shock(p.design, pulse=p.pulses[0], adhesion=p.second_shock)
+
+
 _EVALUATIONS: dict[str, Callable[[Plan, dict[str, Any]], Any]] = {
     "thresholds": _thresholds, "band": _band, "bias": _bias, "spread": _spread, "wafer": _wafer, "reset": _reset,
-    "survival": _survival, "closure": _closure}
+    "survival": _survival, "closure": _closure, "second_shock": _second_shock}
 assert tuple(_EVALUATIONS) == NEEDS
 
 

@@ -77,6 +77,7 @@ if TYPE_CHECKING:
     from ..model.closure import ClosureTiming
     from ..model.design import SensorDesign
     from ..model.pulses import Pulse
+    from ..model.second_shock import SecondShock
     from ..model.survival import LatchSurvival
     from ..model.threshold import ThresholdResult
 
@@ -119,7 +120,7 @@ __all__ = [
 #: bias difference of bias_sensitivity, the bias grid of threshold_spread, the wafer samples of
 #: the yield and the [reset] check. A plan holds the settings of each (Plan.bias, .spread,
 #: .wafer, .reset), and Results the outcome of each under the same name.
-NEEDS = ("thresholds", "band", "bias", "spread", "wafer", "reset", "survival", "closure")
+NEEDS = ("thresholds", "band", "bias", "spread", "wafer", "reset", "survival", "closure", "second_shock")
 
 
 # ---- the plan: what one evaluation computes, resolved from the spec once ---------------------
@@ -212,6 +213,7 @@ class Plan:
     reset: ResetPlan | None = None
     survival: SurvivalPlan | None = None
     closure: ClosurePlan | None = None
+    second_shock: float | None = None  # [second_shock] adhesion (N): the contact_opening evaluation
     penalties: tuple[tuple[str, float], ...] = ()
     band: tuple[float, ...] = ()  # m: etch biases the window holds at too ([constraint] bias_band)
     method: str = "margin"  # latch_threshold's search ([search] method)
@@ -272,6 +274,7 @@ class Results:
     reset: ResetCheck | None = None
     survival: LatchSurvival | None = None
     closure: ClosureTiming | None = None
+    second_shock: SecondShock | None = None
 
     @property
     def latches(self) -> bool:
@@ -523,6 +526,15 @@ def _closure_time(plan: Plan, results: Results) -> dict[str, Any]:
             "closure_reopenings": c.reopenings}
 
 
+def _contact_opening(plan: Plan, results: Results) -> dict[str, Any]:
+    """The second shock: 1 - opening level / target (< 0: a second shock as large as the target
+    leaves the contact closed), minimised."""
+    s = results.second_shock
+    assert s is not None  # needs = ("second_shock",)
+    return {"contact_opening_shortfall": 1.0 - s.opening_g / plan.target_g, "opening_g": s.opening_g,
+            "unlatch_reverse_g": s.unlatch_reverse_g}
+
+
 def _survival_line(o: Objective, row: Any, problem: Mapping) -> str | None:
     if "latch_buckling_margin" not in row:
         return None
@@ -611,6 +623,9 @@ for _o in (
     Objective("closure_time", "closure_time_ms", "electrical closure time (contact closed for the dwell)", "ms",
               _closure_penalty, compute=_closure_time, needs=("thresholds", "closure"),
               extra=("first_closure_ms", "closure_reopenings"), also_when=lambda plan: plan.closure is not None),
+    Objective("contact_opening", "contact_opening_shortfall", "second-shock shortfall 1 − opening level / target",
+              "", _yield_penalty, compute=_contact_opening, needs=("second_shock",),
+              extra=("opening_g", "unlatch_reverse_g"), also_when=lambda plan: plan.second_shock is not None),
 ):
     register(_o)
 

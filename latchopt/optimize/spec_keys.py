@@ -418,6 +418,9 @@ _p("reset.peak_temperature_limit", "number", "the actuator's highest allowed tem
    unit="K", lo=298.0, lo_open=True, hi=1687.0, hi_open=True, field="reset")
 _p("reset.check_buckling", "bool", "refuse an actuator that buckles", default=True, field="reset")
 _p("reset.required", "bool", "a design its actuator cannot reset is infeasible", default=False, field="reset")
+_p("second_shock.adhesion", "number", "pull-off force of the latched contact per latch (latchopt.model.second_shock; "
+   "a [second_shock] table or the contact_opening objective turns it on)", default=0.0, dimension="force", lo=0.0,
+   hi=1.0, field="second_shock")
 _p("closure.shock_factor", "number", "the shock whose electrical closure is timed, as a multiple of T(mu1) "
    "(latchopt.model.closure; a [closure] table or the closure_time objective turns it on)", default=1.2, lo=1.0,
    hi=10.0, field="closure")

@@ -235,6 +235,7 @@ class ProblemSpec:
     reset: dict = spec_field(default_factory=dict)  # [reset]: actuator, mu, peak_temperature_limit (K), ...
     survival: dict = spec_field(default_factory=dict)  # [survival]: the latch checks (model.survival), SI
     closure: dict = spec_field(default_factory=dict)  # [closure]: the closure timing (model.closure), SI
+    second_shock: dict = spec_field(default_factory=dict)  # [second_shock]: adhesion (N) (model.second_shock)
     bias_band: tuple[float, ...] = _pk("constraint.bias_band")  # m: the window holds at these biases too
     search_method: str = _pk("search.method")  # latch_threshold's method: "margin" or "matched" (criterion "full")
     screen: str = _pk("search.screen")  # the screening fidelity: "none" or "1dof-single" (optimize.screening)
@@ -448,6 +449,7 @@ def load_problem(path: str | Path) -> ProblemSpec:
     reset = _reset(where, data, objectives, mu)
     survival = _survival(where, data, objectives)
     closure = _closure(where, data, objectives, criterion)
+    second = _second_shock(where, data, objectives)
 
     constraint = _table(where, data, "constraint")
     _check_keys(f"{where} [constraint]", constraint, PROBLEM_KEYS.allowed("constraint"))
@@ -487,6 +489,7 @@ def load_problem(path: str | Path) -> ProblemSpec:
         needs |= {"reset"} if reset else set()
         needs |= {"survival"} if survival else set()
         needs |= {"closure"} if closure else set()
+        needs |= {"second_shock"} if second else set()
         why = screenable(objectives, needs, window_g, mu[0])
         if why:
             raise SpecError(f"{where}: search.screen = {show(screen)} {why}")
@@ -508,8 +511,8 @@ def load_problem(path: str | Path) -> ProblemSpec:
         base=base, pulse_duration=duration, mu=mu, objectives=objectives,
         target_g=target_g, window_g=window_g, max_g=max_g, xtol_g=xtol_g, description=description,
         criterion=criterion, pulse_kind=kind, pulse_durations=durations, pulse_samples=samples, **fab,
-        reset=reset, survival=survival, closure=closure, bias_band=bias_band, search_method=search_method,
-        screen=screen,
+        reset=reset, survival=survival, closure=closure, second_shock=second, bias_band=bias_band,
+        search_method=search_method, screen=screen,
         options=PROBLEM_KEYS.read_options(data, where),
     )
 
@@ -536,6 +539,15 @@ def _survival(where: str, data: dict, objectives: tuple[str, ...]) -> dict:
     if "survival" not in data and "latch_survival" not in objectives:
         return {}
     return {key.name: _problem_key(where, table, key.path) for key in PROBLEM_KEYS if key.section == "survival"}
+
+
+def _second_shock(where: str, data: dict, objectives: tuple[str, ...]) -> dict:
+    """The [second_shock] table of the contact_opening objective (latchopt.model.second_shock)."""
+    table = _table(where, data, "second_shock")
+    _check_keys(f"{where} [second_shock]", table, PROBLEM_KEYS.allowed("second_shock"))
+    if "second_shock" not in data and "contact_opening" not in objectives:
+        return {}
+    return {key.name: _problem_key(where, table, key.path) for key in PROBLEM_KEYS if key.section == "second_shock"}
 
 
 def _closure(where: str, data: dict, objectives: tuple[str, ...], criterion: str) -> dict:
