@@ -141,6 +141,7 @@ def main() -> None:
     ]
     lines += fabricated_section()
     lines += video_section()
+    lines += second_shock_section()
     lines += actuator_section()
     Path(__file__).with_name("fidelity.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
@@ -456,6 +457,51 @@ def video_section() -> list[str]:
         "  bounce it saw grew with ode45's time step, and an explicit solver with MaxStep 0.1 us damps",
         "  that oscillation numerically. Our step control resolves it (docs/performance.md), so the",
         "  losses continue until the mass passes the latch.",
+    ]
+    return out
+
+
+def second_shock_section() -> list[str]:
+    """Section 3.1.4 (a second shock on a latched Design 1) against latchopt.model.second_shock."""
+    from latchopt import half_sine
+    from latchopt.model.pulses import G
+    from latchopt.model.second_shock import second_shock
+
+    measured = 53.7
+    rows = []
+    needs = {}
+    for label, d in (("design values", SensorDesign.named("design1")),
+                     ("1 um bias (Section 5.1)", SensorDesign.named("design1").replace(etch_bias=1e-6))):
+        s = second_shock(d, pulse=half_sine(8.24e-3))
+        short = second_shock(d, pulse=half_sine(0.1e-3))
+        lp = d.lumped()
+        needs[label] = (measured * lp.M * G - lp.k * lp.ybar) / (2 + lp.k / lp.kaxial)
+        rows.append((f"Design 1, {label}: contact opens (8.24 ms / 0.1 ms pulse)", f"first at {measured:g} g "
+                     "(lowest observed)", f"{s.opening_g:.2f} / {short.opening_g:.2f} g",
+                     f"adhesion {needs[label] * 1e6:.0f} uN per latch would give {measured:g} g"))
+        rows.append((f"Design 1, {label}: reverse shock that frees the mass (free-tip latch buckles)",
+                     "not tested", f"{s.unlatch_reverse_g:.0f} g", "Euler, K 2, no safety factor"))
+    out = ["", "## A second shock on a latched sensor (Section 3.1.4)", "",
+           "`python -m latchopt second-shock --design design1 --pulse half-sine:8.24ms`"
+           " (latchopt.model.second_shock; the thesis does not give the pulse length, 8.24 ms is its standard"
+           " test pulse, A.2.5).", "",
+           "| case | thesis | latchopt | note |", "|---|---|---|---|"]
+    out += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
+    out += [
+        "",
+        "* The thesis shocked a latched Design 1 \"with progressively higher pulses until contact was lost\":",
+        f"  {measured:g} g is the first level that opened it, an upper bound on the opening level, and larger",
+        "  pulses opened it \"at a similar acceleration level\", so the level is about fixed near 50 g.",
+        "* The model's contact opens where the pulse overcomes the suspension's pull k ybar (any pulse",
+        "  longer than ~0.7 ms, 60 periods of the mass on the latches, is quasi-static; a short pulse is",
+        "  amplified up to 1.8x and opens lower). That is half the measured level at the design values and",
+        "  40 % at the 1 um bias of Section 5.1. Not tuned away: the thesis' own harmonic k (Table 3.2,",
+        "  0.412 N/m) would lower the model's level further. What would hold the contact harder is physics",
+        "  the model leaves out; the likeliest is adhesion of the Au-on-Au contact (Section 2.3's",
+        f"  metallisation): {needs['design values'] * 1e6:.0f}-{needs['1 um bias (Section 5.1)'] * 1e6:.0f} uN"
+        " per latch would account for it,",
+        "  but the thesis measures no pull-off force (and its contact resistance, 300 ohm over 93",
+        "  cycles, says nothing of one), so the default is none (`--adhesion` takes one).",
     ]
     return out
 
