@@ -481,6 +481,11 @@ def second_shock_section() -> list[str]:
                      f"adhesion {needs[label] * 1e6:.0f} uN per latch would give {measured:g} g"))
         rows.append((f"Design 1, {label}: reverse shock that frees the mass (free-tip latch buckles)",
                      "not tested", f"{s.unlatch_reverse_g:.0f} g", "Euler, K 2, no safety factor"))
+    d1 = SensorDesign.named("design1")
+    lengths = (0.02e-3, 0.05e-3, 0.1e-3, 0.5e-3, 1e-3, 2e-3, 8.24e-3)
+    over = ", ".join(f"{t * 1e3:g} ms {second_shock(d1, pulse=half_sine(t)).opening_g:.1f} g" for t in lengths)
+    rows.append(("Design 1, design values: opening level over half-sine lengths", f"<= {measured:g} g, length "
+                 "not stated", over, "all below the measured bound"))
     out = ["", "## A second shock on a latched sensor (Section 3.1.4)", "",
            "`python -m latchopt second-shock --design design1 --pulse half-sine:8.24ms`"
            " (latchopt.model.second_shock; the thesis does not give the pulse length, 8.24 ms is its standard"

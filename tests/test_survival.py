@@ -175,3 +175,50 @@ def test_the_shortfall_keeps_growing_past_the_euler_load():
     assert shortfalls == sorted(shortfalls) and len(set(shortfalls)) == 4
     ok = latch_survival(D2)
     assert ok.shortfall == -min(ok.buckling_margin, ok.stress_margin) < 0
+
+
+
+def _fd_buckling_load(E, inertia, length, tip="free", n=800):
+    """The smallest P of E I w'''' + P w'' = 0 on a column fixed at x = 0, by finite differences
+    (scipy.linalg eigensolvers on central-difference operators; independent of the closed form).
+
+    free tip: the moment equation E I v'' + P v = 0 of v = w(L) - w, v'(0) = 0 and v(L) = 0
+    (cell-centred nodes, so the Neumann end is a mirror); pinned tip: the fourth-order equation
+    on the interior nodes with w_0 = w'_0 = 0 (ghost w_-1 = w_1) and w_n = w''_n = 0 (ghost
+    w_n+1 = -w_n-1), a generalised eigenproblem.
+    """
+    from scipy.linalg import eig, eigh_tridiagonal
+
+    if tip == "free":
+        h = length / n  # cells centred at (i + 1/2) h: v'(0) = 0 mirrors cell 0, v(L) = 0 is a ghost -v
+        diag = np.full(n, 2.0)
+        diag[0], diag[-1] = 1.0, 3.0
+        lam = eigh_tridiagonal(diag, np.full(n - 1, -1.0), select="i", select_range=(0, 0),
+                               eigvals_only=True)[0] / h**2
+        return float(E * inertia * lam)
+    h = length / n
+    m = n - 1  # unknowns w_1 .. w_n-1
+    d4 = np.zeros((m, m))
+    d2 = np.zeros((m, m))
+    for r in range(m):
+        i = r + 1
+        for j, c in zip(range(i - 2, i + 3), (1.0, -4.0, 6.0, -4.0, 1.0), strict=True):
+            if j == -1:
+                j = 1  # the clamped end's ghost
+            elif j == n + 1:
+                j, c = n - 1, -c  # the pinned end's ghost
+            if 1 <= j <= n - 1:
+                d4[r, j - 1] += c
+        for j, c in zip(range(i - 1, i + 2), (1.0, -2.0, 1.0), strict=True):
+            if 1 <= j <= n - 1:
+                d2[r, j - 1] += c
+    vals = eig(E * inertia * d4 / h**4, -d2 / h**2, right=False).real
+    return float(np.min(vals[vals > 0]))
+
+
+@pytest.mark.parametrize("tip, k", [("free", FIXED_FREE), ("pinned", FIXED_PINNED)])
+def test_the_euler_load_agrees_with_a_finite_difference_buckling_check(tip, k):
+    s = latch_survival(T44, effective_length_factor=k)
+    inertia = T44.t * T44.wl**3 / 12
+    fd = _fd_buckling_load(T44.youngs_modulus, inertia, T44.ll, tip)
+    assert fd == pytest.approx(s.euler_load, rel=1e-3)  # K = 0.699 is the root 0.6992 to 3 digits
