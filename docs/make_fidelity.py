@@ -333,16 +333,16 @@ def _frames(t0: float, t1: float) -> str:
     return f"{first}-{last}" if last >= first else "none"
 
 
-def _restitution(c, pulse_end: float) -> tuple[float, float, float]:
-    """(e, first landing after the pulse, its flight) of the bounces on the latch backs: the ratio of
-    successive flight times after the pulse is the coefficient of restitution (a flight lasts in
-    proportion to the landing speed under the spring's nearly constant pull)."""
+def _restitution(c, pulse_end: float) -> tuple[float, float, float, float]:
+    """(smallest, largest ratio of successive flight times after the pulse over the first ten
+    bounces, first landing after the pulse, its flight): a flight lasts in proportion to the
+    landing speed under the spring's nearly constant pull, so the ratio is the bounce's
+    effective restitution."""
     iv = [ab for ab in c.closed_intervals if ab[0] > pulse_end and ab[0] < c.closure_time]
     flights = [b0 - a1 for (_, a1), (b0, _) in zip(iv, iv[1:], strict=False)]
     flights = [f for f in flights if f > 5e-6]
-    ratios = [b / a for a, b in zip(flights, flights[1:], strict=False)][:10]
-    return (sum(ratios) / len(ratios) if ratios else math.nan), (iv[0][1] if iv else math.nan), \
-        (flights[0] if flights else math.nan)
+    ratios = [b / a for a, b in zip(flights, flights[1:], strict=False)][:10] or [math.nan]
+    return min(ratios), max(ratios), (iv[0][1] if iv else math.nan), (flights[0] if flights else math.nan)
 
 
 def video_section() -> list[str]:
@@ -379,7 +379,13 @@ def video_section() -> list[str]:
                      f"{c.closure_time * ms:.3f} ms, {c.reopenings}",
                      f"{c0.closure_time * ms:.3f} ms, {c0.reopenings}"))
     c2 = runs["Design 2"][0]
-    e, landing, flight = _restitution(c2, VIDEO_CASES["Design 2"]["duration"])
+    e_lo, e_hi, landing, flight = _restitution(c2, VIDEO_CASES["Design 2"]["duration"])
+    from latchopt.model.dynamics.simulate import POST_LATCH_ZM
+
+    lp2 = SensorDesign.named("design2").replace(etch_bias=1e-6).lumped()
+    c_zm = 2 * POST_LATCH_ZM * math.sqrt(lp2.k / lp2.M)  # A.2.5: cm = 2 zm sqrt(k/M), used in N s/m
+    zeta_zm = c_zm / (2 * math.sqrt(lp2.k * lp2.M))
+    zeta_contact = c_zm / (2 * math.sqrt((lp2.k + 2 * lp2.kaxial) * lp2.M))
     need = 1 - flight / (VIDEO_CASES["Design 2"]["thesis"]["closure"] / ms - landing)
     fig46 = simulate(fig46_case(), 120.0, 0.1, trajectory=True)
     f46 = closure_timing(fig46_case(), 120.0, 0.1)
@@ -439,16 +445,20 @@ def video_section() -> list[str]:
         "  stiffness (kaxial) are the printed code's, not a measured geometry.",
         f"* **Closed for good, Design 2**: {c2.closure_time * ms:.2f} ms after {c2.reopenings} re-openings, against",
         "  2.9 ms and \"several\" bounces. Not tuned away; the cause is the latched contact of A.2.5:",
-        "  a linear axial spring (kaxial) whose only losses are viscous (the printed zm = 3e-7 and the",
-        "  Table 3.2 mass damping); no energy is lost in the impact itself. The model's flights after",
-        f"  the pulse shrink by e = {e:.3f} per bounce (the ratio of successive flight times: the",
-        "  effective coefficient of restitution of those viscous losses); its first",
-        f"  landing after the pulse ends at {landing * ms:.3f} ms with a {flight * 1e6:.0f} us flight, and the",
-        f"  geometric sum of the flights ends at 2.9 ms only with e ~ {need:.2f}. Nothing in the thesis",
-        "  measures a restitution (the impact of the mass on the Au-coated latch, the latch's bending and",
-        "  the squeeze film under the 2.5 x 3.1 mm mass all take energy the model does not), so none is",
-        "  assumed: the model's closure time is an upper bound for a contact that loses more per impact,",
-        "  and its first closure and its re-opening count are what a lossless latch would give.",
+        "  a linear axial spring (kaxial) whose only losses are viscous. The printed zm = 3e-7, used",
+        f"  as A.2.5 uses it (cm = 2 zm sqrt(k/M) in N s/m), is a damping ratio of {zeta_zm:.2f} on the",
+        "  suspension mode (25 x Table 3.2's), which is why the damped and undamped columns barely",
+        f"  differ, but only {zeta_contact:.4f} on the mass ringing against the latch backs: the impact",
+        "  itself loses almost nothing. The model's successive flights after the pulse shrink by",
+        f"  ratios of {e_lo:.2f} to {e_hi:.2f} over the first ten bounces (rising: the drag acts in flight);",
+        f"  its first landing after the pulse ends at {landing * ms:.3f} ms with a {flight * 1e6:.0f} us flight,",
+        "  and a constant restitution whose geometric sum of flights ends at 2.9 ms would be",
+        f"  e ~ {need:.2f}. Nothing in the thesis measures a restitution (the impact of the mass on the",
+        "  Au-coated latch, the latch's bending and the squeeze film under the 2.5 x 3.1 mm mass all take",
+        "  energy the model does not), so none is assumed: the model's closure time is an upper bound",
+        "  for a contact that loses more per impact. A separation counts as an opening beyond 1 nm",
+        "  (`min_gap`, the roughness scale of the metal films); counted from any separation the",
+        "  closure comes later and with more re-openings.",
         "* **Sliding-phase bounce (Fig 4.9, \"after about 40 us there is no longer any loss of contact\")**:",
         "  in the Fig 4.6 case (A.2.3: 120 g, 5.9 ms, mu 0.1) our last loss of contact is",
         f"  {(f46.last_sliding_loss_time - fig46.contact_time) * 1e6:.0f} us after first contact"

@@ -51,13 +51,14 @@ def test_closure_events_come_in_order_and_bounces_last_half_a_contact_period():
     assert c.closed_intervals[0][0] == c.first_closure_time
     assert c.closed_intervals[c.reopenings][1] - c.closure_time >= DEFAULT_DWELL
     # each bounce on the latch backs, closed form: the mass on the axial stiffness of both latches
-    # (omega^2 = (k + 2 kaxial) / M) oscillates about a rest point delta = k ybar / (k + 2 kaxial)
-    # below ybar with amplitude A = sqrt(delta^2 + (v / omega)^2), v = g T_f / 2 the landing speed
+    # (omega^2 = (k + 2 kaxial) / M) oscillates about a rest point k ybar / (k + 2 kaxial) below
+    # ybar, delta, with amplitude A = sqrt(delta^2 + (v / omega)^2), v = g T_f / 2 the landing speed
     # after a flight T_f under the spring's pull g = k ybar / M; it stays below ybar for
-    # (pi + 2 asin(delta / A)) / omega
+    # (pi + 2 asin(delta / A)) / omega. Checked on the geometric contact (min_gap 0)
     lp = VIDEO_D2["design"].lumped()
     omega = math.sqrt((lp.k + 2 * lp.kaxial) / lp.M)
     delta, g = lp.k * lp.ybar / (lp.k + 2 * lp.kaxial), lp.k * lp.ybar / lp.M
+    c = closure_timing(**VIDEO_D2, mu=0.1, damping=damping_from_ratio(VIDEO_D2["design"], 0.045), min_gap=0.0)
     iv = c.closed_intervals
     checked = 0
     for (_, prev_end), (start, end) in zip(iv[1:c.reopenings], iv[2:c.reopenings + 1], strict=True):
@@ -78,6 +79,14 @@ def test_a_longer_dwell_never_closes_earlier_and_damping_settles_sooner():
     assert heavy.closure_time < light.closure_time and heavy.reopenings < light.reopenings
 
 
+def test_sub_nanometre_excursions_are_not_openings():
+    args = dict(VIDEO_D2, mu=0.1)
+    strict, default = closure_timing(**args, min_gap=0.0), closure_timing(**args)
+    assert strict.reopenings > default.reopenings and strict.closure_time >= default.closure_time
+    coarse = closure_timing(**args, min_gap=10e-9)
+    assert coarse.reopenings < default.reopenings and coarse.closure_time <= default.closure_time
+
+
 def test_no_latch_no_closure():
     c = closure_timing(D2, 60.0, 0.3)
     assert not c.latched and not c.closes
@@ -86,9 +95,10 @@ def test_no_latch_no_closure():
 
 @pytest.mark.core
 @pytest.mark.parametrize("bad", [dict(dwell=0.0), dict(dwell=-1e-6), dict(dwell=math.nan), dict(dwell=2.0),
-                                 dict(dwell=True), dict(window=0.0), dict(window=math.inf)])
+                                 dict(dwell=0.5), dict(dwell=True), dict(window=0.0), dict(window=math.inf),
+                                 dict(min_gap=-1e-9), dict(min_gap=1e-3)])
 def test_bad_closure_arguments_are_refused(bad):
-    with pytest.raises(ValueError, match="dwell|window"):
+    with pytest.raises(ValueError, match="dwell|window|min_gap"):
         closure_timing(D2, 120.0, 0.3, **bad)
 
 

@@ -55,8 +55,8 @@ def video_case(name: str, damped: bool = True):
 
 @pytest.mark.parametrize("name, pinned", [
     # model event times (ms) of the committed code: first contact, latch, first closure, closure (100 us)
-    ("Design 1", (1.9366, 2.7400, 6.5673, 12.546)),
-    ("Design 2", (0.7781, 0.9531, 1.1146, 4.7981)),
+    ("Design 1", (1.9366, 2.7400, 6.5673, 11.982)),
+    ("Design 2", (0.7781, 0.9531, 1.1146, 4.6364)),
 ])
 def test_section_5_2_video_event_times_are_pinned(name, pinned):
     """The Section 5.2 regression: the event times of both video cases (docs/fidelity.md)."""

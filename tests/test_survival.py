@@ -137,7 +137,7 @@ def test_a_required_survival_makes_a_failing_latch_infeasible(tmp_path):
     strong = evaluate_design(spec, (8e-6,))
     assert strong["latch_survives"] and strong["latch_buckling_margin"] > 0 and strong["feasible"]
     assert strong["latch_survival_shortfall"] == -min(strong["latch_buckling_margin"], strong["latch_stress_margin"])
-    assert weak["latch_stress_margin"] == -1 and 0 < weak["latch_survival_shortfall"] < 1  # not saturated
+    assert -1 < weak["latch_stress_margin"] < 0 and 0 < weak["latch_survival_shortfall"] < 1  # not saturated
     loose = _problem(tmp_path, '[survival]\n')  # recorded, not required
     assert evaluate_design(loose, (3e-6,))["feasible"] == (abs(weak["threshold_error_g"]) <= 30)
 
@@ -167,14 +167,26 @@ def test_bad_survival_options_are_one_line(args, name):
 
 
 @pytest.mark.core
-def test_the_shortfall_keeps_growing_past_the_euler_load():
-    """Past buckling the stress margin is -1 whatever the load; the shortfall must still follow the load."""
-    falls = [latch_survival(T44, reverse_shock_g=g) for g in (0.0, 50.0, 100.0, 200.0)]
-    assert all(s.stress_margin == -1 for s in falls)
-    shortfalls = [s.shortfall for s in falls]
-    assert shortfalls == sorted(shortfalls) and len(set(shortfalls)) == 4
+def test_the_shortfall_is_continuous_and_keeps_growing_through_the_euler_load():
+    """The secant stress diverges at P_cr; the margins are in load terms and must not jump there."""
+    loads = np.linspace(700.0, 780.0, 81)  # Design 2's reverse shocks around its Euler load at SF 1.5
+    checks = [latch_survival(D2, reverse_shock_g=g) for g in loads]
+    assert checks[0].buckling_margin > 0 > checks[-1].buckling_margin  # the range crosses buckling
+    shortfall = np.array([s.shortfall for s in checks])
+    assert np.all(np.diff(shortfall) > 0)  # grows with the load
+    assert np.max(np.abs(np.diff(shortfall))) < 3 * np.median(np.abs(np.diff(shortfall)))  # no jump
+    for s in checks:
+        assert s.stress_margin <= s.buckling_margin  # the eccentric column breaks before it buckles
     ok = latch_survival(D2)
     assert ok.shortfall == -min(ok.buckling_margin, ok.stress_margin) < 0
+
+
+@pytest.mark.core
+def test_a_thin_device_layer_buckles_out_of_plane():
+    thin = latch_survival(D2.replace(t=2e-6))  # wl 8 um in plane, t 2 um out of it
+    assert thin.euler_load == pytest.approx(math.pi**2 * D2.youngs_modulus * 8e-6 * (2e-6) ** 3 / 12
+                                            / (2 * D2.ll) ** 2, rel=1e-12)
+    assert thin.buckling_margin < 0 < latch_survival(D2).buckling_margin
 
 
 

@@ -10,7 +10,17 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["silicon_conductivity", "air_conductivity", "silicon_resistivity", "silicon_expansion", "shape_factor"]
+__all__ = ["silicon_conductivity", "air_conductivity", "silicon_resistivity", "silicon_expansion", "shape_factor",
+           "gas_conduction_factor", "ATMOSPHERE", "mean_free_path"]
+
+#: atmospheric pressure (Pa): where Eq 4.60's continuum air conductivity holds as the thesis used it
+ATMOSPHERE = 101325.0
+#: kinetic diameter of an air molecule (m): the hard-sphere mean free path of air
+AIR_DIAMETER = 3.66e-10
+#: the temperature-jump coefficient of the air-filled gap: (2 - a)/a 2 gamma / ((gamma + 1) Pr)
+#: with full accommodation a = 1, gamma = 1.4, Pr = 0.71
+TEMPERATURE_JUMP = 2 * 1.4 / (2.4 * 0.71)
+BOLTZMANN = 1.380649e-23
 
 
 def silicon_conductivity(T: Any) -> Any:
@@ -31,6 +41,28 @@ def silicon_resistivity(T: Any, rho0: float = 5.0e-5, slope: float = 4.7e-8, T0:
 def silicon_expansion(T: Any) -> Any:
     """alpha (1/K) = (3.725 (1 - exp(-5.88e-3 (T - 124))) + 5.548e-4 T) 1e-6, Eq 4.63 (A.2.1)."""
     return (3.725 * (1.0 - np.exp(-5.88e-3 * (T - 124.0))) + 5.548e-4 * T) * 1e-6
+
+
+def mean_free_path(T: Any, pressure: float) -> Any:
+    """lambda (m) = k_B T / (sqrt(2) pi d^2 p) of air (hard spheres): 68 nm at 298 K and 1 atm."""
+    return BOLTZMANN * T / (np.sqrt(2.0) * np.pi * AIR_DIAMETER**2 * pressure)
+
+
+def gas_conduction_factor(T: Any, pressure: float, gap: float) -> Any:
+    """The air gap's conduction at ``pressure`` relative to the atmosphere's (-).
+
+    Across a gap g comparable to the mean free path the gas conducts k / (1 + 2 beta Kn),
+    Kn = lambda / g (the temperature-jump form, continuum to transition regime; free-molecular
+    as Kn grows, where it falls as 1/Kn, i.e. with the pressure). Eq 4.60 is the thesis'
+    atmospheric conductivity, so the factor is normalised to 1 at :data:`ATMOSPHERE`: the
+    thesis' air results are unchanged, and the factor only says how much less a lower pressure
+    conducts (about 1/600 at 140 mTorr across the 2 um gap). The whole shape factor S of
+    Eq 4.58 is scaled alike, though its fringe paths (the h/50 and +1 terms) are longer than g
+    and rarefy later: the factor is a lower bound on the gas loss at low pressure.
+    """
+    kn = mean_free_path(T, pressure) / gap
+    kn_atm = mean_free_path(T, ATMOSPHERE) / gap
+    return (1.0 + 2.0 * TEMPERATURE_JUMP * kn_atm) / (1.0 + 2.0 * TEMPERATURE_JUMP * kn)
 
 
 def shape_factor(width: float, height: float, gap: float) -> float:

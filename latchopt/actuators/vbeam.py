@@ -54,7 +54,14 @@ from scipy.optimize import brentq
 
 from ..errors import DesignError, InputError
 from ..units import check_number, replace_fields, show
-from .materials import air_conductivity, shape_factor, silicon_conductivity, silicon_expansion
+from .materials import (
+    ATMOSPHERE,
+    air_conductivity,
+    gas_conduction_factor,
+    shape_factor,
+    silicon_conductivity,
+    silicon_expansion,
+)
 
 __all__ = [
     "VBeamActuator",
@@ -276,6 +283,7 @@ _FIELD_CHECKS: dict[str, dict[str, Any]] = {
     "resistivity_tc": dict(lo=0.0, hi=1.0),
     "ambient_temperature": dict(lo=1.0, hi=SILICON_MELTING_POINT, hi_open=True),
     "expansion_coefficient": dict(lo=0.0, hi=1e-3, lo_open=True),
+    "pressure": dict(lo=0.0, lo_open=True, hi=1e7, dimension="pressure"),
 }
 
 
@@ -305,6 +313,9 @@ class VBeamActuator:
     resistivity_tc : d rho / d T (ohm m / K), 4.7e-8 (Section 4.8)
     ambient_temperature : substrate, anchor and air temperature T_inf (K), 298 (A.2.1)
     expansion_coefficient : alpha (1/K); None (default) takes alpha(T) of Eq 4.63
+    pressure : gas pressure around the beam (Pa), 1 atm (the thesis' air); lower pressures scale
+        the air-gap loss by :func:`~.materials.gas_conduction_factor` (Section 2.4's vacuum
+        packaging: "the dominant loss mechanism is heat transfer through the air")
     """
 
     length: float = 1200e-6
@@ -319,6 +330,7 @@ class VBeamActuator:
     resistivity_tc: float = 4.7e-8
     ambient_temperature: float = 298.0
     expansion_coefficient: float | None = None
+    pressure: float = ATMOSPHERE
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -423,6 +435,8 @@ class VBeamActuator:
             T = T_inf + rise
             ks = silicon_conductivity(T)
             q = S * air_conductivity(T) / (self.gap * self.height)  # Eq 4.55 loss per kelvin
+            if self.pressure != ATMOSPHERE:  # rarefied gas in the gap (materials.gas_conduction_factor)
+                q = q * gas_conduction_factor(T, self.pressure, self.gap)
             rho = self.resistivity + self.resistivity_tc * rise
             bands = np.zeros((3, n))
             bands[1] = 2 * ks / dx**2 + q

@@ -57,12 +57,13 @@ def cmd_simulate(args) -> int:
         if args.model != "2dof" or criterion != "full":
             raise UserError(f"--closure times the flat-back contact of the 2dof model under criterion full (got "
                             f"--model {args.model}, criterion {criterion})")
-        from ..model.closure import MAX_WINDOW
+        from ..model.closure import MAX_DWELL
 
-        dwell = duration_option("--dwell", args.dwell if args.dwell is not None else "100us")
-        if dwell > MAX_WINDOW:
-            raise UserError(f"--dwell = {show(args.dwell)} is longer than the longest window searched, "
-                            f"{MAX_WINDOW:g} s")
+        text = args.dwell if args.dwell is not None else "100us"
+        dwell = duration_option("--dwell", text)
+        if dwell > MAX_DWELL:
+            raise UserError(f"--dwell = {show(text)} is longer than the longest dwell, {MAX_DWELL:g} s "
+                            "(a tenth of the longest window searched)")
     elif args.dwell is not None:
         raise UserError(f"--dwell = {show(args.dwell)} needs --closure")
     survival = _survival_options(args)
@@ -168,18 +169,27 @@ def _survival_options(args) -> dict | None:
         return None
     from ..model.survival import DEFAULT_SAFETY_FACTOR, FIXED_FREE, FRACTURE_STRESS
 
+    def given_or(value, default):
+        return default if value is None else value
+
     return dict(
-        reverse_shock_g=number("--reverse-shock", args.reverse_shock or "0", lo=0.0, hi=MAX_G),
-        effective_length_factor=number("--effective-length-factor", args.k_factor or str(FIXED_FREE), lo=0.1, hi=10.0),
-        safety_factor=number("--safety-factor", args.safety_factor or str(DEFAULT_SAFETY_FACTOR), lo=1.0, hi=100.0),
-        fracture_stress=number("--fracture-stress", args.fracture_stress or str(FRACTURE_STRESS), lo=1e6,
+        reverse_shock_g=number("--reverse-shock", given_or(args.reverse_shock, "0"), lo=0.0, hi=MAX_G),
+        effective_length_factor=number("--effective-length-factor", given_or(args.k_factor, str(FIXED_FREE)), lo=0.1,
+                                       hi=10.0),
+        safety_factor=number("--safety-factor", given_or(args.safety_factor, str(DEFAULT_SAFETY_FACTOR)), lo=1.0,
+                             hi=100.0),
+        fracture_stress=number("--fracture-stress", given_or(args.fracture_stress, str(FRACTURE_STRESS)), lo=1e6,
                                lo_open=True, hi=1e12, dimension="pressure"))
+
+
+SURVIVAL_SHOCK_FACTOR_TEXT = "1.2 x"
 
 
 def _survival_lines(s) -> list[str]:
     """The latch checks in the text output."""
     verdict = "latch survives" if s.survives else f"latch FAILS ({s.limited_by})"
-    shock = f", landing after {s.shock_g:g} g {s.landing_load * 1e6:.0f} uN" if s.shock_g == s.shock_g else ""
+    shock = (f", landing after {s.shock_g:g} g {s.landing_load * 1e6:.0f} uN" if s.landing_load == s.landing_load
+             else (f", {s.shock_g:g} g does not latch: no landing" if s.shock_g == s.shock_g else ""))
     return [f"  {verdict} (K {s.effective_length_factor:g}, safety factor {s.safety_factor:g}): buckling margin "
             f"{s.buckling_margin:+.3g}, stress margin {s.stress_margin:+.3g}",
             f"    loads per latch: preload {s.preload * 1e6:.1f} uN, reverse {s.reverse_shock_g:g} g "
@@ -245,12 +255,13 @@ def cmd_threshold(args) -> int:
     if 0.3 in results and 0.6 in results and results[0.3].latches and results[0.6].latches:
         s = friction_sensitivity(results[0.3].threshold_g, results[0.6].threshold_g)
     checks = None
-    if survival is not None:  # at the first friction's threshold: the event just above it
+    if survival is not None:  # the landing of a shock of 1.2 x the first friction's threshold (2dof full)
         from ..model.survival import latch_survival
+        from ..report.datasheet import SURVIVAL_SHOCK_FACTOR
 
         first = results[mus[0]]
-        checks = latch_survival(design, mu=mus[0], shock_g=first.bracket[1] if first.latches else None,
-                                pulse=pulse, **survival)
+        checks = latch_survival(design, mu=mus[0], pulse=pulse, **survival,
+                                shock_g=SURVIVAL_SHOCK_FACTOR * first.threshold_g if first.latches else None)
     if args.json:
         obj = {"design": args.design, "method": args.method, "criterion": criterion,
                "pulse": {"kind": pulse.kind, "duration_s": pulse.duration},
@@ -264,7 +275,8 @@ def cmd_threshold(args) -> int:
         if s is not None:
             emit(f"friction sensitivity S = T(0.6)/T(0.3) - 1 = {s:.4f}")
         if checks is not None:
-            emit(f"latch checks at mu = {mus[0]:g}, its threshold's latching bracket end:", *_survival_lines(checks))
+            emit(f"latch checks at mu = {mus[0]:g}, the landing after {SURVIVAL_SHOCK_FACTOR_TEXT} its threshold "
+                 "(simulated with the 2dof model, criterion full):", *_survival_lines(checks))
     return 0
 
 

@@ -23,10 +23,12 @@ Definitions (all times from the onset of the pulse, s):
 * ``sliding_losses`` and ``last_sliding_loss_time``: losses of contact while the mass slides
   past the latch (the latch "bounce" of Section 4.2.2 / Fig 4.9, before any closure).
 
-The times come from the recorded trajectory (one row per accepted step): a crossing of
-``ybar`` is placed by linear interpolation between the two rows around it, so each time is
-good to a fraction of a step (~2 us in the post-latch phase of Design 2) and an opening
-shorter than one step may be missed; ``max_step`` of :class:`Tolerances` bounds that.
+The times come from the recorded trajectory (one row per accepted step): a crossing is placed
+by linear interpolation between the two rows around it. The steps are short while the mass
+rings on the latch backs (the bounces' closed form holds to 3 %, tests/test_closure.py) and up
+to ``max_step`` (20 us) in free flight. A separation counts as an opening only beyond
+``min_gap`` (1 nm by default): the model's mass settles with sub-nm excursions that no real
+contact registers (with min_gap 0, Design 2's video case gains ~14 openings below 1 nm).
 """
 
 from __future__ import annotations
@@ -40,7 +42,8 @@ from .design import LumpedParameters, SensorDesign
 from .dynamics.simulate import DEFAULT_TOLERANCES, SimulationResult, Tolerances, simulate
 from .pulses import Pulse, half_sine
 
-__all__ = ["ClosureTiming", "closure_timing", "closed_intervals", "DEFAULT_DWELL", "damping_from_ratio"]
+__all__ = ["ClosureTiming", "closure_timing", "closed_intervals", "DEFAULT_DWELL", "DEFAULT_MIN_GAP", "MAX_DWELL",
+           "damping_from_ratio"]
 
 #: default dwell (s): a contact closed this long counts as closed. 100 us is ~10x the
 #: latched contact's half period (5 us for Design 2, kaxial against M) and ~3 % of the
@@ -48,6 +51,12 @@ __all__ = ["ClosureTiming", "closure_timing", "closed_intervals", "DEFAULT_DWELL
 DEFAULT_DWELL = 100e-6
 #: the longest post-latch window (s) searched for a closure before giving up
 MAX_WINDOW = 1.0
+#: the longest dwell (s): a tenth of the window, so a closure that starts late can still last it
+MAX_DWELL = 0.1
+#: default separation (m) that opens the contact: 1 nm, the roughness scale of sputtered metal
+#: films; the model's mass rings on the latch backs with sub-nm excursions that no real contact
+#: would register as an opening
+DEFAULT_MIN_GAP = 1e-9
 
 
 @dataclass(frozen=True)
@@ -150,17 +159,22 @@ def _sliding_losses(r: SimulationResult) -> float:
 
 def closure_timing(design: SensorDesign | LumpedParameters, accel_g: float, mu: float = 0.3, *,
                    pulse: Pulse | None = None, dwell: float = DEFAULT_DWELL, damping: float = 0.0,
-                   window: float | None = None, tolerances: Tolerances = DEFAULT_TOLERANCES) -> ClosureTiming:
+                   window: float | None = None, min_gap: float = DEFAULT_MIN_GAP,
+                   tolerances: Tolerances = DEFAULT_TOLERANCES) -> ClosureTiming:
     """Simulate one shock (2DOF, full criterion) and time the electrical closure after it.
 
-    ``dwell`` (s, > 0) is how long a contact must stay closed to count. ``window`` (s) is the
+    ``dwell`` (s, > 0) is how long a contact must stay closed to count; ``min_gap`` (m, >= 0)
+    the separation that opens it (the contact is closed while y < ybar + min_gap). ``window`` (s) is the
     post-latch time simulated after the pulse; by default the pulse end + 10 sensor periods,
     extended fourfold (up to :data:`MAX_WINDOW`) until a closure of ``dwell`` is found. The
     other arguments are those of :func:`~latchopt.model.dynamics.simulate.simulate`.
     """
     if isinstance(dwell, bool) or not isinstance(dwell, (int, float, np.floating)) or not math.isfinite(dwell) \
-            or not 0.0 < dwell <= MAX_WINDOW:
-        raise ValueError(f"dwell = {dwell!r} must be a time in s, > 0 and <= {MAX_WINDOW:g}")
+            or not 0.0 < dwell <= MAX_DWELL:
+        raise ValueError(f"dwell = {dwell!r} must be a time in s, > 0 and <= {MAX_DWELL:g}")
+    if isinstance(min_gap, bool) or not isinstance(min_gap, (int, float, np.floating)) \
+            or not math.isfinite(min_gap) or not 0.0 <= min_gap <= 1e-6:
+        raise ValueError(f"min_gap = {min_gap!r} must be a length in m, >= 0 and <= 1e-6")
     pulse = pulse if pulse is not None else half_sine()
     lp = design if isinstance(design, LumpedParameters) else design.lumped()
     period = 1.0 / lp.natural_frequency
@@ -179,7 +193,7 @@ def closure_timing(design: SensorDesign | LumpedParameters, accel_g: float, mu: 
         tr = r.trajectory
         assert tr is not None
         post = tr[tr["phase"] == "post-latch"]
-        intervals = closed_intervals(post["t"].to_numpy(), post["y"].to_numpy(), r.ybar)
+        intervals = closed_intervals(post["t"].to_numpy(), post["y"].to_numpy(), r.ybar + min_gap)
         lasting = [i for i, (a, b) in enumerate(intervals) if b - a >= dwell]
         if lasting or window is not None or end >= MAX_WINDOW:
             break

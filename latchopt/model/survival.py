@@ -1,8 +1,8 @@
 """Does the latch survive? The latch as a column and a beam: buckling and fracture checks.
 
 Geometry (Section 2.1, Fig 2.2 as the mask draws it, :mod:`latchopt.mask.geometry`): each
-latch is a cantilever ll x wl x t, fixed at its anchor, running along the sensing axis y
-toward the incoming mass, with a quarter-disc tip of radius r. The mass passes the tip's
+latch is a cantilever ll x wl x t along the sensing axis y, fixed at its anchor on the side the
+mass comes from, its quarter-disc tip (radius r) toward the mass's latched position. The mass passes the tip's
 rounded face, travelling +y, and then rests on the tip's flat back (Section 2.1: "the mass
 comes to rest against the flat back surface of the latches"), pushing it back toward the
 anchor: A.2.5 ``shock_final`` loads the latch along its axis (``kaxial (y - ybar)`` for
@@ -28,18 +28,22 @@ Loads, per latch (the two engaged latches share the mass equally, as A.2.5's fac
 * ``landing``: the peak of kaxial (ybar - y) when the mass lands on the latch backs after a
   forward shock, from the simulated trajectory (the transient contact force).
 
-Buckling is checked against the static loads (preload, reverse shock). The landing is an
-impact: it lasts half a period of the mass on 2 kaxial (pi / sqrt((k + 2 kaxial) / M),
-~5 us for Design 2), a tenth of the latch's own lateral period (sqrt(m / kl): 53 us measured
-for Design 2, Table 3.3), too short for the column to bow out, so the static Euler load does
-not bound it (dynamic buckling needs the load held for a good part of the lateral period).
-The thesis' evidence agrees: Designs 1 and 2 latched hundreds of times (Section 3.1, Fig
-3.7-3.8, 93 reset cycles) although their simulated landing loads exceed their fixed-free
-Euler loads several times over. The landing enters the stress check, unamplified.
+Buckling is checked against the static loads (preload, reverse shock), about the weaker axis
+(in plane, wl, or out of plane, t). The landing is an impact: it lasts half a period of the
+mass on 2 kaxial (pi / sqrt((k + 2 kaxial) / M), ~5 us for Design 2), a sixth of the latch's
+own lateral period (2 pi sqrt(m / kl): 31 us as designed, 53 us measured, Table 3.3), too
+short for a column loaded a few times past its Euler load to bow out, so the static Euler load
+does not bound it. The thesis' evidence agrees: Design 1 and 2 sensors latched over 50 times
+each (Fig 3.7-3.8; 93 reset cycles, Fig 3.16) although their simulated landing loads exceed
+their fixed-free Euler loads several times over. The landing enters the stress check,
+unamplified. That is not conservative far beyond the Euler load: a one-mode estimate for
+Design 1 at 300 g (landing 22 x Euler) bows the latch to ~3.6 x its static deflection.
 
 Stresses (each x ``safety_factor`` on the load): the eccentric column at the largest static
 load, sigma = P / A + (P e c / I) sec((pi / 2) sqrt(P / P_cr)) (infinite at and beyond
-P_cr); the landing, P / A + P e c / I; and the latch bent while the mass slides past,
+P_cr), compared as a load (the load P_f at which it reaches the strength, so the margin stays
+continuous through P_cr); the landing, P / A + P e c / I; and the latch bent while the mass
+slides past,
 sigma = 3 E c x_max / ll^2 (the cantilever's root stress at the largest tip deflection
 x_max of the simulation, the static shape of Eq 4.30's kl = 3 E I / ll^3).
 Against the fracture strength of 7 GPa that Section 4.8 takes for silicon (ref 67); DRIE
@@ -68,6 +72,8 @@ FIXED_FREE = 2.0
 FIXED_PINNED = 0.699
 #: loads and stresses are multiplied by this before they are compared with the limits
 DEFAULT_SAFETY_FACTOR = 1.5
+#: the largest shock (g) the checks take: the specs' largest amplitude
+MAX_SHOCK_G = 1e6
 
 
 @dataclass(frozen=True)
@@ -85,8 +91,10 @@ class LatchSurvival:
     column_stress : eccentric-column stress at the largest static load (Pa; inf: buckled)
     landing_stress : stress of the landing impact, unamplified (Pa; NaN: not simulated)
     bending_stress : root stress of the latch bent to max_deflection (Pa; NaN: not simulated)
-    buckling_margin : euler_load / (safety_factor x largest static load) - 1
-    stress_margin : fracture_stress / (the largest stress at safety_factor x its load) - 1
+    buckling_margin : euler_load / (safety_factor x largest static load) - 1 (the weaker axis)
+    stress_margin : the smallest of the column's load margin P_f / (safety_factor x static load)
+        - 1, P_f the load whose secant stress is the fracture strength, and of the landing's and
+        the bend's fracture_stress / (their stress at safety_factor x the load) - 1
     limited_by : "buckling", "stress" or "" (both margins > 0)
     shortfall : -min(buckling margin, stress margin) (< 0 survives); a column past its Euler
         load has an infinite stress (stress margin -1 whatever the load), so there the
@@ -138,6 +146,16 @@ class LatchSurvival:
                 "shock_g": self.shock_g}
 
 
+def _fracture_load(p_cr: float, area: float, ecc: float, c: float, inertia: float, sigma_f: float) -> float:
+    """The load (N) at which the eccentric column's secant stress reaches ``sigma_f`` (< P_cr)."""
+    from scipy.optimize import brentq
+
+    if _column_stress(p_cr * (1 - 1e-12), p_cr, area, ecc, c, inertia) <= sigma_f:
+        return p_cr
+    return float(brentq(lambda p: _column_stress(p, p_cr, area, ecc, c, inertia) - sigma_f, 0.0, p_cr * (1 - 1e-12),
+                        xtol=1e-15, rtol=1e-12))
+
+
 def _column_stress(p: float, p_cr: float, area: float, ecc: float, c: float, inertia: float) -> float:
     """Secant formula of an eccentric column (Pa): P/A + (P e c / I) sec((pi/2) sqrt(P/P_cr))."""
     if p <= 0:
@@ -161,18 +179,19 @@ def latch_survival(design: SensorDesign, *, mu: float = 0.3, shock_g: float | No
     if not isinstance(design, SensorDesign):
         raise ValueError(f"design must be a SensorDesign (got {design!r})")
     mu = check_number("mu", mu, lo=0.0, hi=10.0)
-    reverse_shock_g = check_number("reverse_shock_g", reverse_shock_g, lo=0.0, hi=1e5)
+    reverse_shock_g = check_number("reverse_shock_g", reverse_shock_g, lo=0.0, hi=MAX_SHOCK_G)
     k_eff = check_number("effective_length_factor", effective_length_factor, lo=0.1, hi=10.0)
     sf = check_number("safety_factor", safety_factor, lo=1.0, hi=100.0)
     sigma_f = check_number("fracture_stress", fracture_stress, lo=1e6, hi=1e12, lo_open=True)
     if shock_g is not None:
-        shock_g = check_number("shock_g", shock_g, lo=0.0, hi=1e5, lo_open=True)
+        shock_g = check_number("shock_g", shock_g, lo=0.0, hi=MAX_SHOCK_G, lo_open=True)
     lp = design.lumped()
     built = design.fabricated() if design.etch_bias else design  # the as-built latch section
     E, t, wl, ll = design.youngs_modulus, built.t, built.wl, built.ll
-    inertia = t * wl**3 / 12  # Eq 4.30's section: kl = 3 E I / ll^3
+    inertia = t * wl**3 / 12  # in plane, Eq 4.30's section: kl = 3 E I / ll^3
     area, c = wl * t, wl / 2
-    p_cr = math.pi**2 * E * inertia / (k_eff * ll) ** 2
+    # the column buckles about its weaker axis: in plane (wl) or out of it (t) for a thin layer
+    p_cr = math.pi**2 * E * min(inertia, wl * t**3 / 12) / (k_eff * ll) ** 2
     ecc = (lp.r + lp.di) / 2 + wl / 2
     y_l = 2 * lp.kaxial * lp.ybar / (lp.k + 2 * lp.kaxial)  # A.2.5 shock_final at rest
     preload = lp.k * y_l / 2
@@ -196,16 +215,19 @@ def latch_survival(design: SensorDesign, *, mu: float = 0.3, shock_g: float | No
             q = lp.r + lp.di + sliding["x"].to_numpy()
             sin = pp / (pp**2 + q**2) ** 0.5
             tension = float((sliding["F_N"].to_numpy() * sin).max())
-        landing = float(max(0.0, (lp.kaxial * (lp.ybar - post["y"])).max())) if len(post) and r.latched else 0.0
+        if len(post) and r.latched:  # no landing when the shock does not latch
+            landing = float(max(0.0, (lp.kaxial * (lp.ybar - post["y"])).max()))
     p_static = max(preload, reverse)
-    column = _column_stress(sf * p_static, p_cr, area, ecc, c, inertia)
-    impact = sf * (landing / area + landing * ecc * c / inertia) if landing == landing else 0.0
-    stress = max(column, impact, sf * bending if bending == bending else 0.0)
     buckling_margin = p_cr / (sf * p_static) - 1 if p_static > 0 else math.inf
-    stress_margin = sigma_f / stress - 1 if stress > 0 else math.inf
-    # the other stresses: what a buckled column's infinite stress hides (the shortfall's)
+    # the eccentric column as a load margin: the load P_f whose secant stress reaches the
+    # fracture strength (P_f < P_cr), against the factored static load. In load terms it stays
+    # finite and continuous through the Euler load, where the stress itself diverges
+    p_f = _fracture_load(p_cr, area, ecc, c, inertia, sigma_f)
+    column_margin = p_f / (sf * p_static) - 1 if p_static > 0 else math.inf
+    impact = sf * (landing / area + landing * ecc * c / inertia) if landing == landing else 0.0
     other = max(impact, sf * bending if bending == bending else 0.0)
     other_margin = sigma_f / other - 1 if other > 0 else math.inf
+    stress_margin = min(column_margin, other_margin)
     limited = "buckling" if buckling_margin <= 0 else ("stress" if stress_margin <= 0 else "")
     return LatchSurvival(
         preload=preload, reverse_load=reverse, landing_load=landing, tension_load=tension,
@@ -213,6 +235,6 @@ def latch_survival(design: SensorDesign, *, mu: float = 0.3, shock_g: float | No
         column_stress=_column_stress(p_static, p_cr, area, ecc, c, inertia),
         landing_stress=impact / sf if landing == landing else math.nan, bending_stress=bending,
         buckling_margin=buckling_margin, stress_margin=stress_margin, limited_by=limited,
-        shortfall=-min(buckling_margin, stress_margin if math.isfinite(column) else other_margin),
+        shortfall=-min(buckling_margin, stress_margin),
         effective_length_factor=k_eff, safety_factor=sf, fracture_stress=sigma_f,
         reverse_shock_g=reverse_shock_g, shock_g=math.nan if shock_g is None else shock_g)

@@ -425,7 +425,7 @@ _p("closure.shock_factor", "number", "the shock whose electrical closure is time
    "(latchopt.model.closure; a [closure] table or the closure_time objective turns it on)", default=1.2, lo=1.0,
    hi=10.0, field="closure")
 _p("closure.dwell", "number", "how long the contact must stay closed to count as closure", default=100e-6,
-   dimension="time", lo=0.0, lo_open=True, hi=1.0, field="closure")
+   dimension="time", lo=0.0, lo_open=True, hi=0.1, field="closure")
 _p("survival.reverse_shock_g", "number", "the rated reverse shock on the latched mass, toward the latches "
    "(latchopt.model.survival)", default=0.0, unit="g", lo=0.0, hi=MAX_G, field="survival")
 _p("survival.shock_factor", "number", "the forward shock simulated for the landing and the sliding bend, as a "
