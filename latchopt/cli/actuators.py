@@ -347,10 +347,25 @@ def cmd_reset(args) -> int:
             raise UserError(f"--actuator = {show(name)}: choose one of {', '.join(ACTUATORS)}")
     mu = check_number("--mu", args.mu, lo=0.0, hi=5.0, error=UserError)
     # the reset check's own range: above the 298 K ambient, below silicon's melting point
-    limit = check_number("--peak-temperature-limit", args.peak_temperature_limit or PLASTIC_LIMIT, lo=298.0,
-                         lo_open=True, hi=1687.0, hi_open=True, error=UserError)
+    limit = check_number("--peak-temperature-limit",
+                         PLASTIC_LIMIT if args.peak_temperature_limit is None else args.peak_temperature_limit,
+                         lo=298.0, lo_open=True, hi=1687.0, hi_open=True, error=UserError)
+    vbeam: dict = {}
+    if args.pressure is not None:
+        vbeam["pressure"] = check_number("--pressure", args.pressure, lo=0.0, lo_open=True, hi=1e7,
+                                         dimension="pressure", error=UserError)
+    if args.vbeam_resistivity is not None:
+        vbeam["resistivity"] = check_number("--vbeam-resistivity", args.vbeam_resistivity, lo=0.0, lo_open=True,
+                                            hi=1e3, error=UserError)
+    if vbeam and "vbeam-thesis" not in names:
+        raise UserError(f"--pressure and --vbeam-resistivity set the V-beam; --actuator {' '.join(names)} has none")
     design = read_design(args)
-    checks = [reset_check(design, actuator_named(n), mu=mu, peak_temperature_limit=limit,
+
+    def actuator(name: str):
+        act = actuator_named(name)
+        return act.replace(**vbeam) if vbeam and name == "vbeam-thesis" else act
+
+    checks = [reset_check(design, actuator(n), mu=mu, peak_temperature_limit=limit,
                           check_buckling=not args.no_buckling_check) for n in names]
     if args.json:
         emit(json.dumps([{"design": args.design, "actuator": n, "resettable": c.resettable,
@@ -409,5 +424,11 @@ def add_commands(sub) -> None:
                    help="hottest the actuator may get, K [823.15: 550 C, plastic deformation, Section 4.8]")
     p.add_argument("--no-buckling-check", action="store_true",
                    help="do not require the actuator beams to stay below their Euler load")
+    p.add_argument("--pressure", default=None,
+                   help="gas pressure around the V-beam, Pa or with a unit (18.7Pa: 140 mTorr) [1 atm, the "
+                        "thesis' air]")
+    p.add_argument("--vbeam-resistivity", default=None,
+                   help="the V-beam's resistivity at 298 K, ohm m [5e-5, A.2.1; 3.34e-5 fits Section 2.4's 15 V at "
+                        "108 mA: docs/reset-demonstration.md]")
     p.add_argument("--json", action="store_true", help="print a JSON list, one object per actuator")
     p.set_defaults(func=cmd_reset)

@@ -1,0 +1,86 @@
+"""The V-beam reset against the thesis' demonstration (Section 2.4; docs/reset-demonstration.md)."""
+
+import math
+
+import pytest
+from scipy.optimize import brentq
+
+from latchopt import SensorDesign
+from latchopt.actuators.materials import ATMOSPHERE, gas_conduction_factor, mean_free_path
+from latchopt.actuators.reset import reset_check
+from latchopt.actuators.vbeam import VBeamActuator
+from latchopt.errors import DesignError, InputError
+
+LOW_PRESSURE = 0.140 * 133.322  # 140 mTorr (Pa)
+
+
+@pytest.mark.core
+def test_the_gas_factor_is_one_at_the_atmosphere_and_proportional_to_pressure_in_the_free_molecular_limit():
+    assert mean_free_path(298.0, ATMOSPHERE) == pytest.approx(68e-9, rel=0.03)  # air, hard spheres
+    assert gas_conduction_factor(600.0, ATMOSPHERE, 2e-6) == 1.0
+    low = [gas_conduction_factor(600.0, p, 2e-6) for p in (1.0, 0.1, 0.01)]
+    assert low[0] / low[1] == pytest.approx(10.0, rel=1e-3) and low[1] / low[2] == pytest.approx(10.0, rel=1e-4)
+    assert 0 < gas_conduction_factor(600.0, LOW_PRESSURE, 2e-6) < 1e-2
+
+
+@pytest.mark.core
+def test_the_default_pressure_changes_nothing():
+    a, b = VBeamActuator(), VBeamActuator(pressure=ATMOSPHERE)
+    assert a.operate(0.05).voltage == b.operate(0.05).voltage
+    assert VBeamActuator(pressure=1000.0).operate(0.02).max_temperature > a.operate(0.02).max_temperature
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, math.nan, "1 m"])
+def test_a_bad_pressure_is_refused(bad):
+    with pytest.raises((DesignError, InputError)):
+        VBeamActuator(pressure=bad)
+
+
+@pytest.fixture(scope="module")
+def fitted():
+    """rho0 fitted at the air point, 15 V at 108 mA (Section 2.4)."""
+    base = VBeamActuator()
+    rho = brentq(lambda r: base.replace(resistivity=r).operate(0.108).voltage - 15.0, 1e-5, 6e-5, xtol=1e-12)
+    return base.replace(resistivity=rho)
+
+
+def test_the_air_point_fits_and_the_reset_current_is_within_15_percent_of_108_ma(fitted):
+    assert fitted.resistivity == pytest.approx(3.344e-5, rel=1e-3)
+    c = reset_check(SensorDesign.named("design2"), fitted, mu=0.3)
+    # the figures reached: 114.2 mA (within 15 % of the demonstrated 108 mA), verdict "no" from the
+    # 823 K steady peak limit (1021 K): docs/reset-demonstration.md, left as is
+    assert abs(c.min_current / 0.108 - 1) < 0.15
+    assert not c.resettable and c.limited_by == "peak_temperature_limit"
+    assert c.min_peak_temperature == pytest.approx(1021, abs=5)
+
+
+def test_the_140_mtorr_prediction_misses_the_measured_50_ma(fitted):
+    air = fitted.operate(0.108)
+    low = fitted.replace(pressure=LOW_PRESSURE)
+
+    def gap(i):
+        try:
+            return low.operate(i).expansion - air.expansion
+        except InputError:
+            return 1.0
+
+    predicted = brentq(gap, 1e-3, 0.108, xtol=1e-7)
+    # the figure reached: 25.4 mA for the air point's stroke against the measured 50 mA: the model's
+    # low-pressure heat balance lacks a path (docs/reset-demonstration.md); pinned so a model
+    # change that moves it is seen
+    assert predicted == pytest.approx(25.4e-3, rel=0.01)
+    assert predicted < 0.5 * 0.050 * 1.1
+    c = reset_check(SensorDesign.named("design2"), low, mu=0.3)
+    assert not c.resettable and c.limited_by == "model"
+
+
+def test_the_reset_command_takes_the_pressure_and_resistivity():
+    from conftest import cli
+
+    r = cli("reset", "--design", "design2", "--actuator", "vbeam-thesis", "--vbeam-resistivity", "3.344e-5")
+    assert r.returncode == 0 and "114." in r.stdout, r.stdout
+    for args, name in ((["--pressure", "0"], "--pressure"), (["--pressure", "-5Pa"], "--pressure"),
+                       (["--pressure", "1um"], "--pressure"), (["--vbeam-resistivity", "nan"], "--vbeam-resistivity"),
+                       (["--actuator", "rotational-thesis", "--pressure", "10Pa"], "--pressure")):
+        bad = cli("reset", *args)
+        assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and name in bad.stderr, bad.stderr
