@@ -149,6 +149,11 @@ def main() -> None:
         rows = {r: pd.read_parquet(ROOT / "runs" / r / "result.parquet").iloc[0]
                 for r in ("hybrid-friction", "hybrid-friction-survival")}
         s0, s1 = (rows[r]["friction_sensitivity"] for r in rows)
+        ev = pd.read_parquet(ROOT / "runs" / "hybrid-friction-survival" / "evaluations.parquet")
+        gens = pd.read_parquet(ROOT / "runs" / "hybrid-friction-survival" / "generations.parquet")
+        n_ev, n_ga = len(ev), int((ev.stage == "ga").sum())
+        n_local = int((gens.stage == "local").sum())
+        minutes = float(gens.elapsed_s.max()) / 60
         lines += [
             "",
             f"The friction optimum needs a latch far softer than its suspension: `hybrid-friction`'s kl is "
@@ -163,9 +168,10 @@ def main() -> None:
             "held by a stuck catch (K 0.699) the Euler load is 8.2x higher and the optimum could move back",
             "toward the soft latch; the default keeps the bound that holds whatever the catch does.",
             "",
-            "The run: 1024 evaluations (700 GA, 54 SLSQP batches), 8 min on 2 cores, started at commit",
-            "972bf18; the closure_time objective (c92359a) was committed while it ran and is not used by",
-            "its spec. `python -m latchopt verify runs/hybrid-friction-survival` agrees.",
+            f"The run: {n_ev} evaluations ({n_ga} GA, {n_local} SLSQP batches), {minutes:.0f} min on 2 cores,"
+            " regenerated with `--fresh`",
+            "at a2543c2 (the continuous column margin; the first archive, 972bf18, is in git history at eaaa297).",
+            "`python -m latchopt verify runs/hybrid-friction-survival` agrees.",
         ]
     Path(__file__).with_name("survival.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
