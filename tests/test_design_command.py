@@ -106,7 +106,8 @@ def test_with_a_bias_the_band_is_the_window_and_threshold_agrees(tmp_path):
     if not ev.feasible.any():
         assert sheet["chosen_as"] == "closest (infeasible)" and "No design found holds 250 +- 5 g" in r.stdout
     d = sheet["design"]
-    sets = [f"--set={k}={d[k]!r}" for k in ("Lf", "Wf", "Hm", "wl", "ll")]
+    sets = [f"--set={k}={d[k]!r}" for k in ("Lf", "Wf", "Hm", "wl", "ll", "youngs_modulus", "density",
+                                              "contact_modulus", "contact_poisson")]  # its material too
     for b, t in zip(band["etch_bias_m"], band["threshold_g"]["0.3"], strict=True):
         th = cli("threshold", *sets, f"--set=etch_bias={b!r}", "--pulse", "half-sine:2ms", "--mu", "0.3", "--json",
                  "--xtol", repr(sheet["xtol_g"]))
@@ -181,6 +182,7 @@ def test_the_default_tolerance_is_two_percent(tmp_path):
     assert 'kind = "step"' in problem and "window_g = 5.0" in problem and "bias_band" not in problem
     assert math.isclose(target["pulse"].duration, 3e-3)
     assert "[survival]" in problem and "reverse_shock_g = 250.0" in problem and "required = true" in problem
+    assert 'material = "silicon-110"' in problem  # new design problems name the physical preset
     args.no_survival = True
     assert "[survival]" not in _specs(args)[1]
     args.threshold = "1e5"

@@ -234,3 +234,38 @@ def test_the_euler_load_agrees_with_a_finite_difference_buckling_check(tip, k):
     inertia = T44.t * T44.wl**3 / 12
     fd = _fd_buckling_load(T44.youngs_modulus, inertia, T44.ll, tip)
     assert fd == pytest.approx(s.euler_load, rel=1e-3)  # K = 0.699 is the root 0.6992 to 3 digits
+
+
+# ---- material presets (issue 25: "the preset is an explicit spec key") ---------------------------
+def _with_material(tmp_path, name: str):
+    from latchopt.optimize.specs import load_problem
+
+    _problem(tmp_path, "")  # writes toy.toml
+    text = (tmp_path / "toy.toml").read_text().replace('base = "design2"', f'base = "design2"\nmaterial = "{name}"')
+    (tmp_path / "m.toml").write_text(text)
+    return load_problem(tmp_path / "m.toml")
+
+
+@pytest.mark.core
+def test_the_thesis_preset_is_the_default_and_the_physical_one_is_169_gpa(tmp_path):
+    from latchopt.model.design import MATERIALS
+
+    d2 = SensorDesign.named("design2")
+    assert d2.with_material("thesis-optimisation") == d2  # a design naming no material means the thesis set
+    si = d2.with_material("silicon-110")
+    assert si.youngs_modulus == 169e9 and si.contact_modulus == 169e9
+    assert set(MATERIALS) == {"thesis-optimisation", "silicon-110"}
+    plain = _problem(tmp_path, "")
+    for name, expect_same in (("thesis-optimisation", True), ("silicon-110", False)):
+        spec = _with_material(tmp_path, name)
+        assert (spec.to_dict()["base"] == plain.to_dict()["base"]) is expect_same, name
+        assert spec.base_design().youngs_modulus == MATERIALS[name]["youngs_modulus"]
+
+
+@pytest.mark.core
+def test_an_unknown_material_is_one_line(tmp_path):
+    from latchopt.optimize.specs import SpecError
+
+    with pytest.raises(SpecError, match="fixed.material") as exc:
+        _with_material(tmp_path, "steel")
+    assert "\n" not in str(exc.value) and "steel" in str(exc.value)

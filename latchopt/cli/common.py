@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from ..errors import DesignError, InputError
-from ..model.design import FIELD_DIMENSIONS, NAMED_DESIGNS, SensorDesign, check_field
+from ..model.design import FIELD_DIMENSIONS, MATERIALS, NAMED_DESIGNS, SensorDesign, check_field
 from ..model.dynamics.simulate import CRITERIA, MAX_FRICTION, MODELS
 from ..model.pulses import PULSE_SHAPES, Pulse, duration_from_text, pulse_from_text
 from ..optimize.specs import MAX_G, MAX_PULSE_DURATION
@@ -71,6 +71,12 @@ def read_design(args) -> SensorDesign:
             design = SensorDesign.named(name)
     except DesignError as exc:
         raise UserError(f"--design: {exc}") from None
+    material = getattr(args, "material", None)
+    if material is not None:
+        try:
+            design = design.with_material(material)
+        except DesignError as exc:
+            raise UserError(f"--material: {exc}") from None
     changes: dict[str, str] = {}
     for text in args.set or []:
         try:
@@ -233,6 +239,9 @@ def add_design_args(p: argparse.ArgumentParser) -> None:
                         "file [design2]")
     p.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="override a design field, SI or with units: Lf=2mm, wl=3um (repeatable)")
+    p.add_argument("--material", default=None, metavar="|".join(MATERIALS),
+                   help="a material preset, before --set: thesis-optimisation (E 160 GPa, the thesis numbers; the "
+                        "named designs' own) or silicon-110 (E 169 GPa, <110> silicon)")
     p.add_argument("--pulse", default="half-sine", metavar="KIND[:DURATION] | FILE.csv",
                    help=f"pulse: {', '.join(PULSE_SHAPES)}, optionally with a duration (half-sine:2.2ms),"
                         " or a CSV file of t (s), a samples [half-sine]")

@@ -32,6 +32,7 @@ import time
 from pathlib import Path
 
 from ..errors import InputError, LatchoptError
+from ..model.design import MATERIALS, PHYSICAL_MATERIAL
 from ..model.dynamics.simulate import CRITERIA, MAX_FRICTION
 from ..model.pulses import PULSE_SHAPES
 from ..report.datasheet import BAND_HALF_WIDTH
@@ -77,6 +78,9 @@ def add_commands(sub) -> None:
                    help="objectives, comma-separated (footprint, friction_sensitivity, threshold_spread, ...) "
                         "[footprint]")
     p.add_argument("--criterion", default="full", help=f"latch criterion: {' or '.join(CRITERIA)} [full]")
+    p.add_argument("--material", default=None, metavar="|".join(MATERIALS),
+                   help=f"the material preset [{PHYSICAL_MATERIAL}: E 169 GPa, <110> silicon; thesis-optimisation "
+                        "is the thesis' E 160 GPa set]")
     p.add_argument("--no-survival", action="store_true",
                    help="leave out the latch checks (by default a design whose latch buckles or breaks under its "
                         "preload, a reverse shock of the threshold, or its landing is infeasible: docs/survival.md)")
@@ -236,8 +240,12 @@ def _specs(args) -> tuple[str, str, str, dict]:
     except LatchoptError as exc:
         raise UserError(str(exc)) from None
     variables = "\n".join(f'{v} = "table4.3"' for v in VARIABLES)
-    fixed = 'base = "design2"' + (f"\netch_bias = {_toml(bias)}  # m: every threshold is of the as-built design"
-                                   if bias is not None else "")
+    material = getattr(args, "material", None) or PHYSICAL_MATERIAL
+    if material not in MATERIALS:
+        raise UserError(f"--material = {show(material)}: choose one of {', '.join(MATERIALS)}")
+    fixed = (f'base = "design2"\nmaterial = {_toml(material)}  # docs/specs.md: the E, density and contact of the '
+             'material' + (f"\netch_bias = {_toml(bias)}  # m: every threshold is of the as-built design"
+                           if bias is not None else ""))
     fab = ""
     if "threshold_spread" in objectives:
         fab = f"\n[fab]\nspread_bias = {_toml(list(band_biases(bias, half)))}  # m: the datasheet's band\n"

@@ -242,6 +242,12 @@ class SensorDesign:
             ) from None
         return cls(**values)
 
+    def with_material(self, name: str) -> "SensorDesign":
+        """This design with the fields of the material preset ``name`` (:data:`MATERIALS`)."""
+        if not isinstance(name, str) or name not in MATERIALS:
+            raise DesignError(f"unknown material {show(name)}; known materials: {', '.join(MATERIALS)}")
+        return self.replace(**MATERIALS[name])
+
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], base: "SensorDesign | None" = None) -> "SensorDesign":
         """Build from a mapping of SI values; unknown keys are an error. ``base`` gives defaults."""
@@ -483,6 +489,22 @@ NAMED_DESIGNS: dict[str, dict[str, Any]] = {
     "hybrid-friction-thesis": dict(t=20e-6, Lf=0.0017868397959318837, Wf=1.9587488917265737e-05,
                                    Hm=0.002999999999999999, wl=3.0000000000000005e-06, ll=0.0006),
 }
+
+#: material presets: the fields of SensorDesign they set. "thesis-optimisation" is the set of the
+#: optimisation and its thesis numbers (A.2.4/A.2.5: E = 160 GPa in the beams, 169 GPa in the
+#: Hertz contact of latchfr and A.3.2, rho 2330 kg/m^3): the defaults, so a design or spec that
+#: names no material means what it always did. "silicon-110" is single-crystal silicon with the
+#: beams along <110> of a (100) wafer: E = 169 GPa (Hopcroft, Nix and Kenny, "What is the
+#: Young's modulus of silicon?", J. Microelectromech. Syst. 19(2), 2010, Table III; the value the
+#: thesis itself uses in A.2.3, A.3.2 and Table 5.1), the same in the contact, rho 2329 kg/m^3;
+#: the contact's Poisson ratio stays A.3.2's 0.28 (silicon's in-plane value along <110> depends on
+#: the direction pair, 0.06-0.36, Hopcroft Table III)
+MATERIALS: dict[str, dict[str, float]] = {
+    "thesis-optimisation": dict(youngs_modulus=160e9, density=2330.0, contact_modulus=169e9, contact_poisson=0.28),
+    "silicon-110": dict(youngs_modulus=169e9, density=2329.0, contact_modulus=169e9, contact_poisson=0.28),
+}
+#: the preset new design problems name (the design command)
+PHYSICAL_MATERIAL = "silicon-110"
 
 #: names that were renamed: refused with the new name (runs/curves/hybrid-friction-thesis/curve.csv
 #: still says the name it was made under)

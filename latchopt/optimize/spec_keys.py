@@ -358,6 +358,9 @@ _p("objectives", "texts", "what is minimised, in order (one objective: GA; sever
 _p("variables.<name>", "bounds", "a searched design variable (Table 4.3's or etch_bias) with its SI bounds or "
    "unit strings; at least one", field="variables")
 _p("fixed.base", "text", "the named design every other field comes from", default="design2", field="base")
+_p("fixed.material", "text", "a material preset (model.design.MATERIALS): \"thesis-optimisation\" (E 160 GPa, "
+   "the thesis numbers; what a spec without it means) or \"silicon-110\" (E 169 GPa, <110> silicon)",
+   default=None, default_text="none: the base's fields", field="base")
 _p("fixed.<field>", "value", "a design field held at this value (SI or a unit string) instead of the base's",
    default_text="the base's", field="base")
 _p("pulse.kind", "text", "the shape of the shock pulse; \"sampled\" reads pulse.file", default="half-sine",

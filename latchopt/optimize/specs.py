@@ -335,8 +335,13 @@ def load_problem(path: str | Path) -> ProblemSpec:
         base = SensorDesign.named(base_name).to_dict()
     except DesignError as exc:
         raise SpecError(f"{where}: fixed.base: {exc}") from None
+    if "material" in fixed:  # a preset's fields, before the fields given one by one
+        try:
+            base = SensorDesign.from_dict(base).with_material(fixed["material"]).to_dict()
+        except DesignError as exc:
+            raise SpecError(f"{where}: fixed.material: {exc}") from None
     for k, v in fixed.items():
-        if k == "base":
+        if k in ("base", "material"):
             continue
         if k not in FIELD_DIMENSIONS:  # not base: to_dict() leaves out a zero etch_bias
             raise SpecError(f"{where}: fixed.{show_key(k)} is not a design field; "
