@@ -128,6 +128,8 @@ def cmd_calibrate(args) -> int:
                                           f"{cal.etch_bias_ci[1] * 1e6:.3f}] um")]
     lines += [f"  mu {c}: {v:.4f}, 95 % interval [{cal.mu_ci[c][0]:.4f}, {cal.mu_ci[c][1]:.4f}]"
               for c, v in cal.mu.items()]
+    lines.append("  (mu is model-effective: the friction that makes this model's thresholds match, with every "
+                 "other loss folded in; not a material constant of the contact)")
     lines.append(f"  fit: {cal.fit_quality}")
     lines.append(f"  chi2 {cal.chi2:.4g} on {cal.dof} degrees of freedom; residuals (fitted - measured):")
     lines += [f"    {d} {c}: measured {m:.3f} g, fitted {f:.3f} g, residual {f - m:+.3f} g"

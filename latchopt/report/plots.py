@@ -81,7 +81,7 @@ def plot_calibration(cal, path, title: str = ""):
     err = [[cal.mu[c] - cal.mu_ci[c][0] for c in conditions], [cal.mu_ci[c][1] - cal.mu[c] for c in conditions]]
     ax[1].errorbar(x, mu, yerr=err, fmt="o", capsize=4, color="C0")
     ax[1].set_xticks(list(x), conditions, rotation=20)
-    ax[1].set_ylabel("friction coefficient µ (95 % interval)")
+    ax[1].set_ylabel("model-effective friction µ (95 % interval)")
     bias = f"etch bias {cal.etch_bias * 1e6:.3f} µm" + (" (fixed)" if cal.bias_fixed else
                                                          f" [{cal.etch_bias_ci[0] * 1e6:.3f}, "
                                                          f"{cal.etch_bias_ci[1] * 1e6:.3f}]")
