@@ -142,6 +142,7 @@ def main() -> None:
     lines += fabricated_section()
     lines += video_section()
     lines += second_shock_section()
+    lines += gas_section()
     lines += actuator_section()
     Path(__file__).with_name("fidelity.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
@@ -468,6 +469,29 @@ def video_section() -> list[str]:
         "  that oscillation numerically. Our step control resolves it (docs/performance.md), so the",
         "  losses continue until the mass passes the latch.",
     ]
+    return out
+
+
+def gas_section() -> list[str]:
+    """Table 3.2's measured damping against the slide film under the mass (model.gas_damping)."""
+    from latchopt.model.gas_damping import gas_damping
+
+    rows = []
+    for name, k_meas, z_meas in (("design1", 0.412, 0.102), ("design2", 0.907, 0.045)):
+        d = SensorDesign.named(name)
+        z = gas_damping(d) / (2 * math.sqrt(k_meas * d.lumped().M))
+        t0 = latch_threshold(d, 0.3).threshold_g
+        t1 = latch_threshold(d, 0.3, damping=gas_damping(d)).threshold_g
+        rows.append((f"{name}: damping ratio (Table 3.2, harmonic Q)", f"{z_meas:g}", f"{z:.3f}",
+                     f"{(z / z_meas - 1) * 100:+.0f} %; the film only, nothing fitted"))
+        rows.append((f"{name}: T(0.3), 5.9 ms, without / with the film", "no damping in the thesis runs",
+                     f"{t0:.2f} / {t1:.2f} g", f"{(t1 / t0 - 1) * 100:+.1f} %"))
+    out = ["", "## Gas damping (Section 6.3's open question; Table 3.2)", "",
+           "`python -m latchopt threshold --design design2 --mu 0.3 --gas-damping [--pressure 18.67Pa]`: the",
+           "Couette slide film under the mass across the 2 um gap, with slip (latchopt.model.gas_damping), at the",
+           "measured k of Table 3.2. Off by default: the thesis' thresholds have no damping.", "",
+           "| case | thesis | latchopt | note |", "|---|---|---|---|"]
+    out += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
     return out
 
 

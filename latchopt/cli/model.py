@@ -66,6 +66,10 @@ def cmd_simulate(args) -> int:
                             "(a tenth of the longest window searched)")
     elif args.dwell is not None:
         raise UserError(f"--dwell = {show(args.dwell)} needs --closure")
+    gas = _gas_damping(args, design)
+    if gas and damping:
+        raise UserError("--gas-damping and --damping (or --damping-ratio) both set the mass damping; give one")
+    damping += gas
     survival = _survival_options(args)
     want = plot is not None or csv is not None or args.trajectory
     try:
@@ -158,6 +162,23 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+def _gas_damping(args, design) -> float:
+    """The slide-film damping of --gas-damping (N s/m; 0 without it), its options checked."""
+    if not args.gas_damping:
+        for option, value in (("--pressure", args.pressure), ("--substrate-gap", args.substrate_gap)):
+            if value is not None:
+                raise UserError(f"{option} = {show(value)} needs --gas-damping")
+        return 0.0
+    from ..actuators.materials import ATMOSPHERE
+    from ..model.gas_damping import SUBSTRATE_GAP, gas_damping
+
+    pressure = (ATMOSPHERE if args.pressure is None else
+                number("--pressure", args.pressure, lo=0.0, lo_open=True, hi=1e7, dimension="pressure"))
+    gap = (SUBSTRATE_GAP if args.substrate_gap is None else
+           number("--substrate-gap", args.substrate_gap, lo=1e-8, hi=1e-3, dimension="length"))
+    return gas_damping(design, pressure=pressure, gap=gap)
+
+
 def _survival_options(args) -> dict | None:
     """The latch-check options (--survival ...), checked; None without --survival."""
     given = [o for o, v in (("--reverse-shock", args.reverse_shock), ("--effective-length-factor", args.k_factor),
@@ -234,13 +255,14 @@ def cmd_threshold(args) -> int:
     except ValueError as exc:
         raise UserError(f"--method {args.method}: {exc}") from None
     survival = _survival_options(args)
+    damping = _gas_damping(args, design)
     results = {}
     if not args.json:
         emit(f"{args.design}: {describe_pulse(pulse)} pulse, {args.model}, criterion {criterion}")
     for mu in mus:
         try:
             r = latch_threshold(design, mu, pulse=pulse, model=args.model, method=args.method,
-                                xtol_g=xtol, guess_g=guess, max_g=max_g, criterion=criterion)
+                                xtol_g=xtol, guess_g=guess, max_g=max_g, criterion=criterion, damping=damping)
         except ValueError as exc:
             raise UserError(str(exc)) from None
         results[mu] = r
@@ -263,7 +285,7 @@ def cmd_threshold(args) -> int:
         checks = latch_survival(design, mu=mus[0], pulse=pulse, **survival,
                                 shock_g=SURVIVAL_SHOCK_FACTOR * first.threshold_g if first.latches else None)
     if args.json:
-        obj = {"design": args.design, "method": args.method, "criterion": criterion,
+        obj = {"design": args.design, "method": args.method, "criterion": criterion, "damping_N_s_m": damping,
                "pulse": {"kind": pulse.kind, "duration_s": pulse.duration},
                "thresholds": {f"{mu:g}": r.to_dict() for mu, r in results.items()}}
         if s is not None:
@@ -375,6 +397,16 @@ def cmd_curve(args) -> int:
     return 0
 
 
+def add_gas_args(p) -> None:
+    """The gas damping options (latchopt.model.gas_damping) of simulate and threshold."""
+    p.add_argument("--gas-damping", action="store_true",
+                   help="damp the mass by the gas film under it (Couette slide film with slip; off in the thesis "
+                        "runs; Table 3.2's measured damping within 20 %%)")
+    p.add_argument("--pressure", default=None, help="with --gas-damping: the gas pressure, Pa or with a unit [1 atm]")
+    p.add_argument("--substrate-gap", default=None,
+                   help="with --gas-damping: the gap under the mass, m or with a unit [2um, the buried oxide]")
+
+
 def add_survival_args(p, shock: str) -> None:
     """The latch-check options (latchopt.model.survival) of simulate and threshold."""
     p.add_argument("--survival", action="store_true",
@@ -408,6 +440,7 @@ def add_commands(sub) -> None:
                    help="write a trajectory plot (mass, latch, contact force; with --closure the closure plot) to "
                         "a .png, .pdf or .svg file")
     add_survival_args(p, "this shock")
+    add_gas_args(p)
     p.add_argument("--csv", metavar="CSV", help="write the trajectory (t, y, v, x, u, F_N, phase; SI) to a .csv file")
     p.add_argument("--trajectory", action="store_true",
                    help="print the trajectory (t, y, v, x, u, F_N, phase; SI): as CSV rows after the summary, or "
@@ -425,6 +458,7 @@ def add_commands(sub) -> None:
                    help="starting guess in g [the 1DOF single-factor threshold; 100 for --method thesis]")
     p.add_argument("--max-g", default="1000", help=f"largest amplitude tried, at most {MAX_G:g} [1000]")
     add_survival_args(p, "the first --mu's threshold")
+    add_gas_args(p)
     p.set_defaults(func=cmd_threshold)
 
     p = sub.add_parser("second-shock", help="a second shock on a latched sensor: the level that opens the contact, "

@@ -1,0 +1,57 @@
+"""Gas damping of the proof mass (latchopt.model.gas_damping): closed forms, Table 3.2, CLI."""
+
+import math
+
+import pytest
+
+from latchopt import SensorDesign, latch_threshold
+from latchopt.actuators.materials import mean_free_path
+from latchopt.model.gas_damping import AIR_VISCOSITY, gas_damping
+
+D1, D2 = SensorDesign.named("design1"), SensorDesign.named("design2")
+
+
+@pytest.mark.core
+def test_the_slide_film_is_couette_with_slip():
+    area = D2.proof_mass_area
+    wide = gas_damping(D2, gap=1e-3)  # Kn ~ 7e-5: the continuum film
+    assert wide == pytest.approx(AIR_VISCOSITY * area / 1e-3, rel=2e-4)
+    kn = float(mean_free_path(298.0, 101325.0)) / 2e-6
+    assert gas_damping(D2) == pytest.approx(AIR_VISCOSITY * area / 2e-6 / (1 + 2 * kn), rel=1e-12)
+    low = [gas_damping(D2, pressure=p) for p in (1.0, 0.1)]  # free molecular: in proportion to p
+    assert low[0] / low[1] == pytest.approx(10.0, rel=1e-3)
+    assert gas_damping(D2, top_gap=2e-6) == pytest.approx(2 * gas_damping(D2))
+
+
+@pytest.mark.core
+@pytest.mark.parametrize("design, k_measured, zeta_measured", [(D1, 0.412, 0.102), (D2, 0.907, 0.045)])
+def test_the_film_accounts_for_the_measured_damping_of_table_3_2(design, k_measured, zeta_measured):
+    """No parameter fitted: the 2 um film under the mass gives 0.083 and 0.049 against 0.102 and 0.045."""
+    zeta = gas_damping(design) / (2 * math.sqrt(k_measured * design.lumped().M))
+    assert zeta == pytest.approx(zeta_measured, rel=0.25)
+
+
+def test_damping_raises_the_threshold_and_vacuum_takes_it_away():
+    free = latch_threshold(D2, 0.3).threshold_g
+    air = latch_threshold(D2, 0.3, damping=gas_damping(D2)).threshold_g
+    vac = latch_threshold(D2, 0.3, damping=gas_damping(D2, pressure=1e-3)).threshold_g
+    assert air > free + 1.0 and abs(vac - free) < 0.02
+
+
+@pytest.mark.core
+@pytest.mark.parametrize("bad", [dict(pressure=0.0), dict(pressure=-1.0), dict(gap=0.0), dict(gap="2 s"),
+                                 dict(top_gap=-1e-6), dict(temperature=math.nan)])
+def test_bad_gas_arguments_are_refused(bad):
+    with pytest.raises(ValueError):
+        gas_damping(D2, **bad)
+
+
+@pytest.mark.parametrize("args, name", [
+    (["--gas-damping", "--pressure", "0"], "--pressure"), (["--gas-damping", "--pressure", "5um"], "--pressure"),
+    (["--gas-damping", "--substrate-gap", "-1um"], "--substrate-gap"), (["--pressure", "1Pa"], "--pressure"),
+])
+def test_bad_gas_options_are_one_line(args, name):
+    from conftest import cli
+
+    r = cli("threshold", "--mu", "0.3", *args)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and name in r.stderr, r.stderr
