@@ -16,6 +16,11 @@ from tests.test_fidelity import VIDEO_CASES, VIDEO_FRAME, fig46_case, video_case
 rows: list[tuple[str, str, str, str]] = []
 
 
+def _md_rows(table) -> list[str]:
+    """Markdown table rows of ``table``'s tuples."""
+    return ["| " + " | ".join(str(x) for x in r) + " |" for r in table]
+
+
 def row(case, thesis, ours, diff):
     rows.append((case, thesis, ours, diff))
 
@@ -105,7 +110,7 @@ def main() -> None:
         "| case | thesis | latchopt | difference |",
         "|---|---|---|---|",
     ]
-    lines += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
+    lines += _md_rows(rows)
     lines += [
         "",
         "## Convergence ladder (threshold vs tolerance, mu = 0.3, cold start at 95 g)",
@@ -314,7 +319,7 @@ def actuator_section() -> list[str]:
            "Every thesis number with its explanation is in docs/actuators-vbeam.md and docs/actuators-rotational.md;",
            "the reset check in docs/actuators-reset.md. The headline numbers, computed here:", "",
            "| case | thesis | latchopt | difference / note |", "|---|---|---|---|"]
-    out += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
+    out += _md_rows(rows)
     out += [
         "",
         "## See also",
@@ -429,7 +434,7 @@ def video_section() -> list[str]:
            "`python -m latchopt simulate --design design2 --set etch_bias=1um --accel 103.72 --pulse",
            "half-sine:2.2ms --mu 0.1 --damping-ratio 0.045 --closure --plot closure.png`.", "",
            "| case | thesis | latchopt (Table 3.2 damping) | latchopt (no mass damping) |", "|---|---|---|---|"]
-    out += [f"| {a} | {b} | {cc} | {d} |" for a, b, cc, d in rows]
+    out += _md_rows(rows)
     out += [
         "",
         "![the video cases](fidelity-video-5.2.png)",
@@ -491,7 +496,7 @@ def gas_section() -> list[str]:
            "Couette slide film under the mass across the 2 um gap, with slip (latchopt.model.gas_damping), at the",
            "measured k of Table 3.2. Off by default: the thesis' thresholds have no damping.", "",
            "| case | thesis | latchopt | note |", "|---|---|---|---|"]
-    out += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
+    out += _md_rows(rows)
     return out
 
 
@@ -525,7 +530,7 @@ def second_shock_section() -> list[str]:
            " (latchopt.model.second_shock; the thesis does not give the pulse length, 8.24 ms is its standard"
            " test pulse, A.2.5).", "",
            "| case | thesis | latchopt | note |", "|---|---|---|---|"]
-    out += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
+    out += _md_rows(rows)
     out += [
         "",
         "* The thesis shocked a latched Design 1 \"with progressively higher pulses until contact was lost\":",

@@ -24,13 +24,7 @@ def plot_trajectory(result, path, title: str = ""):
     ax[2].plot(t, tr["F_N"] * 1e3, lw=0.6, color="C2")
     ax[2].set_ylabel("contact force (mN)")
     ax[2].set_xlabel("time (ms)")
-    for a in ax:
-        a.grid(alpha=0.3)
-    fig.suptitle(title or f"{result.outcome}")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _finish(fig, ax, title or f"{result.outcome}", path)
 
 
 def plot_threshold_curve(curve, path, title: str = ""):
@@ -54,10 +48,7 @@ def plot_threshold_curve(curve, path, title: str = ""):
     ax.grid(alpha=0.3, which="both")
     ax.legend()
     ax.set_title(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_calibration(cal, path, title: str = ""):
@@ -88,10 +79,7 @@ def plot_calibration(cal, path, title: str = ""):
     ax[1].set_title(bias, fontsize=10)
     ax[1].grid(alpha=0.3)
     fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_actuator_curve(kind: str, rows: list[dict], path, title: str = "", fmt: str = "png"):
@@ -115,10 +103,7 @@ def plot_actuator_curve(kind: str, rows: list[dict], path, title: str = "", fmt:
         a.grid(alpha=0.3)
     fig.legend(loc="upper center", ncol=2, bbox_to_anchor=(0.75, 0.98), fontsize=8)
     fig.suptitle(title or f"{kind} actuator")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120, format=fmt)
-    plt.close(fig)
-    return path
+    return _save(fig, path, fmt)
 
 
 def plot_actuator_study(rows: list[dict], fields: list[str], path, title: str = ""):
@@ -143,10 +128,7 @@ def plot_actuator_study(rows: list[dict], fields: list[str], path, title: str = 
         if len(fields) > 1:
             a.legend(fontsize=8)
     fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_actuator_optimisation(ev, path, title: str = ""):
@@ -165,10 +147,7 @@ def plot_actuator_optimisation(ev, path, title: str = ""):
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_front_overlay(fronts, path, x: str = "footprint_mm2", y: str = "friction_sensitivity",
@@ -188,10 +167,7 @@ def plot_front_overlay(fronts, path, x: str = "footprint_mm2", y: str = "frictio
     if note:
         ax.text(0.01, 0.01, note, transform=ax.transAxes, fontsize=7, va="bottom")
     ax.set_title(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_closure(timing, path, title: str = ""):
@@ -224,10 +200,21 @@ def plot_closure(timing, path, title: str = ""):
     settled = timing.closure_time if timing.closes else timing.window_end
     ax[1].set_xlim(0.0, min(timing.window_end, settled + max(0.3 * settled, 1e-3)) * 1e3)
     ax[1].set_xlabel("time (ms)")
-    for a in ax:
+    return _finish(fig, ax, title or f"closure {timing.closure_time * 1e3:.3f} ms, {timing.reopenings} re-openings",
+                   path)
+
+
+def _finish(fig, axes, title: str, path):
+    """Grid every panel, title the figure, write it to ``path`` (120 dpi) and close it."""
+    for a in axes:
         a.grid(alpha=0.3)
-    fig.suptitle(title or f"closure {timing.closure_time * 1e3:.3f} ms, {timing.reopenings} re-openings")
+    fig.suptitle(title)
+    return _save(fig, path)
+
+
+def _save(fig, path, fmt: str | None = None):
+    """Lay ``fig`` out, write it to ``path`` (120 dpi; ``fmt`` or the path's extension) and close it."""
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=120, format=fmt)
     plt.close(fig)
     return path
