@@ -10,17 +10,14 @@ from typing import Any
 
 import numpy as np
 
+from ..model.air import ATMOSPHERE, mean_free_path
+
 __all__ = ["silicon_conductivity", "air_conductivity", "silicon_resistivity", "silicon_expansion", "shape_factor",
            "gas_conduction_factor", "ATMOSPHERE", "mean_free_path"]
 
-#: atmospheric pressure (Pa): where Eq 4.60's continuum air conductivity holds as the thesis used it
-ATMOSPHERE = 101325.0
-#: kinetic diameter of an air molecule (m): the hard-sphere mean free path of air
-AIR_DIAMETER = 3.66e-10
 #: the temperature-jump coefficient of the air-filled gap: (2 - a)/a 2 gamma / ((gamma + 1) Pr)
 #: with full accommodation a = 1, gamma = 1.4, Pr = 0.71
 TEMPERATURE_JUMP = 2 * 1.4 / (2.4 * 0.71)
-BOLTZMANN = 1.380649e-23
 
 
 def silicon_conductivity(T: Any) -> Any:
@@ -41,11 +38,6 @@ def silicon_resistivity(T: Any, rho0: float = 5.0e-5, slope: float = 4.7e-8, T0:
 def silicon_expansion(T: Any) -> Any:
     """alpha (1/K) = (3.725 (1 - exp(-5.88e-3 (T - 124))) + 5.548e-4 T) 1e-6, Eq 4.63 (A.2.1)."""
     return (3.725 * (1.0 - np.exp(-5.88e-3 * (T - 124.0))) + 5.548e-4 * T) * 1e-6
-
-
-def mean_free_path(T: Any, pressure: float) -> Any:
-    """lambda (m) = k_B T / (sqrt(2) pi d^2 p) of air (hard spheres): 68 nm at 298 K and 1 atm."""
-    return BOLTZMANN * T / (np.sqrt(2.0) * np.pi * AIR_DIAMETER**2 * pressure)
 
 
 def gas_conduction_factor(T: Any, pressure: float, gap: float) -> Any:

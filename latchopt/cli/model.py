@@ -169,7 +169,7 @@ def _gas_damping(args, design) -> float:
             if value is not None:
                 raise UserError(f"{option} = {show(value)} needs --gas-damping")
         return 0.0
-    from ..actuators.materials import ATMOSPHERE
+    from ..model.air import ATMOSPHERE
     from ..model.gas_damping import SUBSTRATE_GAP, gas_damping
 
     pressure = (ATMOSPHERE if args.pressure is None else

@@ -10,7 +10,7 @@ F = mu_eff A v / g, so the damping coefficient is
 
 with the first-order slip correction for full accommodation (the slide-film model of Veijola,
 Kuisma and Lahdenpera, Sensors and Actuators A 66, 1998) and lambda the air's mean free path
-(:func:`latchopt.actuators.materials.mean_free_path`). A is the proof mass's area, its etch holes
+(:func:`latchopt.model.air.mean_free_path`). A is the proof mass's area, its etch holes
 and cut-out excluded (the springs' area is a few per cent and left out). The top face drags far
 less: in open air its shear layer at the sensor's ~300 Hz is sqrt(2 nu / omega) ~ 0.1 mm thick,
 fifty gaps, so it is neglected; a lid closer than that would add its own film (``top_gap``).
@@ -23,14 +23,12 @@ from __future__ import annotations
 
 import math
 
-from ..actuators.materials import ATMOSPHERE, mean_free_path
 from ..units import check_number
+from .air import AIR_VISCOSITY, ATMOSPHERE, mean_free_path
 from .design import SensorDesign
 
 __all__ = ["AIR_VISCOSITY", "gas_damping", "gas_damping_ratio", "SUBSTRATE_GAP"]
 
-#: dynamic viscosity of air at 298 K (Pa s); independent of pressure until the gap is rarefied
-AIR_VISCOSITY = 1.85e-5
 #: the gap under the mass (m): the 2 um buried oxide (Section 2.3, A.2.1)
 SUBSTRATE_GAP = 2e-6
 
