@@ -494,7 +494,8 @@ def gas_section() -> list[str]:
     out = ["", "## Gas damping (Section 6.3's open question; Table 3.2)", "",
            "`python -m latchopt threshold --design design2 --mu 0.3 --gas-damping [--pressure 18.67Pa]`: the",
            "Couette slide film under the mass across the 2 um gap, with slip (latchopt.model.gas_damping), at the",
-           "measured k of Table 3.2. Off by default: the thesis' thresholds have no damping.", "",
+           "damping ratios at the measured k of Table 3.2 (the model's own k, M give 0.069 and 0.041), the",
+           "thresholds with the model's k and M. Off by default: the thesis' thresholds have no damping.", "",
            "| case | thesis | latchopt | note |", "|---|---|---|---|"]
     out += _md_rows(rows)
     return out
@@ -518,8 +519,9 @@ def second_shock_section() -> list[str]:
         rows.append((f"Design 1, {label}: contact opens (8.24 ms / 0.1 ms pulse)", f"first at {measured:g} g "
                      "(lowest observed)", f"{s.opening_g:.2f} / {short.opening_g:.2f} g",
                      f"adhesion {needs[label] * 1e6:.0f} uN per latch would give {measured:g} g"))
-        rows.append((f"Design 1, {label}: reverse shock that frees the mass (free-tip latch buckles)",
-                     "not tested", f"{s.unlatch_reverse_g:.0f} g", "Euler, K 2, no safety factor"))
+        rows.append((f"Design 1, {label}: reverse shock that frees the mass (a latch buckles or breaks)",
+                     "not tested", f"{s.unlatch_reverse_g:.0f} g", "K 2, no safety factor: the eccentric column "
+                     "breaks just before its Euler load"))
     d1 = SensorDesign.named("design1")
     lengths = (0.02e-3, 0.05e-3, 0.1e-3, 0.5e-3, 1e-3, 2e-3, 8.24e-3)
     over = ", ".join(f"{t * 1e3:g} ms {second_shock(d1, pulse=half_sine(t)).opening_g:.1f} g" for t in lengths)

@@ -64,12 +64,17 @@ def main() -> None:
                  * base.length * base.n_beams)
     d2 = SensorDesign.named("design2")
     verdicts = []
+    needs = []
     for label, act in (("A.2.1 rho0 5e-5, air (the default)", base), (f"fitted rho0 {rho_fit:.3g}, air", fit),
                        (f"fitted rho0 {rho_fit:.3g}, 140 mTorr", low)):
         c = reset_check(d2, act, mu=0.3)
+        needs.append(c)
         need = (f"{c.min_current * 1e3:.1f} mA, {c.min_voltage:.2f} V, {c.min_peak_temperature:.0f} K peak"
                 if math.isfinite(c.min_current) else "no current delivers the stroke before the beam melts")
         verdicts.append((label, "yes" if c.resettable else f"no ({c.limited_by})", need))
+    found = [c.min_peak_temperature for c in needs if math.isfinite(c.min_peak_temperature)]
+    peaks = f"{min(found):.0f}-{max(found):.0f}"
+    air_need = needs[1].min_current
     lines = [
         "# The V-beam reset against the thesis' demonstration",
         "",
@@ -127,7 +132,8 @@ def main() -> None:
         "(the model's apex is adiabatic), the anchors' spreading into the substrate (the model holds",
         f"them at 298 K), radiation ({radiation * 1e3:.0f} mW from every face at the air point's mean"
         " temperature, emissivity 1: too small alone). Such a path also",
-        "carries heat in air, so the model's air temperatures, and the 935-1021 K peaks it needs for a",
+        f"carries heat in air, so the model's air temperatures ({air.max_temperature:.0f} K peak at 108 mA), and the"
+        f" {peaks} K peaks it needs for a",
         "reset, are too high by an amount the two points cannot fix without fitting both.",
         "",
         "## The reset verdict (Design 2, mu 0.3, the 823 K limit)",
@@ -138,7 +144,8 @@ def main() -> None:
     lines += [f"| {a} | {b} | {c} |" for a, b, c in verdicts]
     lines += [
         "",
-        "* With the fitted rho0 the air current the model needs is within 15 % of the demonstrated 108 mA;",
+        f"* With the fitted rho0 the air current the model needs is {air_need / AIR['current'] - 1:+.1%} off the"
+        " demonstrated 108 mA;",
         "  the verdict is \"no\" only because its steady peak temperature passes the 823 K limit.",
         "* At 140 mTorr the model cannot reset at all (the beam melts first), while the device reset at",
         "  50 mA: the model's vacuum heat balance is wrong, as above.",
@@ -149,7 +156,7 @@ def main() -> None:
         "  path (a yoke-and-latch sink, measured or modelled), and the reset pulse (Section 2.1.1:",
         "  overheating \"can be avoided by using a reset signal with a defined pulsewidth\"; the model is",
         "  steady, and a pulse short against the beam's thermal time may stroke before the peak",
-        "  settles). `reset --vbeam-resistivity 3.34e-5 [--pressure 18.7Pa] [--peak-temperature-limit K]`",
+        f"  settles). `reset --vbeam-resistivity {rho_fit:.4g} [--pressure 18.67Pa] [--peak-temperature-limit K]`",
         "  reproduces each row.",
     ]
     Path(__file__).with_name("reset-demonstration.md").write_text("\n".join(lines) + "\n")

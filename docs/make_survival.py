@@ -52,6 +52,9 @@ def _fmt(x: float, scale: float = 1.0, digits: str = ".1f") -> str:
 
 def main() -> None:
     designs = _designs()
+    thesis = [latch_survival(SensorDesign.named(n), shock_g=SHOCK_FACTOR * latch_threshold(SensorDesign.named(n), 0.3)
+                             .threshold_g) for n in ("design1", "design2")]
+    ratios = "/".join(f"{s.landing_load / s.euler_load:.1f}" for s in thesis) + " (Design 1/2)"
     check_rows = []
     for name, d in designs.items():
         t = latch_threshold(d, 0.3).threshold_g  # full criterion, the shock of the landing and the bend
@@ -106,8 +109,9 @@ def main() -> None:
         f"  peak after a forward shock of {SHOCK_FACTOR:g} x T(0.3), from the simulated trajectory.",
         "* **The landing is not a buckling load.** It lasts half a period of the mass on 2 kaxial (~5 us for",
         "  Design 2), a tenth of the latch's lateral period (53 us measured, Table 3.3), too short for the",
-        "  column to bow out. The thesis agrees: Designs 1 and 2 latched hundreds of times (Fig 3.7-3.8, 93",
-        "  reset cycles) while their landing loads exceed their fixed-free Euler loads 3-11 times. It is",
+        "  column to bow out. The thesis agrees: Design 1 and 2 sensors latched over 50 times each (Fig",
+        f"  3.7-3.8; 93 reset cycles, Fig 3.16) while their landing loads exceed their fixed-free Euler loads {ratios}",
+        "  times. It is",
         "  checked for stress.",
         "* **Limits**: Euler pi^2 E I / (K ll)^2 for the static loads; Section 4.8's 7 GPa fracture strength",
         "  (ref 67) for the column, landing and bending stresses; a safety factor 1.5 on every load.",

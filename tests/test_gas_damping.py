@@ -55,3 +55,18 @@ def test_bad_gas_options_are_one_line(args, name):
 
     r = cli("threshold", "--mu", "0.3", *args)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and name in r.stderr, r.stderr
+
+
+def test_an_explicit_zero_damping_still_conflicts_with_the_gas_film_and_settings_are_recorded():
+    from conftest import cli
+
+    for other in (["--damping", "0"], ["--damping-ratio", "0"]):
+        r = cli("simulate", "--accel", "120", "--gas-damping", *other)
+        assert r.returncode == 2 and "--gas-damping" in r.stderr, r.stderr
+    import json
+
+    j = cli("threshold", "--mu", "0.3", "--gas-damping", "--pressure", "18.67Pa", "--material", "silicon-110",
+            "--json")
+    out = json.loads(j.stdout)
+    assert out["material"] == "silicon-110" and out["gas_damping"]["pressure"] == "18.67Pa"
+    assert out["damping_N_s_m"] > 0

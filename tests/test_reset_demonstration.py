@@ -84,3 +84,18 @@ def test_the_reset_command_takes_the_pressure_and_resistivity():
                        (["--actuator", "rotational-thesis", "--pressure", "10Pa"], "--pressure")):
         bad = cli("reset", *args)
         assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and name in bad.stderr, bad.stderr
+
+
+def test_the_reset_json_is_strict_and_an_actuator_is_named_once():
+    import json
+
+    from conftest import cli
+
+    r = cli("reset", "--design", "design2", "--actuator", "vbeam-thesis", "--vbeam-resistivity", "3.344e-5",
+            "--pressure", "18.67Pa", "--json")
+    rows = json.loads(r.stdout, parse_constant=lambda c: pytest.fail(f"non-strict JSON token {c}"))
+    assert rows[0]["min_current_A"] is None and rows[0]["limited_by"] == "model"
+    twice = cli("reset", "--actuator", "vbeam-thesis", "--actuator", "vbeam-thesis")
+    assert twice.returncode == 2 and "twice" in twice.stderr
+    m = cli("reset", "--design", "design2", "--material", "silicon-110", "--actuator", "rotational-thesis")
+    assert m.returncode == 0, m.stderr

@@ -78,12 +78,21 @@ def test_adhesion_raises_the_lift_off_by_twice_its_force():
 
 
 @pytest.mark.core
-def test_the_reverse_shock_that_frees_the_mass_is_where_the_latch_column_gives_way():
+def test_the_reverse_shock_that_frees_the_mass_is_where_the_latch_gives_way():
     s = second_shock(D2, safety_factor=1.5)
     at = latch_survival(D2, reverse_shock_g=s.unlatch_reverse_g, safety_factor=1.5)
-    assert at.buckling_margin == pytest.approx(0.0, abs=1e-9)
+    assert at.shortfall == pytest.approx(0.0, abs=1e-5)  # buckling or fracture, whichever first
+    assert at.buckling_margin > 0  # here the eccentric column breaks first
     weak = second_shock(SensorDesign.named("table4.4"))  # its latch buckles at rest as a free column
     assert weak.unlatch_reverse_g == -math.inf
+
+
+def test_a_pulse_toward_the_latches_is_not_a_forward_second_shock(tmp_path):
+    from latchopt.model.pulses import sampled
+
+    reverse = sampled([0.0, 1e-3, 2e-3], [0.0, -1.0, 0.0])
+    with pytest.raises(ValueError, match="latching direction"):
+        second_shock(D1, pulse=reverse)
 
 
 @pytest.mark.core

@@ -48,7 +48,7 @@ def gas_conduction_factor(T: Any, pressure: float, gap: float) -> Any:
     as Kn grows, where it falls as 1/Kn, i.e. with the pressure). Eq 4.60 is the thesis'
     atmospheric conductivity, so the factor is normalised to 1 at :data:`ATMOSPHERE`: the
     thesis' air results are unchanged, and the factor only says how much less a lower pressure
-    conducts (about 1/600 at 140 mTorr across the 2 um gap). The whole shape factor S of
+    conducts (at 140 mTorr across the 2 um gap: 1/547 at 298 K, 1/1278 at 818 K). The whole shape factor S of
     Eq 4.58 is scaled alike, though its fringe paths (the h/50 and +1 terms) are longer than g
     and rarefy later: the factor is a lower bound on the gas loss at low pressure.
     """

@@ -283,7 +283,7 @@ _FIELD_CHECKS: dict[str, dict[str, Any]] = {
     "resistivity_tc": dict(lo=0.0, hi=1.0),
     "ambient_temperature": dict(lo=1.0, hi=SILICON_MELTING_POINT, hi_open=True),
     "expansion_coefficient": dict(lo=0.0, hi=1e-3, lo_open=True),
-    "pressure": dict(lo=0.0, lo_open=True, hi=1e7, dimension="pressure"),
+    "pressure": dict(lo=1e-6, hi=1e7, dimension="pressure"),  # model.air.MIN_PRESSURE
 }
 
 

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import InputError, IntegrationError
 from ..units import check_number, one_line, show, split_assignment
-from .common import UserError, check_plot_path, emit
+from .common import UserError, check_plot_path, emit, json_ready
 
 __all__ = ["add_commands", "parse_currents", "ACTUATOR_KINDS"]
 
@@ -342,9 +342,11 @@ def cmd_reset(args) -> int:
     from .common import read_design
 
     names = args.actuator or list(ACTUATORS)
-    for name in names:
+    for i, name in enumerate(names):
         if name not in ACTUATORS:
             raise UserError(f"--actuator = {show(name)}: choose one of {', '.join(ACTUATORS)}")
+        if name in names[:i]:
+            raise UserError(f"--actuator = {show(name)} is given twice; give each actuator once")
     mu = check_number("--mu", args.mu, lo=0.0, hi=5.0, error=UserError)
     # the reset check's own range: above the 298 K ambient, below silicon's melting point
     limit = check_number("--peak-temperature-limit",
@@ -352,7 +354,7 @@ def cmd_reset(args) -> int:
                          lo=298.0, lo_open=True, hi=1687.0, hi_open=True, error=UserError)
     vbeam: dict = {}
     if args.pressure is not None:
-        vbeam["pressure"] = check_number("--pressure", args.pressure, lo=0.0, lo_open=True, hi=1e7,
+        vbeam["pressure"] = check_number("--pressure", args.pressure, lo=1e-6, hi=1e7,
                                          dimension="pressure", error=UserError)
     if args.vbeam_resistivity is not None:
         vbeam["resistivity"] = check_number("--vbeam-resistivity", args.vbeam_resistivity, lo=0.0, lo_open=True,
@@ -368,13 +370,13 @@ def cmd_reset(args) -> int:
     checks = [reset_check(design, actuator(n), mu=mu, peak_temperature_limit=limit,
                           check_buckling=not args.no_buckling_check) for n in names]
     if args.json:
-        emit(json.dumps([{"design": args.design, "actuator": n, "resettable": c.resettable,
+        emit(json.dumps(json_ready([{"design": args.design, "actuator": n, "resettable": c.resettable,
                           "limited_by": c.limited_by, "reset_margin": c.reset_margin,
                           "current_margin": c.current_margin, "min_current_A": c.min_current,
                           "min_power_W": c.min_power, "min_voltage_V": c.min_voltage,
                           "min_peak_temperature_K": c.min_peak_temperature, "buckling_ratio": c.buckling_ratio,
                           "requirement": asdict(c.requirement)}
-                         for n, c in zip(names, checks, strict=True)], default=float))
+                         for n, c in zip(names, checks, strict=True)]), default=float, allow_nan=False))
         return 0
     req = checks[0].requirement
     lines = [f"{args.design} at mu {mu:g}: a reset pushes each latch {req.travel * 1e6:.1f} um (the "
@@ -417,6 +419,8 @@ def add_commands(sub) -> None:
     p.add_argument("--design", default="design2",
                    help="named design (design1, design2, table4.4, ga-best, hybrid-friction-thesis) or a TOML file")
     p.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a design field (repeatable)")
+    p.add_argument("--material", default=None, metavar="thesis-optimisation|silicon-110",
+                   help="a material preset for the sensor, before --set [the design's own]")
     p.add_argument("--actuator", action="append", metavar="NAME",
                    help="rotational-thesis or vbeam-thesis (repeatable) [both]")
     p.add_argument("--mu", default="0.3", help="friction at the latch during the reset [0.3]")

@@ -240,7 +240,8 @@ def _specs(args) -> tuple[str, str, str, dict]:
     except LatchoptError as exc:
         raise UserError(str(exc)) from None
     variables = "\n".join(f'{v} = "table4.3"' for v in VARIABLES)
-    material = getattr(args, "material", None) or PHYSICAL_MATERIAL
+    material = getattr(args, "material", None)
+    material = PHYSICAL_MATERIAL if material is None else material
     if material not in MATERIALS:
         raise UserError(f"--material = {show(material)}: choose one of {', '.join(MATERIALS)}")
     fixed = (f'base = "design2"\nmaterial = {_toml(material)}  # docs/specs.md: the E, density and contact of the '

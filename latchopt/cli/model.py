@@ -6,6 +6,7 @@ import json
 import math
 import os
 
+from ..model.air import MIN_PRESSURE
 from ..model.dynamics.simulate import MAX_FRICTION
 from ..model.threshold import METHODS
 from ..optimize.specs import MAX_FRICTION_VALUES, MAX_G
@@ -39,14 +40,14 @@ def cmd_simulate(args) -> int:
     # every value checked before the simulation: a bad one is one line, nothing written
     accel = number("--accel", args.accel, **ACCEL_LIMITS)
     mu = number("--mu", args.mu, **MU_LIMITS)
-    damping = number("--damping", args.damping, lo=0.0, hi=MAX_DAMPING)
+    damping = 0.0 if args.damping is None else number("--damping", args.damping, lo=0.0, hi=MAX_DAMPING)
     plot = check_plot_path("--plot", args.plot) if args.plot is not None else None
     csv = check_plot_path("--csv", args.csv, ("csv",)) if args.csv is not None else None
     design = read_design(args)
     pulse = read_pulse(args)
     criterion = read_criterion(args)
     if args.damping_ratio is not None:
-        if damping != 0.0:
+        if args.damping is not None:
             raise UserError(f"--damping-ratio = {show(args.damping_ratio)} and --damping = {show(args.damping)} "
                             "both set the mass damping; give one")
         from ..model.closure import damping_from_ratio
@@ -67,7 +68,7 @@ def cmd_simulate(args) -> int:
     elif args.dwell is not None:
         raise UserError(f"--dwell = {show(args.dwell)} needs --closure")
     gas = _gas_damping(args, design)
-    if gas and damping:
+    if args.gas_damping and (args.damping is not None or args.damping_ratio is not None):
         raise UserError("--gas-damping and --damping (or --damping-ratio) both set the mass damping; give one")
     damping += gas
     survival = _survival_options(args)
@@ -85,7 +86,8 @@ def cmd_simulate(args) -> int:
     except ValueError as exc:
         raise UserError(str(exc)) from None
     out = {
-        "design": args.design, "accel_g": r.accel_g, "mu": r.mu, "model": r.model, "criterion": r.criterion,
+        "design": args.design, "material": args.material, "gas_damping": _gas_record(args), "accel_g": r.accel_g,
+        "mu": r.mu, "model": r.model, "criterion": r.criterion,
         "pulse": {"kind": pulse.kind, "duration_s": pulse.duration},
         "outcome": r.outcome, "reason": r.reason, "failure": r.failure, "latched": r.latched,
         "contact_time_s": r.contact_time,
@@ -173,10 +175,17 @@ def _gas_damping(args, design) -> float:
     from ..model.gas_damping import SUBSTRATE_GAP, gas_damping
 
     pressure = (ATMOSPHERE if args.pressure is None else
-                number("--pressure", args.pressure, lo=0.0, lo_open=True, hi=1e7, dimension="pressure"))
+                number("--pressure", args.pressure, lo=MIN_PRESSURE, hi=1e7, dimension="pressure"))
     gap = (SUBSTRATE_GAP if args.substrate_gap is None else
            number("--substrate-gap", args.substrate_gap, lo=1e-8, hi=1e-3, dimension="length"))
     return gas_damping(design, pressure=pressure, gap=gap)
+
+
+def _gas_record(args) -> dict | None:
+    """The gas-damping settings for the JSON output (None without --gas-damping)."""
+    if not args.gas_damping:
+        return None
+    return {"pressure": args.pressure or "101325 Pa", "substrate_gap": args.substrate_gap or "2um"}
 
 
 def _survival_options(args) -> dict | None:
@@ -258,7 +267,9 @@ def cmd_threshold(args) -> int:
     damping = _gas_damping(args, design)
     results = {}
     if not args.json:
-        emit(f"{args.design}: {describe_pulse(pulse)} pulse, {args.model}, criterion {criterion}")
+        emit(f"{args.design}: {describe_pulse(pulse)} pulse, {args.model}, criterion {criterion}"
+             + (f", material {args.material}" if args.material else "")
+             + (f", gas damping {damping:.3g} N s/m" if damping else ""))
     for mu in mus:
         try:
             r = latch_threshold(design, mu, pulse=pulse, model=args.model, method=args.method,
@@ -282,10 +293,11 @@ def cmd_threshold(args) -> int:
         from ..report.datasheet import SURVIVAL_SHOCK_FACTOR
 
         first = results[mus[0]]
-        checks = latch_survival(design, mu=mus[0], pulse=pulse, **survival,
+        checks = latch_survival(design, mu=mus[0], pulse=pulse, damping=damping, **survival,
                                 shock_g=SURVIVAL_SHOCK_FACTOR * first.threshold_g if first.latches else None)
     if args.json:
         obj = {"design": args.design, "method": args.method, "criterion": criterion, "damping_N_s_m": damping,
+               "material": args.material, "gas_damping": _gas_record(args),
                "pulse": {"kind": pulse.kind, "duration_s": pulse.duration},
                "thresholds": {f"{mu:g}": r.to_dict() for mu, r in results.items()}}
         if s is not None:
@@ -320,13 +332,16 @@ def cmd_second_shock(args) -> int:
         emit(json.dumps(json_ready({"design": args.design, **s.to_dict(),
                                     "buckles_at_rest": s.unlatch_reverse_g == -math.inf})))
         return 0
+    at_rest = s.unlatch_reverse_g == -math.inf
     unlatch = (f"{s.unlatch_reverse_g:.1f} g" if math.isfinite(s.unlatch_reverse_g)
-               else "none: the latch gives way at rest")
+               else "none: the latch gives way at rest" if at_rest else "beyond the largest shock checked")
+    held = ("but the latch gives way at rest (docs/survival.md), so the mass is not held" if at_rest
+            else "the mass stays latched")
     emit(f"{args.design}, latched: a second {describe_pulse(pulse)} shock",
          f"  forward (latching direction): the contact opens from {s.opening_g:.2f} g (static lift-off "
-         f"{s.static_liftoff_g:.2f} g, dynamic amplification {s.peak_response:.3f}); the mass stays latched",
-         f"  reverse (onto the latches): the contact stays closed; the mass is freed only if a latch buckles: "
-         f"{unlatch} (Euler, K {k:g}, safety factor {sf:g})",
+         f"{s.static_liftoff_g:.2f} g, dynamic amplification {s.peak_response:.3f}); {held}",
+         f"  reverse (onto the latches): the contact stays closed; the mass is freed only if a latch buckles or "
+         f"breaks: {unlatch} (K {k:g}, safety factor {sf:g})",
          f"  latched preload {s.preload * 1e6:.1f} uN per latch"
          + (f", contact adhesion {s.adhesion * 1e6:g} uN per latch" if s.adhesion else ""))
     return 0
@@ -401,8 +416,9 @@ def add_gas_args(p) -> None:
     """The gas damping options (latchopt.model.gas_damping) of simulate and threshold."""
     p.add_argument("--gas-damping", action="store_true",
                    help="damp the mass by the gas film under it (Couette slide film with slip; off in the thesis "
-                        "runs; Table 3.2's measured damping within 20 %%)")
-    p.add_argument("--pressure", default=None, help="with --gas-damping: the gas pressure, Pa or with a unit [1 atm]")
+                        "runs; within 20 %% of Table 3.2's measured damping at its measured k)")
+    p.add_argument("--pressure", default=None,
+                   help="with --gas-damping: the gas pressure, Pa, kPa or MPa (18.67Pa is 140 mTorr) [101325 Pa]")
     p.add_argument("--substrate-gap", default=None,
                    help="with --gas-damping: the gap under the mass, m or with a unit [2um, the buried oxide]")
 
@@ -427,7 +443,7 @@ def add_commands(sub) -> None:
     # numbers are read as text and checked in the command (one line per bad value, see common)
     p.add_argument("--accel", required=True, help=f"pulse amplitude in g (0-{MAX_G:g})")
     p.add_argument("--mu", default="0.3", help=f"friction coefficient (0-{MAX_FRICTION:g}) [0.3]")
-    p.add_argument("--damping", default="0", help="viscous damping on the mass, N s/m (Eq 4.32) [0]")
+    p.add_argument("--damping", default=None, help="viscous damping on the mass, N s/m (Eq 4.32) [0]")
     p.add_argument("--damping-ratio", default=None,
                    help="the mass damping as a ratio zeta, c = 2 zeta sqrt(k M) (Table 3.2: 0.102 Design 1, "
                         "0.045 Design 2); instead of --damping")
@@ -471,6 +487,8 @@ def add_commands(sub) -> None:
     p.add_argument("--pulse", default="half-sine", metavar="KIND[:DURATION] | FILE.csv",
                    help="the second shock's pulse, as simulate takes it [half-sine]")
     p.add_argument("--duration", default=None, help="pulse duration, ms or with a unit [5.9 ms]")
+    p.add_argument("--material", default=None, metavar="thesis-optimisation|silicon-110",
+                   help="a material preset, before --set [the design's own]")
     p.add_argument("--adhesion", default="0", help="pull-off force of the latched contact per latch, N or with a "
                    "unit (10uN) [0: none; docs/fidelity.md]")
     p.add_argument("--damping", default="0", help="viscous damping on the mass, N s/m, besides A.2.5's zm [0]")
@@ -486,6 +504,8 @@ def add_commands(sub) -> None:
                         "file [design2]")
     p.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="override a design field, SI or with units: Lf=2mm, wl=3um (repeatable)")
+    p.add_argument("--material", default=None, metavar="thesis-optimisation|silicon-110",
+                   help="a material preset, before --set [the design's own]")
     p.add_argument("--mu", default="0.3", help=f"friction coefficient (0-{MAX_FRICTION:g}) [0.3]")
     p.add_argument("--pulse", default="half-sine", help="pulse kind: half-sine, step, triangle [half-sine]")
     p.add_argument("--shortest", default="0.1", help="shortest duration, ms or with a unit [0.1 ms]")

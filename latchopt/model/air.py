@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["ATMOSPHERE", "AIR_DIAMETER", "BOLTZMANN", "AIR_VISCOSITY", "mean_free_path"]
+__all__ = ["ATMOSPHERE", "AIR_DIAMETER", "BOLTZMANN", "AIR_VISCOSITY", "MIN_PRESSURE", "mean_free_path"]
 
 #: atmospheric pressure (Pa): where the thesis' air properties (Eq 4.60) hold as it used them
 ATMOSPHERE = 101325.0
@@ -15,6 +15,8 @@ ATMOSPHERE = 101325.0
 AIR_DIAMETER = 3.66e-10
 #: Boltzmann's constant (J/K)
 BOLTZMANN = 1.380649e-23
+#: the lowest pressure (Pa) the models take: far below any package (1e-6 Pa is ultra-high vacuum)
+MIN_PRESSURE = 1e-6
 #: dynamic viscosity of air at 298 K (Pa s); independent of pressure until the gap is rarefied
 AIR_VISCOSITY = 1.85e-5
 

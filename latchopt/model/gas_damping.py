@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 
 from ..units import check_number
-from .air import AIR_VISCOSITY, ATMOSPHERE, mean_free_path
+from .air import AIR_VISCOSITY, ATMOSPHERE, MIN_PRESSURE, mean_free_path
 from .design import SensorDesign
 
 __all__ = ["AIR_VISCOSITY", "gas_damping", "gas_damping_ratio", "SUBSTRATE_GAP"]
@@ -38,7 +38,7 @@ def gas_damping(design: SensorDesign, *, pressure: float = ATMOSPHERE, gap: floa
     """The slide-film damping coefficient c (N s/m) of the proof mass (module docstring)."""
     if not isinstance(design, SensorDesign):
         raise ValueError(f"design must be a SensorDesign (got {design!r})")
-    pressure = check_number("pressure", pressure, lo=0.0, lo_open=True, hi=1e7, dimension="pressure")
+    pressure = check_number("pressure", pressure, lo=MIN_PRESSURE, hi=1e7, dimension="pressure")
     gap = check_number("gap", gap, lo=1e-8, hi=1e-3, dimension="length")
     temperature = check_number("temperature", temperature, lo=1.0, hi=2000.0)
     built = design.fabricated() if design.etch_bias else design

@@ -19,8 +19,9 @@ latch, the printed mass damping zm (as the kernel's post-latch phase). A second 
   (2 pi / sqrt((k + 2 kaxial) / M), ~10 us) it tends to the static lift-off;
 * **against the latches** (-y) presses the mass harder onto them: the contact cannot open,
   and the mass is freed only if a latch gives way. ``unlatch_reverse_g`` is the quasi-static
-  reverse shock at which the latch column reaches its Euler load over the safety factor
-  (:mod:`latchopt.model.survival`, the same K and factor): (k y_l + M a) / 2 = P_cr / SF.
+  reverse shock at which a latch buckles or breaks, the survival shortfall at zero
+  (:mod:`latchopt.model.survival`, the same K and factor; fracture of the eccentric column
+  usually comes a few per cent before its Euler load).
 
 Adhesion. Section 3.1.4 measured loss of contact of a latched Design 1 first at 53.7 g (the
 lowest level observed: an upper bound on the opening level) and, with larger pulses, "at a
@@ -55,8 +56,8 @@ class SecondShock:
     ----------
     static_liftoff_g : (k ybar + 2 F_ad) / (M g), the forward level that lifts the mass off
     opening_g : smallest amplitude of ``pulse`` in the latching direction that opens the contact
-    unlatch_reverse_g : reverse shock at which a latch reaches its Euler load / safety factor
-        (-inf: the latch buckles at rest)
+    unlatch_reverse_g : reverse shock at which a latch gives way, buckling or breaking, at the
+        safety factor (the survival shortfall reaches 0; -inf: it gives way at rest)
     preload : the latched contact force on one latch at rest (N)
     adhesion : F_ad per latch (N)
     peak_response : the pulse's dynamic amplification of the closed contact (:func:`peak_response`)
@@ -157,6 +158,23 @@ def peak_response(design: SensorDesign, pulse: Pulse, *, damping: float = 0.0) -
     return float(peak)
 
 
+def _unlatch_reverse_g(design: SensorDesign, k: float, sf: float) -> float:
+    """The reverse shock (g) at which a latch gives way, buckling or breaking (the survival
+    shortfall reaches 0, :mod:`latchopt.model.survival`); -inf when it gives way at rest."""
+    from scipy.optimize import brentq
+
+    from .survival import MAX_SHOCK_G, latch_survival
+
+    def shortfall(g: float) -> float:
+        return latch_survival(design, reverse_shock_g=g, effective_length_factor=k, safety_factor=sf).shortfall
+
+    if shortfall(0.0) >= 0:
+        return -math.inf
+    if shortfall(MAX_SHOCK_G) < 0:
+        return math.inf
+    return float(brentq(shortfall, 0.0, MAX_SHOCK_G, xtol=1e-3))
+
+
 def second_shock(design: SensorDesign, *, pulse: Pulse | None = None, adhesion: float = 0.0, damping: float = 0.0,
                  effective_length_factor: float = 2.0, safety_factor: float = 1.0) -> SecondShock:
     """The opening level of a forward second shock and the reverse shock that frees the mass.
@@ -165,22 +183,23 @@ def second_shock(design: SensorDesign, *, pulse: Pulse | None = None, adhesion: 
     static one divided by the peak response (:func:`peak_response`): one integration, exact to
     the sampling; :func:`opens` checks it by a direct, nonlinear-ready integration.
     """
-    from .survival import latch_survival
 
     if not isinstance(design, SensorDesign):
         raise ValueError(f"design must be a SensorDesign (got {design!r})")
     pulse = pulse if pulse is not None else half_sine()
     if not isinstance(pulse, Pulse):
         raise ValueError(f"pulse must be a Pulse (got {pulse!r})")
+    if pulse.kind == "sampled" and float(np.min(pulse.shape)) < 0:
+        raise ValueError("pulse: a second shock in the latching direction has a shape >= 0 (this one goes "
+                         "negative); a shock toward the latches only presses the contact (unlatch_reverse_g)")
     adhesion = check_number("adhesion", adhesion, lo=0.0, hi=1.0, dimension="force")
-    damping = check_number("damping", damping, lo=0.0, hi=1.0)
+    damping = check_number("damping", damping, lo=0.0, hi=1e3)
     lp = design.lumped()
     # quasi-static opening: M a = k y + 2 kaxial (y - ybar) at y = ybar + F_ad / kaxial
     static = (lp.k * (lp.ybar + adhesion / lp.kaxial) + 2 * adhesion) / (lp.M * G)
     peak = peak_response(design, pulse, damping=damping)
-    checks = latch_survival(design, effective_length_factor=effective_length_factor, safety_factor=safety_factor)
+    unlatch = _unlatch_reverse_g(design, effective_length_factor, safety_factor)
     y_l = latched_rest(design)
-    unlatch = (2 * checks.euler_load / checks.safety_factor - lp.k * y_l) / (lp.M * G)
     return SecondShock(static_liftoff_g=static, opening_g=static / peak if peak > 0 else math.inf,
-                       unlatch_reverse_g=unlatch if unlatch >= 0 else -math.inf, preload=lp.k * y_l / 2,
+                       unlatch_reverse_g=unlatch, preload=lp.k * y_l / 2,
                        adhesion=adhesion, pulse_kind=pulse.kind, pulse_duration=pulse.duration, peak_response=peak)
