@@ -140,7 +140,7 @@ def reset_requirement(design: SensorDesign, mu: Any = 0.3, *, gap: Any = RESET_G
     gap = check_number("gap", gap, lo=0.0, hi=1e-3, dimension="length")
     lp = design.lumped()
     deflection = lp.r - lp.di  # A.2.2 latchfr: 2 r cos(theta) - r - di at theta = 0 (y = ybar)
-    latched = 2 * lp.kaxial * lp.ybar / (lp.k + 2 * lp.kaxial)  # A.2.5 shock_final at rest, a = 0
+    latched = lp.latched_travel  # A.2.5 shock_final at rest, a = 0
     preload = lp.k * latched / 2  # = kaxial (ybar - y_l): one of two latches (Eq 4.16-4.26)
     latch_force = lp.kl * deflection  # Eq 4.30, the tip stiffness of one latch
     friction = mu * preload  # A.2.5 shock_final: xdd = -kl*y(3)/m - sign(y(4))*mu*F/m

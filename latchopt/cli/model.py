@@ -212,9 +212,6 @@ def _survival_options(args) -> dict | None:
                                lo_open=True, hi=1e12, dimension="pressure"))
 
 
-SURVIVAL_SHOCK_FACTOR_TEXT = "1.2 x"
-
-
 def _survival_lines(s) -> list[str]:
     """The latch checks in the text output."""
     verdict = "latch survives" if s.survives else f"latch FAILS ({s.limited_by})"
@@ -309,7 +306,7 @@ def cmd_threshold(args) -> int:
         if s is not None:
             emit(f"friction sensitivity S = T(0.6)/T(0.3) - 1 = {s:.4f}")
         if checks is not None:
-            emit(f"latch checks at mu = {mus[0]:g}, the landing after {SURVIVAL_SHOCK_FACTOR_TEXT} its threshold "
+            emit(f"latch checks at mu = {mus[0]:g}, the landing after {SURVIVAL_SHOCK_FACTOR:g} x its threshold "
                  "(simulated with the 2dof model, criterion full):", *_survival_lines(checks))
     return 0
 

@@ -452,6 +452,12 @@ class LumpedParameters:
     yc: float
 
     @property
+    def latched_travel(self) -> float:
+        """y_l (m): the latched mass at rest on both latch backs, 2 kaxial ybar / (k + 2 kaxial)
+        (A.2.5 shock_final at a = 0: the suspension's pull k y_l against 2 kaxial (ybar - y_l))."""
+        return 2 * self.kaxial * self.ybar / (self.k + 2 * self.kaxial)
+
+    @property
     def natural_frequency(self) -> float:
         """Uncoupled suspension frequency f_n = sqrt(k/M)/2pi (Hz)."""
         return math.sqrt(self.k / self.M) / (2 * math.pi)

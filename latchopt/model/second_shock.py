@@ -82,7 +82,7 @@ class SecondShock:
 def latched_rest(design: SensorDesign) -> float:
     """y_l (m): where the latched mass rests on both latches (A.2.5 shock_final at a = 0)."""
     lp = design.lumped()
-    return 2 * lp.kaxial * lp.ybar / (lp.k + 2 * lp.kaxial)
+    return lp.latched_travel
 
 
 def opens(design: SensorDesign, accel_g: float, pulse: Pulse, *, adhesion: float = 0.0,

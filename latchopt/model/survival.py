@@ -193,7 +193,7 @@ def latch_survival(design: SensorDesign, *, mu: float = 0.3, shock_g: float | No
     # the column buckles about its weaker axis: in plane (wl) or out of it (t) for a thin layer
     p_cr = math.pi**2 * E * min(inertia, wl * t**3 / 12) / (k_eff * ll) ** 2
     ecc = (lp.r + lp.di) / 2 + wl / 2
-    y_l = 2 * lp.kaxial * lp.ybar / (lp.k + 2 * lp.kaxial)  # A.2.5 shock_final at rest
+    y_l = lp.latched_travel  # A.2.5 shock_final at rest
     preload = lp.k * y_l / 2
     reverse = (lp.k * y_l + lp.M * reverse_shock_g * G) / 2
     landing = tension = deflection = bending = math.nan
