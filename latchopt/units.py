@@ -132,7 +132,7 @@ _BARE_KEY = re.compile(r"^[A-Za-z0-9_.-]{1,60}$")
 
 def show_key(key: Any) -> str:
     """A key of a file as a message names it: bare if it is a plain name, else quoted."""
-    return key if isinstance(key, str) and _BARE_KEY.match(key) else show(key)
+    return key if isinstance(key, str) and _BARE_KEY.fullmatch(key) else show(key)
 
 
 def _named(where: str | None, message: str) -> str:
@@ -336,7 +336,7 @@ def check_address(name: str, value: Any, *, where: str | None = None, error: typ
         port, host, parts = None, None, None
     ok = (parts is not None and parts.scheme in ("tcp", "tls") and host and port is not None and 0 < port
           and not (parts.path or parts.query or parts.fragment or parts.username or parts.password)
-          and (_HOST_RE.match(host) or ":" in host))  # ":" : a bracketed IPv6 address
+          and (_HOST_RE.fullmatch(host) or ":" in host))  # ":" : a bracketed IPv6 address
     if not ok:
         raise error(_named(where, f"{name} = {show(value)} is not a scheduler address {form}"))
     return text

@@ -1,6 +1,7 @@
 """parse_quantity / parse_assignment: SI values from text with an optional unit."""
 
 import math
+from pathlib import Path
 
 import pytest
 from hypothesis import given
@@ -43,3 +44,29 @@ def test_assignment():
         with pytest.raises(ValueError):
             parse_assignment(bad)
     assert not math.isnan(parse_assignment("t=20um")[1])
+
+
+@pytest.mark.parametrize("text", ["0\n", "Lf\n", "a\r\n"])
+def test_a_key_or_run_name_with_a_trailing_line_break_is_quoted_not_bare(text):
+    """``$`` matches before a final newline, so the name patterns must match the whole string:
+    a key ``"0\\n"`` is shown escaped (the message stays one line) and is not a run name."""
+    from latchopt.optimize.specs import SpecError, check_run_name
+    from latchopt.units import show_key
+
+    shown = show_key(text)
+    assert shown.isprintable() and shown != text
+    with pytest.raises(SpecError):
+        check_run_name(text)
+
+
+def test_an_unknown_key_with_a_line_break_names_the_file_in_one_line(tmp_path):
+    """The fuzz case CI found (case945): ``"0\\n" = 0`` in a run spec."""
+    from latchopt.optimize.specs import SpecError, load_run
+
+    data = Path(__file__).parent / "data"
+    (tmp_path / "problem.toml").write_text((data / "tiny-problem.toml").read_text())
+    (tmp_path / "run.toml").write_text('problem = "problem.toml"\nseed = 3\n"0\\u000a" = 0\n'
+                                       '[termination]\ngenerations = 1\n')
+    with pytest.raises(SpecError) as info:
+        load_run(str(tmp_path / "run.toml"))
+    assert "\n" not in str(info.value) and "run.toml" in str(info.value) and "'0\\n'" in str(info.value)

@@ -443,7 +443,7 @@ class RunDirectory:
 
     def stale_temp_files(self) -> list[Path]:
         """Half-written temp files of the atomic writes of a killed process (and only those)."""
-        return [p for p in self.path.glob("*.tmp") if _TEMP.match(p.name)]
+        return [p for p in self.path.glob("*.tmp") if _TEMP.fullmatch(p.name)]
 
 
 #: temp names of atomic_write_* (``<file>.<random>.tmp``) and Tables.write's CSV (``.<table>.csv.tmp``)

@@ -164,7 +164,7 @@ _RUN_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,99}$")
 
 def check_run_name(name: Any, *, where: str | None = None, key: str = "name") -> str:
     """A run name: a slug of letters, digits, '.', '_' and '-', starting with a letter or digit."""
-    if not (isinstance(name, str) and _RUN_NAME.match(name) and ".." not in name):
+    if not (isinstance(name, str) and _RUN_NAME.fullmatch(name) and ".." not in name):
         message = (f"{key} = {show(name)} cannot name a run directory: use up to 100 letters, digits, '.', '_' "
                    "or '-', starting with a letter or digit (no path separators)")
         raise SpecError(f"{where}: {message}" if where else message)

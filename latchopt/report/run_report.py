@@ -172,7 +172,7 @@ def _versions(path: Path) -> list[Path]:
     pattern = re.compile(re.escape(path.stem) + r"\.report-\d{8}-\d{6}(-\d+)?" + re.escape(path.suffix) + "$")
     if not path.parent.is_dir():
         return []
-    return sorted(q for q in path.parent.iterdir() if pattern.match(q.name) and q.is_file() and not q.is_symlink())
+    return sorted(q for q in path.parent.iterdir() if pattern.fullmatch(q.name) and q.is_file() and not q.is_symlink())
 
 
 def _place(outputs: list[tuple[str, bytes]], out: Path, say: Callable[[str], None]) -> list[Path]:
