@@ -22,6 +22,7 @@ file: the command line prints it as ``error: ...`` and exits with status 2.
 from __future__ import annotations
 
 import decimal
+import json
 import math
 import numbers
 import re
@@ -53,6 +54,8 @@ __all__ = [
     "show_key",
     "one_line",
     "replace_fields",
+    "toml_value",
+    "json_ready",
 ]
 
 #: dimension -> (SI unit, the units it takes, as shown in messages)
@@ -434,6 +437,30 @@ def read_toml(path: str | Path, *, what: str = "TOML file", error: type[InputErr
     if _too_deep(data, MAX_TOML_DEPTH):
         raise error(too_deep)
     return data
+
+
+def json_ready(obj):
+    """``obj`` with every non-finite float as None (JSON has no NaN or inf: a threshold not found,
+    an interval not defined)."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_ready(v) for v in obj]
+    return obj
+
+
+def toml_value(value: Any) -> str:
+    """A value as a written spec holds it: strings and numbers as JSON writes them (a subset
+    TOML reads alike), floats exact (repr), lists of those."""
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    return json.dumps(value)
 
 
 def _reason(exc: BaseException) -> str:

@@ -13,7 +13,7 @@ PACKAGE = ROOT / "latchopt"
 
 #: lowest first; a module may import from its own layer and the ones before it
 LAYERS = [("errors", "paths", "units"), ("model",), ("fab",), ("actuators",), ("mask",), ("archive",), ("optimize",),
-          ("report",), ("cli",)]
+          ("die",), ("report",), ("cli",)]
 
 
 def _modules() -> list[str]:

@@ -15,7 +15,7 @@ import sys
 
 from ..errors import LatchoptError
 from ..units import one_line
-from . import actuators, design, fab, mask, migrate, model, runs, verify
+from . import actuators, design, die, fab, mask, migrate, model, runs, verify
 from .common import OneLineArgumentParser
 
 __all__ = ["build_parser", "main"]
@@ -32,6 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
     fab.add_commands(sub)
     actuators.add_commands(sub)
     mask.add_commands(sub)
+    die.add_commands(sub)
     return parser
 
 

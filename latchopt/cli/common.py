@@ -10,7 +10,6 @@ own errors (an unknown option, a missing value, an invalid choice).
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import sys
 from pathlib import Path
@@ -21,7 +20,14 @@ from ..model.design import FIELD_DIMENSIONS, MATERIALS, NAMED_DESIGNS, SensorDes
 from ..model.dynamics.simulate import CRITERIA, MAX_FRICTION, MODELS
 from ..model.pulses import PULSE_SHAPES, Pulse, duration_from_text, pulse_from_text
 from ..optimize.specs import MAX_G, MAX_PULSE_DURATION
-from ..units import check_number, one_line, show, show_path, split_assignment
+from ..units import (
+    check_number,
+    json_ready,  # noqa: F401  (re-exported: the commands write JSON with it)
+    one_line,
+    show,
+    show_path,
+    split_assignment,
+)
 
 __all__ = ["UserError", "OneLineArgumentParser", "read_design", "read_pulse", "parse_pulse", "read_criterion",
            "duration_option", "describe_pulse",
@@ -252,18 +258,6 @@ def add_design_args(p: argparse.ArgumentParser) -> None:
                    help="latch criterion: full (the whole event; default for 2dof; also 1dof-single) or "
                         "first-stop (A.2.5, the thesis numbers; the default of the 1DOF models)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-
-
-def json_ready(obj):
-    """``obj`` with every non-finite float as None (JSON has no NaN or inf: a threshold not found,
-    an interval not defined)."""
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: json_ready(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [json_ready(v) for v in obj]
-    return obj
 
 
 class ProgressLine:

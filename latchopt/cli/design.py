@@ -37,6 +37,7 @@ from ..model.dynamics.simulate import CRITERIA, MAX_FRICTION
 from ..model.pulses import PULSE_SHAPES
 from ..report.datasheet import BAND_HALF_WIDTH
 from ..units import parse_quantity, show, show_path
+from ..units import toml_value as _toml
 from .common import ProgressLine, UserError, check_run_dir, emit, json_ready, parse_pulse
 
 __all__ = ["add_commands"]
@@ -169,17 +170,6 @@ def _objectives(text: str) -> list[str]:
 NEEDS_A_SPEC = {"yield": "needs a wafer model ([fab.yield]: bias scatter, friction range)",
                 "duration_spread": "needs several pulse durations",
                 "reset_margin": "needs a [reset] actuator table"}
-
-
-def _toml(value) -> str:
-    """A TOML value: strings and numbers as JSON writes them (a subset TOML reads alike)."""
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_toml(v) for v in value) + "]"
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return repr(value)
-    return json.dumps(value)
 
 
 def _specs(args) -> tuple[str, str, str, dict]:

@@ -40,7 +40,8 @@ from ..model.threshold import ThresholdResult, latch_threshold
 from ..units import check_number, show
 
 __all__ = ["WaferScatter", "YieldResult", "BiasSensitivity", "bias_sensitivity", "threshold_spread",
-           "latch_yield", "latch_yield_surface", "YIELD_ESTIMATORS", "DEFAULT_BIAS_STEP", "MAX_YIELD_SAMPLES"]
+           "latch_yield", "latch_yield_surface", "threshold_grid", "YIELD_ESTIMATORS", "DEFAULT_BIAS_STEP",
+           "MAX_YIELD_SAMPLES"]
 
 #: half-step of the bias difference (m): ~2 g on a 100 g sensor, 200x the 0.01 g search noise
 DEFAULT_BIAS_STEP = 0.1e-6
@@ -206,17 +207,50 @@ SURFACE_SAMPLES = 2**14
 YIELD_ESTIMATORS = ("count", "surface")
 
 
+def threshold_grid(design: SensorDesign, biases, mus, *, pulse: Pulse | None = None, criterion: str | None = None,
+                   xtol_g: float = 0.01) -> tuple[np.ndarray, int] | None:
+    """Thresholds T (g) of ``design`` at every (etch bias (m), mu) of ``biases`` x ``mus``, and
+    the simulations they took; None when a bias leaves no line or a node does not latch.
+
+    Each mu's biases are searched from the middle out, each started from its neighbour's
+    threshold ("matched" under "full", else "margin"), so the grid costs little more than its
+    middle column. The nodes of :func:`latch_yield_surface` and of a die's check
+    (:mod:`latchopt.die.check`).
+    """
+    b_nodes, mu_nodes = np.asarray(biases, dtype=float), np.asarray(mus, dtype=float)
+    method = "matched" if (criterion or "full") == "full" else "margin"
+    grid = np.empty((b_nodes.size, mu_nodes.size))
+    sims = 0
+    for j, mu in enumerate(mu_nodes):
+        previous: dict[int, ThresholdResult] = {}
+        mid = b_nodes.size // 2
+        for i in [*range(mid, -1, -1), *range(mid + 1, b_nodes.size)]:  # from the middle out, each from its neighbour
+            try:
+                device = design.replace(etch_bias=float(b_nodes[i]))
+            except DesignError:
+                return None
+            like = previous.get(i + 1 if i < mid else i - 1)
+            r = latch_threshold(device, float(mu), pulse=pulse, criterion=criterion, xtol_g=xtol_g, method=method,
+                                like=like if method == "matched" else None)
+            sims += r.simulations
+            if not r.latches:
+                return None
+            grid[i, j] = r.threshold_g
+            previous[i] = r
+    return grid, sims
+
+
 def latch_yield_surface(design: SensorDesign, scatter: WaferScatter, target_g: float, window_g: float, *,
                         pulse: Pulse | None = None, criterion: str | None = None,
                         xtol_g: float = 0.01) -> YieldResult:
     """The yield of :func:`latch_yield` from a response surface of T over (bias, mu).
 
-    Thresholds T(b, mu) are searched exactly ("matched" under "full", else "margin") at 5
-    biases (the wafer distribution's 0.2 / 5 / 50 / 95 / 99.8 % quantiles) x 3 friction
-    coefficients (the ends and the middle of U(mu_low, mu_high)): 15 thresholds, the shifted
-    biases started from their neighbour's T / T1. T is interpolated by a bicubic-in-b,
-    quadratic-in-mu spline (scipy RectBivariateSpline) and the yield integrated over
-    SURFACE_SAMPLES scrambled-Sobol wafer samples (the same points for every design: ``seed``).
+    Thresholds T(b, mu) are searched exactly (:func:`threshold_grid`) at 7
+    biases (the wafer distribution's SURFACE_BIAS_QUANTILES, 0.2 / 3 / 20 / 50 / 80 / 97 / 99.8 %)
+    x 3 friction coefficients (the ends and the middle of U(mu_low, mu_high)): 21 thresholds.
+    T is interpolated by a bicubic-in-b, quadratic-in-mu spline (scipy RectBivariateSpline) and
+    the yield integrated over SURFACE_SAMPLES scrambled-Sobol wafer samples (the same points
+    for every design: ``seed``).
 
     The stated error (``stderr``) is not binomial: it is the wafer probability of the samples
     whose classification the surrogate cannot vouch for, those within d(b, mu) + xtol of a
@@ -237,25 +271,10 @@ def latch_yield_surface(design: SensorDesign, scatter: WaferScatter, target_g: f
     mu_nodes = np.array([scatter.mu_low + f * (scatter.mu_high - scatter.mu_low) for f in SURFACE_MU_FRACTIONS])
     if scatter.mu_high == scatter.mu_low:
         mu_nodes = np.array([scatter.mu_low - 1e-3, scatter.mu_low, scatter.mu_low + 1e-3])
-    method = "matched" if (criterion or "full") == "full" else "margin"
-    grid = np.empty((b_nodes.size, mu_nodes.size))
-    sims = 0
-    for j, mu in enumerate(mu_nodes):
-        previous: dict[int, ThresholdResult] = {}
-        mid = b_nodes.size // 2
-        for i in [*range(mid, -1, -1), *range(mid + 1, b_nodes.size)]:  # from the middle out, each from its neighbour
-            try:
-                device = design.replace(etch_bias=float(b_nodes[i]))
-            except DesignError:
-                return latch_yield(design, scatter, target, window, pulse=pulse, criterion=criterion)
-            like = previous.get(i + 1 if i < mid else i - 1)
-            r = latch_threshold(device, float(mu), pulse=pulse, criterion=criterion, xtol_g=xtol_g, method=method,
-                                like=like if method == "matched" else None)
-            sims += r.simulations
-            if not r.latches:
-                return latch_yield(design, scatter, target, window, pulse=pulse, criterion=criterion)
-            grid[i, j] = r.threshold_g
-            previous[i] = r
+    found = threshold_grid(design, b_nodes, mu_nodes, pulse=pulse, criterion=criterion, xtol_g=xtol_g)
+    if found is None:
+        return latch_yield(design, scatter, target, window, pulse=pulse, criterion=criterion)
+    grid, sims = found
     fine = RectBivariateSpline(b_nodes, mu_nodes, grid, kx=3, ky=2)
     coarse = RectBivariateSpline(b_nodes[::2], mu_nodes, grid[::2], kx=3, ky=2)
     u = qmc.Sobol(d=2, scramble=True, seed=scatter.seed).random_base2(int(SURFACE_SAMPLES).bit_length() - 1)

@@ -1,0 +1,337 @@
+"""The die from its levels: the die-level front, the chosen die, and its check on a die's scatter.
+
+Each level of a ladder is searched alone (:func:`latchopt.die.spec.level_specs`: NSGA-II on
+the bin loss 1 - Y and the footprint, over one sensor's scatter). The die is assembled from
+their archives without a second optimiser:
+
+* **The die-level front** of (worst bin loss, total footprint) is exact over the designs the
+  searches evaluated: for a bound p on the worst loss, the smallest die takes in each level
+  the smallest design whose loss is <= p, so sweeping p over every loss found gives every
+  non-dominated die (:func:`die_front`).
+* **The chosen die** is the smallest with a worst loss <= ``max_bin_probability``, or, when
+  none is, the die of least worst loss.
+* **Its check** (:func:`check_level`, :func:`die_probabilities`) recomputes each level:
+
+  - the nominal threshold T(b0, mu_mid), exact;
+  - the *band at the expected bias*: min and max of T over the sensor-to-sensor scatter of
+    a die at b0, i.e. b0 +- 2 within_die_sigma x mu in {mu_low, mu_high}: four exact
+    thresholds (T is monotone in b and mu, so the corners bound it);
+  - the wafer band: the same over b0 +- 2 sensor_sigma, from the response surface;
+  - the bin probability over the die's scatter, the die bias shared by all the sensors:
+    Sobol samples of (b_die, b_within per sensor, mu per sensor) through a response surface
+    per level (T at 7 bias quantiles x 3 mu, :func:`latchopt.fab.robust.threshold_grid`,
+    bicubic in b and quadratic in mu as in ``latch_yield_surface``). It gives each level's
+    probability, the probability that every sensor of a die lands in its bin, and the same
+    with one part of the scatter alone (die bias, within-die bias, friction): the part that
+    drives the bin error.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import pandas as pd
+
+from ..errors import RunError
+from ..model.design import SensorDesign
+from ..model.pulses import Pulse
+from ..model.threshold import latch_threshold
+from .spec import LADDER_VARIABLES, LadderSpec, Level
+
+__all__ = ["LevelCheck", "DieCheck", "level_candidates", "die_front", "sensor_band", "check_level",
+           "die_probabilities", "assemble", "DIE_SAMPLES", "SCATTER_PARTS", "BAND_SIGMAS"]
+
+#: Sobol samples of the die-level Monte Carlo (a power of two; each costs one spline evaluation per level)
+DIE_SAMPLES = 2**14
+#: the bands are +- this many standard deviations of the bias (~95 %)
+BAND_SIGMAS = 2.0
+#: the parts of the scatter, each alone with the others at their nominal values
+SCATTER_PARTS = ("die_bias", "within_die_bias", "friction")
+_BIAS_QUANTILES = (0.002, 0.03, 0.2, 0.5, 0.8, 0.97, 0.998)  # as fab.robust.SURFACE_BIAS_QUANTILES
+_MU_FRACTIONS = (0.0, 0.5, 1.0)
+_LOSS, _FOOTPRINT = "yield_loss", "footprint_mm2"
+
+
+def _pulse(spec: LadderSpec) -> Pulse:
+    return Pulse(spec.pulse_kind, spec.pulse_duration)
+
+
+def _design(spec: LadderSpec, row) -> SensorDesign:
+    base = SensorDesign.named("design2").with_material(spec.material)
+    return base.replace(**{v: float(row[v]) for v in LADDER_VARIABLES}, etch_bias=spec.scatter.bias_mean)
+
+
+def level_candidates(run_dir: str | Path) -> pd.DataFrame:
+    """The level's non-dominated designs in (bin loss, footprint), from its evaluations table:
+    every latching design its search evaluated, the last evaluation of a repeated one kept."""
+    from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
+
+    from ..archive.rundir import RunDirectory
+
+    rd = RunDirectory(Path(run_dir))
+    ev = rd.tables.read("evaluations") if rd.exists() else None
+    if ev is None or ev.empty:
+        raise RunError(f"{run_dir} holds no evaluations: run the level's search first")
+    ok = ev[ev["latches"] & np.isfinite(ev[_LOSS]) & ev["feasible"]].drop_duplicates(list(LADDER_VARIABLES),
+                                                                                   keep="last")
+    if ok.empty:
+        raise RunError(f"{run_dir}: no design of this level latches yet; extend its search with --generations N")
+    f = ok[[_LOSS, _FOOTPRINT]].to_numpy(dtype=float)
+    front = NonDominatedSorting().do(f, only_non_dominated_front=True)
+    return ok.iloc[np.sort(front)].sort_values(_LOSS).reset_index(drop=True)
+
+
+def die_front(candidates: list[pd.DataFrame]) -> pd.DataFrame:
+    """Every non-dominated die in (worst bin loss, total footprint): columns ``worst_loss``,
+    ``footprint_mm2`` and ``pick`` (a tuple, the row of each level's candidates)."""
+    rows = []
+    for p in sorted({float(x) for c in candidates for x in c[_LOSS]}):
+        pick = []
+        for c in candidates:
+            allowed = c[c[_LOSS] <= p]
+            if allowed.empty:
+                break
+            # the smallest, and of equally small ones the least loss (else a dominated die)
+            pick.append(int(allowed.sort_values([_FOOTPRINT, _LOSS], kind="stable").index[0]))
+        else:
+            worst = max(float(c.loc[i, _LOSS]) for c, i in zip(candidates, pick, strict=True))
+            total = sum(float(c.loc[i, _FOOTPRINT]) for c, i in zip(candidates, pick, strict=True))
+            rows.append((worst, total, tuple(pick)))
+    front = pd.DataFrame(rows, columns=["worst_loss", "footprint_mm2", "pick"])
+    w, a = front["worst_loss"].to_numpy(), front["footprint_mm2"].to_numpy()
+    keep = [i for i in range(len(front))  # a larger bound that buys no footprint is dominated
+            if not ((w <= w[i]) & (a <= a[i]) & ((w < w[i]) | (a < a[i]))).any()]
+    return front.loc[keep].drop_duplicates("pick").reset_index(drop=True)
+
+
+def sensor_band(spec: LadderSpec, design: SensorDesign, *, xtol_g: float = 0.01) -> tuple[float, float]:
+    """(min, max) threshold (g) of ``design`` over a die at the expected bias b0: b0 +- 2
+    within_die_sigma x mu in {mu_low, mu_high}; four exact thresholds ("matched" under "full")."""
+    s = spec.scatter
+    method = "matched" if spec.criterion == "full" else "margin"
+    ts = []
+    for b in (s.bias_mean - BAND_SIGMAS * s.within_sigma, s.bias_mean + BAND_SIGMAS * s.within_sigma):
+        device = design.replace(etch_bias=max(b, 0.0))
+        for mu in (s.mu_low, s.mu_high):
+            r = latch_threshold(device, mu, pulse=_pulse(spec), criterion=spec.criterion, xtol_g=xtol_g,
+                                method=method)
+            ts.append(r.threshold_g if r.latches else math.inf)
+    return min(ts), max(ts)
+
+
+@dataclass(frozen=True)
+class LevelCheck:
+    """One sensor of the checked die (g, m, mm^2; probabilities in [0, 1])."""
+
+    level_g: float
+    bin_low_g: float
+    bin_high_g: float
+    Lf: float
+    Wf: float
+    Hm: float
+    wl: float
+    ll: float
+    footprint_mm2: float
+    nominal_g: float  # T(b0, mu_mid)
+    band_low_g: float  # over a die at b0 (within-die bias and friction)
+    band_high_g: float
+    wafer_band_low_g: float  # over b0 +- 2 sensor_sigma and the friction range (response surface)
+    wafer_band_high_g: float
+    bin_probability: float  # P(T outside the bin) over the die's scatter
+    search_bin_loss: float  # the level search's estimate (one sensor's scatter, its own surface)
+    search_bin_loss_error: float
+
+
+@dataclass(frozen=True)
+class DieCheck:
+    """The chosen die, checked; the die-level front it was chosen from."""
+
+    spec: LadderSpec
+    levels: tuple[LevelCheck, ...]
+    front: pd.DataFrame
+    chosen: int  # the row of ``front``
+    all_in_bins: float  # P(every sensor of a die in its bin)
+    parts: dict[str, dict[str, float]]  # part -> {"worst_bin_probability", "threshold_sigma_pct"}
+    samples: int
+
+    @property
+    def footprint_mm2(self) -> float:
+        return sum(c.footprint_mm2 for c in self.levels)
+
+    @property
+    def driver(self) -> str:
+        """The part of the scatter that alone gives the largest worst bin probability (ties: the
+        largest threshold spread)."""
+        return max(self.parts, key=lambda k: (self.parts[k]["worst_bin_probability"],
+                                              self.parts[k]["threshold_sigma_pct"]))
+
+    def table(self) -> pd.DataFrame:
+        return pd.DataFrame([asdict(c) for c in self.levels])
+
+    def to_dict(self) -> dict:
+        s = self.spec
+        return {"name": s.name, "levels_g": [c.level_g for c in self.levels], "guard": s.guard,
+                "max_bin_probability": s.max_bin_probability, "criterion": s.criterion, "material": s.material,
+                "pulse": {"kind": s.pulse_kind, "duration_s": s.pulse_duration}, "scatter": asdict(s.scatter),
+                "levels": [asdict(c) for c in self.levels], "footprint_mm2": self.footprint_mm2,
+                "all_in_bins": self.all_in_bins, "worst_bin_probability": max(c.bin_probability for c in self.levels),
+                "parts": self.parts, "driver": self.driver, "samples": self.samples,
+                "front": [{"worst_loss": r.worst_loss, "footprint_mm2": r.footprint_mm2, "pick": list(r.pick)}
+                          for r in self.front.itertuples()], "chosen": self.chosen}
+
+    def summary_lines(self) -> list[str]:
+        s = self.spec.scatter
+        out = [f"\n[{self.spec.name}] {len(self.levels)} sensors, {self.footprint_mm2:.3f} mm^2 together "
+               f"(die {self.chosen + 1} of a {len(self.front)}-die front); bias {s.bias_mean * 1e6:g} um "
+               f"+- {s.die_sigma * 1e6:g} um die to die, +- {s.within_sigma * 1e6:g} um within a die; "
+               f"mu {s.mu_low:g}-{s.mu_high:g}",
+               "  level    bin (g)          nominal  band at b0 (g)    wafer band (g)     P(out)    mm^2"]
+        for c in self.levels:
+            out.append(f"  {c.level_g:5g} g  [{c.bin_low_g:6.4g}, {c.bin_high_g:6.4g}]  {c.nominal_g:7.2f}  "
+                       f"[{c.band_low_g:6.2f}, {c.band_high_g:6.2f}]  [{c.wafer_band_low_g:6.2f}, "
+                       f"{c.wafer_band_high_g:6.2f}]  {c.bin_probability:8.2e}  {c.footprint_mm2:6.3f}")
+        out.append(f"  every sensor in its bin: {self.all_in_bins:.4f} of dies ({self.samples} Sobol dies)")
+        out.append("  each part alone: " + "; ".join(
+            f"{k.replace('_', ' ')} worst P(out) {v['worst_bin_probability']:.2e}, "
+            f"sigma_T {v['threshold_sigma_pct']:.2f} %" for k, v in self.parts.items())
+            + f"  -> the {self.driver.replace('_', ' ')} drives the bin error")
+        return out
+
+
+def _surface(spec: LadderSpec, design: SensorDesign, xtol_g: float):
+    """The response surface T(b, mu) (a scipy RectBivariateSpline) of ``design`` over one
+    sensor's bias distribution and the friction range; None when a node is not built or does
+    not latch."""
+    from scipy.interpolate import RectBivariateSpline
+    from scipy.stats import norm
+
+    from ..fab.robust import threshold_grid
+
+    s = spec.scatter
+    biases = np.maximum(s.bias_mean + s.sensor_sigma * norm.ppf(_BIAS_QUANTILES), 0.0)
+    mus = np.array([s.mu_low + f * (s.mu_high - s.mu_low) for f in _MU_FRACTIONS])
+    found = threshold_grid(design, biases, mus, pulse=_pulse(spec), criterion=spec.criterion, xtol_g=xtol_g)
+    if found is None:
+        return None
+    return RectBivariateSpline(biases, mus, found[0], kx=3, ky=2)
+
+
+def die_probabilities(spec: LadderSpec, designs: list[SensorDesign], surfaces: list,
+                      samples: int = DIE_SAMPLES, seed: int | None = None) -> tuple[np.ndarray, float, dict]:
+    """Per level P(T outside its bin), P(every sensor of a die in its bin), and per part of the
+    scatter alone its worst P(out) and the largest relative threshold sigma (%).
+
+    Each Sobol point is a die: one bias offset shared by its sensors, one within-die offset and
+    one mu per sensor. A bias that leaves no line (b >= the narrowest drawn width less 1 nm) is
+    a sensor out of its bin. ``surfaces[i]`` is T_i(b, mu) (a spline) or None (the level's
+    design does not latch over its scatter: always out).
+    """
+    from scipy.stats import norm, qmc
+
+    s = spec.scatter
+    n_levels = len(designs)
+    u = qmc.Sobol(d=1 + 2 * n_levels, scramble=True, seed=spec.seed if seed is None else seed).random_base2(
+        int(samples).bit_length() - 1)
+    die = s.die_sigma * norm.ppf(u[:, 0])
+    within = s.within_sigma * norm.ppf(u[:, 1:1 + n_levels])
+    mu = s.mu_low + u[:, 1 + n_levels:] * (s.mu_high - s.mu_low)
+
+    def outside(die_b, within_b, mus):
+        out = np.empty((u.shape[0], n_levels), dtype=bool)
+        sig = np.zeros(n_levels)
+        for i, (lv, d, f) in enumerate(zip(spec.levels, designs, surfaces, strict=True)):
+            b = s.bias_mean + die_b + within_b[:, i]
+            built = (b >= 0) & (b <= min(d.Wf, d.wl) - 1e-9)
+            if f is None:
+                out[:, i] = True
+                sig[i] = math.inf
+                continue
+            t = f(np.clip(b, 0.0, None), mus[:, i], grid=False)
+            out[:, i] = ~built | (t < lv.low_g) | (t > lv.high_g)
+            sig[i] = 100.0 * float(np.std(t[built])) / lv.level_g if built.any() else math.inf
+        return out, sig
+
+    full, _ = outside(die, within, mu)
+    zero_b, mid = np.zeros(u.shape[0]), np.full_like(mu, s.mu_mid)
+    parts = {}
+    for part, args in (("die_bias", (die, np.zeros_like(within), mid)),
+                       ("within_die_bias", (zero_b, within, mid)),
+                       ("friction", (zero_b, np.zeros_like(within), mu))):
+        o, sig = outside(*args)
+        parts[part] = {"worst_bin_probability": float(o.mean(axis=0).max()), "threshold_sigma_pct": float(sig.max())}
+    return full.mean(axis=0), float((~full).all(axis=1).mean()), parts
+
+
+def check_level(spec: LadderSpec, level: Level, row, *, xtol_g: float = 0.01):
+    """The exact nominal threshold and band, the response surface and the wafer band of one
+    level's chosen design (a row of its candidates)."""
+    d = _design(spec, row)
+    s = spec.scatter
+    method = "matched" if spec.criterion == "full" else "margin"
+    nominal = latch_threshold(d, s.mu_mid, pulse=_pulse(spec), criterion=spec.criterion, xtol_g=xtol_g,
+                              method=method)
+    band = sensor_band(spec, d, xtol_g=xtol_g)
+    surface = _surface(spec, d, xtol_g)
+    if surface is None:
+        wafer = (math.nan, math.nan)
+    else:
+        b = np.array([s.bias_mean - BAND_SIGMAS * s.sensor_sigma, s.bias_mean + BAND_SIGMAS * s.sensor_sigma])
+        corners = [float(surface(max(x, 0.0), m)[0, 0]) for x in b for m in (s.mu_low, s.mu_high)]
+        wafer = (min(corners), max(corners))
+    return d, nominal.threshold_g if nominal.latches else math.inf, band, wafer, surface
+
+
+def assemble(spec: LadderSpec, run_dirs: list[Path], *, progress: Callable[[str], None] = lambda s: None,
+             write: bool = True) -> DieCheck:
+    """The die-level front from the levels' archives, the chosen die checked, and (``write``)
+    ``ladder.csv``, ``ladder.json``, ``bands.png`` and ``front.png`` beside the spec."""
+    candidates = [level_candidates(d) for d in run_dirs]
+    front = die_front(candidates)
+    if front.empty:
+        raise RunError(f"{spec.name}: no die has a latching design at every level yet; extend the searches")
+    within = front[front["worst_loss"] <= spec.max_bin_probability]
+    chosen = int(within["footprint_mm2"].idxmin()) if not within.empty else int(front["worst_loss"].idxmin())
+    pick = front.loc[chosen, "pick"]
+    designs, surfaces, rows = [], [], []
+    for k, (level, c, i) in enumerate(zip(spec.levels, candidates, pick, strict=True)):
+        progress(f"checking level {k + 1}/{len(spec.levels)} ({level.level_g:g} g): thresholds of its design")
+        row = c.loc[i]
+        d, nominal, band, wafer, surface = check_level(spec, level, row, xtol_g=float(row.get("xtol_g", 0.01)))
+        designs.append(d)
+        surfaces.append(surface)
+        rows.append((level, row, nominal, band, wafer))
+    progress(f"the die's scatter: {DIE_SAMPLES} Sobol dies")
+    p_out, all_in, parts = die_probabilities(spec, designs, surfaces)
+    checks = tuple(
+        LevelCheck(level_g=level.level_g, bin_low_g=level.low_g, bin_high_g=level.high_g,
+                   **{v: float(row[v]) for v in LADDER_VARIABLES}, footprint_mm2=float(row[_FOOTPRINT]),
+                   nominal_g=nominal, band_low_g=band[0], band_high_g=band[1], wafer_band_low_g=wafer[0],
+                   wafer_band_high_g=wafer[1], bin_probability=float(p), search_bin_loss=float(row[_LOSS]),
+                   search_bin_loss_error=float(row.get("yield_stderr", math.nan)))
+        for (level, row, nominal, band, wafer), p in zip(rows, p_out, strict=True))
+    result = DieCheck(spec, checks, front, chosen, all_in, parts, DIE_SAMPLES)
+    if write:
+        _write(result)
+    return result
+
+
+def _write(result: DieCheck) -> None:
+    import io
+    import json
+
+    from ..archive.atomic import atomic_write_bytes
+    from ..units import json_ready
+    from .plots import plot_bands, plot_die_front
+
+    folder = result.spec.path.parent
+    atomic_write_bytes(folder / "ladder.csv", result.table().to_csv(index=False, float_format="%.10g").encode())
+    doc = json.dumps(json_ready(result.to_dict()), indent=2, default=float, allow_nan=False)
+    atomic_write_bytes(folder / "ladder.json", (doc + "\n").encode())
+    for name, plot in (("bands.png", plot_bands), ("front.png", plot_die_front)):
+        png = io.BytesIO()
+        plot(result, png)
+        atomic_write_bytes(folder / name, png.getvalue())

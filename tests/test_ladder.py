@@ -1,0 +1,209 @@
+"""Threshold ladders (issue 23): the spec, the per-level specs, the die-level assembly and the
+die's scatter, and the archived 5-level ladder re-evaluated."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from conftest import cli_forked
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.stats import norm
+
+from latchopt.die.check import die_front, die_probabilities, sensor_band
+from latchopt.die.spec import LADDER_VARIABLES, DieScatter, LadderSpec, Level, level_specs, load_ladder
+from latchopt.errors import SpecError
+from latchopt.model.design import SensorDesign
+from latchopt.optimize.specs import load_run
+
+ROOT = Path(__file__).resolve().parents[1]
+ARCHIVE = ROOT / "runs" / "ladder-25-400"
+SCATTER = """
+[scatter]
+bias_mean = "1um"
+die_sigma = "0.3um"
+within_die_sigma = "0.05um"
+mu = [0.55, 0.8]
+"""
+
+
+def _spec(tmp_path: Path, head: str, scatter: str = SCATTER) -> Path:
+    p = tmp_path / "ladder.toml"
+    p.write_text('name = "t"\n' + head + "\n" + scatter)
+    return p
+
+
+def test_bins_are_geometric_between_levels_and_the_guard_opens_a_gap(tmp_path):
+    spec = load_ladder(_spec(tmp_path, "levels_g = [25, 50, 100, 200, 400]\nguard = 0.1"))
+    assert spec.edges_g == pytest.approx([25 / 2**0.5, 25 * 2**0.5, 50 * 2**0.5, 100 * 2**0.5, 200 * 2**0.5,
+                                          400 * 2**0.5])
+    for a, b, edge in zip(spec.levels[:-1], spec.levels[1:], spec.edges_g[1:-1], strict=True):
+        assert a.low_g < a.level_g < a.high_g < edge < b.low_g
+        assert (b.low_g - a.high_g) / edge == pytest.approx(0.1, rel=0.03)  # ~guard x the edge
+    assert spec.scatter.sensor_sigma == pytest.approx(math.hypot(0.3e-6, 0.05e-6))
+    # bins given: the levels are their geometric middles unless named
+    spec = load_ladder(_spec(tmp_path, "bins_g = [20, 40, 80]"))
+    assert [lv.level_g for lv in spec.levels] == pytest.approx([800**0.5, 3200**0.5])
+
+
+@pytest.mark.parametrize("head, fragment", [
+    ("levels_g = []", "levels_g = [] is an empty ladder"),
+    ("", "an empty ladder"),
+    ("levels_g = [50, 50]", "must increase (levels_g[1] = 50 is not above 50)"),
+    ("levels_g = [100, 50]", "must increase"),
+    ("levels_g = [50, 100]\nbins_g = [30, 40, 150]", "the bin [30, 40] g of bins_g holds no level"),
+    ("levels_g = [50, 60]\nbins_g = [30, 70, 150]", "holds 2 levels"),
+    ("levels_g = [50]", "has one level: give its bin as bins_g"),
+    ("levels_g = [50, 100]\nguard = 0.95", "leaves the level"),
+    ("levels_g = [50, -1]", "levels_g[1] = -1 is outside the allowed range"),
+    ("levels_g = [50, nan]", "levels_g[1] must be finite"),
+    ("levels_g = [50, \"100\"]", "is text, not a number"),
+    ("levels_g = [50, 100]\nsize = 3", "unknown key(s) size"),
+    ("levels_g = [50, 100]\n[levels.75]\nWf = [\"3um\", \"9um\"]", "names level(s) 75 g that the ladder does not"),
+    ("levels_g = [50, 100]\n[levels.50]\nWf = [\"9um\", \"3um\"]", "must be [low, high] with low < high"),
+    ("levels_g = [50, 100]\n[levels.50]\nWf = [\"3ms\", \"9um\"]", "is a time, levels.50.Wf[0] needs a length"),
+    ("levels_g = [50, 100]\n[search]\npop_size = 1", "search.pop_size = 1 is outside the allowed range"),
+])
+def test_a_bad_ladder_spec_is_one_line(tmp_path, head, fragment):
+    with pytest.raises(SpecError) as info:
+        load_ladder(_spec(tmp_path, head))
+    message = str(info.value)
+    assert "\n" not in message and "ladder.toml" in message and fragment in message, message
+
+
+@pytest.mark.parametrize("scatter, fragment", [
+    ("", "needs a [scatter] table"),
+    ("[scatter]\nbias_mean = \"1um\"\ndie_sigma = \"0.3um\"\nmu = [0.5, 0.8]", "needs within_die_sigma"),
+    (SCATTER.replace('"0.3um"', '"0.3s"'), "scatter.die_sigma = '0.3s' is a time"),
+    (SCATTER.replace('"0.3um"', '"0um"'), "scatter.die_sigma = '0um' is outside"),
+    (SCATTER.replace("[0.55, 0.8]", "[0.8, 0.55]"), "low < high"),
+    (SCATTER.replace('bias_mean = "1um"', 'bias_mean = "5um"'), "leaves no line"),
+])
+def test_a_bad_scatter_is_one_line(tmp_path, scatter, fragment):
+    with pytest.raises(SpecError) as info:
+        load_ladder(_spec(tmp_path, "levels_g = [50, 100]", scatter))
+    assert "\n" not in str(info.value) and fragment in str(info.value), str(info.value)
+
+
+def test_the_cli_refuses_a_bad_ladder_with_status_2_and_writes_nothing(tmp_path):
+    p = _spec(tmp_path, "levels_g = [100, 50]")
+    r = cli_forked("ladder", str(p))
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "must increase" in r.stderr, r.stderr
+    assert sorted(q.name for q in tmp_path.iterdir()) == ["ladder.toml"]
+    r = cli_forked("ladder", str(tmp_path / "missing.toml"))
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+
+
+def test_each_level_is_a_problem_the_runner_loads(tmp_path):
+    spec = load_ladder(_spec(tmp_path, "levels_g = [25, 400]\n[levels.400]\nWf = [\"8um\", \"20um\"]"))
+    for level in spec.levels:
+        problem, run = level_specs(spec, level)
+        d = tmp_path / level.label
+        d.mkdir()
+        (d / "problem.toml").write_text(problem)
+        (d / "run.toml").write_text(run)
+        r = load_run(str(d / "run.toml"))
+        p = r.problem
+        assert p.objectives == ("yield", "footprint") and p.criterion == "full"
+        assert p.scatter.bias_sigma == pytest.approx(spec.scatter.sensor_sigma)
+        assert p.target_g - p.yield_window_g == pytest.approx(level.low_g)
+        assert p.target_g + p.yield_window_g == pytest.approx(level.high_g)
+        box = dict((v, (lo, hi)) for v, lo, hi in level.box)
+        assert box["Wf"] == ((8e-6, 20e-6) if level.level_g == 400 else (3e-6, 20e-6))
+        assert load_run(str(d / "run.toml")).fingerprint() == r.fingerprint()  # the same text, the same search
+
+
+def _brute_force(cands):
+    import itertools
+
+    best = {}
+    for pick in itertools.product(*[range(len(c)) for c in cands]):
+        worst = max(c.loc[i, "yield_loss"] for c, i in zip(cands, pick, strict=True))
+        total = sum(c.loc[i, "footprint_mm2"] for c, i in zip(cands, pick, strict=True))
+        best.setdefault(worst, total)
+        best[worst] = min(best[worst], total)
+    # the non-dominated (worst, total) pairs
+    pairs = sorted(best.items())
+    out, low = [], math.inf
+    for w, t in pairs:
+        if t < low - 1e-12:
+            out.append((w, t))
+            low = t
+    return out
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.lists(st.tuples(st.integers(0, 20), st.integers(1, 30)), min_size=1, max_size=5),
+                min_size=1, max_size=3))
+def test_the_die_front_is_every_non_dominated_die(levels):
+    cands = [pd.DataFrame({"yield_loss": [a / 100 for a, _ in lv], "footprint_mm2": [float(b) for _, b in lv]})
+             for lv in levels]
+    front = die_front(cands)
+    got = sorted((round(w, 9), round(t, 9)) for w, t in zip(front["worst_loss"], front["footprint_mm2"], strict=True))
+    assert got == [(round(w, 9), round(t, 9)) for w, t in _brute_force(cands)]
+    for r in front.itertuples():  # each die is what it says
+        parts = [c.loc[i, "footprint_mm2"] for c, i in zip(cands, r.pick, strict=True)]
+        assert r.footprint_mm2 == pytest.approx(sum(parts))
+
+
+class _Linear:
+    """T(b, mu) = t0 - slope (b - b0): a spline's call signature."""
+
+    def __init__(self, t0, slope, b0):
+        self.t0, self.slope, self.b0 = t0, slope, b0
+
+    def __call__(self, b, mu, grid=False):
+        return self.t0 - self.slope * (np.asarray(b) - self.b0) + 0.0 * np.asarray(mu)
+
+
+def _toy_spec(within: float) -> LadderSpec:
+    box = tuple((v, *b) for v, b in zip(LADDER_VARIABLES, [(1e-3, 2e-3), (3e-6, 2e-5), (1e-3, 3e-3),
+                                                             (3e-6, 1.8e-5), (2e-4, 6e-4)], strict=True))
+    levels = (Level(50.0, 40.0, 60.0, box), Level(100.0, 80.0, 120.0, box))
+    return LadderSpec("toy", "", Path("toy.toml"), levels, (35.0, 70.0, 140.0), 0.0, 0.01, "full", "silicon-110",
+                      "half-sine", 5.9e-3, DieScatter(1e-6, 0.3e-6, within, 0.55, 0.8), 4, 1, 1, 1)
+
+
+def test_die_probabilities_match_the_closed_form_of_a_linear_threshold():
+    """T linear in the bias, flat in mu: P(out) is two normal tails, and with no within-die
+    scatter the two sensors of a die move together, so P(all in) is one interval's mass."""
+    spec = _toy_spec(within=0.0)
+    d = SensorDesign.named("design2").replace(Wf=20e-6, wl=18e-6)
+    slopes = (25e6, 50e6)  # g per m: 0.3 um moves the 50 g sensor by 7.5 g, the 100 g by 15 g
+    surfaces = [_Linear(50.0, slopes[0], 1e-6), _Linear(100.0, slopes[1], 1e-6)]
+    p_out, all_in, parts = die_probabilities(spec, [d, d], surfaces)
+    for (lv, s), p in zip(zip(spec.levels, slopes, strict=True), p_out, strict=True):
+        sd = s * 0.3e-6
+        exact = norm.cdf((lv.low_g - lv.level_g) / sd) + norm.sf((lv.high_g - lv.level_g) / sd)
+        assert p == pytest.approx(exact, abs=4 / 2**14 + 0.02 * exact)
+    # both sensors move with the one die bias: in together iff |b - b0| < 20 / max slope
+    z = 20.0 / (max(slopes) * 0.3e-6)
+    assert all_in == pytest.approx(norm.cdf(z) - norm.cdf(-z), abs=4 / 2**14)
+    assert parts["within_die_bias"]["worst_bin_probability"] == 0.0 and parts["friction"]["threshold_sigma_pct"] == 0
+    assert parts["die_bias"]["worst_bin_probability"] == pytest.approx(max(p_out), abs=1e-12)
+    # independent within-die scatter only lowers P(all in)
+    p2, all_in2, _ = die_probabilities(_toy_spec(within=0.2e-6), [d, d], surfaces)
+    assert all(b >= a - 1e-3 for a, b in zip(p_out, p2, strict=True)) and all_in2 < all_in
+
+
+@pytest.mark.skipif(not (ARCHIVE / "ladder.csv").is_file(), reason="the archived ladder is not built")
+def test_the_archived_ladder_re_evaluates_and_its_bands_do_not_overlap():
+    """Two levels of the archived table re-evaluated: nominal band at b0 as recorded (the same
+    thresholds, within the search tolerance), inside the bins, and apart."""
+    spec = load_ladder(ARCHIVE / "ladder.toml")
+    table = pd.read_csv(ARCHIVE / "ladder.csv")
+    assert list(table["level_g"]) == [25, 50, 100, 200, 400]
+    bands = {}
+    for level_g in (50, 100):
+        row = table[table["level_g"] == level_g].iloc[0]
+        d = SensorDesign.named("design2").with_material(spec.material).replace(
+            **{v: float(row[v]) for v in LADDER_VARIABLES}, etch_bias=spec.scatter.bias_mean)
+        lo, hi = sensor_band(spec, d)
+        assert lo == pytest.approx(row["band_low_g"], abs=0.05) and hi == pytest.approx(row["band_high_g"], abs=0.05)
+        assert row["bin_low_g"] < lo < hi < row["bin_high_g"]
+        bands[level_g] = (lo, hi)
+    assert bands[50][1] < bands[100][0]
+    # every band of the table lies apart from the next one
+    assert (table["band_high_g"].to_numpy()[:-1] < table["band_low_g"].to_numpy()[1:]).all()
