@@ -148,8 +148,9 @@ def frame_stiffness(design: SensorDesign, *, elements_per_segment: int = 8, **ge
                       [-ea, 0, 0, ea, 0, 0],
                       [0, -12 * ei / L**3, -6 * ei / L**2, 0, 12 * ei / L**3, -6 * ei / L**2],
                       [0, 6 * ei / L**2, 2 * ei / L, 0, -6 * ei / L**2, 4 * ei / L]])
+        rot = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
         r = np.zeros((6, 6))
-        r[0:3, 0:3] = r[3:6, 3:6] = [[c, s, 0], [-s, c, 0], [0, 0, 1]]
+        r[0:3, 0:3] = r[3:6, 3:6] = rot
         dofs = [3 * a, 3 * a + 1, 3 * a + 2, 3 * b, 3 * b + 1, 3 * b + 2]
         K[np.ix_(dofs, dofs)] += r.T @ k @ r
     fixed = [0, 1, 2, n_dof - 3, n_dof - 2, n_dof - 1]  # the mass end (moved) and the anchor (clamped)
