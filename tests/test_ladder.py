@@ -173,7 +173,8 @@ def test_die_probabilities_match_the_closed_form_of_a_linear_threshold():
     d = SensorDesign.named("design2").replace(Wf=20e-6, wl=18e-6)
     slopes = (25e6, 50e6)  # g per m: 0.3 um moves the 50 g sensor by 7.5 g, the 100 g by 15 g
     surfaces = [_Linear(50.0, slopes[0], 1e-6), _Linear(100.0, slopes[1], 1e-6)]
-    p_out, all_in, parts = die_probabilities(spec, [d, d], surfaces)
+    p_out, err, all_in, parts = die_probabilities(spec, [d, d], surfaces)
+    assert err == pytest.approx([2**-7, 2**-7])  # no coarse surface: the QMC term alone
     for (lv, s), p in zip(zip(spec.levels, slopes, strict=True), p_out, strict=True):
         sd = s * 0.3e-6
         exact = norm.cdf((lv.low_g - lv.level_g) / sd) + norm.sf((lv.high_g - lv.level_g) / sd)
@@ -184,7 +185,7 @@ def test_die_probabilities_match_the_closed_form_of_a_linear_threshold():
     assert parts["within_die_bias"]["worst_bin_probability"] == 0.0 and parts["friction"]["threshold_sigma_pct"] == 0
     assert parts["die_bias"]["worst_bin_probability"] == pytest.approx(max(p_out), abs=1e-12)
     # independent within-die scatter only lowers P(all in)
-    p2, all_in2, _ = die_probabilities(_toy_spec(within=0.2e-6), [d, d], surfaces)
+    p2, _, all_in2, _ = die_probabilities(_toy_spec(within=0.2e-6), [d, d], surfaces)
     assert all(b >= a - 1e-3 for a, b in zip(p_out, p2, strict=True)) and all_in2 < all_in
 
 

@@ -142,6 +142,7 @@ class LevelCheck:
     wafer_band_low_g: float  # over b0 +- 2 sensor_sigma and the friction range (response surface)
     wafer_band_high_g: float
     bin_probability: float  # P(T outside the bin) over the die's scatter
+    bin_probability_error: float  # its stated error (die_probabilities)
     search_bin_loss: float  # the level search's estimate (one sensor's scatter, its own surface)
     search_bin_loss_error: float
 
@@ -189,11 +190,12 @@ class DieCheck:
                f"(die {self.chosen + 1} of a {len(self.front)}-die front); bias {s.bias_mean * 1e6:g} um "
                f"+- {s.die_sigma * 1e6:g} um die to die, +- {s.within_sigma * 1e6:g} um within a die; "
                f"mu {s.mu_low:g}-{s.mu_high:g}",
-               "  level    bin (g)          nominal  band at b0 (g)    wafer band (g)     P(out)    mm^2"]
+               "  level    bin (g)          nominal  band at b0 (g)    wafer band (g)     P(out)              mm^2"]
         for c in self.levels:
             out.append(f"  {c.level_g:5g} g  [{c.bin_low_g:6.4g}, {c.bin_high_g:6.4g}]  {c.nominal_g:7.2f}  "
                        f"[{c.band_low_g:6.2f}, {c.band_high_g:6.2f}]  [{c.wafer_band_low_g:6.2f}, "
-                       f"{c.wafer_band_high_g:6.2f}]  {c.bin_probability:8.2e}  {c.footprint_mm2:6.3f}")
+                       f"{c.wafer_band_high_g:6.2f}]  {c.bin_probability:8.2e} +- {c.bin_probability_error:.1e}  "
+                       f"{c.footprint_mm2:6.3f}")
         out.append(f"  every sensor in its bin: {self.all_in_bins:.4f} of dies ({self.samples} Sobol dies)")
         out.append("  each part alone: " + "; ".join(
             f"{k.replace('_', ' ')} worst P(out) {v['worst_bin_probability']:.2e}, "
@@ -204,8 +206,9 @@ class DieCheck:
 
 def _surface(spec: LadderSpec, design: SensorDesign, xtol_g: float):
     """The response surface T(b, mu) (a scipy RectBivariateSpline) of ``design`` over one
-    sensor's bias distribution and the friction range; None when a node is not built or does
-    not latch."""
+    sensor's bias distribution and the friction range, and a coarser one through every other
+    bias node (its difference from the first is the stated interpolation error, as in
+    ``latch_yield_surface``); (None, None) when a node is not built or does not latch."""
     from scipy.interpolate import RectBivariateSpline
     from scipy.stats import norm
 
@@ -216,14 +219,22 @@ def _surface(spec: LadderSpec, design: SensorDesign, xtol_g: float):
     mus = np.array([s.mu_low + f * (s.mu_high - s.mu_low) for f in _MU_FRACTIONS])
     found = threshold_grid(design, biases, mus, pulse=_pulse(spec), criterion=spec.criterion, xtol_g=xtol_g)
     if found is None:
-        return None
-    return RectBivariateSpline(biases, mus, found[0], kx=3, ky=2)
+        return None, None
+    grid = found[0]
+    return (RectBivariateSpline(biases, mus, grid, kx=3, ky=2),
+            RectBivariateSpline(biases[::2], mus, grid[::2], kx=3, ky=2))
 
 
-def die_probabilities(spec: LadderSpec, designs: list[SensorDesign], surfaces: list,
-                      samples: int = DIE_SAMPLES, seed: int | None = None) -> tuple[np.ndarray, float, dict]:
-    """Per level P(T outside its bin), P(every sensor of a die in its bin), and per part of the
-    scatter alone its worst P(out) and the largest relative threshold sigma (%).
+def die_probabilities(spec: LadderSpec, designs: list[SensorDesign], surfaces: list, coarse: list | None = None, *,
+                      samples: int = DIE_SAMPLES, seed: int | None = None, xtol_g: float = 0.01
+                      ) -> tuple[np.ndarray, np.ndarray, float, dict]:
+    """Per level P(T outside its bin) and its stated error, P(every sensor of a die in its bin),
+    and per part of the scatter alone its worst P(out) and the largest relative threshold
+    sigma (%).
+
+    The error of a level is that of ``latch_yield_surface``: the probability of the dies
+    whose classification the surface cannot vouch for (T within |fine - coarse| + xtol_g of a
+    bin edge; zero without ``coarse``), plus the QMC error 1/sqrt(samples).
 
     Each Sobol point is a die: one bias offset shared by its sensors, one within-die offset and
     one mu per sensor. A bias that leaves no line (b >= the narrowest drawn width less 1 nm) is
@@ -240,7 +251,9 @@ def die_probabilities(spec: LadderSpec, designs: list[SensorDesign], surfaces: l
     within = s.within_sigma * norm.ppf(u[:, 1:1 + n_levels])
     mu = s.mu_low + u[:, 1 + n_levels:] * (s.mu_high - s.mu_low)
 
-    def outside(die_b, within_b, mus):
+    doubt = np.zeros(n_levels)
+
+    def outside(die_b, within_b, mus, record=False):
         out = np.empty((u.shape[0], n_levels), dtype=bool)
         sig = np.zeros(n_levels)
         for i, (lv, d, f) in enumerate(zip(spec.levels, designs, surfaces, strict=True)):
@@ -252,10 +265,14 @@ def die_probabilities(spec: LadderSpec, designs: list[SensorDesign], surfaces: l
                 continue
             t = f(np.clip(b, 0.0, None), mus[:, i], grid=False)
             out[:, i] = ~built | (t < lv.low_g) | (t > lv.high_g)
+            if record and coarse is not None and coarse[i] is not None:
+                d_t = np.abs(t - coarse[i](np.clip(b, 0.0, None), mus[:, i], grid=False)) + xtol_g
+                near = (np.abs(t - lv.low_g) <= d_t) | (np.abs(t - lv.high_g) <= d_t)
+                doubt[i] = float((built & near).mean())
             sig[i] = 100.0 * float(np.std(t[built])) / lv.level_g if built.any() else math.inf
         return out, sig
 
-    full, _ = outside(die, within, mu)
+    full, _ = outside(die, within, mu, record=True)
     zero_b, mid = np.zeros(u.shape[0]), np.full_like(mu, s.mu_mid)
     parts = {}
     for part, args in (("die_bias", (die, np.zeros_like(within), mid)),
@@ -263,7 +280,7 @@ def die_probabilities(spec: LadderSpec, designs: list[SensorDesign], surfaces: l
                        ("friction", (zero_b, np.zeros_like(within), mu))):
         o, sig = outside(*args)
         parts[part] = {"worst_bin_probability": float(o.mean(axis=0).max()), "threshold_sigma_pct": float(sig.max())}
-    return full.mean(axis=0), float((~full).all(axis=1).mean()), parts
+    return full.mean(axis=0), doubt + 1.0 / math.sqrt(u.shape[0]), float((~full).all(axis=1).mean()), parts
 
 
 def check_level(spec: LadderSpec, level: Level, row, *, xtol_g: float = 0.01):
@@ -275,14 +292,14 @@ def check_level(spec: LadderSpec, level: Level, row, *, xtol_g: float = 0.01):
     nominal = latch_threshold(d, s.mu_mid, pulse=_pulse(spec), criterion=spec.criterion, xtol_g=xtol_g,
                               method=method)
     band = sensor_band(spec, d, xtol_g=xtol_g)
-    surface = _surface(spec, d, xtol_g)
+    surface, coarse = _surface(spec, d, xtol_g)
     if surface is None:
         wafer = (math.nan, math.nan)
     else:
         b = np.array([s.bias_mean - BAND_SIGMAS * s.sensor_sigma, s.bias_mean + BAND_SIGMAS * s.sensor_sigma])
         corners = [float(surface(max(x, 0.0), m)[0, 0]) for x in b for m in (s.mu_low, s.mu_high)]
         wafer = (min(corners), max(corners))
-    return d, nominal.threshold_g if nominal.latches else math.inf, band, wafer, surface
+    return d, nominal.threshold_g if nominal.latches else math.inf, band, wafer, (surface, coarse)
 
 
 def assemble(spec: LadderSpec, run_dirs: list[Path], *, progress: Callable[[str], None] = lambda s: None,
@@ -296,23 +313,24 @@ def assemble(spec: LadderSpec, run_dirs: list[Path], *, progress: Callable[[str]
     within = front[front["worst_loss"] <= spec.max_bin_probability]
     chosen = int(within["footprint_mm2"].idxmin()) if not within.empty else int(front["worst_loss"].idxmin())
     pick = front.loc[chosen, "pick"]
-    designs, surfaces, rows = [], [], []
+    designs, surfaces, coarse, rows = [], [], [], []
     for k, (level, c, i) in enumerate(zip(spec.levels, candidates, pick, strict=True)):
         progress(f"checking level {k + 1}/{len(spec.levels)} ({level.level_g:g} g): thresholds of its design")
         row = c.loc[i]
-        d, nominal, band, wafer, surface = check_level(spec, level, row, xtol_g=float(row.get("xtol_g", 0.01)))
+        d, nominal, band, wafer, (fine, rough) = check_level(spec, level, row, xtol_g=float(row.get("xtol_g", 0.01)))
         designs.append(d)
-        surfaces.append(surface)
+        surfaces.append(fine)
+        coarse.append(rough)
         rows.append((level, row, nominal, band, wafer))
     progress(f"the die's scatter: {DIE_SAMPLES} Sobol dies")
-    p_out, all_in, parts = die_probabilities(spec, designs, surfaces)
+    p_out, p_err, all_in, parts = die_probabilities(spec, designs, surfaces, coarse)
     checks = tuple(
         LevelCheck(level_g=level.level_g, bin_low_g=level.low_g, bin_high_g=level.high_g,
                    **{v: float(row[v]) for v in LADDER_VARIABLES}, footprint_mm2=float(row[_FOOTPRINT]),
                    nominal_g=nominal, band_low_g=band[0], band_high_g=band[1], wafer_band_low_g=wafer[0],
-                   wafer_band_high_g=wafer[1], bin_probability=float(p), search_bin_loss=float(row[_LOSS]),
-                   search_bin_loss_error=float(row.get("yield_stderr", math.nan)))
-        for (level, row, nominal, band, wafer), p in zip(rows, p_out, strict=True))
+                   wafer_band_high_g=wafer[1], bin_probability=float(p), bin_probability_error=float(e),
+                   search_bin_loss=float(row[_LOSS]), search_bin_loss_error=float(row.get("yield_stderr", math.nan)))
+        for (level, row, nominal, band, wafer), p, e in zip(rows, p_out, p_err, strict=True))
     result = DieCheck(spec, checks, front, chosen, all_in, parts, DIE_SAMPLES)
     if write:
         _write(result)

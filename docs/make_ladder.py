@@ -1,0 +1,205 @@
+"""Regenerate docs/ladder.md from the archived ladders: python docs/make_ladder.py
+
+Reads runs/ladder-25-400 and runs/ladder-50-100 (made by ``python -m latchopt ladder
+runs/<name>/ladder.toml``), checks the thesis' die (Designs 1 and 2, Fig 2.10, Table 4.1) in
+ladder-50-100's bins and scatter with the same machinery (latchopt.die.check), and adds the
+suspension's transverse stiffness of the designs (latchopt.model.suspension).
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import json
+import platform
+import subprocess
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from latchopt.die.check import check_level, die_probabilities  # noqa: E402
+from latchopt.die.spec import LADDER_VARIABLES, load_ladder  # noqa: E402
+from latchopt.model.design import SensorDesign  # noqa: E402
+from latchopt.model.suspension import suspension_stiffness  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+G = 9.80665
+
+
+def _table(doc: dict) -> list[str]:
+    out = ["| level | bin (g) | Lf (mm) | Wf (µm) | Hm (mm) | wl (µm) | ll (µm) | nominal T (g) | band at b0 (g) "
+           "| wafer band (g) | P(out of bin) | search's 1 − Y | footprint (mm²) |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for c in doc["levels"]:
+        out.append(f"| {c['level_g']:g} g | {c['bin_low_g']:.1f}–{c['bin_high_g']:.1f} | {c['Lf'] * 1e3:.3f} | "
+                   f"{c['Wf'] * 1e6:.2f} | {c['Hm'] * 1e3:.3f} | {c['wl'] * 1e6:.2f} | {c['ll'] * 1e6:.0f} | "
+                   f"{c['nominal_g']:.2f} | {c['band_low_g']:.2f}–{c['band_high_g']:.2f} | "
+                   f"{c['wafer_band_low_g']:.1f}–{c['wafer_band_high_g']:.1f} | {c['bin_probability']:.2e} "
+                   f"± {c['bin_probability_error']:.1e} | {c['search_bin_loss']:.3f} ± "
+                   f"{c['search_bin_loss_error']:.3f} | {c['footprint_mm2']:.3f} |")
+    parts = "; ".join(f"{k.replace('_', ' ')} alone: worst P(out) {v['worst_bin_probability']:.2e}, "
+                      f"σ_T up to {v['threshold_sigma_pct']:.2f} %" for k, v in doc["parts"].items())
+    out += ["", f"Total footprint **{doc['footprint_mm2']:.3f} mm²**; every sensor of a die in its bin: "
+                f"**{doc['all_in_bins']:.4f}** of {doc['samples']} Sobol dies. {parts}: the "
+                f"**{doc['driver'].replace('_', ' ')}** drives the bin error. The die-level front has "
+                f"{len(doc['front'])} dies (front.png)."]
+    return out
+
+
+def _thesis_die(spec_path: Path) -> tuple[dict, list[str]]:
+    """Designs 1 and 2 checked in the ladder's bins and scatter (as-drawn designs etched by b0)."""
+    spec = load_ladder(spec_path)
+    rows, designs, fine, coarse = [], [], [], []
+    for name, level in zip(("design1", "design2"), spec.levels, strict=True):
+        d = SensorDesign.named(name)
+        row = {v: getattr(d, v) for v in LADDER_VARIABLES}
+        built, nominal, band, wafer, (f, c) = check_level(spec, level, row)
+        rows.append((name, level, built, nominal, band, wafer))
+        designs.append(built)
+        fine.append(f)
+        coarse.append(c)
+    p_out, p_err, all_in, parts = die_probabilities(spec, designs, fine, coarse)
+    lines = ["| design | level | nominal T (g) | band at b0 (g) | wafer band (g) | P(out of bin) | footprint (mm²) |",
+             "|---|---|---|---|---|---|---|"]
+    out = {}
+    for (name, level, built, nominal, band, wafer), p, e in zip(rows, p_out, p_err, strict=True):
+        area = built.footprint_area() * 1e6
+        out[name] = {"nominal_g": nominal, "band": band, "p_out": float(p), "footprint_mm2": area}
+        lines.append(f"| {name} | {level.level_g:g} g ({level.low_g:.1f}–{level.high_g:.1f}) | {nominal:.2f} | "
+                     f"{band[0]:.2f}–{band[1]:.2f} | {wafer[0]:.1f}–{wafer[1]:.1f} | {p:.2e} ± {e:.1e} | {area:.3f} |")
+    out["all_in_bins"] = all_in
+    total = sum(out[n]["footprint_mm2"] for n in ("design1", "design2"))
+    lines += ["", f"Every sensor in its bin: {all_in:.4f} of dies; worst P(out) {max(p_out):.2e}; the two "
+                  f"footprints together {total:.3f} mm²."]
+    return out, lines
+
+
+def _suspension_lines() -> list[str]:
+    lines = ["| design | etch bias | k along, Eq 4.29 (N/m) | k along, meander (N/m) | k across (N/m) | across / along "
+             "| transverse travel per g (µm) |", "|---|---|---|---|---|---|---|"]
+    for name in ("design1", "design2", "table4.4"):
+        for bias in (0.0, 1e-6):
+            d = SensorDesign.named(name).replace(etch_bias=bias)
+            s = suspension_stiffness(d)
+            travel = d.lumped().M * G / s.transverse * 1e6
+            lines.append(f"| {name} | {bias * 1e6:g} µm | {s.eq_4_29:.3f} | {s.axial:.3f} | {s.transverse:.2f} | "
+                         f"{s.ratio:.1f} | {travel:.3f} |")
+    return lines
+
+
+def _box_range() -> tuple[float, float, float, float]:
+    """Quasi-static thresholds (g) over Table 4.3's box, as built at 1 um, mu 0.675: min, 5 %,
+    median, max of a 256-point scrambled Sobol sample (seed 1)."""
+    import numpy as np
+    from scipy.stats import qmc
+
+    from latchopt.model.design import TABLE_4_3_BOUNDS
+    from latchopt.model.threshold import quasi_static_threshold
+
+    u = qmc.Sobol(len(LADDER_VARIABLES), seed=1).random(256)
+    lo = np.array([TABLE_4_3_BOUNDS[v][0] for v in LADDER_VARIABLES])
+    hi = np.array([TABLE_4_3_BOUNDS[v][1] for v in LADDER_VARIABLES])
+    base = SensorDesign.named("design2").with_material("silicon-110").replace(etch_bias=1e-6)
+    t = np.array([quasi_static_threshold(base.replace(**dict(zip(LADDER_VARIABLES, x, strict=True))), 0.675)
+                  for x in lo + u * (hi - lo)])
+    return float(t.min()), float(np.percentile(t, 5)), float(np.median(t)), float(t.max())
+
+
+def main() -> None:
+    box = _box_range()
+    five = json.loads((ROOT / "runs" / "ladder-25-400" / "ladder.json").read_text())
+    two = json.loads((ROOT / "runs" / "ladder-50-100" / "ladder.json").read_text())
+    thesis, thesis_lines = _thesis_die(ROOT / "runs" / "ladder-50-100" / "ladder.toml")
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout
+    s = five["scatter"]
+    text = [
+        "# Threshold ladders: a die of sensors (issue 23)",
+        "",
+        "Generated by `python docs/make_ladder.py` from the archived ladders "
+        f"(commit {commit.strip()}, {dt.date.today()}, Python {platform.python_version()}). Back to the "
+        "[README](../README.md).",
+        "",
+        "\"If several sensors with different threshold levels are provided, the acceleration seen by the system "
+        "can be classified into one of several bins\" (Section 1.1); each die of the thesis holds two (Fig 2.10: "
+        "Designs 1 and 2, 50 and 100 g, Table 4.1). `python -m latchopt ladder SPEC` designs such a die:",
+        "",
+        "- **The spec** (`runs/ladder-25-400/ladder.toml`) lists the levels (or the bin edges), a guard band, the "
+        "die's scatter and each level's search budget; every key is checked before anything runs "
+        "(`latchopt.die.spec`). Without `bins_g` the bin edges are the geometric means of neighbouring levels, "
+        "and the outer edges half a step beyond the end levels; the guard band `guard` shrinks each bin by "
+        "1 + guard/2 at both ends, so neighbouring bins leave a gap of ~guard x the edge.",
+        "- **Scatter as on a wafer.** A sensor's etch bias is b0 + b_die + b_within: b_die ~ N(0, "
+        f"{s['die_sigma'] * 1e6:g} µm) is shared by the sensors of one die, b_within ~ N(0, "
+        f"{s['within_sigma'] * 1e6:g} µm) is each sensor's own; the friction mu ~ U({s['mu_low']:g}, "
+        f"{s['mu_high']:g}) is each sensor's own (Sections 3.3, 5.1). b0 = {s['bias_mean'] * 1e6:g} µm "
+        "(Section 5.1's fit).",
+        "- **Decomposed, no second optimiser.** Each level is one robust search of the existing NSGA-II "
+        "(`objectives = [\"yield\", \"footprint\"]`, the yield over one sensor's scatter, b ~ N(b0, "
+        "sqrt(die² + within²)), by the response surface of `latch_yield_surface`, in the level's bin), from a "
+        "generation 1 aimed at the bin's middle: `DIR/level-<L>g/` holds its problem, run spec and archive. "
+        "The die-level front (worst bin loss, total footprint) is then exact over the designs the searches "
+        "evaluated (`latchopt.die.check.die_front`: for each bound on the worst loss, the smallest design of "
+        "each level within it), and the chosen die, the smallest with a worst loss <= `max_bin_probability`, is "
+        "checked on the die's scatter: Sobol dies (one die bias, a within-die bias and a mu per sensor) through "
+        "a response surface per level, and the same with each part of the scatter alone.",
+        "- **The band at the expected bias** is the range of exact thresholds over a die at b0: b0 ± 2 σ_within "
+        "and mu at both ends of its range (T is monotone in both, so the corners bound it). The wafer band is "
+        "the same over b0 ± 2 σ of one sensor, from the surface.",
+        "- **The design box.** Every level searches Table 4.3's box. Over it the quasi-static threshold of the "
+        f"as-built design (silicon-110, b0 = 1 µm, mu 0.675) runs from {box[0]:.1f} g to {box[3]:,.0f} g (a "
+        f"256-point Sobol sample: 5 % of it below {box[1]:.1f} g, the median {box[2]:.0f} g), so 25 g and "
+        "400 g lie inside it: no level needed a box of its own. "
+        "A spec may still give one (`[levels.400] Wf = [\"8um\", \"20um\"]`).",
+        "",
+        "## The 5-level ladder, 25 to 400 g",
+        "",
+        "`python -m latchopt ladder runs/ladder-25-400/ladder.toml` (NSGA-II, pop 20, 10 generations per "
+        "level, seed 1; the levels' archives under `runs/ladder-25-400/level-*/run/`). The table is "
+        "`runs/ladder-25-400/ladder.csv`:",
+        "",
+        *_table(five),
+        "",
+        "![bands against bins](../runs/ladder-25-400/bands.png)",
+        "",
+        "`tests/test_ladder.py::test_the_archived_ladder_re_evaluates_and_its_bands_do_not_overlap` re-evaluates "
+        "the 50 and 100 g levels of this table and checks that their bands are as recorded, inside their bins, "
+        "and apart.",
+        "",
+        "## The thesis' die: Designs 1 and 2 against a 2-level ladder at 50 and 100 g",
+        "",
+        "`python -m latchopt ladder runs/ladder-50-100/ladder.toml`: the same bins and scatter, with the thesis' "
+        "material set (E 160 GPa, A.2.5) as Designs 1 and 2 were designed with:",
+        "",
+        *_table(two),
+        "",
+        "Designs 1 and 2 (drawn as in Table 4.1, etched by b0 like every sensor here) in the same bins and "
+        "scatter, by the same check:",
+        "",
+        *thesis_lines,
+        "",
+        "## Across the motion: the suspension's transverse stiffness",
+        "",
+        "An off-axis shock pushes the mass across the motion too, and the two latches then see different "
+        "overlaps. How far it moves is set by the suspension's stiffness across the motion "
+        "(`latchopt.model.suspension`): the unit-load (Castigliano) compliance of the drawn meander "
+        "(Lobontiu and Garcia 2005, Sections 3.4-3.5), checked against a finite-element frame of the same "
+        "meander to 1e-6 and, with rigid folds, against Eq 4.29's k to 1e-6 (tests/test_suspension.py). It is "
+        "not the beams in tension (E t w / L, ~2e4 N/m for Design 2): the transverse force acts "
+        "(n − 1) h ~ 0.2 mm across the meander from its anchor, and the long beams bend under that moment.",
+        "",
+        *_suspension_lines(),
+        "",
+        "**Not done yet (issue 23, part 2).** The threshold at an angle needs the kernel's per-latch offsets "
+        "(or a transverse degree of freedom): the 2DOF kernel moves both latches in unison (A.2.5's factor 2). "
+        "A quasi-static transverse travel of M a sin(θ) / k_across changes one latch's overlap by +u and the "
+        "other's by −u, which cancels to first order in the sum of the two latch forces; the departure from "
+        "T(0)/cos θ is second order in u, plus the two contact onsets no longer coinciding and the latches' "
+        "own transverse stiffness (~2 kl while in contact). Measuring it is the next step.",
+        "",
+    ]
+    (ROOT / "docs" / "ladder.md").write_text("\n".join(text))
+    print("wrote docs/ladder.md")
+
+
+if __name__ == "__main__":
+    main()
