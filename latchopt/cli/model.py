@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import math
 import os
+import sys
+from pathlib import Path
 
 from ..model.air import MIN_PRESSURE
 from ..model.dynamics.simulate import MAX_FRICTION
@@ -14,6 +16,7 @@ from ..units import one_line, show
 from .common import (
     ACCEL_LIMITS,
     MU_LIMITS,
+    ProgressLine,
     UserError,
     add_design_args,
     check_plot_path,
@@ -241,6 +244,8 @@ def cmd_threshold(args) -> int:
     from ..model.dynamics.simulate import resolve_criterion
     from ..model.threshold import check_method, friction_sensitivity, latch_threshold
 
+    if args.mu is None:  # off the axis one friction coefficient, on it the pair of S
+        args.mu = ["0.3"] if (args.angle is not None or args.angle_curve is not None) else ["0.3", "0.6"]
     if len(args.mu) > MAX_FRICTION_VALUES:
         raise UserError(f"--mu takes at most {MAX_FRICTION_VALUES} friction coefficients (got {len(args.mu)})")
     mus = [number("--mu", m, **MU_LIMITS) for m in args.mu]
@@ -262,6 +267,10 @@ def cmd_threshold(args) -> int:
         raise UserError(f"--method {args.method}: {exc}") from None
     survival = _survival_options(args)
     damping = _gas_damping(args, design)
+    if args.angle is not None or args.angle_curve is not None:
+        return _off_axis(args, design, pulse, criterion, mus, xtol, max_g, damping, survival)
+    if args.plot is not None:
+        raise UserError("--plot draws the --angle-curve; give --angle-curve MAX too")
     results = {}
     if not args.json:
         emit(f"{args.design}: {describe_pulse(pulse)} pulse, {args.model}, criterion {criterion}"
@@ -308,6 +317,106 @@ def cmd_threshold(args) -> int:
         if checks is not None:
             emit(f"latch checks at mu = {mus[0]:g}, the landing after {SURVIVAL_SHOCK_FACTOR:g} x its threshold "
                  "(simulated with the 2dof model, criterion full):", *_survival_lines(checks))
+    return 0
+
+
+def _angle(option: str, text: str) -> float:
+    """An angle (rad) from '15deg', '15°', '0.26rad' or a bare number of degrees; |angle| < 90 deg."""
+    raw = text.strip()
+    for unit, scale in (("deg", math.pi / 180), ("°", math.pi / 180), ("rad", 1.0)):
+        if raw.endswith(unit):
+            number, factor = raw[: -len(unit)].strip(), scale
+            break
+    else:
+        number, factor = raw, math.pi / 180
+    try:
+        value = float(number)
+    except ValueError:
+        raise UserError(f"{option} = {show(text)} is not an angle (15deg, 0.26rad, or a number of degrees)") from None
+    angle = value * factor
+    if not (math.isfinite(angle) and abs(angle) < math.pi / 2):
+        raise UserError(f"{option} = {show(text)} is outside -90deg < angle < 90deg (an angle in the plane to the "
+                        "sensor's axis)")
+    return angle
+
+
+def _off_axis(args, design, pulse, criterion, mus, xtol, max_g, damping, survival) -> int:
+    """threshold --angle / --angle-curve: the off-axis thresholds (latchopt.model.off_axis)."""
+    from ..model.off_axis import DEPARTURE, angle_curve, threshold_at_angle
+
+    mu = mus[0]
+    for given, what in ((args.model == "1dof", "--model 1dof (the printed A.2.2 factor)"),
+                        (criterion is not None and criterion != "full", f"--criterion {criterion}"),
+                        (args.method != "margin", f"--method {args.method}"), (damping, "gas damping"),
+                        (survival is not None, "the latch checks"), (len(mus) > 1, "several --mu")):
+        if given:
+            raise UserError(f"--angle: an off-axis threshold is searched on the 1dof-single model under 'full' by "
+                            f"method margin, at one --mu; {what} does not apply")
+    if args.angle is not None and args.angle_curve is not None:
+        raise UserError("give --angle or --angle-curve, not both")
+    kw = dict(pulse=pulse, xtol_g=0.01 if xtol is None else xtol, max_g=max_g)
+    head = (f"{args.design}: {describe_pulse(pulse)} pulse, model 1dof-single (latches slaved to the mass; the 2dof "
+            f"kernel has no per-latch offsets yet), criterion full, mu = {mu:g}")
+    if args.angle is not None:
+        angle = _angle("--angle", args.angle)
+        r = threshold_at_angle(design, angle, mu, **kw)
+        if args.json:
+            emit(json.dumps(json_ready({"design": args.design, "mu": mu, "angle_deg": math.degrees(angle),
+                                        "threshold_g": r.threshold_g, "axial_threshold_g": r.axial_g,
+                                        "axial_limit_g": r.axial_limit_g, "departure": r.departure,
+                                        "transverse_travel_m": r.transverse_travel, "in_range": r.in_range,
+                                        "model": "1dof-single", "criterion": "full"})))
+            return 0
+        emit(head, f"angle {math.degrees(angle):g} deg: threshold {r.threshold_g:.3f} g (T(0) = {r.axial_g:.3f} g, "
+                   f"T(0)/cos = {r.axial_limit_g:.3f} g, departure {100 * r.departure:+.3f} %; the mass moves "
+                   f"{r.transverse_travel * 1e6:.2f} um across at the peak"
+                   + ("" if r.in_range else ", past the latch offset di: outside the model's geometry") + ")")
+        return 0
+    top = _angle("--angle-curve", args.angle_curve)
+    step = _angle("--angle-step", args.angle_step)
+    if top <= 0 or step <= 0:
+        raise UserError("--angle-curve MAX and --angle-step STEP must be positive angles")
+    n = int(math.floor(top / step + 1e-9))
+    if n > 200:
+        raise UserError(f"--angle-curve {args.angle_curve} in steps of {args.angle_step} is {n} thresholds; "
+                        "at most 200")
+    plot = check_plot_path("--plot", args.plot, ("png",)) if args.plot is not None else None
+    angles = [k * step for k in range(n + 1)]
+    line = ProgressLine(sys.stderr if args.json else sys.stdout)
+    curve = angle_curve(design, angles, mu, progress=line, **kw)
+    line.clear()
+    first = None if curve.first_departure is None else math.degrees(curve.first_departure)
+    if plot is not None:
+        import io
+
+        from ..archive.atomic import atomic_write_bytes
+        from ..report.plots import plot_angle_curve
+
+        png = io.BytesIO()
+        plot_angle_curve(curve, png, title=f"{args.design}, mu {mu:g}, {describe_pulse(pulse)}", fmt="png")
+        atomic_write_bytes(Path(plot), png.getvalue())
+    if args.json:
+        emit(json.dumps(json_ready({
+            "design": args.design, "mu": mu, "model": "1dof-single", "criterion": "full",
+            "axial_threshold_g": curve.axial_g, "first_departure_deg": first, "departure_limit": DEPARTURE,
+            "points": [{"angle_deg": math.degrees(p.angle), "threshold_g": p.threshold_g,
+                        "axial_limit_g": p.axial_limit_g, "departure": p.departure,
+                        "transverse_travel_m": p.transverse_travel, "in_range": p.in_range, "failure": p.failure}
+                       for p in curve.points]})))
+        return 0
+    rows = [head, "  angle    T (g)      T(0)/cos (g)   departure   travel across (um)"]
+    for p in curve.points:
+        if p.failure:
+            rows.append(f"  {math.degrees(p.angle):5.1f}   failed: {p.failure}")
+            continue
+        rows.append(f"  {math.degrees(p.angle):5.1f}   {p.threshold_g:9.3f}  {p.axial_limit_g:9.3f}      "
+                    f"{100 * p.departure:+7.3f} %   {p.transverse_travel * 1e6:7.2f}"
+                    + ("" if p.in_range else "  (past di: outside the model's geometry)"))
+    rows.append(f"first angle departing from T(0)/cos by more than {100 * DEPARTURE:g} %: "
+                + (f"{first:.1f} deg" if first is not None else f"none up to {math.degrees(top):g} deg"))
+    if plot is not None:
+        rows.append(f"plot: {plot}")
+    emit(*rows)
     return 0
 
 
@@ -462,7 +571,7 @@ def add_commands(sub) -> None:
 
     p = sub.add_parser("threshold", help="smallest latching amplitude per friction coefficient")
     add_design_args(p)
-    p.add_argument("--mu", nargs="+", default=["0.3", "0.6"], help="friction coefficients [0.3 0.6]")
+    p.add_argument("--mu", nargs="+", default=None, help="friction coefficients [0.3 0.6; with --angle 0.3]")
     p.add_argument("--method", choices=list(METHODS), default="margin",
                    help="search: margin (default), thesis (A.2.5's find_thresh), or for criterion full and 2dof "
                         "full-secant or matched (guided by the 1DOF full event, ~3 simulations; docs/criterion.md)")
@@ -472,6 +581,15 @@ def add_commands(sub) -> None:
     p.add_argument("--max-g", default="1000", help=f"largest amplitude tried, at most {MAX_G:g} [1000]")
     add_survival_args(p, "the first --mu's threshold")
     add_gas_args(p)
+    p.add_argument("--angle", default=None, metavar="ANGLE",
+                   help="a shock at this angle to the axis in the plane: 15deg, 0.26rad (a bare number is degrees), "
+                        "|angle| < 90deg; the threshold is its magnitude, on the 1dof-single model under full "
+                        "(docs/ladder.md, off-axis)")
+    p.add_argument("--angle-curve", default=None, metavar="MAX",
+                   help="thresholds from 0 to MAX (e.g. 45deg) in --angle-step steps, the first angle departing "
+                        "from T(0)/cos by more than 1 %%; --plot FILE draws them")
+    p.add_argument("--angle-step", default="5deg", metavar="STEP", help="the step of --angle-curve [5deg]")
+    p.add_argument("--plot", default=None, metavar="FILE.png", help="with --angle-curve: the curve as a PNG")
     p.set_defaults(func=cmd_threshold)
 
     p = sub.add_parser("second-shock", help="a second shock on a latched sensor: the level that opens the contact, "

@@ -140,8 +140,10 @@ def friction_sensitivity(t_low: float, t_high: float) -> float:
 class _Oracle:
     """Memoised margin evaluations for one (design, mu, pulse, model, criterion)."""
 
-    def __init__(self, design, mu, pulse, model, tolerances, damping, criterion):
+    def __init__(self, design, mu, pulse, model, tolerances, damping, criterion, angle=0.0):
         self.kw = dict(mu=mu, pulse=pulse, model=model, tolerances=tolerances, damping=damping, criterion=criterion)
+        if angle != 0.0:  # the axial call stays the axial call
+            self.kw["angle"] = angle
         self.design = design
         self.history: list[tuple[float, float, str]] = []
         self._cache: dict[float, SimulationResult] = {}
@@ -187,7 +189,7 @@ def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *,
                     method: str = "margin", xtol_g: float | None = None, guess_g: float | None = None,
                     max_g: float = 1000.0, tolerances: Tolerances = DEFAULT_TOLERANCES,
                     damping: float = 0.0, criterion: str | None = None,
-                    like: ThresholdResult | None = None) -> ThresholdResult:
+                    like: ThresholdResult | None = None, angle: float = 0.0) -> ThresholdResult:
     """Smallest latching amplitude (g) of ``design`` at friction ``mu``.
 
     ``criterion``: "full" (default for the 2DOF model) or "first-stop" (A.2.5, the thesis
@@ -198,9 +200,14 @@ def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *,
     capped at the quasi-static threshold; otherwise 100 g, as A.2.5 starts.
     ``like`` (method "matched" only): a "matched" result of a neighbouring design at the same
     mu and pulse (another etch bias); its ratio to its 1DOF threshold places the first probes.
+    ``angle`` (rad): a shock at this angle to the axis, the threshold its magnitude
+    (:mod:`latchopt.model.off_axis`; model "1dof-single" under "full", method "margin").
     """
     criterion = resolve_criterion(criterion, model)
     check_method(method, criterion, model)
+    if angle != 0.0 and (model != "1dof-single" or criterion != "full" or method != "margin"):
+        raise ValueError(f"angle = {angle!r}: an off-axis threshold is searched on model '1dof-single' under "
+                         f"criterion 'full' by method 'margin' (got {model!r}, {criterion!r}, {method!r})")
     if xtol_g is None:
         xtol_g = 0.1 if method == "thesis" else 0.01
     if not (math.isfinite(xtol_g) and xtol_g > 0):
@@ -245,7 +252,7 @@ def latch_threshold(design: SensorDesign | LumpedParameters, mu: float = 0.3, *,
                 guess_g = min(guess_g, quasi_static_threshold(design, mu))
                 first_step, slope = 0.02, None
     guess_g = float(min(max(guess_g, xtol_g), max_g)) if math.isfinite(guess_g) else max_g
-    oracle = _Oracle(design, mu, pulse, model, tolerances, damping, criterion)
+    oracle = _Oracle(design, mu, pulse, model, tolerances, damping, criterion, angle)
     if method == "thesis":
         if not oracle(max_g).latched:
             bracket = None

@@ -212,6 +212,32 @@ def _finish(fig, axes, title: str, path):
     return _save(fig, path)
 
 
+def plot_angle_curve(curve, path, title: str = "", fmt: str | None = None):
+    """Threshold against the shock's angle to the axis (latchopt.model.off_axis.AngleCurve), with
+    T(0)/cos(angle), and the departure between them (right axis); the first angle past 1 % marked."""
+    import math
+
+    pts = [p for p in curve.points if not p.failure]
+    deg = [math.degrees(p.angle) for p in pts]
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    ax.plot(deg, [p.threshold_g for p in pts], "o-", color="C0", ms=4, label="threshold T(angle)")
+    ax.plot(deg, [p.axial_limit_g for p in pts], "--", color="k", lw=1, label="T(0) / cos(angle)")
+    ax.set_xlabel("shock angle to the sensor's axis (degrees)")
+    ax.set_ylabel("latching threshold, shock magnitude (g)")
+    right = ax.twinx()
+    right.plot(deg, [100 * p.departure for p in pts], ":", color="C3", label="departure (right)")
+    right.set_ylabel("T cos(angle) / T(0) - 1 (%)", color="C3")
+    if curve.first_departure is not None:
+        ax.axvline(math.degrees(curve.first_departure), color="C3", lw=0.8,
+                   label=f"1 % departure at {math.degrees(curve.first_departure):.1f} deg")
+    ax.grid(alpha=0.3)
+    lines = ax.get_legend_handles_labels()
+    extra = right.get_legend_handles_labels()
+    ax.legend(lines[0] + extra[0], lines[1] + extra[1], loc="upper left", fontsize=8)
+    ax.set_title(title)
+    return _save(fig, path, fmt)
+
+
 def _save(fig, path, fmt: str | None = None):
     """Lay ``fig`` out, write it to ``path`` (120 dpi; ``fmt`` or the path's extension) and close it."""
     fig.tight_layout()

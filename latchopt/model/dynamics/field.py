@@ -70,7 +70,10 @@ P_INV_ML = 26
 P_KLKAX = 27  # kl * kaxial
 P_CRITERION = 28  # CRITERION_FIRST_STOP or CRITERION_FULL
 P_TPULSE = 29  # end of the pulse (s): a(t) = 0 after it
-N_PARAMS = 30
+#: an off-axis shock (1dof-single "full" only, :mod:`.one_dof_full`): the mass's transverse travel
+#: (m) per m/s^2 of the axial drive, M tan(angle) / k_across; 0 on the axis
+P_TRAVEL = 30
+N_PARAMS = 31
 
 # latch criteria (P_CRITERION)
 CRITERION_FIRST_STOP = 0  # A.2.5: the first v = 0 (or t = T + 1/f_n) ends the run, not latched

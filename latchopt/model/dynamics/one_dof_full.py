@@ -27,6 +27,16 @@ SETTLED_ENERGY argument). Latched: y reaches ybar.
 A latch that self-locks (cos th <= mu sin th while the mass pushes forward) makes R_+
 infinite, as for the 1DOF first-stop models: the run ends "failed".
 
+Off the axis (issue 23; :mod:`latchopt.model.off_axis`). A shock at an angle in the plane
+drives the model with its axial part, and its transverse part moves the mass across the
+motion by u(t) = M a_transverse(t) / k_across (:mod:`latchopt.model.suspension`), quasi-statically
+(the transverse mode, 1-3 kHz, is well above a ms pulse's content). The latch it moves towards
+then sits at the offset di - u, the other at di + u: x_i = 2r cos th - r - d_i, each pushing
+with its own kl x_i (sin th + s mu cos th) / (cos th - s mu sin th) while x_i > 0, and contact
+starts where the first one is met. On the axis (P_TRAVEL = 0) every function takes the axial
+arithmetic itself, so an angle of 0 is the axial event bit for bit. After the pulse u = 0:
+the energy proof is the axial one.
+
 Integration: Dormand-Prince 5(4) with error control (rtol, atol on y and v), the step never
 crossing a pulse breakpoint; events (contact entered/left, v = 0, release, latched) located by
 the Illinois method on the cubic Hermite interpolant of the step, which is then re-taken to
@@ -41,7 +51,7 @@ import numpy as np
 
 from ..compiled import compiled
 from ..pulses import pulse_shape
-from .field import P_AMP, P_CMASS, P_DI, P_K, P_KL, P_M, P_MU, P_R, P_TPULSE, P_YBAR, P_YC
+from .field import P_AMP, P_CMASS, P_DI, P_K, P_KL, P_M, P_MU, P_R, P_TPULSE, P_TRAVEL, P_YBAR, P_YC
 
 # outcomes (result vector slot R1_OUTCOME)
 OUT1_LATCHED = 1
@@ -114,6 +124,57 @@ def resistance(y, s, p):
 
 
 @compiled
+def _one_latch(y, s, d, p):
+    """kl x (sin th + s mu cos th) / (cos th - s mu sin th) (N): one slaved latch at offset d (m)."""
+    r = p[P_R]
+    sn = (p[P_YBAR] - y) / (2.0 * r)
+    if sn >= 1.0:
+        return 0.0
+    if sn < -1.0:
+        sn = -1.0
+    cs = math.sqrt(1.0 - sn * sn)
+    x = 2.0 * r * cs - r - d
+    if x <= 0.0:
+        return 0.0
+    mu = p[P_MU] * s
+    den = cs - mu * sn
+    if den <= 0.0:
+        return math.inf
+    return p[P_KL] * x * (sn + mu * cs) / den
+
+
+@compiled
+def transverse_travel(t, p, pulse):
+    """u(t) (m): the mass's quasi-static travel across the motion under an off-axis shock, in
+    phase with the drive (P_TRAVEL x the axial acceleration); 0 on the axis."""
+    if p[P_TRAVEL] == 0.0:
+        return 0.0
+    a, _ = pulse_shape(t, pulse[0], pulse[1], pulse[2], pulse[3])
+    return p[P_TRAVEL] * p[P_AMP] * a
+
+
+@compiled
+def resistance_at(t, y, s, p, pulse):
+    """R_s (N) at time t: :func:`resistance` on the axis (the same arithmetic); off it the two
+    latches at offsets di - u(t) (the one the mass moves towards) and di + u(t)."""
+    if p[P_TRAVEL] == 0.0:
+        return resistance(y, s, p)
+    u = transverse_travel(t, p, pulse)
+    return _one_latch(y, s, p[P_DI] - u, p) + _one_latch(y, s, p[P_DI] + u, p)
+
+
+@compiled
+def contact_onset(t, p, pulse):
+    """The travel (m) where the first latch is met at time t: P_YC on the axis; off it that of
+    the latch at offset di - |u(t)|."""
+    if p[P_TRAVEL] == 0.0:
+        return p[P_YC]
+    r = p[P_R]
+    q = r + p[P_DI] - abs(transverse_travel(t, p, pulse))
+    return p[P_YBAR] - math.sqrt(max(4.0 * r * r - q * q, 0.0))
+
+
+@compiled
 def self_locks(y, p):
     """Whether the slaved latch self-locks at travel y: cos th <= mu sin th (R_+ infinite)."""
     sn = (p[P_YBAR] - y) / (2.0 * p[P_R])
@@ -148,7 +209,7 @@ def _accel(t, y, v, contact, s, p, pulse):
     a, _ = pulse_shape(t, pulse[0], pulse[1], pulse[2], pulse[3])
     f = p[P_M] * p[P_AMP] * a - p[P_K] * y - p[P_CMASS] * v
     if contact == 1:
-        f -= resistance(y, s, p)
+        f -= resistance_at(t, y, s, p, pulse)
     return f / p[P_M]
 
 
@@ -213,14 +274,14 @@ def _event_value(ev, t, y, v, s, p, pulse):
     if ev == _EV_LATCH:
         return p[P_YBAR] - y
     if ev == _EV_ENTER:
-        return p[P_YC] - y
+        return contact_onset(t, p, pulse) - y
     if ev == _EV_LEAVE:
-        return y - p[P_YC]
+        return y - contact_onset(t, p, pulse)
     if ev == _EV_REVERSE:
         return s * v
     if ev == _EV_FORWARD:
-        return resistance(y, 1, p) - _drive(t, y, p, pulse)
-    return _drive(t, y, p, pulse) - resistance(y, -1, p)  # _EV_BACK
+        return resistance_at(t, y, 1, p, pulse) - _drive(t, y, p, pulse)
+    return _drive(t, y, p, pulse) - resistance_at(t, y, -1, p, pulse)  # _EV_BACK
 
 
 @compiled
@@ -261,9 +322,9 @@ def _locate(ev, t0, h, y0, v0, a0, y1, v1, a1, s, p, pulse, b_end=1.0):
 def _slide_after_stop(t, y, p, pulse):
     """Mass at rest in contact: +1 (pushed forward past R_+), -1 (pushed back past R_-) or 0 (sticks)."""
     d = _drive(t, y, p, pulse)
-    if d > resistance(y, 1, p):
+    if d > resistance_at(t, y, 1, p, pulse):
         return 1
-    if d < resistance(y, -1, p):
+    if d < resistance_at(t, y, -1, p, pulse):
         return -1
     return 0
 
@@ -370,7 +431,7 @@ def simulate_one_dof_full(p, pulse, breaks, rtol, atol_y, atol_v, hmax, t_end, m
         if y > res[R1_Y_MAX]:
             res[R1_Y_MAX] = y
         if contact == 1:
-            f_one = 0.5 * resistance(y, s if s != 0 else 1, p)
+            f_one = 0.5 * resistance_at(t, y, s if s != 0 else 1, p, pulse)
             if f_one > res[R1_PEAK_FORCE]:
                 res[R1_PEAK_FORCE] = f_one
             if s == 1 and v < res[R1_V_MIN]:
@@ -390,11 +451,11 @@ def simulate_one_dof_full(p, pulse, breaks, rtol, atol_y, atol_v, hmax, t_end, m
             s = 1
             if math.isnan(res[R1_T_CONTACT]):
                 res[R1_T_CONTACT] = t
-            y = p[P_YC]
+            y = contact_onset(t, p, pulse)
             h = min(h, 1e-7)
         elif first == _EV_LEAVE:
             contact = 0
-            y = p[P_YC]
+            y = contact_onset(t, p, pulse)
         elif first == _EV_REVERSE:
             v = 0.0
             res[R1_REVERSALS] += 1.0

@@ -272,7 +272,7 @@ def _check_number(name: str, value, lo: float, hi: float | None = None) -> float
 def simulate(design: SensorDesign | LumpedParameters, accel_g: float, mu: float = 0.3, *, pulse: Pulse | None = None,
              model: str = "2dof", damping: float = 0.0, tolerances: Tolerances = DEFAULT_TOLERANCES,
              trajectory: bool = False, post_latch_time: float | None = None,
-             criterion: str | None = None) -> SimulationResult:
+             criterion: str | None = None, angle: float = 0.0) -> SimulationResult:
     """Simulate one shock event.
 
     Parameters
@@ -288,8 +288,13 @@ def simulate(design: SensorDesign | LumpedParameters, accel_g: float, mu: float 
     post_latch_time : end of the recorded post-latch phase (s); default pulse end + 1/f_n.
     criterion : "full" (default for 2dof) or "first-stop" (A.2.5; the default of the 1DOF
         models; "1dof-single" also has "full", :mod:`.one_dof_full`); see ``CRITERIA``.
+    angle : the shock's angle to the sensor's axis in the plane (rad, |angle| < pi/2); then
+        ``accel_g`` is its magnitude, the axial part accel_g cos(angle) drives the mass and the
+        transverse part moves it across (:mod:`.one_dof_full`; model "1dof-single" under
+        "full" only, and a SensorDesign, whose suspension gives k_across).
     """
     criterion = resolve_criterion(criterion, model)
+    angle = _check_number("angle", angle, -MAX_ANGLE, MAX_ANGLE)
     accel_g = _check_number("accel_g", accel_g, 0.0)
     mu = _check_number("mu", mu, 0.0, MAX_FRICTION)
     damping = _check_number("damping", damping, 0.0)
@@ -300,7 +305,10 @@ def simulate(design: SensorDesign | LumpedParameters, accel_g: float, mu: float 
     post = None
     if trajectory:
         post = post_latch_time if post_latch_time is not None else pulse.duration + 1.0 / lp.natural_frequency
-    p = parameter_vector(lp, accel_g * G, mu, pulse, model, tolerances, damping, post, criterion)
+    if angle == 0.0:
+        p = parameter_vector(lp, accel_g * G, mu, pulse, model, tolerances, damping, post, criterion)
+    else:
+        p = _off_axis_parameters(design, lp, accel_g, angle, mu, pulse, model, tolerances, damping, post, criterion)
     if model != "2dof" and criterion == "full":
         if trajectory:
             raise ValueError("trajectory = True: the 1dof-single 'full' event records no trajectory (a trajectory, "
@@ -341,6 +349,27 @@ def simulate(design: SensorDesign | LumpedParameters, accel_g: float, mu: float 
         mass_reversals=int(res[K.R_MASS_REVERSALS]),
         trajectory=traj,
     )
+
+
+#: the largest angle (rad) of an off-axis shock to the sensor's axis: 89.9 degrees
+MAX_ANGLE = math.radians(89.9)
+
+
+def _off_axis_parameters(design, lp: LumpedParameters, accel_g: float, angle: float, mu: float, pulse: Pulse,
+                         model: str, tolerances: Tolerances, damping: float, post, criterion: str) -> np.ndarray:
+    """The parameter vector of a shock at ``angle`` (rad): the axial drive accel_g cos(angle) and
+    the transverse travel per axial m/s^2, M tan(angle) / k_across (P_TRAVEL)."""
+    from ..suspension import suspension_stiffness
+
+    if model != "1dof-single" or criterion != "full":
+        raise ValueError(f"angle = {angle!r}: an off-axis shock is modelled by model '1dof-single' under criterion "
+                         f"'full' (got {model!r}, {criterion!r}); the 2dof kernel moves both latches in unison")
+    if not isinstance(design, SensorDesign):
+        raise ValueError("angle: an off-axis shock needs the SensorDesign (its suspension's transverse stiffness), "
+                         "not lumped parameters")
+    p = parameter_vector(lp, accel_g * G * math.cos(angle), mu, pulse, model, tolerances, damping, post, criterion)
+    p[F.P_TRAVEL] = lp.M * math.tan(angle) / suspension_stiffness(design).transverse
+    return p
 
 
 def _one_dof_full(lp: LumpedParameters, p: np.ndarray, accel_g: float, mu: float, pulse: Pulse,
