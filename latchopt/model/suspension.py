@@ -116,8 +116,9 @@ def suspension_stiffness(design: SensorDesign, **geometry) -> SuspensionStiffnes
     k = np.linalg.inv(flexure_compliance(design, **geometry))
     p, n = design.n_parallel, design.n_series
     E, t, w, L = design.youngs_modulus, design.t, design.Wf - design.etch_bias, design.Lf
-    return SuspensionStiffness(axial=float(p * k[1, 1]), transverse=float(p * k[0, 0]), eq_4_29=p * E * t * w**3 / (n * L**3),
-                               beams_in_tension=p * E * t * w / (n * L), out_of_plane=p * E * w * t**3 / (n * L**3))
+    return SuspensionStiffness(axial=float(p * k[1, 1]), transverse=float(p * k[0, 0]),
+                               eq_4_29=p * E * t * w**3 / (n * L**3), beams_in_tension=p * E * t * w / (n * L),
+                               out_of_plane=p * E * w * t**3 / (n * L**3))
 
 
 def frame_stiffness(design: SensorDesign, *, elements_per_segment: int = 8, **geometry) -> np.ndarray:

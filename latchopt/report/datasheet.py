@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import BinaryIO, Callable
 
+from ..errors import IntegrationError
 from ..model.curve import threshold_curve
 from ..model.design import SensorDesign
 from ..model.pulses import PULSE_SHAPES, Pulse
@@ -130,6 +131,7 @@ def datasheet(design: SensorDesign, target: Target, progress: Callable[[str], No
                                    "threshold_g": [p.threshold_g if p.latches else math.inf for p in curve.points],
                                    "mu": target.mu[0], "quasi_static_g": curve.quasi_static_g,
                                    "period_s": curve.period_s}
+    sheet["cross_axis"] = _cross_axis(design, target)
     mu_max = max(target.mu)
     req = reset_requirement(design, mu_max)
     from ..model.survival import latch_survival
@@ -148,6 +150,23 @@ def datasheet(design: SensorDesign, target: Target, progress: Callable[[str], No
                         "min_peak_temperature_K": c.min_peak_temperature}
     sheet["reset"] = resets
     return sheet
+
+
+def _cross_axis(design: SensorDesign, target: Target) -> dict:
+    """The threshold off the axis (latchopt.model.off_axis, the 1dof-single "full" model at the
+    first mu): the spread over +-5 degrees and T at 15 degrees, each against the same model's T(0)."""
+    from ..model.off_axis import CROSS_AXIS_SPAN, threshold_at_angle
+
+    mu = target.mu[0]
+    try:
+        five = threshold_at_angle(design, CROSS_AXIS_SPAN, mu, pulse=target.pulse, max_g=target.max_g)
+        fifteen = threshold_at_angle(design, math.radians(15.0), mu, pulse=target.pulse, max_g=target.max_g,
+                                     axial_g=five.axial_g)
+    except IntegrationError as exc:  # a self-locking slaved latch: no cheap off-axis figure
+        return {"failure": str(exc)}
+    return {"model": "1dof-single", "mu": mu, "axial_g": five.axial_g,
+            "spread_5deg": five.threshold_g / five.axial_g - 1.0, "threshold_15deg_g": fifteen.threshold_g,
+            "departure_15deg": fifteen.departure, "transverse_travel_15deg_m": fifteen.transverse_travel}
 
 
 def summary_lines(sheet: dict, target: Target) -> list[str]:
@@ -170,6 +189,13 @@ def summary_lines(sheet: dict, target: Target) -> list[str]:
         lines.append(f"pulse duration (ms) -> T({mu0}) (g): " + ", ".join(
             f"{t * 1e3:g} -> {v:.1f}" for t, v in zip(c["duration_s"], c["threshold_g"], strict=True)))
     lines.append(f"footprint: {sheet['footprint_mm2']:.3f} mm^2")
+    x = sheet.get("cross_axis")
+    if x and "failure" not in x:
+        lines.append(f"cross-axis (1dof-single, mu {x['mu']:g}): T rises {100 * x['spread_5deg']:.2f} % over +-5 deg; "
+                     f"T(15 deg) {x['threshold_15deg_g']:.1f} g, {100 * x['departure_15deg']:+.3f} % beyond "
+                     f"T(0)/cos (the mass moves {x['transverse_travel_15deg_m'] * 1e6:.2f} um across)")
+    elif x:
+        lines.append(f"cross-axis: not computed ({x['failure']})")
     latch = sheet["latch"]
     lines.append(f"latch column: preload {latch['preload_N'] * 1e6:.1f} uN = {latch['buckling_ratio']:.3g} x its "
                  f"Euler load (fixed-free){' BUCKLES' if latch['buckles'] else ''}")
