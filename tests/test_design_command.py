@@ -73,7 +73,7 @@ def test_design_ends_with_a_feasible_design_and_its_datasheet(tmp_path):
     assert d["bias_band"]["etch_bias_m"] == [0.5e-6, 1e-6, 1.5e-6]
     assert set(d["reset"]) == {"rotational-thesis", "vbeam-thesis"} and "buckling_ratio" in d["latch"]
     x = d["cross_axis"]  # off the axis: T(5 deg) is T(0)/cos(5 deg) and a little more (docs/ladder.md)
-    assert 1 / math.cos(math.radians(5)) - 1 - 1e-4 < x["spread_5deg"] < 1 / math.cos(math.radians(5)) - 1 + 2e-3
+    assert 1 / math.cos(math.radians(5)) - 1 - 2e-4 < x["spread_5deg"] < 1 / math.cos(math.radians(5)) - 1 + 2e-3
     # the same command again (as text): the finished run is shown, the specs are not rewritten
     before = {p.name: p.stat().st_mtime_ns for p in out.glob("*.toml")}
     again = cli("design", *TINY, "--out", str(out))

@@ -133,7 +133,7 @@ def fake_physics(monkeypatch):
 
 EVERY_OBJECTIVE = (
     'objectives = ["friction_sensitivity", "footprint", "threshold_error", "duration_spread", "bias_sensitivity",'
-    ' "threshold_spread", "yield", "reset_margin", "latch_survival", "closure_time", "contact_opening"]\n'
+    ' "threshold_spread", "yield", "reset_margin", "latch_survival", "closure_time", "contact_opening", "cross_axis"]\n'
     'criterion = "full"\n'
     '[variables]\nwl = ["3um", "8um"]\n[fixed]\netch_bias = "1um"\n[pulse]\nduration = ["5.9ms", "2ms"]\n'
     '[fab]\nspread_bias = ["0.5um", "1um"]\n[fab.yield]\nbias_sigma = "0.3um"\nmu = [0.55, 0.8]\nsamples = 4\n'
@@ -175,7 +175,7 @@ def test_objectives_receive_the_plan_and_its_results_never_the_spec(tmp_path, mo
     monkeypatch.setattr(evaluation_module, "plan", counted)
     rec = evaluate_design(Guard(), (8e-6,))
     assert calls == [(8e-6,)]
-    assert set(seen) == set(OBJECTIVES)  # all eleven are recorded
+    assert set(seen) == set(OBJECTIVES)  # all twelve are recorded
     for name, (args, kwargs) in seen.items():
         assert not kwargs and len(args) == 2, name
         plan, results = args

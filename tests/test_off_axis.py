@@ -127,3 +127,18 @@ def test_the_angle_curve_command_reports_the_first_departure_and_plots(tmp_path)
     r = cli_forked("threshold", "--angle", "15deg", "--json")
     one = json.loads(r.stdout)
     assert one["threshold_g"] == pytest.approx(one["axial_limit_g"], rel=2e-3) and one["in_range"]
+
+
+def test_the_cross_axis_objective_is_the_rise_over_five_degrees(tmp_path, design2):
+    """A problem spec may minimise it: the record holds T(5 deg)/T(0) - 1 of the design."""
+    from latchopt.model.off_axis import cross_axis_sensitivity
+    from latchopt.optimize.evaluation import evaluate_design
+    from latchopt.optimize.specs import load_problem
+
+    p = tmp_path / "p.toml"
+    p.write_text('name = "x"\nobjectives = ["cross_axis", "footprint"]\ncriterion = "full"\n[variables]\n'
+                 'wl = ["7um", "9um"]\n[fixed]\nbase = "design2"\n[constraint]\ntarget_g = 100\nwindow_g = 0\n')
+    rec = evaluate_design(load_problem(p), (8e-6,))
+    expect = cross_axis_sensitivity(design2, 0.3)
+    assert rec["cross_axis_spread"] == pytest.approx(expect, abs=1e-12)
+    assert 1 / math.cos(math.radians(5)) - 1 - 2e-4 < expect < 1 / math.cos(math.radians(5)) - 1 + 1e-3  # xtol: 1e-4

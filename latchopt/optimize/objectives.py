@@ -535,6 +535,21 @@ def _contact_opening(plan: Plan, results: Results) -> dict[str, Any]:
             "unlatch_reverse_g": s.unlatch_reverse_g}
 
 
+def _cross_axis(plan: Plan, results: Results) -> dict[str, Any]:
+    """T(5 deg) / T(0) - 1 off the axis (latchopt.model.off_axis, the 1dof-single "full" model at
+    mu1 and the nominal pulse), minimised: at least 1/cos(5 deg) - 1 = 0.38 %, what the
+    transverse travel adds beyond it is the design's."""
+    from ..errors import IntegrationError
+    from ..model.off_axis import cross_axis_sensitivity
+
+    try:
+        s = cross_axis_sensitivity(plan.design, plan.mu[0], pulse=plan.pulses[0], xtol_g=plan.xtol_g,
+                                   max_g=plan.max_g)
+    except IntegrationError:  # the slaved latch self-locks: no off-axis figure
+        s = math.inf
+    return {"cross_axis_spread": s if math.isfinite(s) else plan.penalty("cross_axis")}
+
+
 def _survival_line(o: Objective, row: Any, problem: Mapping) -> str | None:
     if "latch_buckling_margin" not in row:
         return None
@@ -623,6 +638,8 @@ for _o in (
     Objective("closure_time", "closure_time_ms", "electrical closure time (contact closed for the dwell)", "ms",
               _closure_penalty, compute=_closure_time, needs=("thresholds", "closure"),
               extra=("first_closure_ms", "closure_reopenings"), also_when=lambda plan: plan.closure is not None),
+    Objective("cross_axis", "cross_axis_spread", "threshold rise over ±5° off the axis (1dof-single)", "",
+              _yield_penalty, compute=_cross_axis),
     Objective("contact_opening", "contact_opening_shortfall", "second-shock shortfall 1 − opening level / target",
               "", _yield_penalty, compute=_contact_opening, needs=("second_shock",),
               extra=("opening_g", "unlatch_reverse_g"), also_when=lambda plan: plan.second_shock is not None),
