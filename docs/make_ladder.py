@@ -20,6 +20,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from latchopt.die.check import check_level, die_probabilities  # noqa: E402
 from latchopt.die.spec import LADDER_VARIABLES, load_ladder  # noqa: E402
 from latchopt.model.design import SensorDesign  # noqa: E402
+from latchopt.model.off_axis import DEPARTURE, angle_curve, out_of_plane_travel_per_g  # noqa: E402
 from latchopt.model.suspension import suspension_stiffness  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -76,14 +77,16 @@ def _thesis_die(spec_path: Path) -> tuple[dict, list[str]]:
 
 def _suspension_lines() -> list[str]:
     lines = ["| design | etch bias | k along, Eq 4.29 (N/m) | k along, meander (N/m) | k across (N/m) | across / along "
-             "| transverse travel per g (µm) |", "|---|---|---|---|---|---|---|"]
+             "| travel across per g (µm) | k out of plane (N/m) | travel out of plane per g, relative to the latches "
+             "(µm) |", "|---|---|---|---|---|---|---|---|---|"]
     for name in ("design1", "design2", "table4.4"):
         for bias in (0.0, 1e-6):
             d = SensorDesign.named(name).replace(etch_bias=bias)
             s = suspension_stiffness(d)
             travel = d.lumped().M * G / s.transverse * 1e6
             lines.append(f"| {name} | {bias * 1e6:g} µm | {s.eq_4_29:.3f} | {s.axial:.3f} | {s.transverse:.2f} | "
-                         f"{s.ratio:.1f} | {travel:.3f} |")
+                         f"{s.ratio:.1f} | {travel:.3f} | {s.out_of_plane:.2f} | "
+                         f"{out_of_plane_travel_per_g(d) * 1e6:.3f} |")
     return lines
 
 
@@ -103,6 +106,25 @@ def _box_range() -> tuple[float, float, float, float]:
     t = np.array([quasi_static_threshold(base.replace(**dict(zip(LADDER_VARIABLES, x, strict=True))), 0.675)
                   for x in lo + u * (hi - lo)])
     return float(t.min()), float(np.percentile(t, 5)), float(np.median(t)), float(t.max())
+
+
+def _angle_lines() -> list[str]:
+    """Design 2's threshold against the angle (0-60 deg), and the first 1 % departure, at mu 0.3 and 0.6."""
+    import math
+
+    lines = []
+    for mu in (0.3, 0.6):
+        c = angle_curve(SensorDesign.named("design2"), [math.radians(a) for a in range(0, 61, 5)], mu)
+        first = "none up to 60°" if c.first_departure is None else f"{math.degrees(c.first_departure):.1f}°"
+        lines += [f"Design 2, µ {mu:g}, 5.9 ms half-sine (T(0) = {c.axial_g:.3f} g); first angle departing from "
+                  f"T(0)/cos θ by more than {100 * DEPARTURE:g} %: **{first}**", "",
+                  "| θ | T(θ) (g) | T(0)/cos θ (g) | departure | travel across at the peak (µm) |",
+                  "|---|---|---|---|---|"]
+        for p in c.points:
+            lines.append(f"| {math.degrees(p.angle):.0f}° | {p.threshold_g:.3f} | {p.axial_limit_g:.3f} | "
+                         f"{100 * p.departure:+.3f} % | {p.transverse_travel * 1e6:.2f} |")
+        lines.append("")
+    return lines
 
 
 def main() -> None:
@@ -189,12 +211,43 @@ def main() -> None:
         "",
         *_suspension_lines(),
         "",
-        "**Not done yet (issue 23, part 2).** The threshold at an angle needs the kernel's per-latch offsets "
-        "(or a transverse degree of freedom): the 2DOF kernel moves both latches in unison (A.2.5's factor 2). "
-        "A quasi-static transverse travel of M a sin(θ) / k_across changes one latch's overlap by +u and the "
-        "other's by −u, which cancels to first order in the sum of the two latch forces; the departure from "
-        "T(0)/cos θ is second order in u, plus the two contact onsets no longer coinciding and the latches' "
-        "own transverse stiffness (~2 kl while in contact). Measuring it is the next step.",
+        "## A shock at an angle",
+        "",
+        "`python -m latchopt threshold --angle 15deg` and `--angle-curve 60deg --plot FILE` "
+        "(`latchopt.model.off_axis`). A shock of magnitude A at θ in the plane drives the mass with A cos θ along "
+        "the motion; A sin θ moves it across by u(t) = M a(t) sin θ / k_across, so the latch it moves towards "
+        "overlaps it by u more (offset di − u) and the other by u less (di + u), each with its own force and "
+        "contact onset. What is kept and what is neglected, and why:",
+        "",
+        "- **The model is the slaved-latch 1DOF event under \"full\"** (`one_dof_full`, per-latch offsets added; "
+        "0.002–0.31 % below the 2DOF threshold on axis, docs/criterion.md). The 2DOF kernel moves both latches "
+        "in unison (A.2.5's factor 2) and has no per-latch offsets yet: off-axis thresholds are this model's, "
+        "and θ = 0 is its axial call bit for bit (`tests/test_off_axis.py`); T(θ) = T(−θ) exactly.",
+        "- **u is quasi-static**, in phase with the drive: the transverse mode (2 kHz for Design 2) lies well "
+        "above a 5.9 ms pulse's content.",
+        "- **Neglected:** the latches' own push across the motion (the x components of their contact forces, "
+        "~2 kl against k_across: ~10–20 % less u for Design 2) and friction across the motion; rotation of the "
+        "mass (the four flexures are mirror images).",
+        "- **Checks:** a slow pulse (0.4 s half-sine) meets an independent quasi-static transcription of the "
+        "per-latch offsets to 1e-5 at 0, 30 and 55°; at small angles T(θ) → T(0)/cos θ within the search's "
+        "0.01 g; the departure grows as u² (20° against 40°).",
+        "",
+        "The two offsets' effects cancel to first order in u, so T(θ) stays at T(0)/cos θ far off the axis; "
+        "what departs is second order and positive (the latch force is convex in the overlap):",
+        "",
+        *_angle_lines(),
+        "Past |u| = di (here ~68°) the near latch's tip passes the mass corner's centre line and the contact "
+        "geometry no longer holds (`in_range`); far off the axis the slaved latch self-locks.",
+        "",
+        "**Out of the plane (z shocks).** The model has no z motion and cannot say whether a sensor latches "
+        "under one. It can say how far a z shock moves the mass out of the plane relative to its latches "
+        "(last column above: Eq 4.29 with t and w exchanged for the suspension, kl (t/wl)² for a latch; the "
+        "folds' torsion neglected, so the travel is a lower bound): ~0.7 µm per g for Design 2, so a z "
+        "component of ~28 g moves the mass a whole layer thickness (20 µm) against its latches, where they "
+        "may miss each other. That is the case for a z degree of freedom (or stops) in the package.",
+        "",
+        "The datasheet of `python -m latchopt design` reports the cross-axis sensitivity (T over ±5°, T at "
+        "15°), and a problem spec may minimise `cross_axis` (T(5°)/T(0) − 1, at least 1/cos 5° − 1 = 0.38 %).",
         "",
     ]
     (ROOT / "docs" / "ladder.md").write_text("\n".join(text))

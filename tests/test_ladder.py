@@ -65,6 +65,11 @@ def test_bins_are_geometric_between_levels_and_the_guard_opens_a_gap(tmp_path):
     ("levels_g = [50, 100]\n[levels.50]\nWf = [\"9um\", \"3um\"]", "must be [low, high] with low < high"),
     ("levels_g = [50, 100]\n[levels.50]\nWf = [\"3ms\", \"9um\"]", "is a time, levels.50.Wf[0] needs a length"),
     ("levels_g = [50, 100]\n[search]\npop_size = 1", "search.pop_size = 1 is outside the allowed range"),
+    ("levels_g = [1e-300, 1]", "levels_g[0] = 1e-300 is outside the allowed range"),
+    ("levels_g = [100.00001, 100.00002]", "both name the folder level-100g"),
+    ("levels_g = [50, 100]\ncriterion = [\"full\"]", "criterion = ['full']: choose one of"),
+    ("levels_g = [50, 100]\nmaterial = {a = 1}", "material = {'a': 1}: choose one of"),
+    ("levels_g = [50, 100]\n[pulse]\nkind = [\"half-sine\"]", "pulse.kind = ['half-sine']: choose one of"),
 ])
 def test_a_bad_ladder_spec_is_one_line(tmp_path, head, fragment):
     with pytest.raises(SpecError) as info:
@@ -94,6 +99,17 @@ def test_the_cli_refuses_a_bad_ladder_with_status_2_and_writes_nothing(tmp_path)
     assert sorted(q.name for q in tmp_path.iterdir()) == ["ladder.toml"]
     r = cli_forked("ladder", str(tmp_path / "missing.toml"))
     assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+
+
+def test_assemble_only_before_any_search_and_a_file_in_a_level_s_place_change_nothing(tmp_path):
+    p = _spec(tmp_path, "levels_g = [50, 100]")
+    r = cli_forked("ladder", str(p), "--assemble-only")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "has no search of level-50g" in r.stderr, r.stderr
+    assert sorted(q.name for q in tmp_path.iterdir()) == ["ladder.toml"]
+    (tmp_path / "level-100g").write_text("not a folder")
+    r = cli_forked("ladder", str(p))
+    assert r.returncode == 2 and "is a file or a link, not the folder of the 100 g level" in r.stderr, r.stderr
+    assert sorted(q.name for q in tmp_path.iterdir()) == ["ladder.toml", "level-100g"]
 
 
 def test_each_level_is_a_problem_the_runner_loads(tmp_path):
@@ -208,3 +224,35 @@ def test_the_archived_ladder_re_evaluates_and_its_bands_do_not_overlap():
     assert bands[50][1] < bands[100][0]
     # every band of the table lies apart from the next one
     assert (table["band_high_g"].to_numpy()[:-1] < table["band_low_g"].to_numpy()[1:]).all()
+
+
+@pytest.mark.slow  # two tiny searches, twice (~3 min)
+def test_a_tiny_ladder_runs_reassembles_from_the_journal_and_extends_with_its_spec(tmp_path):
+    head = "levels_g = [50, 100]\nguard = 0.1\n"
+    search = "\n[search]\npop_size = 4\ngenerations = 1\nn_jobs = 1\n"
+    p = tmp_path / "ladder.toml"
+    p.write_text('name = "tiny"\n' + head + SCATTER + search)
+    r = cli_forked("ladder", str(p), "--json")
+    assert r.returncode == 0, r.stderr
+    import json
+
+    doc = json.loads(r.stdout)
+    assert [c["level_g"] for c in doc["levels"]] == [50, 100] and 0 <= doc["all_in_bins"] <= 1
+    first = (tmp_path / "ladder.csv").read_bytes()
+    table = pd.read_csv(tmp_path / "ladder.csv")
+    assert (table["band_low_g"] <= table["nominal_g"]).all() and (table["nominal_g"] <= table["band_high_g"]).all()
+    # the table of a level is the journal's: without its parquet the die is the same
+    (tmp_path / "level-50g" / "run" / "evaluations.parquet").unlink()
+    r = cli_forked("ladder", str(p), "--assemble-only")
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "ladder.csv").read_bytes() == first and not list(tmp_path.glob("*.old-*"))
+    # the spec's generations extend the levels; the previous outputs are kept, not overwritten
+    p.write_text(p.read_text().replace("generations = 1", "generations = 2"))
+    r = cli_forked("ladder", str(p))
+    assert r.returncode == 0, r.stderr
+    for level in ("level-50g", "level-100g"):
+        gens = pd.read_parquet(tmp_path / level / "run" / "evaluations.parquet")["generation"]
+        assert gens.max() == 2
+    kept = sorted(q.name for q in tmp_path.glob("ladder.old-*.csv"))
+    if (tmp_path / "ladder.csv").read_bytes() != first:
+        assert len(kept) == 1 and (tmp_path / kept[0]).read_bytes() == first

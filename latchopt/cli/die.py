@@ -62,6 +62,9 @@ def _write_specs(spec, folder: Path) -> list[tuple[Path, Path]]:
                 raise UserError(f"{show_path(str(spec.path))}: level {level.level_g:g} g makes a spec that is "
                                 f"refused: {str(exc).replace(str(scratch) + '/', '')}") from None
             target = folder / level.label
+            if target.is_symlink() or (target.exists() and not target.is_dir()):
+                raise UserError(f"{show_path(str(target))} is a file or a link, not the folder of the "
+                                f"{level.level_g:g} g level; move it aside")
             if (target / "run.toml").exists() or (target / "problem.toml").exists():
                 try:
                     old = load_run(str(target / "run.toml"))
@@ -70,7 +73,8 @@ def _write_specs(spec, folder: Path) -> list[tuple[Path, Path]]:
                                     "aside") from None
                 if old.fingerprint() != new.fingerprint():  # generations may grow: not in it
                     raise UserError(f"{show_path(str(target))} holds the search of another ladder spec (the spec "
-                                    f"was edited); move {show_path(str(target))} aside or name the ladder anew")
+                                    f"was edited); move {show_path(str(target))} aside, or put the edited spec "
+                                    "in a folder of its own")
                 planned.append((target, None, None))
             else:
                 planned.append((target, problem, run))
@@ -94,14 +98,22 @@ def cmd_ladder(args) -> int:
         if value is not None and not (isinstance(value, int) and 1 <= value <= 10_000):
             raise UserError(f"--{option.replace('_', '-')} = {value} must be a whole number in [1, 10000]")
     folder = spec.path.parent
-    paths = _write_specs(spec, folder)
+    if args.assemble_only:  # nothing is written before the archives are known to be there
+        paths = [(folder / lv.label / "run.toml", folder / lv.label / "run") for lv in spec.levels]
+        absent = [lv.label for lv, (toml, _) in zip(spec.levels, paths, strict=True) if not toml.is_file()]
+        if absent:
+            raise UserError(f"--assemble-only: {show_path(str(folder))} has no search of {', '.join(absent)} yet; "
+                            f"run python -m latchopt ladder {show_path(str(spec.path))} first")
+        _write_specs(spec, folder)  # every level's specs exist: this only checks they are this ladder's
+    else:
+        paths = _write_specs(spec, folder)
     out = sys.stderr if args.json else sys.stdout
     start = time.perf_counter()
     if not args.assemble_only:
         for k, ((run_toml, run_dir), level) in enumerate(zip(paths, spec.levels, strict=True)):
             print(f"[{spec.name}] level {k + 1}/{len(spec.levels)}: {level.level_g:g} g in "
                   f"[{level.low_g:.4g}, {level.high_g:.4g}] g -> {show_path(str(run_dir))}", file=out, flush=True)
-            code = _run_level(cmd_run, run_toml, run_dir, args, out)
+            code = _run_level(cmd_run, run_toml, run_dir, args, out, spec.generations)
             if code != 0:
                 return code
     from ..die.check import assemble
@@ -116,9 +128,11 @@ def cmd_ladder(args) -> int:
     return 0
 
 
-def _run_level(cmd_run, run_toml: Path, run_dir: Path, args, out) -> int:
+def _run_level(cmd_run, run_toml: Path, run_dir: Path, args, out, spec_generations: int) -> int:
     import contextlib
 
     with contextlib.redirect_stdout(out) if out is not sys.stdout else contextlib.nullcontext():
-        return cmd_run(Namespace(name=str(run_toml), out=str(run_dir), generations=args.generations, pop_size=None,
+        # the ladder spec's generations unless --generations: an edited spec extends its levels
+        generations = args.generations if args.generations is not None else spec_generations
+        return cmd_run(Namespace(name=str(run_toml), out=str(run_dir), generations=generations, pop_size=None,
                                  seed=None, n_jobs=args.n_jobs, backend=None, scheduler=None, fresh=args.fresh))

@@ -28,6 +28,7 @@ their archives without a second optimiser:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -71,15 +72,24 @@ def level_candidates(run_dir: str | Path) -> pd.DataFrame:
     from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 
     from ..archive.rundir import RunDirectory
+    from ..optimize.runner import evaluations_frame
 
     rd = RunDirectory(Path(run_dir))
-    ev = rd.tables.read("evaluations") if rd.exists() else None
-    if ev is None or ev.empty:
-        raise RunError(f"{run_dir} holds no evaluations: run the level's search first")
-    ok = ev[ev["latches"] & np.isfinite(ev[_LOSS]) & ev["feasible"]].drop_duplicates(list(LADDER_VARIABLES),
-                                                                                   keep="last")
+    # the journal is the truth: the table is rebuilt from it, whatever the parquet holds
+    rows = rd.journal.read().rows if rd.journal.is_file() else []
+    if not rows:
+        raise RunError(f"{run_dir} holds no evaluations (no journal rows): run the level's search first")
+    ev = evaluations_frame(rows)
+    missing = [c for c in ("latches", "feasible", _LOSS, _FOOTPRINT, *LADDER_VARIABLES) if c not in ev.columns]
+    if missing:
+        raise RunError(f"{run_dir}: its evaluations have no {', '.join(missing)}: not a level of a ladder "
+                       "(objectives yield and footprint over Lf, Wf, Hm, wl, ll)")
+    finite = np.isfinite(ev[_LOSS].astype(float)) & np.isfinite(ev[_FOOTPRINT].astype(float))
+    ok = ev[ev["latches"].astype(bool) & ev["feasible"].astype(bool) & finite].drop_duplicates(
+        list(LADDER_VARIABLES), keep="last")
     if ok.empty:
-        raise RunError(f"{run_dir}: no design of this level latches yet; extend its search with --generations N")
+        raise RunError(f"{run_dir}: no design of this level latches with a finite bin loss and footprint yet; "
+                       "extend its search with --generations N")
     f = ok[[_LOSS, _FOOTPRINT]].to_numpy(dtype=float)
     front = NonDominatedSorting().do(f, only_non_dominated_front=True)
     return ok.iloc[np.sort(front)].sort_values(_LOSS).reset_index(drop=True)
@@ -158,6 +168,7 @@ class DieCheck:
     all_in_bins: float  # P(every sensor of a die in its bin)
     parts: dict[str, dict[str, float]]  # part -> {"worst_bin_probability", "threshold_sigma_pct"}
     samples: int
+    moved: tuple[str, ...] = ()  # previous outputs that differed, kept under these names
 
     @property
     def footprint_mm2(self) -> float:
@@ -197,10 +208,18 @@ class DieCheck:
                        f"{c.wafer_band_high_g:6.2f}]  {c.bin_probability:8.2e} +- {c.bin_probability_error:.1e}  "
                        f"{c.footprint_mm2:6.3f}")
         out.append(f"  every sensor in its bin: {self.all_in_bins:.4f} of dies ({self.samples} Sobol dies)")
+        unreached = [f"{c.level_g:g} g" for c in self.levels if c.bin_probability >= 0.5]
+        if unreached:
+            out.append(f"  WARNING: {', '.join(unreached)}: most sensors fall outside the bin; the level's box may "
+                       "not reach it (give it a box of its own, [levels.<L>]) or its search needs more generations")
         out.append("  each part alone: " + "; ".join(
             f"{k.replace('_', ' ')} worst P(out) {v['worst_bin_probability']:.2e}, "
             f"sigma_T {v['threshold_sigma_pct']:.2f} %" for k, v in self.parts.items())
             + f"  -> the {self.driver.replace('_', ' ')} drives the bin error")
+        folder = self.spec.path.parent
+        out.append(f"  written: {', '.join(str(folder / n) for n in OUTPUTS)}")
+        if self.moved:
+            out.append(f"  the previous outputs differed and are kept as {', '.join(self.moved)}")
         return out
 
 
@@ -333,11 +352,17 @@ def assemble(spec: LadderSpec, run_dirs: list[Path], *, progress: Callable[[str]
         for (level, row, nominal, band, wafer), p, e in zip(rows, p_out, p_err, strict=True))
     result = DieCheck(spec, checks, front, chosen, all_in, parts, DIE_SAMPLES)
     if write:
-        _write(result)
+        result = dataclasses.replace(result, moved=tuple(p.name for p in _write(result)))
     return result
 
 
-def _write(result: DieCheck) -> None:
+#: the die's outputs beside its spec
+OUTPUTS = ("ladder.csv", "ladder.json", "bands.png", "front.png")
+
+
+def _write(result: DieCheck) -> list[Path]:
+    """Write the outputs; an output that would change is first moved aside (``<name>.old-<UTC
+    time><ext>``), never overwritten. Returns what was moved aside."""
     import io
     import json
 
@@ -346,10 +371,21 @@ def _write(result: DieCheck) -> None:
     from .plots import plot_bands, plot_die_front
 
     folder = result.spec.path.parent
-    atomic_write_bytes(folder / "ladder.csv", result.table().to_csv(index=False, float_format="%.10g").encode())
     doc = json.dumps(json_ready(result.to_dict()), indent=2, default=float, allow_nan=False)
-    atomic_write_bytes(folder / "ladder.json", (doc + "\n").encode())
+    data = {"ladder.csv": result.table().to_csv(index=False, float_format="%.10g").encode(),
+            "ladder.json": (doc + "\n").encode()}
     for name, plot in (("bands.png", plot_bands), ("front.png", plot_die_front)):
         png = io.BytesIO()
         plot(result, png)
-        atomic_write_bytes(folder / name, png.getvalue())
+        data[name] = png.getvalue()
+    moved = []
+    stamp = pd.Timestamp.now(tz="UTC").strftime("%Y%m%d-%H%M%S")
+    for name in OUTPUTS:
+        path = folder / name
+        if path.is_file() and path.read_bytes() != data[name]:
+            aside = path.with_name(f"{path.stem}.old-{stamp}{path.suffix}")
+            path.rename(aside)
+            moved.append(aside)
+        if not path.exists():
+            atomic_write_bytes(path, data[name])
+    return moved

@@ -60,6 +60,7 @@ _KEYS = {"name", "description", "levels_g", "bins_g", "guard", "max_bin_probabil
 _SEARCH = {"pop_size": (20, 2, 10_000), "generations": (10, 1, 10_000), "seed": (1, 0, 2**32 - 1),
            "n_jobs": (2, 1, 512)}
 _MAX_G = 1e5  # a level above this is no shock sensor's (the searches reach MAX_G_FACTOR x it)
+_MIN_G = 0.1  # nor one below this (the searches' 0.01 g precision)
 
 
 @dataclass(frozen=True)
@@ -146,7 +147,7 @@ def _numbers(where: str, key: str, value: Any) -> list[float]:
         raise SpecError(f"{where}: {key} = [] is an empty ladder: give the levels, e.g. [50, 100]")
     if len(value) > MAX_LEVELS + 1:
         raise SpecError(f"{where}: {key} has {len(value)} entries; a die takes at most {MAX_LEVELS} levels")
-    out = [check_number(f"{key}[{i}]", v, lo=0.0, lo_open=True, hi=_MAX_G, where=where, error=SpecError, text=False)
+    out = [check_number(f"{key}[{i}]", v, lo=_MIN_G, hi=_MAX_G, where=where, error=SpecError, text=False)
            for i, v in enumerate(value)]
     for i in range(1, len(out)):
         if not out[i] > out[i - 1]:
@@ -266,16 +267,16 @@ def load_ladder(path: str | Path) -> LadderSpec:
     p_max = check_number("max_bin_probability", data.get("max_bin_probability", 0.01), lo=0.0, lo_open=True, hi=1.0,
                          hi_open=True, where=where, error=SpecError, text=False)
     criterion = data.get("criterion", "full")
-    if criterion not in CRITERIA:
+    if not isinstance(criterion, str) or criterion not in CRITERIA:
         raise SpecError(f"{where}: criterion = {show(criterion)}: choose one of {', '.join(CRITERIA)}")
     material = data.get("material", PHYSICAL_MATERIAL)
-    if material not in MATERIALS:
+    if not isinstance(material, str) or material not in MATERIALS:
         raise SpecError(f"{where}: material = {show(material)}: choose one of {', '.join(MATERIALS)}")
     pulse = data.get("pulse", {})
     if not isinstance(pulse, dict) or set(pulse) - {"kind", "duration"}:
         raise SpecError(f"{where}: [pulse] takes kind and duration, got {show(pulse)}")
     kind = pulse.get("kind", "half-sine")
-    if kind not in PULSE_SHAPES:
+    if not isinstance(kind, str) or kind not in PULSE_SHAPES:
         raise SpecError(f"{where}: pulse.kind = {show(kind)}: choose one of {', '.join(PULSE_SHAPES)}")
     duration = check_number("pulse.duration", pulse.get("duration", "5.9ms"), lo=1e-6, hi=1.0, dimension="time",
                             where=where, error=SpecError, text=False)
@@ -292,6 +293,14 @@ def load_ladder(path: str | Path) -> LadderSpec:
         raise SpecError(f"{where}: [levels] names level(s) {', '.join(stray)} g that the ladder does not have "
                         f"({', '.join(labels)})")
     out = []
+    seen: dict[str, int] = {}
+    for i, level in enumerate(levels):  # each level has a folder (level-<L>g) and a [levels.<L>] box
+        label = f"{level:g}"
+        if label in seen:
+            raise SpecError(f"{where}: levels_g[{seen[label]}] and levels_g[{i}] ({levels[seen[label]]!r} and "
+                            f"{level!r} g) both name the folder level-{label}g: give levels that differ in 6 "
+                            "significant digits")
+        seen[label] = i
     for level, (lo, hi) in zip(levels, bins, strict=True):
         box = _box(where, f"{level:g}", boxes_table.get(f"{level:g}", {}))
         narrowest = min(b[1] for b in box if b[0] in ("Wf", "wl"))
