@@ -74,6 +74,19 @@ def test_toml_and_dict_round_trip(tmp_path, optimum):
     assert SensorDesign.from_toml(tmp_path / "b.toml") == SensorDesign.named("design2").replace(wl=3e-6)
 
 
+def test_a_design_file_may_name_its_material(tmp_path):
+    """issue 25: a design file takes the material presets as the CLI and specs do; a field it
+    gives beats the preset's; a bad name is one line naming the file."""
+    (tmp_path / "m.toml").write_text('base = "design1"\nmaterial = "silicon-110"\n')
+    d = SensorDesign.from_toml(tmp_path / "m.toml")
+    assert d == SensorDesign.named("design1").with_material("silicon-110") and d.youngs_modulus == 169e9
+    (tmp_path / "n.toml").write_text('material = "silicon-110"\nyoungs_modulus = "150GPa"\n')
+    assert SensorDesign.from_toml(tmp_path / "n.toml").youngs_modulus == 150e9
+    (tmp_path / "bad.toml").write_text('base = "design2"\nmaterial = "steel"\n')
+    with pytest.raises(DesignError, match=r"bad\.toml: unknown material 'steel'"):
+        SensorDesign.from_toml(tmp_path / "bad.toml")
+
+
 @pytest.mark.parametrize(
     "changes, fragment",
     [

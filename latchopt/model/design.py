@@ -268,8 +268,10 @@ class SensorDesign:
 
         Values are SI numbers or unit strings of the field's dimension (``Lf = "2mm"``; a
         quoted number such as ``"5"`` is refused); ``base = "design2"`` takes the other fields
-        from a named design. An empty file is refused (it is not Design 2 by default). Any
-        problem is a :class:`DesignError` naming the file.
+        from a named design; ``material = "silicon-110"`` (:data:`MATERIALS`) sets E, the density
+        and the contact constants, before any field the file gives (a field beats the preset).
+        An empty file is refused (it is not Design 2 by default). Any problem is a
+        :class:`DesignError` naming the file.
         """
         where = one_line(str(path))
         data = read_toml(path, what="design file", error=DesignError)
@@ -286,11 +288,14 @@ class SensorDesign:
                               f"and/or fields such as Lf = \"2mm\"")
         data = dict(data)
         named = data.pop("base", None)
+        material = data.pop("material", None)
         try:
             if named is not None and not isinstance(named, str):
                 raise DesignError(f"base must be the name of a design (got {show(named)}); "
                                   f"known designs: {', '.join(NAMED_DESIGNS)}")
             base = cls.named(named) if named else None
+            if material is not None:
+                base = (base if base is not None else cls()).with_material(material)
             for key, value in data.items():  # TOML has numbers: a quoted one ("5") is a mistake
                 if key in FIELD_DIMENSIONS:
                     check_field(key, value, text=False)
