@@ -495,7 +495,9 @@ def gas_section() -> list[str]:
            "`python -m latchopt threshold --design design2 --mu 0.3 --gas-damping [--pressure 18.67Pa]`: the",
            "Couette slide film under the mass across the 2 um gap, with slip (latchopt.model.gas_damping), at the",
            "damping ratios at the measured k of Table 3.2 (the model's own k, M give 0.069 and 0.041), the",
-           "thresholds with the model's k and M. Off by default: the thesis' thresholds have no damping.", "",
+           "thresholds with the model's k and M. Off by default: the thesis' thresholds have no damping. A",
+           "problem spec damps every shock of its evaluations with `[gas_damping] pressure = \"101.325kPa\"`",
+           "(`substrate_gap`, default 2 um; docs/specs.md).", "",
            "| case | thesis | latchopt | note |", "|---|---|---|---|"]
     out += _md_rows(rows)
     return out

@@ -70,3 +70,42 @@ def test_an_explicit_zero_damping_still_conflicts_with_the_gas_film_and_settings
     out = json.loads(j.stdout)
     assert out["material"] == "silicon-110" and out["gas_damping"]["pressure"] == "18.67Pa"
     assert out["damping_N_s_m"] > 0
+
+
+def _problem(tmp_path, extra: str):
+    from latchopt.optimize.specs import load_problem
+
+    p = tmp_path / "p.toml"
+    p.write_text('name = "g"\nobjectives = ["footprint"]\ncriterion = "full"\n[variables]\nwl = ["7um", "9um"]\n'
+                 '[fixed]\nbase = "design2"\n[friction]\nmu = [0.3]\n[constraint]\ntarget_g = 100\nwindow_g = 10\n'
+                 + extra)
+    return load_problem(p)
+
+
+def test_a_gas_damping_table_damps_every_threshold_of_an_evaluation(tmp_path):
+    """issue 25: [gas_damping] in a problem spec: the record's threshold is the damped search's,
+    and a spec without the table keeps its fingerprint (the archives' specs do not change)."""
+    from latchopt.optimize.evaluation import evaluate_design
+
+    plain = _problem(tmp_path, "")
+    damped = _problem(tmp_path, '[gas_damping]\npressure = "101.325kPa"\nsubstrate_gap = "2um"\n')
+    d = SensorDesign.named("design2")
+    c = gas_damping(d, pressure=101325.0, gap=2e-6)
+    rec = evaluate_design(damped, (8e-6,))
+    assert rec["threshold_g_mu0.3"] == latch_threshold(d, 0.3, damping=c).threshold_g
+    assert rec["threshold_g_mu0.3"] > evaluate_design(plain, (8e-6,))["threshold_g_mu0.3"]
+    assert "gas_damping" not in plain.to_dict() and damped.to_dict()["gas_damping"]["pressure"] == 101325.0
+
+
+@pytest.mark.parametrize("table, fragment", [
+    ('[gas_damping]\npressure = "1um"\n', "gas_damping.pressure = '1um' is a length"),
+    ('[gas_damping]\npressure = 0\n', "gas_damping.pressure = 0 is outside"),
+    ('[gas_damping]\ngap = "2um"\n', "unknown key(s) gap"),
+    ('[gas_damping]\npressure = "101.325kPa"\n[search]\nscreen = "1dof-single"\n', "cannot screen a damped design"),
+])
+def test_a_bad_gas_damping_table_is_one_line(tmp_path, table, fragment):
+    from latchopt.errors import SpecError
+
+    with pytest.raises(SpecError) as info:
+        _problem(tmp_path, table)
+    assert "\n" not in str(info.value) and "p.toml" in str(info.value) and fragment in str(info.value), str(info.value)

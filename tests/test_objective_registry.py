@@ -126,7 +126,7 @@ def fake_physics(monkeypatch):
     _fake_threshold.calls = []
     monkeypatch.setattr(evaluation_module, "latch_threshold", _fake_threshold)
     monkeypatch.setattr(robust, "latch_threshold", _fake_threshold)
-    monkeypatch.setattr(robust, "_latches", lambda device, amplitude, mu, pulse, criterion:
+    monkeypatch.setattr(robust, "_latches", lambda device, amplitude, mu, pulse, criterion, damping=0.0:
                         _t(device, mu, pulse) <= amplitude)
     return _fake_threshold.calls
 

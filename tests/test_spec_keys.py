@@ -35,7 +35,8 @@ def test_dataclass_defaults_are_the_declared_ones(table, spec):
 def test_allowed_keys_come_from_the_declarations():
     assert PROBLEM_KEYS.allowed("") == {"name", "description", "variables", "fixed", "pulse", "friction",
                                         "objectives", "constraint", "search", "criterion", "fab", "reset", "survival",
-                                        "closure", "second_shock"}
+                                        "closure", "second_shock", "gas_damping"}
+    assert PROBLEM_KEYS.allowed("gas_damping") == {"pressure", "substrate_gap"}
     assert PROBLEM_KEYS.allowed("fab") == {"bias_step", "spread_bias", "yield"}
     assert PROBLEM_KEYS.allowed("survival") == {"reverse_shock_g", "shock_factor", "effective_length_factor",
                                                 "safety_factor", "fracture_stress", "required"}

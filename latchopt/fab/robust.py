@@ -112,7 +112,8 @@ class BiasSensitivity:
 
 def bias_sensitivity(design: SensorDesign, mu: float, *, step: float = DEFAULT_BIAS_STEP, pulse: Pulse | None = None,
                      criterion: str | None = None, xtol_g: float = 0.01, max_g: float = 1000.0,
-                     nominal: ThresholdResult | None = None, method: str = "margin") -> BiasSensitivity:
+                     nominal: ThresholdResult | None = None, method: str = "margin",
+                     damping: float = 0.0) -> BiasSensitivity:
     """|dT/db| / T (per um) of ``design`` at its own ``etch_bias`` b0 and friction ``mu``.
 
     Central difference (T(b0 + h) - T(b0 - h)) / 2h, forward (T(b0 + h) - T(b0)) / h when
@@ -120,7 +121,8 @@ def bias_sensitivity(design: SensorDesign, mu: float, *, step: float = DEFAULT_B
     past the narrowest line or a design that does not latch gives ``inf``.
     """
     h = check_number("bias_step", step, lo=0.0, lo_open=True, hi=_MAX_BIAS, dimension="length")
-    kw: dict[str, Any] = dict(pulse=pulse, criterion=criterion, xtol_g=xtol_g, max_g=max_g, method=method)
+    kw: dict[str, Any] = dict(pulse=pulse, criterion=criterion, xtol_g=xtol_g, max_g=max_g, method=method,
+                              damping=damping)
     b0 = design.etch_bias
     t0 = nominal if nominal is not None else latch_threshold(design, mu, **kw)
     sims = 0 if nominal is not None else t0.simulations
@@ -154,8 +156,9 @@ def threshold_spread(thresholds_g) -> float:
     return max(values) - min(values)
 
 
-def _latches(device: SensorDesign, amplitude: float, mu: float, pulse: Pulse | None, criterion: str | None) -> bool:
-    r = simulate(device, amplitude, mu=mu, pulse=pulse, criterion=criterion)
+def _latches(device: SensorDesign, amplitude: float, mu: float, pulse: Pulse | None, criterion: str | None,
+             damping: float = 0.0) -> bool:
+    r = simulate(device, amplitude, mu=mu, pulse=pulse, criterion=criterion, damping=damping)
     if r.outcome == "failed":
         raise IntegrationError(f"integration failed at {amplitude!r} g, mu = {mu!r} for {device.to_dict()} "
                                f"({r.failure})")
@@ -163,7 +166,7 @@ def _latches(device: SensorDesign, amplitude: float, mu: float, pulse: Pulse | N
 
 
 def latch_yield(design: SensorDesign, scatter: WaferScatter, target_g: float, window_g: float, *,
-                pulse: Pulse | None = None, criterion: str | None = None) -> YieldResult:
+                pulse: Pulse | None = None, criterion: str | None = None, damping: float = 0.0) -> YieldResult:
     """Fraction of ``scatter``'s wafer samples whose threshold lies in target_g +- window_g.
 
     The drawn ``design`` is kept; each sample replaces its ``etch_bias``. See the module
@@ -182,12 +185,12 @@ def latch_yield(design: SensorDesign, scatter: WaferScatter, target_g: float, wi
             inside.append(False)
             continue
         sims += 1
-        if not _latches(device, hi, float(mu), pulse, criterion):
+        if not _latches(device, hi, float(mu), pulse, criterion, damping):
             high += 1
             inside.append(False)
             continue
         sims += 1
-        if _latches(device, lo, float(mu), pulse, criterion):
+        if _latches(device, lo, float(mu), pulse, criterion, damping):
             low += 1
             inside.append(False)
             continue
@@ -208,7 +211,7 @@ YIELD_ESTIMATORS = ("count", "surface")
 
 
 def threshold_grid(design: SensorDesign, biases, mus, *, pulse: Pulse | None = None, criterion: str | None = None,
-                   xtol_g: float = 0.01) -> tuple[np.ndarray, int] | None:
+                   xtol_g: float = 0.01, damping: float = 0.0) -> tuple[np.ndarray, int] | None:
     """Thresholds T (g) of ``design`` at every (etch bias (m), mu) of ``biases`` x ``mus``, and
     the simulations they took; None when a bias leaves no line or a node does not latch.
 
@@ -231,7 +234,7 @@ def threshold_grid(design: SensorDesign, biases, mus, *, pulse: Pulse | None = N
                 return None
             like = previous.get(i + 1 if i < mid else i - 1)
             r = latch_threshold(device, float(mu), pulse=pulse, criterion=criterion, xtol_g=xtol_g, method=method,
-                                like=like if method == "matched" else None)
+                                like=like if method == "matched" else None, damping=damping)
             sims += r.simulations
             if not r.latches:
                 return None
@@ -242,7 +245,7 @@ def threshold_grid(design: SensorDesign, biases, mus, *, pulse: Pulse | None = N
 
 def latch_yield_surface(design: SensorDesign, scatter: WaferScatter, target_g: float, window_g: float, *,
                         pulse: Pulse | None = None, criterion: str | None = None,
-                        xtol_g: float = 0.01) -> YieldResult:
+                        xtol_g: float = 0.01, damping: float = 0.0) -> YieldResult:
     """The yield of :func:`latch_yield` from a response surface of T over (bias, mu).
 
     Thresholds T(b, mu) are searched exactly (:func:`threshold_grid`) at 7
@@ -271,9 +274,10 @@ def latch_yield_surface(design: SensorDesign, scatter: WaferScatter, target_g: f
     mu_nodes = np.array([scatter.mu_low + f * (scatter.mu_high - scatter.mu_low) for f in SURFACE_MU_FRACTIONS])
     if scatter.mu_high == scatter.mu_low:
         mu_nodes = np.array([scatter.mu_low - 1e-3, scatter.mu_low, scatter.mu_low + 1e-3])
-    found = threshold_grid(design, b_nodes, mu_nodes, pulse=pulse, criterion=criterion, xtol_g=xtol_g)
+    found = threshold_grid(design, b_nodes, mu_nodes, pulse=pulse, criterion=criterion, xtol_g=xtol_g,
+                           damping=damping)
     if found is None:
-        return latch_yield(design, scatter, target, window, pulse=pulse, criterion=criterion)
+        return latch_yield(design, scatter, target, window, pulse=pulse, criterion=criterion, damping=damping)
     grid, sims = found
     fine = RectBivariateSpline(b_nodes, mu_nodes, grid, kx=3, ky=2)
     coarse = RectBivariateSpline(b_nodes[::2], mu_nodes, grid[::2], kx=3, ky=2)

@@ -82,7 +82,8 @@ def plan(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | None = None) -
                 reset=ResetPlan(**spec.reset) if spec.reset else None,  # load_problem fills [reset] in
                 survival=SurvivalPlan(**spec.survival) if spec.survival else None,
                 closure=ClosurePlan(**spec.closure) if spec.closure else None,
-                second_shock=spec.second_shock["adhesion"] if spec.second_shock else None)
+                second_shock=spec.second_shock["adhesion"] if spec.second_shock else None,
+                damping=_damping(spec, design))
     recorded = tuple(o.name for o in OBJECTIVES.values() if o.recorded(base))
     needs = frozenset(WINDOW.needs).union(*(OBJECTIVES[n].needs for n in recorded))
     if spec.bias_band:  # the window holds at the band's biases too
@@ -99,6 +100,17 @@ def plan(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | None = None) -
         wafer=(WaferPlan(spec.scatter, spec.yield_window_g, spec.yield_estimator)
                if spec.scatter is not None and "wafer" in needs else None),
         penalties=tuple((n, OBJECTIVES[n].penalty(spec)) for n in recorded), band=spec.bias_band)
+
+
+def _damping(spec: ProblemSpec, design: SensorDesign) -> float:
+    """The [gas_damping] film's coefficient (N s/m) of ``design``, 0 without the table. The film
+    is the drawn proof mass's (an etch bias changes it only with etch_mass), so the designs
+    at other biases of this evaluation take the same coefficient."""
+    if not spec.gas_damping:
+        return 0.0
+    from ..model.gas_damping import gas_damping
+
+    return gas_damping(design, pressure=spec.gas_damping["pressure"], gap=spec.gas_damping["substrate_gap"])
 
 
 def _spread_biases(spec: ProblemSpec, design: SensorDesign) -> tuple[float, ...]:
@@ -123,7 +135,7 @@ def _thresholds(p: Plan, done: dict[str, Any]) -> Thresholds:
             # no guess: the search starts from the (cheap) single-factor 1DOF threshold
             # (a neighbouring threshold as the start took as many or more simulations)
             r = latch_threshold(p.design, mu, pulse=pulse, xtol_g=p.xtol_g, max_g=p.max_g, criterion=p.criterion,
-                                method=p.method)
+                                method=p.method, damping=p.damping)
             nominal = nominal or r
             sims += r.simulations
             latches = latches and r.latches
@@ -152,7 +164,7 @@ def _band(p: Plan, done: dict[str, Any]) -> BandGrid:
                 t = table.grid[i][0]
             else:
                 r = latch_threshold(at, p.mu[0], pulse=pulse, criterion=p.criterion, xtol_g=p.xtol_g, max_g=p.max_g,
-                                    method=p.method, like=_like(p, table, i, 0))
+                                    method=p.method, like=_like(p, table, i, 0), damping=p.damping)
                 sims += r.simulations
                 t = r.threshold_g if r.latches else p.non_latching_g
             found.append((b, i, t))
@@ -162,7 +174,7 @@ def _band(p: Plan, done: dict[str, Any]) -> BandGrid:
 def _bias(p: Plan, done: dict[str, Any]) -> BiasSensitivity:
     assert p.bias is not None
     return bias_sensitivity(p.design, p.mu[0], step=p.bias.step, pulse=p.pulses[0], nominal=done["thresholds"].nominal,
-                            criterion=p.criterion, xtol_g=p.xtol_g, max_g=p.max_g, method=p.method)
+                            criterion=p.criterion, xtol_g=p.xtol_g, max_g=p.max_g, method=p.method, damping=p.damping)
 
 
 def _spread(p: Plan, done: dict[str, Any]) -> SpreadGrid:
@@ -183,7 +195,7 @@ def _spread(p: Plan, done: dict[str, Any]) -> SpreadGrid:
                     found.append((b, i, mu, t))
                 else:
                     r = latch_threshold(at, mu, pulse=pulse, criterion=p.criterion, xtol_g=p.xtol_g, max_g=p.max_g,
-                                        method=p.method, like=_like(p, table, i, j))
+                                        method=p.method, like=_like(p, table, i, j), damping=p.damping)
                     sims += r.simulations
                     t = r.threshold_g if r.latches else p.non_latching_g
                     found.append((b, i, mu, t))
@@ -194,7 +206,8 @@ def _spread(p: Plan, done: dict[str, Any]) -> SpreadGrid:
 def _wafer(p: Plan, done: dict[str, Any]) -> YieldResult:
     assert p.wafer is not None
     estimate = latch_yield_surface if p.wafer.estimator == "surface" else latch_yield
-    return estimate(p.design, p.wafer.scatter, p.target_g, p.wafer.window_g, pulse=p.pulses[0], criterion=p.criterion)
+    return estimate(p.design, p.wafer.scatter, p.target_g, p.wafer.window_g, pulse=p.pulses[0], criterion=p.criterion,
+                    damping=p.damping)
 
 
 def _reset(p: Plan, done: dict[str, Any]) -> ResetCheck:
@@ -217,7 +230,7 @@ def _survival(p: Plan, done: dict[str, Any]) -> LatchSurvival:
     assert s is not None
     t1 = done["thresholds"].grid[0][0]
     shock = s.shock_factor * t1 if is_latching_threshold(t1, p.max_g) else None
-    return latch_survival(p.design, mu=p.mu[0], shock_g=shock, pulse=p.pulses[0],
+    return latch_survival(p.design, mu=p.mu[0], shock_g=shock, pulse=p.pulses[0], damping=p.damping,
                           reverse_shock_g=s.reverse_shock_g, effective_length_factor=s.effective_length_factor,
                           safety_factor=s.safety_factor, fracture_stress=s.fracture_stress)
 
@@ -232,7 +245,7 @@ def _closure(p: Plan, done: dict[str, Any]) -> ClosureTiming | None:
     t1 = done["thresholds"].grid[0][0]
     if not is_latching_threshold(t1, p.max_g):
         return None
-    return closure_timing(p.design, c.shock_factor * t1, p.mu[0], pulse=p.pulses[0], dwell=c.dwell)
+    return closure_timing(p.design, c.shock_factor * t1, p.mu[0], pulse=p.pulses[0], dwell=c.dwell, damping=p.damping)
 
 
 def _second_shock(p: Plan, done: dict[str, Any]) -> SecondShock:
@@ -240,7 +253,7 @@ def _second_shock(p: Plan, done: dict[str, Any]) -> SecondShock:
     from ..model.second_shock import second_shock
 
     assert p.second_shock is not None
-    return second_shock(p.design, pulse=p.pulses[0], adhesion=p.second_shock)
+    return second_shock(p.design, pulse=p.pulses[0], adhesion=p.second_shock, damping=p.damping)
 
 
 _EVALUATIONS: dict[str, Callable[[Plan, dict[str, Any]], Any]] = {

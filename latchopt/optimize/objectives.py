@@ -218,6 +218,7 @@ class Plan:
     band: tuple[float, ...] = ()  # m: etch biases the window holds at too ([constraint] bias_band)
     method: str = "margin"  # latch_threshold's search ([search] method)
     screen: str = "none"  # the screening fidelity ([search] screen; see optimize.screening)
+    damping: float = 0.0  # N s/m on the mass in every shock: the [gas_damping] film (model.gas_damping)
 
     def penalty(self, name: str) -> float:
         """The penalty of the recorded objective ``name``."""

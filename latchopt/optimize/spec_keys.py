@@ -26,7 +26,9 @@ from typing import Any, Iterator, Mapping
 from ..actuators.reset import ACTUATORS, PLASTIC_LIMIT
 from ..errors import SpecError
 from ..fab.robust import DEFAULT_BIAS_STEP, MAX_YIELD_SAMPLES, YIELD_ESTIMATORS, WaferScatter
+from ..model.air import MIN_PRESSURE
 from ..model.dynamics.simulate import CRITERIA, DEFAULT_CRITERION, MAX_FRICTION
+from ..model.gas_damping import SUBSTRATE_GAP
 from ..model.pulses import MAX_PULSE_DURATION, MIN_PULSE_DURATION, PULSE_SHAPES
 from ..model.threshold import SEARCH_METHODS
 from ..units import DIMENSIONS, check_address, check_number, show
@@ -424,6 +426,11 @@ _p("reset.required", "bool", "a design its actuator cannot reset is infeasible",
 _p("second_shock.adhesion", "number", "pull-off force of the latched contact per latch (latchopt.model.second_shock; "
    "a [second_shock] table or the contact_opening objective turns it on)", default=0.0, dimension="force", lo=0.0,
    hi=1.0, field="second_shock")
+_p("gas_damping.pressure", "number", "the gas pressure around the sensor: the slide film under the proof mass damps "
+   "every shock of the evaluation (latchopt.model.gas_damping; a [gas_damping] table turns it on)",
+   default=101325.0, dimension="pressure", lo=MIN_PRESSURE, hi=1e7, field="gas_damping")
+_p("gas_damping.substrate_gap", "number", "the gap under the proof mass (the 2 um buried oxide, Section 2.3)",
+   default=SUBSTRATE_GAP, dimension="length", lo=1e-8, hi=1e-3, field="gas_damping")
 _p("closure.shock_factor", "number", "the shock whose electrical closure is timed, as a multiple of T(mu1) "
    "(latchopt.model.closure; a [closure] table or the closure_time objective turns it on)", default=1.2, lo=1.0,
    hi=10.0, field="closure")

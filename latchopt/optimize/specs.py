@@ -236,6 +236,7 @@ class ProblemSpec:
     survival: dict = spec_field(default_factory=dict)  # [survival]: the latch checks (model.survival), SI
     closure: dict = spec_field(default_factory=dict)  # [closure]: the closure timing (model.closure), SI
     second_shock: dict = spec_field(default_factory=dict)  # [second_shock]: adhesion (N) (model.second_shock)
+    gas_damping: dict = spec_field(default_factory=dict)  # [gas_damping]: pressure (Pa), substrate_gap (m)
     bias_band: tuple[float, ...] = _pk("constraint.bias_band")  # m: the window holds at these biases too
     search_method: str = _pk("search.method")  # latch_threshold's method: "margin" or "matched" (criterion "full")
     screen: str = _pk("search.screen")  # the screening fidelity: "none" or "1dof-single" (optimize.screening)
@@ -455,6 +456,7 @@ def load_problem(path: str | Path) -> ProblemSpec:
     survival = _survival(where, data, objectives)
     closure = _closure(where, data, objectives, criterion)
     second = _second_shock(where, data, objectives)
+    gas = _gas_damping(where, data)
 
     constraint = _table(where, data, "constraint")
     _check_keys(f"{where} [constraint]", constraint, PROBLEM_KEYS.allowed("constraint"))
@@ -496,6 +498,8 @@ def load_problem(path: str | Path) -> ProblemSpec:
         needs |= {"closure"} if closure else set()
         needs |= {"second_shock"} if second else set()
         why = screenable(objectives, needs, window_g, mu[0])
+        if gas:  # the screen's bounds were measured on undamped designs
+            why = "cannot screen a damped design ([gas_damping]): its bounds were measured without damping"
         if why:
             raise SpecError(f"{where}: search.screen = {show(screen)} {why}")
     if not max_g > target_g:
@@ -517,7 +521,7 @@ def load_problem(path: str | Path) -> ProblemSpec:
         target_g=target_g, window_g=window_g, max_g=max_g, xtol_g=xtol_g, description=description,
         criterion=criterion, pulse_kind=kind, pulse_durations=durations, pulse_samples=samples, **fab,
         reset=reset, survival=survival, closure=closure, second_shock=second, bias_band=bias_band,
-        search_method=search_method, screen=screen,
+        search_method=search_method, screen=screen, gas_damping=gas,
         options=PROBLEM_KEYS.read_options(data, where),
     )
 
@@ -553,6 +557,15 @@ def _second_shock(where: str, data: dict, objectives: tuple[str, ...]) -> dict:
     if "second_shock" not in data and "contact_opening" not in objectives:
         return {}
     return {key.name: _problem_key(where, table, key.path) for key in PROBLEM_KEYS if key.section == "second_shock"}
+
+
+def _gas_damping(where: str, data: dict) -> dict:
+    """The [gas_damping] table: the slide-film damping of every shock (latchopt.model.gas_damping)."""
+    table = _table(where, data, "gas_damping")
+    _check_keys(f"{where} [gas_damping]", table, PROBLEM_KEYS.allowed("gas_damping"))
+    if "gas_damping" not in data:
+        return {}
+    return {key.name: _problem_key(where, table, key.path) for key in PROBLEM_KEYS if key.section == "gas_damping"}
 
 
 def _closure(where: str, data: dict, objectives: tuple[str, ...], criterion: str) -> dict:
