@@ -236,7 +236,8 @@ def main() -> None:
         "what departs is second order and positive (the latch force is convex in the overlap):",
         "",
         *_angle_lines(),
-        "Past |u| = di (here ~68°) the near latch's tip passes the mass corner's centre line and the contact "
+        "Past |u| = di (15 µm for Design 2: compare the last column) the near latch's tip passes the mass "
+        "corner's centre line and the contact "
         "geometry no longer holds (`in_range`); far off the axis the slaved latch self-locks.",
         "",
         "**Out of the plane (z shocks).** The model has no z motion and cannot say whether a sensor latches "
