@@ -15,7 +15,7 @@ def _box(name):
     return st.floats(lo, hi)
 
 
-@settings(max_examples=15, deadline=None)
+@settings(max_examples=40, deadline=None)
 @given(_box("Lf"), _box("Wf"), st.floats(0.0, 1.5e-6))
 def test_the_closed_form_is_the_finite_element_frame(Lf, Wf, bias):
     """Euler-Bernoulli frame elements are exact for end loads, so the two agree to round-off,
@@ -23,9 +23,12 @@ def test_the_closed_form_is_the_finite_element_frame(Lf, Wf, bias):
     d = SensorDesign.named("design2").replace(Lf=Lf, Wf=Wf, etch_bias=min(bias, 0.5 * Wf))
     closed = np.linalg.inv(flexure_compliance(d))[:2, :2]
     frame = frame_stiffness(d, elements_per_segment=3)
-    assert frame[0, 0] == pytest.approx(closed[0, 0], rel=1e-6)
-    assert frame[1, 1] == pytest.approx(closed[1, 1], rel=1e-6)
-    assert abs(frame[0, 1] - closed[0, 1]) <= 1e-6 * closed[0, 0]
+    # the thinnest as-built beams bend ~1e-10 as stiffly as the folds stretch: the frame keeps 1e-9
+    # with an extended-precision residual (x86's 80-bit long double), ~1e-6 where long double is double
+    rel = 1e-6 if np.finfo(np.longdouble).eps < 1e-18 else 1e-5
+    assert frame[0, 0] == pytest.approx(closed[0, 0], rel=rel)
+    assert frame[1, 1] == pytest.approx(closed[1, 1], rel=rel)
+    assert abs(frame[0, 1] - closed[0, 1]) <= rel * closed[0, 0]
 
 
 def test_rigid_folds_give_eq_4_29_and_no_moment_arm_gives_the_beams_in_tension():

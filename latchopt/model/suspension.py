@@ -121,7 +121,7 @@ def suspension_stiffness(design: SensorDesign, **geometry) -> SuspensionStiffnes
                                out_of_plane=p * E * w * t**3 / (n * L**3))
 
 
-def frame_stiffness(design: SensorDesign, *, elements_per_segment: int = 8, **geometry) -> np.ndarray:
+def frame_stiffness(design: SensorDesign, *, elements_per_segment: int = 4, **geometry) -> np.ndarray:
     """The 2 x 2 guided-end stiffness (N/m) in (x, y) of one flexure by a finite-element frame
     (direct stiffness method, Euler-Bernoulli frame elements with axial stiffness), the
     independent check of :func:`flexure_compliance`: the mass end is moved by a unit x or y with
@@ -138,7 +138,7 @@ def frame_stiffness(design: SensorDesign, *, elements_per_segment: int = 8, **ge
             points.append((x0 + f * (x1 - x0), y0 + f * (y1 - y0)))
             elements.append((first + i - 1, first + i, w))
     n_dof = 3 * len(points)
-    K = np.zeros((n_dof, n_dof))
+    K = np.zeros((n_dof, n_dof), dtype=np.longdouble)  # assembled wide: see the solve below
     for a, b, w in elements:
         (xa, ya), (xb, yb) = points[a], points[b]
         L = math.hypot(xb - xa, yb - ya)
@@ -157,11 +157,22 @@ def frame_stiffness(design: SensorDesign, *, elements_per_segment: int = 8, **ge
         K[np.ix_(dofs, dofs)] += r.T @ k @ r
     fixed = [0, 1, 2, n_dof - 3, n_dof - 2, n_dof - 1]  # the mass end (moved) and the anchor (clamped)
     free = [i for i in range(n_dof) if i not in fixed]
+    # the beams' bending is ~1e-9 of the folds' axial stiffness: scaled to a unit diagonal and
+    # refined once against an extended-precision residual, the solve keeps ~1e-9 of its digits
+    wide = K
+    kff = wide[np.ix_(free, free)]
+    scale = (1.0 / np.sqrt(np.diag(kff))).astype(float)
+    scaled = (kff * scale[:, None] * scale[None, :]).astype(float)
     out = np.zeros((2, 2))
     for j in range(2):  # a unit x, then a unit y, of the mass end, its rotation held
-        imposed = np.zeros(n_dof)
+        imposed = np.zeros(n_dof, dtype=np.longdouble)
         imposed[j] = 1.0
+        rhs = -(wide[np.ix_(free, fixed)] @ imposed[fixed])
+        v = np.zeros(len(free), dtype=np.longdouble)
+        for _ in range(3):  # iterative refinement: each residual in extended precision
+            residual = rhs - kff @ v
+            v = v + np.linalg.solve(scaled, (residual * scale).astype(float)) * scale
         u = imposed.copy()
-        u[free] = np.linalg.solve(K[np.ix_(free, free)], -K[np.ix_(free, fixed)] @ imposed[fixed])
-        out[:, j] = (K @ u)[:2]
+        u[free] = v
+        out[:, j] = (wide @ u)[:2].astype(float)
     return out
