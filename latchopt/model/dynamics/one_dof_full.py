@@ -104,26 +104,6 @@ _LOCATE_XTOL = 1e-12  # fraction of the step
 
 
 @compiled
-def resistance(y, s, p):
-    """R_s(y) (N): the two slaved latches' force on the mass sliding with sgn(v) = s; 0 off contact."""
-    r = p[P_R]
-    sn = (p[P_YBAR] - y) / (2.0 * r)
-    if sn >= 1.0:
-        return 0.0
-    if sn < -1.0:
-        sn = -1.0
-    cs = math.sqrt(1.0 - sn * sn)
-    x = 2.0 * r * cs - r - p[P_DI]
-    if x <= 0.0:
-        return 0.0
-    mu = p[P_MU] * s
-    den = cs - mu * sn
-    if den <= 0.0:
-        return math.inf
-    return 2.0 * p[P_KL] * x * (sn + mu * cs) / den
-
-
-@compiled
 def _one_latch(y, s, d, p):
     """kl x (sin th + s mu cos th) / (cos th - s mu sin th) (N): one slaved latch at offset d (m)."""
     r = p[P_R]
@@ -141,6 +121,13 @@ def _one_latch(y, s, d, p):
     if den <= 0.0:
         return math.inf
     return p[P_KL] * x * (sn + mu * cs) / den
+
+
+@compiled
+def resistance(y, s, p):
+    """R_s(y) (N): the two slaved latches' force on the mass sliding with sgn(v) = s; 0 off contact.
+    (Twice one latch's: a factor 2 scales every rounding exactly, so this is 2 kl x (...) / den.)"""
+    return 2.0 * _one_latch(y, s, p[P_DI], p)
 
 
 @compiled
