@@ -256,3 +256,16 @@ def test_a_tiny_ladder_runs_reassembles_from_the_journal_and_extends_with_its_sp
     kept = sorted(q.name for q in tmp_path.glob("ladder.old-*.csv"))
     if (tmp_path / "ladder.csv").read_bytes() != first:
         assert len(kept) == 1 and (tmp_path / kept[0]).read_bytes() == first
+
+
+LEVEL_ARCHIVES = sorted(str(p.parent.relative_to(ROOT)) for p in (ROOT / "runs").glob("ladder-*/level-*/run/run.json"))
+
+
+@pytest.mark.parametrize("run_dir", LEVEL_ARCHIVES)
+def test_every_archived_level_is_chained_and_verifies(run_dir):
+    """Each level of an archived ladder is an archive like any other: `verify` passes."""
+    from latchopt.report.verify import verify_run
+
+    found = verify_run(ROOT / run_dir)
+    assert not found.problems, found.problems
+    assert any("journal format 2 (chained)" in m for m in found.ok)
