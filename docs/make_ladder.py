@@ -64,7 +64,7 @@ def _thesis_die(spec_path: Path) -> tuple[dict, list[str]]:
              "|---|---|---|---|---|---|---|"]
     out = {}
     for (name, level, built, nominal, band, wafer), p, e in zip(rows, p_out, p_err, strict=True):
-        area = built.footprint_area() * 1e6
+        area = built.footprint_area * 1e6
         out[name] = {"nominal_g": nominal, "band": band, "p_out": float(p), "footprint_mm2": area}
         lines.append(f"| {name} | {level.level_g:g} g ({level.low_g:.1f}–{level.high_g:.1f}) | {nominal:.2f} | "
                      f"{band[0]:.2f}–{band[1]:.2f} | {wafer[0]:.1f}–{wafer[1]:.1f} | {p:.2e} ± {e:.1e} | {area:.3f} |")
