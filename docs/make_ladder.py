@@ -167,11 +167,52 @@ def main() -> None:
         "- **The band at the expected bias** is the range of exact thresholds over a die at b0: b0 ± 2 σ_within "
         "and mu at both ends of its range (T is monotone in both, so the corners bound it). The wafer band is "
         "the same over b0 ± 2 σ of one sensor, from the surface.",
+        "- **The bins' aim.** Each level's search aims at its bin's arithmetic middle (the yield is of middle ± "
+        "half-width: 26.12 g for the 25 g bin [18.56, 33.67]), so the nominal thresholds sit a little above "
+        "their levels on geometric bins.",
+        "- **The chosen die** is picked on the level searches' own loss estimates (1 − Y, the \"search's 1 − Y\" "
+        "column); its check on the die's scatter may then put a level a little above `max_bin_probability` "
+        "(the summary says so, and warns when no die of the front meets it).",
+        "- **The ± of P(out)** is the stated error of the response surface, as `latch_yield_surface` states "
+        "it: the probability of the dies whose classification a coarser surface disagrees with near a bin edge, "
+        "plus the QMC term 1/sqrt(16384) = 0.0078. That term is conservative and dominates here, so a P(out) "
+        "below ~0.01 reads as \"below 0.01\", not as its digits.",
+        "- **\"The die bias drives the bin error\"**: of the three parts of the scatter, each alone (the others at "
+        "their nominal values), the die-to-die bias gives the largest worst P(out): tighten the die-to-die "
+        "etch control before the within-die one or the friction. The parts do not add up to the combined figure.",
         "- **The design box.** Every level searches Table 4.3's box. Over it the quasi-static threshold of the "
         f"as-built design (silicon-110, b0 = 1 µm, mu 0.675) runs from {box[0]:.1f} g to {box[3]:,.0f} g (a "
         f"256-point Sobol sample: 5 % of it below {box[1]:.1f} g, the median {box[2]:.0f} g), so 25 g and "
         "400 g lie inside it: no level needed a box of its own. "
         "A spec may still give one (`[levels.400] Wf = [\"8um\", \"20um\"]`).",
+        "",
+        "## The ladder spec and the command",
+        "",
+        "| key | meaning | default |",
+        "|---|---|---|",
+        "| `name` | the ladder's name (a run name) | required |",
+        "| `levels_g` | the threshold levels (g, plain numbers, increasing, 0.1-1e5) | or from `bins_g` |",
+        "| `bins_g` | the N + 1 bin edges (g); each bin must hold one level; without `levels_g` the levels are "
+        "the bins' geometric middles | geometric means of the levels |",
+        "| `guard` | the guard band: every bin (given or derived) shrinks by 1 + guard/2 at both ends, so a "
+        "threshold in the gap between two bins classifies no shock | 0 |",
+        "| `max_bin_probability` | the chosen die: the smallest whose worst search loss is at most this | 0.01 |",
+        "| `criterion`, `material` | the latch criterion and the material preset of every level | \"full\", "
+        "\"silicon-110\" |",
+        "| `[pulse] kind, duration` | the shock | half-sine, 5.9 ms |",
+        "| `[scatter] bias_mean, die_sigma, within_die_sigma, mu` | b0, the die-to-die and within-die bias "
+        "sigmas (lengths), the friction range [low, high] | required |",
+        "| `[search] pop_size, generations, seed, n_jobs` | each level's NSGA-II | 20, 10, 1, 2 |",
+        "| `[levels.<L>] Lf, Wf, Hm, wl, ll` | a level's own box, [low, high] lengths | Table 4.3 |",
+        "",
+        "`python -m latchopt ladder SPEC` runs every level's search not yet done and then assembles the die; "
+        "`--generations N` (or a larger `[search] generations`) extends every level, `--fresh` starts them over "
+        "(old results moved aside), `--assemble-only` re-assembles from the archives, `--json` prints the die. "
+        "A level's search is an archive like any other (`show`, `verify`, `report` take `DIR/level-<L>g/run`). "
+        "An output that would change (ladder.csv, ladder.json, bands.png, front.png) is first kept as "
+        "`<name>.old-<UTC time>`. The table's columns: the bin after the guard bands; the design (drawn, "
+        "thinned by b0 as built); nominal T at b0 and the middle of the friction range; the bands below; P(out) "
+        "over the die's scatter with its stated error; the search's own 1 − Y; the footprint.",
         "",
         "## The 5-level ladder, 25 to 400 g",
         "",
@@ -195,7 +236,7 @@ def main() -> None:
         *_table(two),
         "",
         "Designs 1 and 2 (drawn as in Table 4.1, etched by b0 like every sensor here) in the same bins and "
-        "scatter, by the same check:",
+        "scatter, by the same check (computed by this page's generator, `docs/make_ladder.py`):",
         "",
         *thesis_lines,
         "",
@@ -219,7 +260,8 @@ def main() -> None:
         "overlaps it by u more (offset di − u) and the other by u less (di + u), each with its own force and "
         "contact onset. What is kept and what is neglected, and why:",
         "",
-        "- **The model is the slaved-latch 1DOF event under \"full\"** (`one_dof_full`, per-latch offsets added; "
+        "- **The model is the slaved-latch 1DOF event under \"full\"** (model `1dof-single`, "
+        "`latchopt.model.dynamics.one_dof_full`, per-latch offsets added; "
         "0.002–0.31 % below the 2DOF threshold on axis, docs/criterion.md). The 2DOF kernel moves both latches "
         "in unison (A.2.5's factor 2) and has no per-latch offsets yet: off-axis thresholds are this model's, "
         "and θ = 0 is its axial call bit for bit (`tests/test_off_axis.py`); T(θ) = T(−θ) exactly.",
@@ -233,7 +275,9 @@ def main() -> None:
         "0.01 g; the departure grows as u² (20° against 40°).",
         "",
         "The two offsets' effects cancel to first order in u, so T(θ) stays at T(0)/cos θ far off the axis; "
-        "what departs is second order and positive (the latch force is convex in the overlap):",
+        "what departs is second order and positive (the latch force is convex in the overlap). The tables are "
+        "of the drawn Design 2 (no etch bias: `threshold` takes `--set etch_bias=1um` for the as-built one); "
+        "`--angle 15` is 15 degrees (a bare number is degrees):",
         "",
         *_angle_lines(),
         "Past |u| = di (15 µm for Design 2: compare the last column) the near latch's tip passes the mass "

@@ -208,6 +208,16 @@ class DieCheck:
                        f"{c.wafer_band_high_g:6.2f}]  {c.bin_probability:8.2e} +- {c.bin_probability_error:.1e}  "
                        f"{c.footprint_mm2:6.3f}")
         out.append(f"  every sensor in its bin: {self.all_in_bins:.4f} of dies ({self.samples} Sobol dies)")
+        limit = self.spec.max_bin_probability
+        chosen_loss = float(self.front.loc[self.chosen, "worst_loss"])
+        if chosen_loss > limit:
+            out.append(f"  WARNING: no die of the front has a worst search loss <= max_bin_probability = {limit:g}: "
+                       f"this is the die of least worst loss ({chosen_loss:.3g}); extend the searches")
+        over = [f"{c.level_g:g} g ({c.bin_probability:.3g} +- {c.bin_probability_error:.1g})" for c in self.levels
+                if c.bin_probability > limit]
+        if over:
+            out.append(f"  note: the die was chosen on the searches' 1 - Y; its check on the die's scatter puts "
+                       f"{', '.join(over)} above max_bin_probability = {limit:g}")
         unreached = [f"{c.level_g:g} g" for c in self.levels if c.bin_probability >= 0.5]
         if unreached:
             out.append(f"  WARNING: {', '.join(unreached)}: most sensors fall outside the bin; the level's box may "
