@@ -52,8 +52,6 @@ DIE_SAMPLES = 2**14
 BAND_SIGMAS = 2.0
 #: the parts of the scatter, each alone with the others at their nominal values
 SCATTER_PARTS = ("die_bias", "within_die_bias", "friction")
-_BIAS_QUANTILES = (0.002, 0.03, 0.2, 0.5, 0.8, 0.97, 0.998)  # as fab.robust.SURFACE_BIAS_QUANTILES
-_MU_FRACTIONS = (0.0, 0.5, 1.0)
 _LOSS, _FOOTPRINT = "yield_loss", "footprint_mm2"
 
 
@@ -238,20 +236,15 @@ def _surface(spec: LadderSpec, design: SensorDesign, xtol_g: float):
     sensor's bias distribution and the friction range, and a coarser one through every other
     bias node (its difference from the first is the stated interpolation error, as in
     ``latch_yield_surface``); (None, None) when a node is not built or does not latch."""
-    from scipy.interpolate import RectBivariateSpline
     from scipy.stats import norm
 
-    from ..fab.robust import threshold_grid
+    from ..fab.robust import SURFACE_BIAS_QUANTILES, SURFACE_MU_FRACTIONS, threshold_surface
 
     s = spec.scatter
-    biases = np.maximum(s.bias_mean + s.sensor_sigma * norm.ppf(_BIAS_QUANTILES), 0.0)
-    mus = np.array([s.mu_low + f * (s.mu_high - s.mu_low) for f in _MU_FRACTIONS])
-    found = threshold_grid(design, biases, mus, pulse=_pulse(spec), criterion=spec.criterion, xtol_g=xtol_g)
-    if found is None:
-        return None, None
-    grid = found[0]
-    return (RectBivariateSpline(biases, mus, grid, kx=3, ky=2),
-            RectBivariateSpline(biases[::2], mus, grid[::2], kx=3, ky=2))
+    biases = np.maximum(s.bias_mean + s.sensor_sigma * norm.ppf(SURFACE_BIAS_QUANTILES), 0.0)
+    mus = np.array([s.mu_low + f * (s.mu_high - s.mu_low) for f in SURFACE_MU_FRACTIONS])
+    found = threshold_surface(design, biases, mus, pulse=_pulse(spec), criterion=spec.criterion, xtol_g=xtol_g)
+    return (None, None) if found is None else found[:2]
 
 
 def die_probabilities(spec: LadderSpec, designs: list[SensorDesign], surfaces: list, coarse: list | None = None, *,

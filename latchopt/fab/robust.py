@@ -40,8 +40,8 @@ from ..model.threshold import ThresholdResult, latch_threshold
 from ..units import check_number, show
 
 __all__ = ["WaferScatter", "YieldResult", "BiasSensitivity", "bias_sensitivity", "threshold_spread",
-           "latch_yield", "latch_yield_surface", "threshold_grid", "YIELD_ESTIMATORS", "DEFAULT_BIAS_STEP",
-           "MAX_YIELD_SAMPLES"]
+           "latch_yield", "latch_yield_surface", "threshold_grid", "threshold_surface", "YIELD_ESTIMATORS",
+           "DEFAULT_BIAS_STEP", "MAX_YIELD_SAMPLES"]
 
 #: half-step of the bias difference (m): ~2 g on a 100 g sensor, 200x the 0.01 g search noise
 DEFAULT_BIAS_STEP = 0.1e-6
@@ -243,6 +243,24 @@ def threshold_grid(design: SensorDesign, biases, mus, *, pulse: Pulse | None = N
     return grid, sims
 
 
+def threshold_surface(design: SensorDesign, biases, mus, *, pulse: Pulse | None = None, criterion: str | None = None,
+                      xtol_g: float = 0.01, damping: float = 0.0):
+    """(fine, coarse, grid, simulations): T(b, mu) interpolated bicubic in b and quadratic in mu
+    (scipy RectBivariateSpline) through :func:`threshold_grid`'s nodes, and a coarser spline
+    through every other bias node, whose difference from the first is the stated interpolation
+    error; None when a node is not built or does not latch."""
+    from scipy.interpolate import RectBivariateSpline
+
+    b_nodes, mu_nodes = np.asarray(biases, dtype=float), np.asarray(mus, dtype=float)
+    found = threshold_grid(design, b_nodes, mu_nodes, pulse=pulse, criterion=criterion, xtol_g=xtol_g,
+                           damping=damping)
+    if found is None:
+        return None
+    grid, sims = found
+    return (RectBivariateSpline(b_nodes, mu_nodes, grid, kx=3, ky=2),
+            RectBivariateSpline(b_nodes[::2], mu_nodes, grid[::2], kx=3, ky=2), grid, sims)
+
+
 def latch_yield_surface(design: SensorDesign, scatter: WaferScatter, target_g: float, window_g: float, *,
                         pulse: Pulse | None = None, criterion: str | None = None,
                         xtol_g: float = 0.01, damping: float = 0.0) -> YieldResult:
@@ -263,7 +281,6 @@ def latch_yield_surface(design: SensorDesign, scatter: WaferScatter, target_g: f
     that side already (T falls with the bias), plus the QMC error of the integral, 1/sqrt(n).
     Falls back to :func:`latch_yield` when a node does not latch or its bias leaves no line.
     """
-    from scipy.interpolate import RectBivariateSpline
     from scipy.stats import qmc, truncnorm
 
     target = check_number("target_g", target_g, lo=0.0, lo_open=True, hi=1e6)
@@ -274,13 +291,11 @@ def latch_yield_surface(design: SensorDesign, scatter: WaferScatter, target_g: f
     mu_nodes = np.array([scatter.mu_low + f * (scatter.mu_high - scatter.mu_low) for f in SURFACE_MU_FRACTIONS])
     if scatter.mu_high == scatter.mu_low:
         mu_nodes = np.array([scatter.mu_low - 1e-3, scatter.mu_low, scatter.mu_low + 1e-3])
-    found = threshold_grid(design, b_nodes, mu_nodes, pulse=pulse, criterion=criterion, xtol_g=xtol_g,
-                           damping=damping)
+    found = threshold_surface(design, b_nodes, mu_nodes, pulse=pulse, criterion=criterion, xtol_g=xtol_g,
+                              damping=damping)
     if found is None:
         return latch_yield(design, scatter, target, window, pulse=pulse, criterion=criterion, damping=damping)
-    grid, sims = found
-    fine = RectBivariateSpline(b_nodes, mu_nodes, grid, kx=3, ky=2)
-    coarse = RectBivariateSpline(b_nodes[::2], mu_nodes, grid[::2], kx=3, ky=2)
+    fine, coarse, grid, sims = found
     u = qmc.Sobol(d=2, scramble=True, seed=scatter.seed).random_base2(int(SURFACE_SAMPLES).bit_length() - 1)
     bias = truncnorm.ppf(u[:, 0], a, np.inf, loc=scatter.bias_mean, scale=scatter.bias_sigma)
     mu = scatter.mu_low + u[:, 1] * (scatter.mu_high - scatter.mu_low)
