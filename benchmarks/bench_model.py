@@ -62,8 +62,19 @@ for _ in range(n_thr):
     t0 = time.perf_counter()
     latch_threshold(d, 0.3, **kw)
     thr_times.append(time.perf_counter() - t0)
-print(json.dumps({"sim": sim_times, "thr": thr_times, "steps": r.steps, "end_time": r.end_time,
-                  "threshold_g": thr.threshold_g, "simulations": thr.simulations}))
+# the 1DOF "full" event (the matched search's guide, the off-axis model), on trees that have it
+one_times, one = [], None
+try:
+    one = latch_threshold(d, 0.3, model="1dof-single", criterion="full")
+    for _ in range(n_thr * 10):
+        t0 = time.perf_counter()
+        latch_threshold(d, 0.3, model="1dof-single", criterion="full")
+        one_times.append(time.perf_counter() - t0)
+except (TypeError, ValueError):
+    pass
+print(json.dumps({"sim": sim_times, "thr": thr_times, "one": one_times, "steps": r.steps, "end_time": r.end_time,
+                  "threshold_g": thr.threshold_g, "simulations": thr.simulations,
+                  "one_dof_g": one.threshold_g if one is not None else None}))
 """
 
 
@@ -109,7 +120,10 @@ def compare_with(ref: str, rounds: int, n_sim: int, n_thr: int) -> None:
           f"simulations + {n_thr} thresholds per tree (kernel loaded before timing)")
     stats = {}
     for case, label, unit, scale in (("sim", "2DOF simulation, Design 2, 120 g, mu 0.3", "ms", 1e3),
-                                     ("thr", "threshold, Design 2, mu 0.3, 0.01 g", "ms", 1e3)):
+                                     ("thr", "threshold, Design 2, mu 0.3, 0.01 g", "ms", 1e3),
+                                     ("one", "1dof-single 'full' threshold, Design 2, mu 0.3, 0.01 g", "ms", 1e3)):
+        if not all(r.get(case) for name in trees for r in runs[name]):
+            continue  # a tree without the case
         print(label)
         for name in trees:
             times = sorted(t for r in runs[name] for t in r[case])
@@ -118,10 +132,10 @@ def compare_with(ref: str, rounds: int, n_sim: int, n_thr: int) -> None:
                   f"{unit}  ({len(times)} runs)")
         (b_cur, m_cur), (b_base, m_base) = stats["current", case], stats["baseline", case]
         print(f"  ratio current/baseline: best {b_cur / b_base:.3f}, median {m_cur / m_base:.3f}")
-    keys = ("steps", "end_time", "threshold_g", "simulations")
+    keys = ("steps", "end_time", "threshold_g", "simulations", "one_dof_g")
     results = {name: {tuple(r[k] for k in keys) for r in runs[name]} for name in trees}
     same = results["current"] == results["baseline"] and len(results["current"]) == 1
-    print(f"results (steps, latch time, threshold, simulations): current {sorted(results['current'])}; "
+    print(f"results (steps, latch time, threshold, simulations, 1DOF threshold): current {sorted(results['current'])}; "
           f"baseline {sorted(results['baseline'])} -> {'identical' if same else 'DIFFERENT'}")
 
 

@@ -49,7 +49,7 @@ import math
 
 import numpy as np
 
-from ..compiled import compiled
+from ..compiled import compiled, compiled_inline
 from ..pulses import pulse_shape
 from .field import P_AMP, P_CMASS, P_DI, P_K, P_KL, P_M, P_MU, P_R, P_TPULSE, P_TRAVEL, P_YBAR, P_YC
 
@@ -103,7 +103,7 @@ _LOCATE_ITERATIONS = 80
 _LOCATE_XTOL = 1e-12  # fraction of the step
 
 
-@compiled
+@compiled_inline
 def _one_latch(y, s, d, p):
     """kl x (sin th + s mu cos th) / (cos th - s mu sin th) (N): one slaved latch at offset d (m)."""
     r = p[P_R]
@@ -141,24 +141,40 @@ def transverse_travel(t, p, pulse):
 
 
 @compiled
-def resistance_at(t, y, s, p, pulse):
-    """R_s (N) at time t: :func:`resistance` on the axis (the same arithmetic); off it the two
-    latches at offsets di - u(t) (the one the mass moves towards) and di + u(t)."""
-    if p[P_TRAVEL] == 0.0:
-        return resistance(y, s, p)
+def _off_axis_resistance(t, y, s, p, pulse):
+    """R_s (N) off the axis: the two latches at offsets di - u(t) (the one the mass moves
+    towards) and di + u(t)."""
     u = transverse_travel(t, p, pulse)
     return _one_latch(y, s, p[P_DI] - u, p) + _one_latch(y, s, p[P_DI] + u, p)
 
 
 @compiled
-def contact_onset(t, p, pulse):
-    """The travel (m) where the first latch is met at time t: P_YC on the axis; off it that of
-    the latch at offset di - |u(t)|."""
-    if p[P_TRAVEL] == 0.0:
-        return p[P_YC]
+def _off_axis_onset(t, p, pulse):
+    """The travel (m) where the first latch, at offset di - |u(t)|, is met off the axis."""
     r = p[P_R]
     q = r + p[P_DI] - abs(transverse_travel(t, p, pulse))
     return p[P_YBAR] - math.sqrt(max(4.0 * r * r - q * q, 0.0))
+
+
+# The off-axis work stays out of line: the right-hand side, the step's force record and the event
+# functions branch on P_TRAVEL once and call it, so the axial code is what it was (bench_model.py:
+# a 1dof-single threshold 1.02-1.03 x c320701's, against 1.3-1.5 x with the offsets inlined).
+@compiled_inline
+def resistance_at(t, y, s, p, pulse):
+    """R_s (N) at time t: :func:`resistance` on the axis (the same arithmetic), else
+    :func:`_off_axis_resistance`."""
+    if p[P_TRAVEL] == 0.0:
+        return resistance(y, s, p)
+    return _off_axis_resistance(t, y, s, p, pulse)
+
+
+@compiled_inline
+def contact_onset(t, p, pulse):
+    """The travel (m) where the first latch is met at time t: P_YC on the axis, else
+    :func:`_off_axis_onset`."""
+    if p[P_TRAVEL] == 0.0:
+        return p[P_YC]
+    return _off_axis_onset(t, p, pulse)
 
 
 @compiled
@@ -195,8 +211,8 @@ def _accel(t, y, v, contact, s, p, pulse):
         return 0.0
     a, _ = pulse_shape(t, pulse[0], pulse[1], pulse[2], pulse[3])
     f = p[P_M] * p[P_AMP] * a - p[P_K] * y - p[P_CMASS] * v
-    if contact == 1:
-        f -= resistance_at(t, y, s, p, pulse)
+    if contact == 1:  # resistance_at spelled out: inlined it cost the axial event ~20 % (bench_model)
+        f -= resistance(y, s, p) if p[P_TRAVEL] == 0.0 else _off_axis_resistance(t, y, s, p, pulse)
     return f / p[P_M]
 
 
@@ -257,7 +273,8 @@ def _hermite(theta, h, y0, v0, a0, y1, v1, a1):
 
 
 @compiled
-def _event_value(ev, t, y, v, s, p, pulse):
+def _off_axis_event_value(ev, t, y, v, s, p, pulse):
+    """:func:`_event_value` off the axis: the contact onset and the resistance at time t."""
     if ev == _EV_LATCH:
         return p[P_YBAR] - y
     if ev == _EV_ENTER:
@@ -269,6 +286,23 @@ def _event_value(ev, t, y, v, s, p, pulse):
     if ev == _EV_FORWARD:
         return resistance_at(t, y, 1, p, pulse) - _drive(t, y, p, pulse)
     return _drive(t, y, p, pulse) - resistance_at(t, y, -1, p, pulse)  # _EV_BACK
+
+
+@compiled
+def _event_value(ev, t, y, v, s, p, pulse):
+    if p[P_TRAVEL] != 0.0:  # out of line: the axial events stay as small as they were (they are hot)
+        return _off_axis_event_value(ev, t, y, v, s, p, pulse)
+    if ev == _EV_LATCH:
+        return p[P_YBAR] - y
+    if ev == _EV_ENTER:
+        return p[P_YC] - y
+    if ev == _EV_LEAVE:
+        return y - p[P_YC]
+    if ev == _EV_REVERSE:
+        return s * v
+    if ev == _EV_FORWARD:
+        return resistance(y, 1, p) - _drive(t, y, p, pulse)
+    return _drive(t, y, p, pulse) - resistance(y, -1, p)  # _EV_BACK
 
 
 @compiled
@@ -418,7 +452,8 @@ def simulate_one_dof_full(p, pulse, breaks, rtol, atol_y, atol_v, hmax, t_end, m
         if y > res[R1_Y_MAX]:
             res[R1_Y_MAX] = y
         if contact == 1:
-            f_one = 0.5 * resistance_at(t, y, s if s != 0 else 1, p, pulse)
+            sf = s if s != 0 else 1
+            f_one = 0.5 * (resistance(y, sf, p) if p[P_TRAVEL] == 0.0 else _off_axis_resistance(t, y, sf, p, pulse))
             if f_one > res[R1_PEAK_FORCE]:
                 res[R1_PEAK_FORCE] = f_one
             if s == 1 and v < res[R1_V_MIN]:
