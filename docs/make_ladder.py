@@ -17,7 +17,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from latchopt.die.check import check_level, die_probabilities  # noqa: E402
+from latchopt.die.check import ANGLE_SIGMAS, angle_departure, check_level, die_probabilities  # noqa: E402
 from latchopt.die.spec import LADDER_VARIABLES, load_ladder  # noqa: E402
 from latchopt.model.design import SensorDesign  # noqa: E402
 from latchopt.model.off_axis import DEPARTURE, angle_curve, out_of_plane_travel_per_g  # noqa: E402
@@ -73,6 +73,42 @@ def _thesis_die(spec_path: Path) -> tuple[dict, list[str]]:
     lines += ["", f"Every sensor in its bin: {all_in:.4f} of dies; worst P(out) {max(p_out):.2e}; the two "
                   f"footprints together {total:.3f} mm²."]
     return out, lines
+
+
+def _misalignment_lines(spec_path: Path, doc: dict) -> list[str]:
+    """The archived die re-checked misaligned (angle_sigma 0-10 deg) and on two axes."""
+    import dataclasses
+    import math
+
+    spec = load_ladder(spec_path)
+    designs, fine, coarse = [], [], []
+    for level, c in zip(spec.levels, doc["levels"], strict=True):
+        d, _, _, _, (f, rough) = check_level(spec, level, {v: c[v] for v in LADDER_VARIABLES})
+        designs.append(d)
+        fine.append(f)
+        coarse.append(rough)
+    lines = ["| die misalignment σ | axes | sensors | footprint (mm²) | worst P(out) | every sensor in its bin | "
+             "q(4σ) − 1, worst level | misalignment alone: σ_T |", "|---|---|---|---|---|---|---|---|"]
+    for deg in (0.0, 2.0, 5.0, 10.0):
+        tilted = dataclasses.replace(spec, scatter=dataclasses.replace(spec.scatter, angle_sigma=math.radians(deg)))
+        deps = [angle_departure(tilted, d) for d in designs] if deg else None
+        worst_q = max(float(q(ANGLE_SIGMAS * math.radians(deg))) - 1 for q in deps) if deps else 0.0
+        for axes in (("x",), ("x", "y")):
+            s = dataclasses.replace(tilted, axes=axes)
+            p_out, p_err, all_in, parts = die_probabilities(s, designs, fine, coarse, departures=deps)
+            area = len(axes) * sum(c["footprint_mm2"] for c in doc["levels"])
+            alone = f"{parts['angle']['threshold_sigma_pct']:.2f} %" if deg else "—"
+            lines.append(f"| {deg:g}° | {', '.join(axes)} | {s.sensors} | {area:.3f} | {max(p_out):.2e} ± "
+                         f"{max(p_err):.1e} | {all_in:.4f} | {worst_q:+.1e} | {alone} |")
+    return lines
+
+
+def _z_shock() -> tuple[float, float, float]:
+    """Design 2's out-of-plane travel per g relative to its latches (um), its layer thickness
+    (um), and the z shock (g) that moves it one thickness."""
+    d = SensorDesign.named("design2")
+    per_g = out_of_plane_travel_per_g(d) * 1e6
+    return per_g, d.t * 1e6, d.t * 1e6 / per_g
 
 
 def _suspension_lines() -> list[str]:
@@ -132,6 +168,9 @@ def main() -> None:
     five = json.loads((ROOT / "runs" / "ladder-25-400" / "ladder.json").read_text())
     two = json.loads((ROOT / "runs" / "ladder-50-100" / "ladder.json").read_text())
     thesis, thesis_lines = _thesis_die(ROOT / "runs" / "ladder-50-100" / "ladder.toml")
+    tilt_two = _misalignment_lines(ROOT / "runs" / "ladder-50-100" / "ladder.toml", two)
+    tilt_five = _misalignment_lines(ROOT / "runs" / "ladder-25-400" / "ladder.toml", five)
+    z_per_g, z_t, z_g = _z_shock()
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout
     s = five["scatter"]
     text = [
@@ -202,6 +241,10 @@ def main() -> None:
         "| `[pulse] kind, duration` | the shock | half-sine, 5.9 ms |",
         "| `[scatter] bias_mean, die_sigma, within_die_sigma, mu` | b0, the die-to-die and within-die bias "
         "sigmas (lengths), the friction range [low, high] | required |",
+        "| `[scatter] angle_sigma` | the die's in-plane misalignment to the shock's axis, shared by its sensors "
+        "(an angle: \"2deg\", at most 10deg) | 0 |",
+        "| `axes` | `[\"x\"]`, or `[\"x\", \"y\"]`: every level also rotated by 90 deg for the second axis "
+        "(Section 2.1.1) | [\"x\"] |",
         "| `[search] pop_size, generations, seed, n_jobs` | each level's NSGA-II | 20, 10, 1, 2 |",
         "| `[levels.<L>] Lf, Wf, Hm, wl, ll` | a level's own box, [low, high] lengths | Table 4.3 |",
         "",
@@ -287,9 +330,42 @@ def main() -> None:
         "**Out of the plane (z shocks).** The model has no z motion and cannot say whether a sensor latches "
         "under one. It can say how far a z shock moves the mass out of the plane relative to its latches "
         "(last column above: Eq 4.29 with t and w exchanged for the suspension, kl (t/wl)² for a latch; the "
-        "folds' torsion neglected, so the travel is a lower bound): ~0.7 µm per g for Design 2, so a z "
-        "component of ~28 g moves the mass a whole layer thickness (20 µm) against its latches, where they "
-        "may miss each other. That is the case for a z degree of freedom (or stops) in the package.",
+        f"folds' torsion neglected, so the travel is a lower bound): {z_per_g:.2f} µm per g for Design 2, so a z "
+        f"component of ~{z_g:.0f} g moves the mass a whole layer thickness ({z_t:g} µm) against its latches, "
+        "where they may miss each other. That is the case for a z degree of freedom (or stops) in the package.",
+        "",
+        "## A misaligned die, and the second axis",
+        "",
+        "A die sits in its package, and the package on its board, at some angle θ to the axis of the shock it "
+        "is to classify (Section 6.3: \"slight variations in the angle of the applied\" shock). The sensors of a "
+        "die share that angle. `[scatter] angle_sigma` makes θ ~ N(0, σ) part of the die check: each threshold "
+        "becomes T(b, µ) q(θ) / cos θ, the cosine exact and q, the off-axis departure above, found for each "
+        f"level's design at b0 and µ mid on {ANGLE_SIGMAS:g} σ's grid (`latchopt.die.check.angle_departure`). "
+        "With `axes = [\"x\", \"y\"]` every level is placed twice, the copy rotated by 90 degrees (Section "
+        "2.1.1: \"by having an array of multiple devices and rotating the orientation, two axes of sensing and "
+        "multiple threshold levels can be incorporated onto a single chip\"); each copy has its own within-die "
+        "bias and friction and classifies the shock along its own axis, at the die's θ to it. The level "
+        "searches do not change: a rotated copy is the same design.",
+        "",
+        "The archived dies re-checked so (computed by this page's generator from the archives' designs; the "
+        "rows at 0° and one axis are the archived checks):",
+        "",
+        "**ladder-50-100:**",
+        "",
+        *tilt_two,
+        "",
+        "**ladder-25-400:**",
+        "",
+        *tilt_five,
+        "",
+        "A misalignment of a few degrees costs these dies little: 1/cos θ − 1 is 0.06 % at 2° and 0.4 % at 5°, "
+        "against the die bias' ~11 % σ_T, and q − 1 stays far below that (the departure is second order in the "
+        "transverse travel). The second axis doubles the footprint and, with independent within-die scatter "
+        "and friction, lowers the share of dies with every sensor in its bin. What the check neglects: q's "
+        "dependence on the bias and µ (found at b0, µ mid), the 1DOF model behind q (the 2DOF kernel has no "
+        "per-latch offsets), an out-of-plane tilt (its cosine acts as in the plane, its z part as the z shock "
+        "above), and a cross-axis shock large enough to latch the other axis' sensors through their own "
+        "component (a sensor's own-axis part of an x shock at θ is A sin θ).",
         "",
         "The datasheet of `python -m latchopt design` reports the cross-axis sensitivity (T over ±5°, T at "
         "15°), and a problem spec may minimise `cross_axis` (T(5°)/T(0) − 1, at least 1/cos 5° − 1 = 0.38 %).",

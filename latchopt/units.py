@@ -68,6 +68,7 @@ DIMENSIONS: dict[str, tuple[str, tuple[str, ...]]] = {
     "frequency": ("Hz", ("Hz", "kHz")),
     "current": ("A", ("A", "mA", "uA")),
     "power": ("W", ("W", "mW", "uW")),
+    "angle": ("rad", ("rad", "deg")),
     "dimensionless": ("", ()),
 }
 
@@ -82,14 +83,17 @@ UNITS: dict[str, tuple[str, int]] = {
     "Hz": ("frequency", 0), "kHz": ("frequency", 3),
     "A": ("current", 0), "mA": ("current", -3), "uA": ("current", -6), "µA": ("current", -6), "μA": ("current", -6),
     "W": ("power", 0), "mW": ("power", -3), "uW": ("power", -6), "µW": ("power", -6), "μW": ("power", -6),
+    "rad": ("angle", 0), "deg": ("angle", 0),
 }
+#: units whose SI scale is not a power of ten: the factor applied after the decimal scaling
+_FACTORS = {"deg": math.pi / 180.0}
 
 # a number and an optional unit, matched against the stripped text: every part is unambiguous
 # (a unit starts with a letter), so a long string that does not match fails in linear time
 _RE = re.compile(r"([-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?)\s*([a-zA-Zµμ][a-zA-Zµμ/0-9]*)?")
 _INT_RE = re.compile(r"[-+]?\d{1,30}")
 _ALL_UNITS = ("m, mm, um (or µm), nm, s, ms, us, Pa, kPa, MPa, GPa, kg/m3, g/cm3, N, mN, uN, Hz, kHz, A, mA, uA, "
-              "W, mW or uW; case matters")
+              "W, mW, uW, rad or deg; case matters")
 _MAX_SHOWN = 60  # characters of a value quoted in a message
 #: longest text read as a quantity: any real one is a few dozen characters
 MAX_QUANTITY_CHARS = 100
@@ -170,7 +174,7 @@ def read_quantity(text: str) -> Quantity:
     if unit and unit not in UNITS:
         raise InputError(f"unknown unit {show(unit)} in {show(text)}{_case_hint(unit)}; use {_ALL_UNITS}")
     dimension, exponent = UNITS[unit] if unit else (None, 0)
-    value = _scale(number, exponent)
+    value = _scale(number, exponent) * _FACTORS.get(unit, 1.0)
     if not math.isfinite(value):
         raise InputError(f"{show(text)} is not finite")
     return Quantity(value, dimension, text)
@@ -183,14 +187,16 @@ def _case_hint(unit: str) -> str:
 
 
 def _article(dimension: str) -> str:
-    return "a plain number" if dimension == "dimensionless" else f"a {dimension}"
+    if dimension == "dimensionless":
+        return "a plain number"
+    return f"an {dimension}" if dimension[0] in "aeiou" else f"a {dimension}"
 
 
 def parse_quantity(text: str, dimension: str | None = None) -> float:
     """'2mm' -> 0.002, '20.5um' -> 2.05e-05, '1.5e-3' -> 0.0015 (SI when no unit).
 
-    With ``dimension`` ('length', 'time', 'pressure', 'density', 'force', 'frequency' or
-    'dimensionless'),
+    With ``dimension`` ('length', 'time', 'pressure', 'density', 'force', 'frequency',
+    'current', 'power', 'angle' or 'dimensionless'),
     a unit of another dimension is refused: ``parse_quantity('1.6ms', 'length')`` raises.
     """
     if dimension is not None and dimension not in DIMENSIONS:
@@ -294,7 +300,7 @@ def check_number(name: str, value: Any, *, lo: float | None = None, hi: float | 
         if integer and not unit and _INT_RE.fullmatch(value.strip()):
             x = int(value)
         else:
-            x = _scale(m.group(1), UNITS[unit][1] if unit else 0)
+            x = _scale(m.group(1), UNITS[unit][1] if unit else 0) * _FACTORS.get(unit, 1.0)
     else:
         x = _as_real(value)
         if x is None:

@@ -174,12 +174,13 @@ class _Linear:
         return self.t0 - self.slope * (np.asarray(b) - self.b0) + 0.0 * np.asarray(mu)
 
 
-def _toy_spec(within: float) -> LadderSpec:
+def _toy_spec(within: float, *, die: float = 0.3e-6, angle: float = 0.0, axes=("x",), high_50: float = 60.0
+              ) -> LadderSpec:
     box = tuple((v, *b) for v, b in zip(LADDER_VARIABLES, [(1e-3, 2e-3), (3e-6, 2e-5), (1e-3, 3e-3),
                                                              (3e-6, 1.8e-5), (2e-4, 6e-4)], strict=True))
-    levels = (Level(50.0, 40.0, 60.0, box), Level(100.0, 80.0, 120.0, box))
+    levels = (Level(50.0, 40.0, high_50, box), Level(100.0, 80.0, 120.0, box))
     return LadderSpec("toy", "", Path("toy.toml"), levels, (35.0, 70.0, 140.0), 0.0, 0.01, "full", "silicon-110",
-                      "half-sine", 5.9e-3, DieScatter(1e-6, 0.3e-6, within, 0.55, 0.8), 4, 1, 1, 1)
+                      "half-sine", 5.9e-3, DieScatter(1e-6, die, within, 0.55, 0.8, angle), 4, 1, 1, 1, axes=axes)
 
 
 def test_die_probabilities_match_the_closed_form_of_a_linear_threshold():
@@ -203,6 +204,85 @@ def test_die_probabilities_match_the_closed_form_of_a_linear_threshold():
     # independent within-die scatter only lowers P(all in)
     p2, _, all_in2, _ = die_probabilities(_toy_spec(within=0.2e-6), [d, d], surfaces)
     assert all(b >= a - 1e-3 for a, b in zip(p_out, p2, strict=True)) and all_in2 < all_in
+
+
+def test_a_misaligned_die_shifts_every_threshold_by_one_cosine():
+    """No bias scatter, q = 1: T = level / cos(theta), theta ~ N(0, 10 deg) shared by the die,
+    so a sensor is out when |theta| > arccos(level / high), and the die is all in when the
+    narrower margin holds."""
+    sigma = math.radians(10.0)
+    spec = _toy_spec(0.0, die=0.0, angle=sigma, high_50=52.0)
+    d = SensorDesign.named("design2").replace(Wf=20e-6, wl=18e-6)
+    surfaces = [_Linear(50.0, 0.0, 1e-6), _Linear(100.0, 0.0, 1e-6)]
+    p_out, _, all_in, parts = die_probabilities(spec, [d, d], surfaces)
+    exact = [2 * norm.sf(math.acos(lv.level_g / lv.high_g) / sigma) for lv in spec.levels]
+    assert p_out == pytest.approx(exact, abs=4 / 2**14)
+    assert exact[0] > 0.1 and all_in == pytest.approx(1 - max(exact), abs=4 / 2**14)
+    assert parts["angle"]["worst_bin_probability"] == pytest.approx(max(p_out), abs=1e-12)
+    assert parts["die_bias"]["worst_bin_probability"] == 0.0
+    # a departure q > 1 only raises the thresholds: the 50 g sensor leaves its bin more often
+    p_q, _, _, _ = die_probabilities(spec, [d, d], surfaces, departures=[lambda t: 1.0 + 0.0 * t,
+                                                                         lambda t: 1.0 + 0.0 * t])
+    assert p_q == pytest.approx(p_out, abs=1e-12)
+    p_q, _, _, _ = die_probabilities(spec, [d, d], surfaces, departures=[lambda t: 1.0 + 0.02 + 0.0 * t, None])
+    assert p_q[0] > p_out[0] and p_q[1] == pytest.approx(p_out[1], abs=1e-12)
+
+
+def test_a_die_on_two_axes_carries_every_level_twice():
+    """Within-die scatter alone (independent sensors): each copy is out with the same
+    probability, so a level's probability stays and P(all in) is squared."""
+    d = SensorDesign.named("design2").replace(Wf=20e-6, wl=18e-6)
+    surfaces = [_Linear(50.0, 25e6, 1e-6), _Linear(100.0, 50e6, 1e-6)]
+    one = die_probabilities(_toy_spec(0.3e-6, die=0.0), [d, d], surfaces)
+    two = die_probabilities(_toy_spec(0.3e-6, die=0.0, axes=("x", "y")), [d, d], surfaces)
+    assert two[0] == pytest.approx(one[0], abs=0.01)
+    exact = np.prod([1 - 2 * norm.sf(m / (s * 0.3e-6)) for m, s in ((10.0, 25e6), (20.0, 50e6))])
+    assert one[2] == pytest.approx(exact, abs=0.01) and two[2] == pytest.approx(exact**2, abs=0.01)
+
+
+@pytest.mark.parametrize("extra, fragment", [
+    ('axes = ["y"]', "axes = ['y']: give"),
+    ('axes = "xy"', "axes = 'xy': give"),
+    ('axes = ["x", "x"]', "give"),
+])
+def test_a_bad_axes_key_is_one_line(tmp_path, extra, fragment):
+    with pytest.raises(SpecError) as info:
+        load_ladder(_spec(tmp_path, "levels_g = [50, 100]\n" + extra))
+    assert "\n" not in str(info.value) and fragment in str(info.value), str(info.value)
+
+
+@pytest.mark.parametrize("value, fragment", [
+    ('"2um"', "scatter.angle_sigma = '2um' is a length, scatter.angle_sigma needs an angle"),
+    ('"11deg"', "scatter.angle_sigma = '11deg' is outside the allowed range"),
+    ('"-1deg"', "is outside the allowed range"),
+    ('"2"', "is text, not a number"),
+    ('"nan deg"', "must be a number"),
+])
+def test_a_bad_misalignment_is_one_line(tmp_path, value, fragment):
+    with pytest.raises(SpecError) as info:
+        load_ladder(_spec(tmp_path, "levels_g = [50, 100]", SCATTER + f"angle_sigma = {value}\n"))
+    assert "\n" not in str(info.value) and fragment in str(info.value), str(info.value)
+
+
+def test_the_misalignment_and_axes_load_in_si():
+    spec = load_ladder(ROOT / "runs" / "ladder-50-100" / "ladder.toml")
+    assert spec.scatter.angle_sigma == 0.0 and spec.axes == ("x",) and spec.sensors == 2
+
+
+def test_the_angle_departure_of_design_2_is_one_on_the_axis_and_second_order_off_it():
+    """q(theta) = T(theta) cos(theta) / T(0): 1 at 0, >= 1 - xtol off it, and within 1 % up to 20
+    degrees (Design 2's first 1 % departure is at ~59 degrees, docs/ladder.md)."""
+    from latchopt.die.check import ANGLE_NODES, angle_departure
+
+    spec = _toy_spec(0.05e-6, angle=math.radians(5.0))
+    d = SensorDesign.named("design2").replace(etch_bias=1e-6)
+    q = angle_departure(spec, d)
+    grid = np.linspace(0.0, math.radians(20.0), ANGLE_NODES)
+    values = q(grid)
+    assert values[0] == 1.0 and np.isfinite(values).all()
+    assert (values >= 1 - 0.02 / 20).all() and (values <= 1.01).all(), values
+    assert q(np.array([math.radians(40.0)])) == pytest.approx(values[-1])  # held beyond the grid
+    assert angle_departure(_toy_spec(0.05e-6), d) is None
 
 
 @pytest.mark.skipif(not (ARCHIVE / "ladder.csv").is_file(), reason="the archived ladder is not built")
@@ -286,3 +366,32 @@ def test_the_summary_says_when_the_chosen_die_misses_the_limit():
     assert "no die of the front has a worst search loss <= max_bin_probability = 0.01" in text
     assert "puts 50 g (0.03 +- 0.008), 100 g (0.6 +- 0.008) above max_bin_probability" in text
     assert "WARNING: 100 g: most sensors fall outside the bin" in text
+
+
+@pytest.mark.slow  # two die checks of the archived 2-level ladder (~1 min)
+def test_the_archived_die_reassembles_byte_for_byte_and_checks_on_two_axes_misaligned(tmp_path):
+    """Re-assembling the archived 50/100 g die changes none of its outputs (the new keys are
+    off by default); the same die on two axes, misaligned by 5 deg, carries four sensors, twice
+    the footprint, and is all in its bins no more often."""
+    import json
+    import shutil
+
+    archive = ROOT / "runs" / "ladder-50-100"
+    copy = tmp_path / "die"
+    shutil.copytree(archive, copy)
+    r = cli_forked("ladder", str(copy / "ladder.toml"), "--assemble-only")
+    assert r.returncode == 0, r.stderr
+    for name in ("ladder.csv", "ladder.json", "bands.png", "front.png"):
+        assert (copy / name).read_bytes() == (archive / name).read_bytes(), name
+    spec = (copy / "ladder.toml").read_text()
+    spec = spec.replace('criterion = "full"', 'criterion = "full"\naxes = ["x", "y"]')
+    spec = spec.replace("mu = [0.55, 0.8]", 'mu = [0.55, 0.8]\nangle_sigma = "5deg"')
+    (copy / "ladder.toml").write_text(spec)
+    r = cli_forked("ladder", str(copy / "ladder.toml"), "--assemble-only", "--json")
+    assert r.returncode == 0, r.stderr
+    doc, before = json.loads(r.stdout), json.loads((archive / "ladder.json").read_text())
+    assert doc["axes"] == ["x", "y"] and doc["scatter"]["angle_sigma"] == pytest.approx(math.radians(5))
+    assert doc["footprint_mm2"] == pytest.approx(2 * before["footprint_mm2"])
+    assert doc["all_in_bins"] <= before["all_in_bins"] and "angle" in doc["parts"]
+    assert 0 < doc["parts"]["angle"]["threshold_sigma_pct"] < 2.0  # ~ sigma^2 / sqrt 2 = 0.54 % of 1 / cos
+    assert len(list(copy.glob("ladder.old-*.csv"))) == 1  # the first outputs are kept, not overwritten

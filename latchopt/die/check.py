@@ -22,8 +22,19 @@ their archives without a second optimiser:
     per level (T at 7 bias quantiles x 3 mu, :func:`latchopt.fab.robust.threshold_grid`,
     bicubic in b and quadratic in mu as in ``latch_yield_surface``). It gives each level's
     probability, the probability that every sensor of a die lands in its bin, and the same
-    with one part of the scatter alone (die bias, within-die bias, friction): the part that
-    drives the bin error.
+    with one part of the scatter alone (die bias, within-die bias, friction, and the die's
+    misalignment when it has one): the part that drives the bin error.
+
+* **The die's misalignment** (``scatter.angle_sigma``): a die at theta to the shock's axis
+  has each threshold T(b, mu) / cos(theta) x q(theta), q the off-axis departure of
+  :mod:`latchopt.model.off_axis` (the transverse travel's second-order effect; 1 on the axis).
+  The cosine is exact; q is found at b0 and mu_mid on the 1dof-single model under "full" at
+  ANGLE_NODES angles from 0 to ANGLE_SIGMAS x angle_sigma (a monotone PCHIP between them, its
+  last value beyond) and applied at every (b, mu): its dependence on them, and the 1DOF model
+  behind it, are neglected. That is second order in a second-order effect: q - 1 is under 1e-3
+  below ~20 degrees for the thesis' designs (docs/ladder.md).
+* **Two axes** (``axes = ["x", "y"]``): each level's sensor twice, the copy rotated by 90 deg;
+  every copy has its own within-die bias and friction and sees the die's theta to its axis.
 """
 
 from __future__ import annotations
@@ -44,14 +55,19 @@ from ..model.threshold import latch_threshold
 from .spec import LADDER_VARIABLES, LadderSpec, Level
 
 __all__ = ["LevelCheck", "DieCheck", "level_candidates", "die_front", "sensor_band", "check_level",
-           "die_probabilities", "assemble", "DIE_SAMPLES", "SCATTER_PARTS", "BAND_SIGMAS"]
+           "die_probabilities", "angle_departure", "assemble", "DIE_SAMPLES", "SCATTER_PARTS", "BAND_SIGMAS",
+           "ANGLE_SIGMAS", "ANGLE_NODES"]
 
 #: Sobol samples of the die-level Monte Carlo (a power of two; each costs one spline evaluation per level)
 DIE_SAMPLES = 2**14
 #: the bands are +- this many standard deviations of the bias (~95 %)
 BAND_SIGMAS = 2.0
 #: the parts of the scatter, each alone with the others at their nominal values
-SCATTER_PARTS = ("die_bias", "within_die_bias", "friction")
+SCATTER_PARTS = ("die_bias", "within_die_bias", "friction", "angle")
+#: the misalignment grid reaches this many sigma (P(|theta| beyond) = 6e-5) ...
+ANGLE_SIGMAS = 4.0
+#: ... in this many angles from 0
+ANGLE_NODES = 9
 _LOSS, _FOOTPRINT = "yield_loss", "footprint_mm2"
 
 
@@ -170,7 +186,8 @@ class DieCheck:
 
     @property
     def footprint_mm2(self) -> float:
-        return sum(c.footprint_mm2 for c in self.levels)
+        """Every sensor's footprint: each level once per axis."""
+        return len(self.spec.axes) * sum(c.footprint_mm2 for c in self.levels)
 
     @property
     def driver(self) -> str:
@@ -186,7 +203,8 @@ class DieCheck:
         s = self.spec
         return {"name": s.name, "levels_g": [c.level_g for c in self.levels], "guard": s.guard,
                 "max_bin_probability": s.max_bin_probability, "criterion": s.criterion, "material": s.material,
-                "pulse": {"kind": s.pulse_kind, "duration_s": s.pulse_duration}, "scatter": asdict(s.scatter),
+                **({"axes": list(s.axes)} if s.axes != ("x",) else {}),
+                "pulse": {"kind": s.pulse_kind, "duration_s": s.pulse_duration}, "scatter": _scatter_dict(s),
                 "levels": [asdict(c) for c in self.levels], "footprint_mm2": self.footprint_mm2,
                 "all_in_bins": self.all_in_bins, "worst_bin_probability": max(c.bin_probability for c in self.levels),
                 "parts": self.parts, "driver": self.driver, "samples": self.samples,
@@ -195,10 +213,12 @@ class DieCheck:
 
     def summary_lines(self) -> list[str]:
         s = self.spec.scatter
-        out = [f"\n[{self.spec.name}] {len(self.levels)} sensors, {self.footprint_mm2:.3f} mm^2 together "
+        axes = f" on {len(self.spec.axes)} axes (each level also rotated by 90 deg)" if len(self.spec.axes) > 1 else ""
+        tilt = f"; the die at +- {math.degrees(s.angle_sigma):g} deg to the shock" if s.angle_sigma else ""
+        out = [f"\n[{self.spec.name}] {self.spec.sensors} sensors{axes}, {self.footprint_mm2:.3f} mm^2 together "
                f"(die {self.chosen + 1} of a {len(self.front)}-die front); bias {s.bias_mean * 1e6:g} um "
                f"+- {s.die_sigma * 1e6:g} um die to die, +- {s.within_sigma * 1e6:g} um within a die; "
-               f"mu {s.mu_low:g}-{s.mu_high:g}",
+               f"mu {s.mu_low:g}-{s.mu_high:g}{tilt}",
                "  level    bin (g)          nominal  band at b0 (g)    wafer band (g)     P(out)              mm^2"]
         for c in self.levels:
             out.append(f"  {c.level_g:5g} g  [{c.bin_low_g:6.4g}, {c.bin_high_g:6.4g}]  {c.nominal_g:7.2f}  "
@@ -231,6 +251,56 @@ class DieCheck:
         return out
 
 
+def _scatter_dict(spec: LadderSpec) -> dict:
+    """The scatter as written; no misalignment key for a die without one (the outputs of a
+    ladder made before it existed stay byte for byte)."""
+    out = asdict(spec.scatter)
+    if not out["angle_sigma"]:
+        del out["angle_sigma"]
+    return out
+
+
+def angle_departure(spec: LadderSpec, design: SensorDesign, *, xtol_g: float = 0.01):
+    """q(|theta|) = T(theta) cos(theta) / T(0) of ``design`` at b0 and mu_mid (a scipy
+    PchipInterpolator over ANGLE_NODES angles from 0 to ANGLE_SIGMAS x angle_sigma, held at its
+    last value beyond), or None for a die without a misalignment. An angle at which the sensor
+    does not latch, or its near latch self-locks, makes q infinite from there on."""
+    from scipy.interpolate import PchipInterpolator
+
+    from ..errors import IntegrationError
+    from ..model.off_axis import threshold_at_angle
+
+    sigma = spec.scatter.angle_sigma
+    if not sigma:
+        return None
+    angles = np.linspace(0.0, ANGLE_SIGMAS * sigma, ANGLE_NODES)
+    q = np.ones(ANGLE_NODES)
+    axial = None
+    for k, a in enumerate(angles[1:], start=1):
+        try:
+            r = threshold_at_angle(design, float(a), spec.scatter.mu_mid, pulse=_pulse(spec), xtol_g=xtol_g,
+                                   max_g=max(1000.0, 4.0 * spec.levels[-1].high_g), axial_g=axial)
+        except IntegrationError:
+            q[k:] = math.inf
+            break
+        axial = r.axial_g
+        if not (math.isfinite(r.threshold_g) and math.isfinite(axial)):
+            q[k:] = math.inf
+            break
+        q[k] = r.threshold_g * math.cos(a) / axial
+    finite = int(np.isfinite(q).sum())
+    if finite < 2:
+        return lambda theta: np.where(np.abs(theta) > 0, math.inf, 1.0)
+    spline = PchipInterpolator(angles[:finite], q[:finite], extrapolate=False)
+    end, last = angles[finite - 1], q[finite - 1] if finite == ANGLE_NODES else math.inf
+
+    def departure(theta):
+        t = np.abs(np.asarray(theta, dtype=float))
+        return np.where(t <= end, spline(np.minimum(t, end)), last)
+
+    return departure
+
+
 def _surface(spec: LadderSpec, design: SensorDesign, xtol_g: float):
     """The response surface T(b, mu) (a scipy RectBivariateSpline) of ``design`` over one
     sensor's bias distribution and the friction range, and a coarser one through every other
@@ -248,8 +318,8 @@ def _surface(spec: LadderSpec, design: SensorDesign, xtol_g: float):
 
 
 def die_probabilities(spec: LadderSpec, designs: list[SensorDesign], surfaces: list, coarse: list | None = None, *,
-                      samples: int = DIE_SAMPLES, seed: int | None = None, xtol_g: float = 0.01
-                      ) -> tuple[np.ndarray, np.ndarray, float, dict]:
+                      departures: list | None = None, samples: int = DIE_SAMPLES, seed: int | None = None,
+                      xtol_g: float = 0.01) -> tuple[np.ndarray, np.ndarray, float, dict]:
     """Per level P(T outside its bin) and its stated error, P(every sensor of a die in its bin),
     and per part of the scatter alone its worst P(out) and the largest relative threshold
     sigma (%).
@@ -259,50 +329,73 @@ def die_probabilities(spec: LadderSpec, designs: list[SensorDesign], surfaces: l
     bin edge; zero without ``coarse``), plus the QMC error 1/sqrt(samples).
 
     Each Sobol point is a die: one bias offset shared by its sensors, one within-die offset and
-    one mu per sensor. A bias that leaves no line (b >= the narrowest drawn width less 1 nm) is
-    a sensor out of its bin. ``surfaces[i]`` is T_i(b, mu) (a spline) or None (the level's
-    design does not latch over its scatter: always out).
+    one mu per sensor (every level once per axis of ``spec.axes``), and with
+    ``scatter.angle_sigma`` one misalignment theta shared by them all, each threshold then
+    T(b, mu) q(theta) / cos(theta) (``departures[i]`` is q of level i, :func:`angle_departure`;
+    None: q = 1). A bias that leaves no line (b >= the narrowest drawn width less 1 nm) is a
+    sensor out of its bin. ``surfaces[i]`` is T_i(b, mu) (a spline) or None (the level's design
+    does not latch over its scatter: always out). A level's probability and stated error are
+    the mean over its copies.
     """
     from scipy.stats import norm, qmc
 
     s = spec.scatter
-    n_levels = len(designs)
-    u = qmc.Sobol(d=1 + 2 * n_levels, scramble=True, seed=spec.seed if seed is None else seed).random_base2(
+    n_levels, n_axes = len(designs), len(spec.axes)
+    n = n_levels * n_axes  # sensor a * n_levels + i is level i on axis a
+    tilted = s.angle_sigma > 0
+    u = qmc.Sobol(d=1 + 2 * n + tilted, scramble=True, seed=spec.seed if seed is None else seed).random_base2(
         int(samples).bit_length() - 1)
     die = s.die_sigma * norm.ppf(u[:, 0])
-    within = s.within_sigma * norm.ppf(u[:, 1:1 + n_levels])
-    mu = s.mu_low + u[:, 1 + n_levels:] * (s.mu_high - s.mu_low)
+    within = s.within_sigma * norm.ppf(u[:, 1:1 + n])
+    mu = s.mu_low + u[:, 1 + n:1 + 2 * n] * (s.mu_high - s.mu_low)
+    theta = s.angle_sigma * norm.ppf(u[:, -1]) if tilted else np.zeros(u.shape[0])
+    if departures is None:
+        departures = [None] * n_levels
 
-    doubt = np.zeros(n_levels)
+    doubt = np.zeros(n)
 
-    def outside(die_b, within_b, mus, record=False):
-        out = np.empty((u.shape[0], n_levels), dtype=bool)
-        sig = np.zeros(n_levels)
-        for i, (lv, d, f) in enumerate(zip(spec.levels, designs, surfaces, strict=True)):
-            b = s.bias_mean + die_b + within_b[:, i]
+    def outside(die_b, within_b, mus, tilt, record=False):
+        out = np.empty((u.shape[0], n), dtype=bool)
+        sig = np.zeros(n)
+        tilt_factor = [1.0 / np.cos(tilt) * (1.0 if q is None else q(tilt)) for q in departures] if tilted else None
+        for j in range(n):
+            i = j % n_levels
+            lv, d, f = spec.levels[i], designs[i], surfaces[i]
+            b = s.bias_mean + die_b + within_b[:, j]
             built = (b >= 0) & (b <= min(d.Wf, d.wl) - 1e-9)
             if f is None:
-                out[:, i] = True
-                sig[i] = math.inf
+                out[:, j] = True
+                sig[j] = math.inf
                 continue
-            t = f(np.clip(b, 0.0, None), mus[:, i], grid=False)
-            out[:, i] = ~built | (t < lv.low_g) | (t > lv.high_g)
+            t = f(np.clip(b, 0.0, None), mus[:, j], grid=False)
+            if tilt_factor is not None:
+                t = t * tilt_factor[i]
+            out[:, j] = ~built | (t < lv.low_g) | (t > lv.high_g)
             if record and coarse is not None and coarse[i] is not None:
-                d_t = np.abs(t - coarse[i](np.clip(b, 0.0, None), mus[:, i], grid=False)) + xtol_g
+                t_c = coarse[i](np.clip(b, 0.0, None), mus[:, j], grid=False)
+                d_t = np.abs(t - (t_c if tilt_factor is None else t_c * tilt_factor[i])) + xtol_g
                 near = (np.abs(t - lv.low_g) <= d_t) | (np.abs(t - lv.high_g) <= d_t)
-                doubt[i] = float((built & near).mean())
-            sig[i] = 100.0 * float(np.std(t[built])) / lv.level_g if built.any() else math.inf
+                doubt[j] = float((built & near).mean())
+            kept = t[built]
+            sig[j] = 100.0 * float(np.std(kept)) / lv.level_g if kept.size and np.isfinite(kept).all() else math.inf
         return out, sig
 
-    full, _ = outside(die, within, mu, record=True)
-    zero_b, mid = np.zeros(u.shape[0]), np.full_like(mu, s.mu_mid)
+    def per_level(x: np.ndarray) -> np.ndarray:
+        return x.reshape(n_axes, n_levels).mean(axis=0)
+
+    full, _ = outside(die, within, mu, theta, record=True)
+    zero_b, zero_w, mid, level = np.zeros(u.shape[0]), np.zeros_like(within), np.full_like(mu, s.mu_mid), np.zeros(
+        u.shape[0])
     parts = {}
-    for part, args in (("die_bias", (die, np.zeros_like(within), mid)),
-                       ("within_die_bias", (zero_b, within, mid)),
-                       ("friction", (zero_b, np.zeros_like(within), mu))):
+    runs = [("die_bias", (die, zero_w, mid, level)), ("within_die_bias", (zero_b, within, mid, level)),
+            ("friction", (zero_b, zero_w, mu, level))]
+    if tilted:
+        runs.append(("angle", (zero_b, zero_w, mid, theta)))
+    for part, args in runs:
         o, sig = outside(*args)
         parts[part] = {"worst_bin_probability": float(o.mean(axis=0).max()), "threshold_sigma_pct": float(sig.max())}
-    return full.mean(axis=0), doubt + 1.0 / math.sqrt(u.shape[0]), float((~full).all(axis=1).mean()), parts
+    return (per_level(full.mean(axis=0)), per_level(doubt) + 1.0 / math.sqrt(u.shape[0]),
+            float((~full).all(axis=1).mean()), parts)
 
 
 def check_level(spec: LadderSpec, level: Level, row, *, xtol_g: float = 0.01):
@@ -332,20 +425,27 @@ def assemble(spec: LadderSpec, run_dirs: list[Path], *, progress: Callable[[str]
     front = die_front(candidates)
     if front.empty:
         raise RunError(f"{spec.name}: no die has a latching design at every level yet; extend the searches")
+    front["footprint_mm2"] *= len(spec.axes)  # a die on two axes carries every level twice
     within = front[front["worst_loss"] <= spec.max_bin_probability]
     chosen = int(within["footprint_mm2"].idxmin()) if not within.empty else int(front["worst_loss"].idxmin())
     pick = front.loc[chosen, "pick"]
-    designs, surfaces, coarse, rows = [], [], [], []
+    designs, surfaces, coarse, rows, departures = [], [], [], [], []
     for k, (level, c, i) in enumerate(zip(spec.levels, candidates, pick, strict=True)):
         progress(f"checking level {k + 1}/{len(spec.levels)} ({level.level_g:g} g): thresholds of its design")
         row = c.loc[i]
-        d, nominal, band, wafer, (fine, rough) = check_level(spec, level, row, xtol_g=float(row.get("xtol_g", 0.01)))
+        xtol = float(row.get("xtol_g", 0.01))
+        d, nominal, band, wafer, (fine, rough) = check_level(spec, level, row, xtol_g=xtol)
         designs.append(d)
         surfaces.append(fine)
         coarse.append(rough)
         rows.append((level, row, nominal, band, wafer))
+        if spec.scatter.angle_sigma:
+            progress(f"checking level {k + 1}/{len(spec.levels)} ({level.level_g:g} g): {ANGLE_NODES - 1} "
+                     "thresholds off the axis")
+            departures.append(angle_departure(spec, d, xtol_g=xtol))
     progress(f"the die's scatter: {DIE_SAMPLES} Sobol dies")
-    p_out, p_err, all_in, parts = die_probabilities(spec, designs, surfaces, coarse)
+    p_out, p_err, all_in, parts = die_probabilities(spec, designs, surfaces, coarse,
+                                                    departures=departures or None)
     checks = tuple(
         LevelCheck(level_g=level.level_g, bin_low_g=level.low_g, bin_high_g=level.high_g,
                    **{v: float(row[v]) for v in LADDER_VARIABLES}, footprint_mm2=float(row[_FOOTPRINT]),

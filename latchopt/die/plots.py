@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
@@ -32,12 +33,14 @@ def plot_bands(result: "DieCheck", out) -> None:
         ax.annotate(f"P(out) {c.bin_probability:.1e}\n{c.footprint_mm2:.2f} mm²", (k, c.wafer_band_high_g),
                     textcoords="offset points", xytext=(6, 2), fontsize=7)
     s = result.spec.scatter
+    extra = "".join([f"; die ± {math.degrees(s.angle_sigma):g}° to the shock" if s.angle_sigma else "",
+                     f"; on {len(result.spec.axes)} axes" if len(result.spec.axes) > 1 else ""])
     ax.set_yscale("log")
     ax.set_xticks(range(len(result.levels)), [f"{c.level_g:g} g" for c in result.levels])
     ax.set_xlim(-0.5, len(result.levels) - 0.4)
     ax.set_ylabel("latching threshold (g)")
     ax.set_title(f"{result.spec.name}: bands against bins (bias {s.bias_mean * 1e6:g} µm, ± {s.die_sigma * 1e6:g} "
-                 f"die, ± {s.within_sigma * 1e6:g} within; µ {s.mu_low:g}–{s.mu_high:g})", fontsize=9)
+                 f"die, ± {s.within_sigma * 1e6:g} within; µ {s.mu_low:g}–{s.mu_high:g}{extra})", fontsize=9)
     ax.legend(loc="upper left", fontsize=7)
     fig.tight_layout()
     fig.savefig(out, format="png", dpi=130)

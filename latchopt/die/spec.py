@@ -13,7 +13,9 @@ Table 4.1). A ladder spec (TOML) says::
     criterion = "full"
     material = "silicon-110"
     [pulse]    kind = "half-sine", duration = "5.9ms"
+    axes = ["x", "y"]                     # optional: each level also rotated by 90 deg, the second axis
     [scatter]  bias_mean = "1um", die_sigma = "0.3um", within_die_sigma = "0.05um", mu = [0.55, 0.8]
+               angle_sigma = "2deg"       # optional: the die's misalignment to the shock, in the plane
     [search]   pop_size = 20, generations = 10, seed = 1, n_jobs = 2     (per level)
     [levels.400]  Wf = ["8um", "20um"]    # a level's own box (default Table 4.3)
 
@@ -28,7 +30,16 @@ is shared by all the sensors of one die (it varies from die to die, Section 5.1'
 the mean), b_within ~ N(0, within_die_sigma) is each sensor's own. Friction mu ~ U(mu_low,
 mu_high) is each sensor's own (Sections 3.3 and 5.1 measured the range across devices and
 conditions). One sensor alone thus sees b ~ N(b0, sqrt(die_sigma^2 + within_die_sigma^2)): the
-wafer of the per-level searches (:meth:`DieScatter.sensor_scatter`).
+wafer of the per-level searches (:meth:`DieScatter.sensor_scatter`). ``angle_sigma`` (default
+0) is the die's in-plane misalignment theta ~ N(0, angle_sigma) to the axis of the shock it is to
+classify (how the die sits in its package and the package on its board, Section 6.3's "slight
+variations in the angle"): one angle for every sensor of a die, as they share the chip.
+
+**Axes.** ``axes = ["x", "y"]`` places every level twice, once rotated by 90 degrees (Section
+2.1.1: "by having an array of multiple devices and rotating the orientation, two axes of
+sensing ... can be incorporated onto a single chip"). The rotated copy is the same design, with
+its own within-die bias and friction; each copy classifies the shock along its own axis and
+sees the die's misalignment theta to it. The footprint counts every copy.
 
 Every value is checked before anything runs: one line naming the file, the key and the value.
 """
@@ -47,7 +58,8 @@ from ..model.dynamics.simulate import CRITERIA, MAX_FRICTION
 from ..model.pulses import PULSE_SHAPES
 from ..units import check_number, one_line, read_toml, show, show_key, toml_value
 
-__all__ = ["DieScatter", "Level", "LadderSpec", "load_ladder", "level_specs", "LADDER_VARIABLES", "MAX_LEVELS"]
+__all__ = ["DieScatter", "Level", "LadderSpec", "load_ladder", "level_specs", "LADDER_VARIABLES", "MAX_LEVELS",
+           "AXES", "MAX_ANGLE_SIGMA"]
 
 #: the searched variables of every level (t does not change the threshold, Section 4.6)
 LADDER_VARIABLES = ("Lf", "Wf", "Hm", "wl", "ll")
@@ -56,7 +68,12 @@ MAX_LEVELS = 12
 #: the highest threshold searched, as a multiple of a bin's upper edge
 MAX_G_FACTOR = 4.0
 _KEYS = {"name", "description", "levels_g", "bins_g", "guard", "max_bin_probability", "criterion", "material",
-         "pulse", "scatter", "search", "levels"}
+         "pulse", "scatter", "search", "levels", "axes"}
+#: the sensing axes a die may carry: along x, and x with a copy rotated by 90 degrees
+AXES = (("x",), ("x", "y"))
+#: the largest die misalignment sigma (rad): the check's angle grid reaches 4 sigma, and beyond
+#: ~50 degrees the near latch of Design 2-like sensors self-locks (docs/ladder.md)
+MAX_ANGLE_SIGMA = math.radians(10.0)
 _SEARCH = {"pop_size": (20, 2, 10_000), "generations": (10, 1, 10_000), "seed": (1, 0, 2**32 - 1),
            "n_jobs": (2, 1, 512)}
 _MAX_G = 1e5  # a level above this is no shock sensor's (the searches reach MAX_G_FACTOR x it)
@@ -73,6 +90,7 @@ class DieScatter:
     within_sigma: float  # m: each sensor's own
     mu_low: float
     mu_high: float
+    angle_sigma: float = 0.0  # rad: the die's in-plane misalignment to the shock, shared by its sensors
 
     @property
     def sensor_sigma(self) -> float:
@@ -129,6 +147,12 @@ class LadderSpec:
     generations: int
     seed: int
     n_jobs: int
+    axes: tuple[str, ...] = ("x",)
+
+    @property
+    def sensors(self) -> int:
+        """The sensors on the die: every level once per axis."""
+        return len(self.levels) * len(self.axes)
 
 
 def _edges(where: str, levels: list[float]) -> list[float]:
@@ -192,11 +216,12 @@ def _search(where: str, table: Any) -> dict[str, int]:
 def _scatter(where: str, table: Any) -> DieScatter:
     if not isinstance(table, dict):
         raise SpecError(f"{where}: scatter must be a table ([scatter]), got {show(table)}")
-    allowed = ("bias_mean", "die_sigma", "within_die_sigma", "mu")
+    needed = ("bias_mean", "die_sigma", "within_die_sigma", "mu")
+    allowed = (*needed, "angle_sigma")
     unknown = sorted(show_key(k) for k in table if k not in allowed)
     if unknown:
         raise SpecError(f"{where}: [scatter] has unknown key(s) {', '.join(unknown)}; allowed: {', '.join(allowed)}")
-    missing = [k for k in allowed if k not in table]
+    missing = [k for k in needed if k not in table]
     if missing:
         raise SpecError(f"{where}: [scatter] needs {', '.join(missing)} (e.g. bias_mean = \"1um\", die_sigma = "
                         "\"0.3um\", within_die_sigma = \"0.05um\", mu = [0.55, 0.8])")
@@ -213,7 +238,16 @@ def _scatter(where: str, table: Any) -> DieScatter:
               for i, m in enumerate(mu))
     if not lo < hi:
         raise SpecError(f"{where}: scatter.mu = {show(mu)} must be [low, high] with low < high")
-    return DieScatter(mean, die, within, lo, hi)
+    angle = check_number("scatter.angle_sigma", table.get("angle_sigma", 0.0), lo=0.0, hi=MAX_ANGLE_SIGMA,
+                         dimension="angle", where=where, error=SpecError, text=False)
+    return DieScatter(mean, die, within, lo, hi, angle)
+
+
+def _axes(where: str, value: Any) -> tuple[str, ...]:
+    if isinstance(value, list) and tuple(value) in AXES:
+        return tuple(value)
+    raise SpecError(f"{where}: axes = {show(value)}: give [\"x\"] (one axis) or [\"x\", \"y\"] (every level also "
+                    "rotated by 90 deg)")
 
 
 def load_ladder(path: str | Path) -> LadderSpec:
@@ -308,8 +342,9 @@ def load_ladder(path: str | Path) -> LadderSpec:
             raise SpecError(f"{where}: scatter.bias_mean = {scatter.bias_mean * 1e6:g} um leaves no line of the "
                             f"{level:g} g box (its narrowest width is {narrowest * 1e6:g} um)")
         out.append(Level(level, lo, hi, box))
+    axes = _axes(where, data.get("axes", ["x"]))
     return LadderSpec(name, description, path, tuple(out), tuple(edges), guard, p_max, criterion, material, kind,
-                      duration, scatter, **search)
+                      duration, scatter, **search, axes=axes)
 
 
 def level_specs(spec: LadderSpec, level: Level) -> tuple[str, str]:
