@@ -360,8 +360,11 @@ def main() -> None:
         "",
         "A misalignment of a few degrees costs these dies little: 1/cos θ − 1 is 0.06 % at 2° and 0.4 % at 5°, "
         "against the die bias' ~11 % σ_T, and q − 1 stays far below that (the departure is second order in the "
-        "transverse travel). The second axis doubles the footprint and, with independent within-die scatter "
-        "and friction, lowers the share of dies with every sensor in its bin. What the check neglects: q's "
+        "transverse travel); at 10° (the largest the spec takes) the cosine reaches 1.5 % at 1 σ and the worst "
+        "P(out) rises visibly. The second axis doubles the footprint and, with independent within-die scatter "
+        "and friction, lowers the share of dies with every sensor in its bin. Differences in P(out) below its "
+        "stated error (± ~0.008, mostly the conservative QMC term) are noise: the Sobol points change with the "
+        "number of sensors and with the misalignment's dimension. What the check neglects: q's "
         "dependence on the bias and µ (found at b0, µ mid), the 1DOF model behind q (the 2DOF kernel has no "
         "per-latch offsets), an out-of-plane tilt (its cosine acts as in the plane, its z part as the z shock "
         "above), and a cross-axis shock large enough to latch the other axis' sensors through their own "

@@ -31,8 +31,9 @@ their archives without a second optimiser:
   The cosine is exact; q is found at b0 and mu_mid on the 1dof-single model under "full" at
   ANGLE_NODES angles from 0 to ANGLE_SIGMAS x angle_sigma (a monotone PCHIP between them, its
   last value beyond) and applied at every (b, mu): its dependence on them, and the 1DOF model
-  behind it, are neglected. That is second order in a second-order effect: q - 1 is under 1e-3
-  below ~20 degrees for the thesis' designs (docs/ladder.md).
+  behind it, are neglected: q - 1 is itself small (6e-4 at 8 degrees and 5e-3 at 20 degrees
+  for the worst level of the archived ladders, docs/ladder.md), and its variation over the
+  bias and mu smaller still.
 * **Two axes** (``axes = ["x", "y"]``): each level's sensor twice, the copy rotated by 90 deg;
   every copy has its own within-die bias and friction and sees the die's theta to its axis.
 """
