@@ -2,9 +2,10 @@
 
 The thesis reset its sensors with the V-beam actuators ("a sensor that resets at 15V/108mA in
 air at atmospheric pressure will reset at 7V/50mA at an air pressure of 140mT", Section 2.4;
-93 cycles, Fig 3.16). latchopt's reset check calls the V-beam unable to reset Design 2. This
-script tests the model against the demonstration: one free parameter (the resistivity rho0)
-fitted at the air point, the 140 mTorr point predicted.
+93 cycles, Fig 3.16). latchopt's reset check called the V-beam unable to reset Design 2 under
+the 823 K plastic-onset limit. This script tests the model against the demonstration: one free
+parameter (the resistivity rho0) fitted at the air point, the 140 mTorr point predicted, and
+the mechanics' own floor on the peak temperature of any drive.
 """
 
 from __future__ import annotations
@@ -68,10 +69,16 @@ def main() -> None:
     for label, act in (("A.2.1 rho0 5e-5, air (the default)", base), (f"fitted rho0 {rho_fit:.3g}, air", fit),
                        (f"fitted rho0 {rho_fit:.3g}, 140 mTorr", low)):
         c = reset_check(d2, act, mu=0.3)
+        onset = reset_check(d2, act, mu=0.3, peak_temperature_limit="plastic-onset")
         needs.append(c)
         need = (f"{c.min_current * 1e3:.1f} mA, {c.min_voltage:.2f} V, {c.min_peak_temperature:.0f} K peak"
                 if math.isfinite(c.min_current) else "no current delivers the stroke before the beam melts")
-        verdicts.append((label, "yes" if c.resettable else f"no ({c.limited_by})", need))
+        verdicts.append((label, "yes" if c.resettable else f"no ({c.limited_by})",
+                         "yes" if onset.resettable else f"no ({onset.limited_by})", need))
+    floor = needs[0].min_peak_any_drive
+    req = needs[0].requirement
+    expansion = base.expansion_for(req.force, req.travel)
+    free_only = base.uniform_temperature_for(base.expansion_for(0.0, req.travel))
     found = [c.min_peak_temperature for c in needs if math.isfinite(c.min_peak_temperature)]
     peaks = f"{min(found):.0f}-{max(found):.0f}"
     air_need = needs[1].min_current
@@ -132,31 +139,61 @@ def main() -> None:
         "(the model's apex is adiabatic), the anchors' spreading into the substrate (the model holds",
         f"them at 298 K), radiation ({radiation * 1e3:.0f} mW from every face at the air point's mean"
         " temperature, emissivity 1: too small alone). Such a path also",
-        f"carries heat in air, so the model's air temperatures ({air.max_temperature:.0f} K peak at 108 mA), and the"
-        f" {peaks} K peaks it needs for a",
-        "reset, are too high by an amount the two points cannot fix without fitting both.",
+        f"carries heat in air, so the model's air temperatures ({air.max_temperature:.0f} K peak at 108 mA) are too"
+        " high by an amount the two points",
+        f"cannot fix without fitting both. A sink at the apex would also flatten the profile and lower the {peaks} K",
+        "peaks a steady reset needs, but not below the floor of the next section.",
         "",
-        "## The reset verdict (Design 2, mu 0.3, the 823 K limit)",
+        "## The floor under any drive: the limit, not the thermal model, stands in the way",
         "",
-        "| V-beam model | resettable | needs |",
-        "|---|---|---|",
+        f"* The reset needs the stroke {req.travel * 1e6:.0f} um (3 um gap + the latch's"
+        f" {req.deflection * 1e6:.0f} um) against {req.force * 1e6:.0f} uN: on the load line (Eq 3.4) a blocked"
+        " force of F + n k travel, so by Eq 4.64",
+        f"  an expansion of each half-beam of {expansion * 1e6:.3f} um (Eq 4.62: the integral of f(T) = alpha(T)"
+        " (T - 298) over the half-beam).",
+        "* f rises with T, so a temperature field's largest f is at least its mean: the hottest node of *any*",
+        "  field with that expansion is at least the uniform temperature that gives it,",
+        f"  **{floor:.0f} K** ({floor - 273.15:.0f} °C; `ResetCheck.min_peak_any_drive`,"
+        " `VBeamActuator.uniform_temperature_for`).",
+        "  No thermal model, heat path, pulse width or duty cycle enters: only the mechanics (Eq 4.53-4.64,",
+        f"  the stroke and the force). The free stroke alone, without the latch's force, needs {free_only:.0f} K.",
+        "  The anchors are held at 298 K, so no field reaches the floor: a short pulse flattens the profile",
+        "  towards it, a steady drive sits above it (1014-1021 K).",
+        f"* Independently, the measured resistance puts the beams' *mean* at {dict(mean_t)[3e-5]:.0f} K for"
+        " rho0 = 3e-5 (the top of",
+        "  Section 2.3's range) and higher below it. The two agree: the demonstrated device ran near 900 K at",
+        "  every reset, and was reset 93 times.",
+        "* So a peak limit of 823 K (550 °C) cannot be met by the thesis' device under any model of this",
+        "  actuator. A missing heat path (above) changes the current a reset takes, not the temperature its",
+        "  stroke needs. What was wrong is the way the limit was applied: as a failure bound.",
+        "* The thesis does not apply it so either. Of the V-beams: \"the two constraints on the high end of the",
+        "  applied force are overheating that can melt the actuator and buckling of the individual actuator",
+        "  beams\" (Section 3.3). Of its actuators' limits: \"the fracture strength of silicon is taken to be",
+        "  7 GPa. Plastic deformation is not considered because there is no reliable relationship between",
+        "  yield stress and temperature available\" (Section 4.8.1), and plastic failures \"typically occurred",
+        "  when the actuator was driven past the current required for maximum deflection\". 550 °C is the",
+        "  *onset* of plastic deformation (Section 4.8, refs 65-66), which needs a stress as well.",
+        "",
+        "## The reset verdict (Design 2, mu 0.3)",
+        "",
+        "The default limit is now `melting` (1687 K, the electro-thermal model's edge) with Euler buckling, as",
+        "Sections 3.3 and 4.8.1 limit the thesis' thermal actuators; `plastic-onset` (823.15 K) is kept by name,",
+        "and every check says whether its peak passes 823 K.",
+        "",
+        "| V-beam model | resettable (melting, buckling: the default) | resettable (plastic-onset) | needs |",
+        "|---|---|---|---|",
     ]
-    lines += [f"| {a} | {b} | {c} |" for a, b, c in verdicts]
+    lines += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in verdicts]
     lines += [
         "",
-        f"* With the fitted rho0 the air current the model needs is {air_need / AIR['current'] - 1:+.1%} off the"
-        " demonstrated 108 mA;",
-        "  the verdict is \"no\" only because its steady peak temperature passes the 823 K limit.",
-        "* At 140 mTorr the model cannot reset at all (the beam melts first), while the device reset at",
-        "  50 mA: the model's vacuum heat balance is wrong, as above.",
-        "* **The verdict is left as it is**, not tuned: the limit has a source (Section 4.8, refs 65-66:",
-        "  plastic deformation from ~550 °C), and the thermal model that turns a current into a peak",
-        "  temperature fails the one independent check the thesis offers. What is wrong is the model's",
-        "  temperature, not (on this evidence) the limit. Two things would settle it: the missing heat",
-        "  path (a yoke-and-latch sink, measured or modelled), and the reset pulse (Section 2.1.1:",
-        "  overheating \"can be avoided by using a reset signal with a defined pulsewidth\"; the model is",
-        "  steady, and a pulse short against the beam's thermal time may stroke before the peak",
-        f"  settles). `reset --vbeam-resistivity {rho_fit:.4g} [--pressure 18.67Pa] [--peak-temperature-limit K]`",
+        f"* With the fitted rho0 the model resets Design 2 in air at {air_need * 1e3:.1f} mA,"
+        f" {air_need / AIR['current'] - 1:+.1%} off the demonstrated 108 mA (within the +-15 % asked), with its",
+        "  peak above the 550 °C onset, as the device's must have been.",
+        "* At 140 mTorr the model cannot reset at all (the beam runs away first), while the device reset at",
+        "  50 mA: the model's vacuum heat balance is wrong, as above. That row stays \"no\" and is not tuned.",
+        "* Not modelled: the fatigue or creep of 93 cycles near 900 K, and a yield stress against temperature",
+        "  (the thesis has none); the V-beams' fracture (7 GPa) is not checked by `reset`.",
+        f"* `reset --vbeam-resistivity {rho_fit:.4g} [--pressure 18.67Pa] [--peak-temperature-limit plastic-onset]`",
         "  reproduces each row.",
     ]
     Path(__file__).with_name("reset-demonstration.md").write_text("\n".join(lines) + "\n")

@@ -5,8 +5,8 @@
 Every named design (NAMED_DESIGNS) and the archived optima (the full-criterion friction optimum,
 both ends of the friction-footprint fronts, the yield-100g optimum and the nsga2-robust front's
 lowest bias sensitivity) with both thesis actuators, mu = 0.3 and 0.8, the default
-limits (550 C, buckling checked), and the verdict with the temperature limit at the melting point
-and buckling ignored; then the two thesis numbers the requirement can be compared with.
+limits (melting, buckling checked), the verdict under the 823 K plastic onset, and the one with
+buckling ignored; then the two thesis numbers the requirement can be compared with.
 """
 
 from __future__ import annotations
@@ -49,7 +49,6 @@ def _archived() -> dict[str, SensorDesign]:
 def designs() -> dict[str, SensorDesign]:
     return {**{name: SensorDesign.named(name) for name in NAMED_DESIGNS}, **_archived()}
 
-MELT = 1686.0  # K, just below the melting point: the electro-thermal models' own edge
 
 
 def verdict(check) -> str:
@@ -59,19 +58,21 @@ def verdict(check) -> str:
 def table(mu: float) -> None:
     print(f"\nmu = {mu}\n")
     print("| design | need: travel, force (kl δ + μN) | actuator | min current | voltage | power | peak T "
-          "| buckling ratio | resettable (defaults) | reset_margin | current_margin | resettable (T < melt, "
-          "no buckling check) |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "| buckling ratio | resettable (defaults: melting, buckling) | current_margin | resettable "
+          "(plastic-onset) | resettable (no buckling check) | no drive below |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name, design in designs().items():
         req = reset_requirement(design, mu)
         need = (f"{req.travel * 1e6:.0f} µm, {req.force * 1e6:.1f} µN "
                 f"({req.latch_force * 1e6:.1f} + {req.friction_force * 1e6:.1f})")
         for act in ACTUATORS:
             c = reset_check(design, act, mu=mu)
-            free = reset_check(design, act, mu=mu, peak_temperature_limit=MELT, check_buckling=False)
+            onset = reset_check(design, act, mu=mu, peak_temperature_limit="plastic-onset")
+            free = reset_check(design, act, mu=mu, check_buckling=False)
+            floor = f"{c.min_peak_any_drive:.0f} K" if c.min_peak_any_drive == c.min_peak_any_drive else "—"
             print(f"| {name} | {need} | {act} | {c.min_current * 1e3:.2f} mA | {c.min_voltage:.2f} V "
                   f"| {c.min_power * 1e3:.0f} mW | {c.min_peak_temperature:.0f} K | {c.buckling_ratio:.2f} "
-                  f"| {verdict(c)} | {c.reset_margin:+.2f} | {c.current_margin:+.3f} | {verdict(free)} |")
+                  f"| {verdict(c)} | {c.current_margin:+.3f} | {verdict(onset)} | {verdict(free)} | {floor} |")
 
 
 def requirements(mu: float) -> None:

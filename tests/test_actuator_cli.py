@@ -94,7 +94,9 @@ def test_reset_json_is_the_reset_check():
     (["--actuator", "frob"], "'frob'"),
     (["--mu=-1"], "--mu"),
     (["--peak-temperature-limit", "5000"], "--peak-temperature-limit"),
-    (["--peak-temperature-limit", "1687"], "--peak-temperature-limit"),
+    (["--peak-temperature-limit", "1687.5"], "--peak-temperature-limit"),
+    (["--peak-temperature-limit", "boiling"], "--peak-temperature-limit"),
+    (["--peak-temperature-limit", "nan"], "--peak-temperature-limit"),
     (["--peak-temperature-limit", "298"], "--peak-temperature-limit"),
     (["--design", "nosuch"], "nosuch"),
     (["--set", "wl=0"], "wl"),
@@ -119,7 +121,10 @@ def test_a_reset_objective_in_a_problem(tmp_path):
     spec = load_problem(p)
     assert spec.reset["mu"] == 0.6  # the larger friction coefficient: friction adds to the reset force
     rec = evaluate_design(spec, (8e-6,))
-    c = reset_check(SensorDesign.named("design2"), actuator_named("rotational-thesis"), mu=0.6, check_buckling=False)
+    # a spec without peak_temperature_limit keeps its earlier meaning, the 823.15 K plastic onset
+    assert spec.reset["peak_temperature_limit"] == 823.15
+    c = reset_check(SensorDesign.named("design2"), actuator_named("rotational-thesis"), mu=0.6, check_buckling=False,
+                    peak_temperature_limit="plastic-onset")
     assert rec["resettable"] == c.resettable and rec["reset_shortfall"] == -c.current_margin
     assert constraint_vector(spec, rec)[0] == (-1.0 if c.resettable else 1.0)
     p.write_text(p.read_text().replace('actuator = "rotational-thesis"', 'actuator = "piezo"'))

@@ -174,12 +174,53 @@ def test_margin_is_zero_when_the_current_limit_is_the_minimum(name):
 
 
 def test_temperature_limit_sets_the_allowed_current():
-    check = reset_check(D2, "vbeam-thesis", mu=0.3)
+    check = reset_check(D2, "vbeam-thesis", mu=0.3, peak_temperature_limit="plastic-onset")
     assert check.peak_temperature_limit == PLASTIC_LIMIT
+    assert reset_check(D2, "vbeam-thesis", mu=0.3, peak_temperature_limit=PLASTIC_LIMIT) == check
     assert check.at_allowed.peak_temperature == pytest.approx(PLASTIC_LIMIT, rel=1e-9)
     # the V-beam needs more heat than 550 C for 28 um of stroke: refused, but the minimum is reported
     assert not check.resettable and check.limited_by == "peak_temperature_limit"
     assert check.min_peak_temperature > PLASTIC_LIMIT and check.reset_margin < 0
+    assert check.above_plastic_onset
+
+
+def test_the_default_limit_is_the_melting_point_and_the_model_edge_bounds_the_allowed_current():
+    """By default (Sections 3.3, 4.8.1: melting and buckling limit a thermal actuator) the
+    allowed current is the model's edge: just below melting, the largest current it solves."""
+    from latchopt.actuators.reset import MELTING_LIMIT
+
+    check = reset_check(D2, "vbeam-thesis", mu=0.3)
+    assert check.peak_temperature_limit == MELTING_LIMIT == 1687.0
+    assert check.resettable and check.limited_by == "" and check.above_plastic_onset
+    assert 1400 < check.at_allowed.peak_temperature < MELTING_LIMIT
+    with pytest.raises(InputError):  # 1 % past the edge the model melts
+        VBeamActuator().operate(check.allowed_current * 1.01)
+    assert check.min_current < check.allowed_current
+
+
+def test_no_drive_resets_the_v_beam_below_the_uniform_temperature_bound():
+    """min_peak_any_drive: the uniform beam at the reset's expansion. Its Eq 4.62 expansion is
+    the need; every steady operating point that resets has a hotter peak; and the bound does
+    not depend on the heat path (resistivity, gas pressure) but on the mechanics."""
+    from latchopt.actuators.materials import silicon_expansion
+
+    act = VBeamActuator()
+    check = reset_check(D2, act, mu=0.3)
+    req = check.requirement
+    need = act.expansion_for(req.force, req.travel)
+    T = check.min_peak_any_drive
+    assert float(silicon_expansion(T)) * (T - 298.0) * act.segment_length == pytest.approx(need, rel=1e-9)
+    # the steady point at the minimum current delivers exactly that expansion, with a hotter peak
+    at = act.operate(check.min_current)
+    assert at.expansion == pytest.approx(need, rel=1e-6)
+    assert at.max_temperature > T > at.mean_temperature - 10
+    for other in (act.replace(resistivity=3.344e-5), act.replace(pressure=10.0)):
+        assert reset_check(D2, other, mu=0.3).min_peak_any_drive == pytest.approx(T, rel=1e-12)
+    assert T > PLASTIC_LIMIT  # the thesis' device, reset 93 times, cannot have stayed below 550 C
+    # a constant alpha: the closed form T_inf + need / (alpha L/2)
+    fixed = act.replace(expansion_coefficient=3e-6)
+    assert fixed.uniform_temperature_for(need) == pytest.approx(298.0 + need / (3e-6 * act.segment_length))
+    assert math.isnan(reset_check(D2, "rotational-thesis", mu=0.3).min_peak_any_drive)  # V-beam only
 
 
 def test_power_limit_binds():

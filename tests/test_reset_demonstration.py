@@ -47,11 +47,16 @@ def fitted():
 def test_the_air_point_fits_and_the_reset_current_is_within_15_percent_of_108_ma(fitted):
     assert fitted.resistivity == pytest.approx(3.344e-5, rel=1e-3)
     c = reset_check(SensorDesign.named("design2"), fitted, mu=0.3)
-    # the figures reached: 114.2 mA (within 15 % of the demonstrated 108 mA), verdict "no" from the
-    # 823 K steady peak limit (1021 K): docs/reset-demonstration.md, left as is
-    assert abs(c.min_current / 0.108 - 1) < 0.15
-    assert not c.resettable and c.limited_by == "peak_temperature_limit"
-    assert c.min_peak_temperature == pytest.approx(1021, abs=5)
+    # the figures reached: resettable in air at 114.2 mA, +5.7 % off the demonstrated 108 mA, under
+    # the default limits (melting and buckling, Sections 3.3 and 4.8.1), with a 1021 K steady peak
+    assert c.resettable and c.limited_by == ""
+    assert abs(c.min_current / 0.108 - 1) < 0.15 and c.min_current == pytest.approx(0.1142, rel=2e-3)
+    assert c.min_peak_temperature == pytest.approx(1021, abs=5) and c.above_plastic_onset
+    # under the 823 K plastic onset the demonstrated device could not be reset at all: no drive
+    # delivers the stroke below the uniform-beam bound, ~897 K
+    onset = reset_check(SensorDesign.named("design2"), fitted, mu=0.3, peak_temperature_limit="plastic-onset")
+    assert not onset.resettable and onset.limited_by == "peak_temperature_limit"
+    assert onset.min_peak_any_drive == pytest.approx(897, abs=2) and onset.min_peak_any_drive > 823.15
 
 
 def test_the_140_mtorr_prediction_misses_the_measured_50_ma(fitted):

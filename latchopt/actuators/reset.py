@@ -30,9 +30,19 @@ A.2.5 ``shock_final``:
   (Eq 4.68-4.69), the V-beam (Section 4.7) its blocked force and n times Eq 4.53. The latch is
   released at a current I when ``blocked(I) - k_act travel >= force``: the actuator's force
   falls and the latch's need rises along the stroke, so the end of the stroke decides.
-* **Limits.** Peak temperature (about 550 C: plastic deformation, Section 4.8), current and
-  power caps, and buckling: Section 2.1.1 asks that "the output force generated is sufficient to
+* **Limits.** Buckling: Section 2.1.1 asks that "the output force generated is sufficient to
   reset the latch and the axial load on each beam does not exceed the Euler buckling load".
+  The peak temperature, by name (:data:`TEMPERATURE_LIMITS`) or in K: by default ``"melting"``,
+  the edge of the electro-thermal model, as the thesis limits its thermal actuators: "the two
+  constraints on the high end ... are overheating that can melt the actuator and buckling"
+  (Section 3.3, of the V-beams), and "plastic deformation is not considered because there is no
+  reliable relationship between yield stress and temperature available" (Section 4.8.1).
+  ``"plastic-onset"`` (823.15 K, "plastic deformation at temperatures above about 550 C",
+  Section 4.8, refs 65-66) is the earlier default, kept by name: it contradicts the thesis'
+  own V-beam resets (Section 2.4, 93 cycles), whose measured resistance puts the beams' mean
+  above 890 K for Section 2.3's resistivity, and which no drive of this V-beam can deliver
+  below ~897 K (:attr:`ResetCheck.min_peak_any_drive`; docs/reset-demonstration.md). Every
+  check reports whether its peak passes 823 K (``above_plastic_onset``). Current and power caps.
 
 Everything is per latch and per actuator: one actuator on each side pushes the one engaged latch
 there, both driven alike (Fig 2.1: "the reset actuators are at the far left and far right"); the
@@ -66,6 +76,10 @@ __all__ = [
     "reset_check",
     "RESET_GAP",
     "PLASTIC_LIMIT",
+    "MELTING_LIMIT",
+    "TEMPERATURE_LIMITS",
+    "DEFAULT_TEMPERATURE_LIMIT",
+    "temperature_limit",
 ]
 
 Actuator = RotationalActuator | VBeamActuator
@@ -81,6 +95,13 @@ ACTUATORS: dict[str, Actuator] = {
 RESET_GAP = 3e-6
 #: K, about 550 C: "plastic deformation at temperatures above about 550 C" (Section 4.8).
 PLASTIC_LIMIT = 823.15
+#: K, silicon's melting point, the electro-thermal model's edge: "overheating that can melt the
+#: actuator" (Section 3.3)
+MELTING_LIMIT = SILICON_MELTING_POINT
+#: the named peak-temperature limits of a reset check (K)
+TEMPERATURE_LIMITS: dict[str, float] = {"melting": MELTING_LIMIT, "plastic-onset": PLASTIC_LIMIT}
+#: the reset check's default: the thesis' own limits of its thermal actuators (module docstring)
+DEFAULT_TEMPERATURE_LIMIT = "melting"
 
 _FIRST_CURRENT = 1e-3  # A, the first step of the bracket search
 _MAX_DOUBLINGS = 40
@@ -121,6 +142,17 @@ class ResetRequirement:
     latched_travel: float
     kl: float
     latch_buckling_ratio: float
+
+
+def temperature_limit(value: Any, *, name: str = "peak_temperature_limit", ambient: float = 298.0,
+                      error: type[InputError] = InputError) -> float:
+    """A peak-temperature limit (K) from a name of :data:`TEMPERATURE_LIMITS` or a temperature
+    above ``ambient`` up to silicon's melting point (a bare number is K)."""
+    if isinstance(value, str) and value.strip().lower() in TEMPERATURE_LIMITS:
+        return TEMPERATURE_LIMITS[value.strip().lower()]
+    if isinstance(value, str) and not any(c.isdigit() for c in value):
+        raise error(f"{name} = {show(value)}: give a temperature in K or one of {', '.join(TEMPERATURE_LIMITS)}")
+    return check_number(name, value, lo=ambient, lo_open=True, hi=MELTING_LIMIT, error=error)
 
 
 def _check_mu(mu: Any) -> float:
@@ -268,6 +300,10 @@ class ResetCheck:
         stroke at the largest allowed drive, over the need. 0 exactly at ``min_current`` when that
         is the allowed current; >= 0 if and only if min_current <= allowed_current
     peak_temperature_limit (K), current_limit (A or None), power_limit (W or None), check_buckling
+    min_peak_any_drive : V-beam: the lowest peak temperature (K) at which any drive (any heat
+        path, any pulse) can deliver the reset, the uniform beam of
+        :meth:`VBeamActuator.uniform_temperature_for` at the expansion the reset needs; NaN for
+        the rotational actuator
     """
 
     requirement: ResetRequirement
@@ -285,6 +321,14 @@ class ResetCheck:
     current_limit: float | None
     power_limit: float | None
     check_buckling: bool
+    min_peak_any_drive: float = math.nan
+
+    @property
+    def above_plastic_onset(self) -> bool:
+        """The peak at ``min_current`` passes 823.15 K, the ~550 C onset of plastic deformation
+        (Section 4.8): a warning, the verdict's limit only with ``peak_temperature_limit``
+        ``"plastic-onset"``."""
+        return self.min_peak_temperature > PLASTIC_LIMIT
 
     @property
     def min_power(self) -> float:
@@ -325,7 +369,13 @@ class ResetCheck:
             drive = (f"needs {a.current * 1e3:.2f} mA, {a.voltage:.2f} V, {a.power * 1e3:.1f} mW, "
                      f"{a.peak_temperature:.0f} K, buckling ratio {a.buckling_ratio:.2f}")
         verdict = "resettable" if self.resettable else f"not resettable ({self.limited_by})"
-        return f"{name}: {verdict}; {drive}; reset_margin {self.reset_margin:+.3f}"
+        notes = []
+        if self.above_plastic_onset:
+            notes.append(f"peak above the ~550 C onset of plastic deformation ({PLASTIC_LIMIT:g} K, Section 4.8)")
+        if math.isfinite(self.min_peak_any_drive):
+            notes.append(f"no drive resets it below {self.min_peak_any_drive:.0f} K peak")
+        tail = f" [{'; '.join(notes)}]" if notes else ""
+        return f"{name}: {verdict}; {drive}; reset_margin {self.reset_margin:+.3f}{tail}"
 
 
 def _safe(act: Actuator, travel: float) -> Callable[[float], ActuatorOutput | None]:
@@ -387,14 +437,16 @@ def _first_current(evaluate: Callable[[float], ActuatorOutput | None], excess: C
 
 
 def reset_check(design: SensorDesign, actuator: Any, *, mu: Any, gap: Any = RESET_GAP,
-                peak_temperature_limit: Any = PLASTIC_LIMIT, current_limit: Any = None, power_limit: Any = None,
+                peak_temperature_limit: Any = DEFAULT_TEMPERATURE_LIMIT, current_limit: Any = None,
+                power_limit: Any = None,
                 check_buckling: bool = True, rtol: float = 1e-12) -> ResetCheck:
     """Can ``actuator`` reset ``design``? The minimum current, its power and temperature, the margin.
 
     ``actuator``: a :class:`RotationalActuator`, a :class:`VBeamActuator` or a name of
     :data:`ACTUATORS`. ``mu`` (-) the friction coefficient at the catch; ``gap`` (m) the
-    actuator-latch gap (3 um, Section 2.1). Limits: ``peak_temperature_limit`` (K, default
-    823.15 K = 550 C, Section 4.8), ``current_limit`` (A) and ``power_limit`` (W) of one
+    actuator-latch gap (3 um, Section 2.1). Limits: ``peak_temperature_limit`` (K or a name of
+    :data:`TEMPERATURE_LIMITS`; default "melting", the model's edge, see the module docstring;
+    "plastic-onset" is 823.15 K), ``current_limit`` (A) and ``power_limit`` (W) of one
     actuator (None: none), each positive; ``check_buckling`` makes the Euler criterion of
     Section 2.1.1 part of the verdict. The minimum current is the brentq root (``rtol``) of
     available force - required force at the end of the stroke, which rises with the current.
@@ -402,8 +454,7 @@ def reset_check(design: SensorDesign, actuator: Any, *, mu: Any, gap: Any = RESE
     req = reset_requirement(design, mu, gap=gap)
     act, name = _actuator(actuator)
     kind = "rotational" if isinstance(act, RotationalActuator) else "vbeam"
-    t_lim = check_number("peak_temperature_limit", peak_temperature_limit, lo=act.ambient_temperature,
-                         lo_open=True, hi=SILICON_MELTING_POINT, hi_open=True)
+    t_lim = temperature_limit(peak_temperature_limit, ambient=act.ambient_temperature)
     i_lim = None if current_limit is None else check_number("current_limit", current_limit, lo=0.0, lo_open=True,
                                                             hi=10.0)
     p_lim = None if power_limit is None else check_number("power_limit", power_limit, lo=0.0, lo_open=True,
@@ -455,4 +506,6 @@ def reset_check(design: SensorDesign, actuator: Any, *, mu: Any, gap: Any = RESE
         limited_by=limited, min_current=float(i_min), at_minimum=at_min, allowed_current=allowed,
         at_allowed=at_allowed, reset_margin=force_excess(at_allowed), peak_temperature_limit=t_lim,
         current_limit=i_lim, power_limit=p_lim, check_buckling=check_buckling,
+        min_peak_any_drive=(act.uniform_temperature_for(act.expansion_for(req.force, req.travel))
+                            if isinstance(act, VBeamActuator) else math.nan),
     )

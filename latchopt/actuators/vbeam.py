@@ -501,6 +501,40 @@ class VBeamActuator:
         current = brentq(excess, lo, hi, xtol=1e-12, rtol=1e-12)
         return self.operate(current, load_stiffness=k_load, elements=elements)
 
+    def expansion_for(self, force: Any, travel: Any) -> float:
+        """The half-beam expansion (m, Eq 4.62) at which the actuator pushes ``force`` (N) at the
+        stroke ``travel`` (m): the load line (Eq 3.4) blocked = force + n k travel, and the
+        blocked force n 2 E A delta / (L/2) sin(theta) (Eq 4.64) solved for delta."""
+        force = check_number("force", force, lo=0.0)
+        travel = check_number("travel", travel, lo=0.0, dimension="length")
+        blocked = force + self.total_stiffness * travel
+        return blocked * self.segment_length / (2 * self.n_beams * self.youngs_modulus * self.area
+                                                * math.sin(self.angle))
+
+    def uniform_temperature_for(self, expansion: Any) -> float:
+        """The uniform beam temperature (K) whose Eq 4.62 expansion is ``expansion`` (m):
+        alpha(T) (T - T_inf) L/2 = expansion; the melting point if even that is short.
+
+        It bounds the peak temperature of *any* drive from below, whatever the heat path and
+        the pulse: Eq 4.62 is the integral of f(T) = alpha(T) (T - T_inf) over the half-beam,
+        f rises with T, so the largest f of a temperature field is at least its mean,
+        expansion / (L/2), and the hottest node at least the uniform T with that f. The anchors
+        are held at T_inf, so no field reaches the bound: it is strict.
+        """
+        delta = check_number("expansion", expansion, lo=0.0, dimension="length")
+        T_inf, half = self.ambient_temperature, self.segment_length
+
+        def f(T: float) -> float:
+            alpha = (float(silicon_expansion(np.array([T]))[0]) if self.expansion_coefficient is None
+                     else self.expansion_coefficient)
+            return alpha * (T - T_inf) * half - delta
+
+        if delta == 0.0:
+            return T_inf
+        if f(SILICON_MELTING_POINT) < 0:
+            return SILICON_MELTING_POINT
+        return float(brentq(f, T_inf, SILICON_MELTING_POINT, xtol=1e-9))
+
     def _operating_point(self, current: float, k_load: float, sol: ThermalSolution) -> VBeamOperatingPoint:
         n = self.n_beams
         k1 = self.stiffness()

@@ -338,7 +338,14 @@ def cmd_actuator(args) -> int:
 def cmd_reset(args) -> int:
     from dataclasses import asdict
 
-    from ..actuators.reset import ACTUATORS, PLASTIC_LIMIT, actuator_named, reset_check
+    from ..actuators.reset import (
+        ACTUATORS,
+        DEFAULT_TEMPERATURE_LIMIT,
+        TEMPERATURE_LIMITS,
+        actuator_named,
+        reset_check,
+        temperature_limit,
+    )
     from .common import read_design
 
     names = args.actuator or list(ACTUATORS)
@@ -348,10 +355,10 @@ def cmd_reset(args) -> int:
         if name in names[:i]:
             raise UserError(f"--actuator = {show(name)} is given twice; give each actuator once")
     mu = check_number("--mu", args.mu, lo=0.0, hi=5.0, error=UserError)
-    # the reset check's own range: above the 298 K ambient, below silicon's melting point
-    limit = check_number("--peak-temperature-limit",
-                         PLASTIC_LIMIT if args.peak_temperature_limit is None else args.peak_temperature_limit,
-                         lo=298.0, lo_open=True, hi=1687.0, hi_open=True, error=UserError)
+    # a name of TEMPERATURE_LIMITS or K: above the 298 K ambient, up to silicon's melting point
+    given = DEFAULT_TEMPERATURE_LIMIT if args.peak_temperature_limit is None else args.peak_temperature_limit
+    limit = temperature_limit(given, name="--peak-temperature-limit", error=UserError)
+    limit_name = next((k for k, v in TEMPERATURE_LIMITS.items() if v == limit), None)
     vbeam: dict = {}
     if args.pressure is not None:
         vbeam["pressure"] = check_number("--pressure", args.pressure, lo=1e-6, hi=1e7,
@@ -375,6 +382,10 @@ def cmd_reset(args) -> int:
                           "current_margin": c.current_margin, "min_current_A": c.min_current,
                           "min_power_W": c.min_power, "min_voltage_V": c.min_voltage,
                           "min_peak_temperature_K": c.min_peak_temperature, "buckling_ratio": c.buckling_ratio,
+                          "peak_temperature_limit_K": c.peak_temperature_limit,
+                          "peak_temperature_limit": limit_name or "custom",
+                          "above_plastic_onset": c.above_plastic_onset,
+                          "min_peak_any_drive_K": c.min_peak_any_drive,
                           "requirement": asdict(c.requirement)}
                          for n, c in zip(names, checks, strict=True)]), default=float, allow_nan=False))
         return 0
@@ -383,7 +394,8 @@ def cmd_reset(args) -> int:
              f"{req.gap * 1e6:g} um gap + {req.deflection * 1e6:.1f} um deflection) with {req.force * 1e6:.1f} uN "
              f"(latch {req.latch_force * 1e6:.1f} uN + friction {req.friction_force * 1e6:.1f} uN on a "
              f"{req.preload * 1e6:.1f} uN preload)",
-             f"  limits: peak temperature {limit:g} K" + ("" if args.no_buckling_check else ", Euler buckling")]
+             f"  limits: peak temperature {limit:g} K" + (f" ({limit_name})" if limit_name else "")
+             + ("" if args.no_buckling_check else ", Euler buckling")]
     lines += [f"  {n}: {c.summary()}" for n, c in zip(names, checks, strict=True)]
     emit(*lines)
     return 0
@@ -424,8 +436,11 @@ def add_commands(sub) -> None:
     p.add_argument("--actuator", action="append", metavar="NAME",
                    help="rotational-thesis or vbeam-thesis (repeatable) [both]")
     p.add_argument("--mu", default="0.3", help="friction at the latch during the reset [0.3]")
-    p.add_argument("--peak-temperature-limit", default=None, metavar="K",
-                   help="hottest the actuator may get, K [823.15: 550 C, plastic deformation, Section 4.8]")
+    p.add_argument("--peak-temperature-limit", default=None, metavar="K|NAME",
+                   help="hottest the actuator may get: K, or 'melting' (1687 K, the model's edge: the thesis' "
+                        "limits of its thermal actuators are melting, buckling and fracture, Sections 3.3, 4.8.1) "
+                        "or 'plastic-onset' (823.15 K, ~550 C, Section 4.8; contradicted by the thesis' own "
+                        "V-beam resets, docs/reset-demonstration.md) [melting]")
     p.add_argument("--no-buckling-check", action="store_true",
                    help="do not require the actuator beams to stay below their Euler load")
     p.add_argument("--pressure", default=None,

@@ -419,8 +419,12 @@ _p("reset.actuator", "text", "the thesis actuator of the reset check (a [reset] 
    choices=ACTUATORS, field="reset")
 _p("reset.mu", "number", "the friction the reset works against", default=None, default_text="max(friction.mu)",
    lo=0.0, hi=MAX_FRICTION, field="reset")
-_p("reset.peak_temperature_limit", "number", "the actuator's highest allowed temperature", default=PLASTIC_LIMIT,
-   unit="K", lo=298.0, lo_open=True, hi=1687.0, hi_open=True, field="reset")
+_p("reset.peak_temperature_limit", "number", "the actuator's highest allowed temperature, in K or by name: "
+   "\"melting\" (1687 K, the electro-thermal model's edge; the thesis limits its thermal actuators by melting, "
+   "buckling and fracture, Sections 3.3 and 4.8.1) or \"plastic-onset\" (823.15 K, ~550 C, Section 4.8; "
+   "contradicted by the thesis' own V-beam resets, docs/reset-demonstration.md). The default keeps the earlier "
+   "specs' meaning; new problems name their limit", default=PLASTIC_LIMIT,
+   unit="K", lo=298.0, lo_open=True, hi=1687.0, field="reset")
 _p("reset.check_buckling", "bool", "refuse an actuator that buckles", default=True, field="reset")
 _p("reset.required", "bool", "a design its actuator cannot reset is infeasible", default=False, field="reset")
 _p("second_shock.adhesion", "number", "pull-off force of the latched contact per latch (latchopt.model.second_shock; "

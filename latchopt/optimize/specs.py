@@ -533,6 +533,11 @@ def _reset(where: str, data: dict, objectives: tuple[str, ...], mu: tuple[float,
     _check_keys(f"{where} [reset]", table, PROBLEM_KEYS.allowed("reset"))
     if not table and "reset_margin" not in objectives:
         return {}
+    from ..actuators.reset import TEMPERATURE_LIMITS
+
+    named = table.get("peak_temperature_limit")
+    if isinstance(named, str) and named in TEMPERATURE_LIMITS:  # a named limit is its temperature (K)
+        table = {**table, "peak_temperature_limit": TEMPERATURE_LIMITS[named]}
     out = {}
     for key in PROBLEM_KEYS:
         if key.section == "reset":
