@@ -56,6 +56,8 @@ def test_current_sweeps(text, expected):
     (["rotational", "--set", "bogus=1"], "bogus"),
     (["vbeam", "--set", "angle_degrees=95"], "angle_degrees"),
     (["vbeam", "--set", "angle_degrees=0"], "angle_degrees"),
+    (["vbeam", "--set", "angle_degrees=3deg"], "an angle with its unit goes in angle (angle = 3deg)"),
+    (["vbeam", "--set", "angle=3um"], "angle = '3um' is a length, angle needs an angle"),
     (["vbeam", "--variant", "text"], "rotational"),
     (["linear"], "'linear'"),
     (["rotational", "--plot", "x.unknown"], "--plot"),
@@ -241,3 +243,11 @@ def test_a_runaway_point_is_recorded_not_fatal(capsys):
     assert main(["actuator", "rotational", "--sweep", "length=100um:800um:3", "--power", "150mW", "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)
     assert [r["runaway"] for r in rows] == [True, False, False] and rows[2]["rotation_deg"] > 0
+
+
+def test_the_v_beam_angle_takes_an_angle_unit():
+    import math
+
+    assert VBeamActuator(angle="2deg").angle == pytest.approx(VBeamActuator.from_degrees(2.0).angle, rel=1e-15)
+    assert VBeamActuator(angle="0.05rad").angle == 0.05 and VBeamActuator(angle=0.05).angle == 0.05
+    assert VBeamActuator().replace(angle="3deg").angle == pytest.approx(math.radians(3.0), rel=1e-15)

@@ -1,6 +1,7 @@
 """Threshold ladders (issue 23): the spec, the per-level specs, the die-level assembly and the
 die's scatter, and the archived 5-level ladder re-evaluated."""
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -256,6 +257,7 @@ def test_a_bad_axes_key_is_one_line(tmp_path, extra, fragment):
     ('"11deg"', "scatter.angle_sigma = '11deg' is outside the allowed range"),
     ('"-1deg"', "is outside the allowed range"),
     ('"2"', "is text, not a number"),
+    ("0.05", "scatter.angle_sigma = 0.05 needs its unit"),  # a bare number would be radians
     ('"nan deg"', "must be a number"),
 ])
 def test_a_bad_misalignment_is_one_line(tmp_path, value, fragment):
@@ -366,6 +368,36 @@ def test_the_summary_says_when_the_chosen_die_misses_the_limit():
     assert "no die of the front has a worst search loss <= max_bin_probability = 0.01" in text
     assert "puts 50 g (0.03 +- 0.008), 100 g (0.6 +- 0.008) above max_bin_probability" in text
     assert "WARNING: 100 g: most sensors fall outside the bin" in text
+
+
+def _toy_check(tmp_path: Path, all_in: float):
+    from latchopt.die.check import DieCheck, LevelCheck
+
+    spec = dataclasses.replace(_toy_spec(within=0.0), path=tmp_path / "toy.toml")
+    row = dict(Lf=1.5e-3, Wf=12e-6, Hm=2e-3, wl=8e-6, ll=460e-6, footprint_mm2=8.0, nominal_g=50.0, band_low_g=48.0,
+               band_high_g=52.0, wafer_band_low_g=45.0, wafer_band_high_g=55.0, bin_probability_error=0.008,
+               search_bin_loss=0.02, search_bin_loss_error=0.01)
+    levels = (LevelCheck(50.0, 40.0, 60.0, bin_probability=0.01, **row),
+              LevelCheck(100.0, 80.0, 120.0, bin_probability=0.01, **row))
+    front = pd.DataFrame({"worst_loss": [0.02], "footprint_mm2": [16.0], "pick": [(0, 0)]})
+    return DieCheck(spec, levels, front, 0, all_in, {"die_bias": {"worst_bin_probability": 0.01,
+                                                                  "threshold_sigma_pct": 5.0}}, 64)
+
+
+def test_outputs_written_twice_in_one_second_keep_every_earlier_version(tmp_path):
+    """Each changed output is set aside under a name not yet taken (never replacing one), so
+    three writes within one second leave the first two versions beside the third."""
+    from latchopt.die.check import OUTPUTS, _write
+
+    firsts = []
+    for all_in in (0.5, 0.6, 0.7):
+        _write(_toy_check(tmp_path, all_in))
+        firsts.append((tmp_path / "ladder.json").read_bytes())
+    kept = sorted(tmp_path.glob("ladder.old-*.json"))
+    assert len(kept) == 2 and {p.read_bytes() for p in kept} == set(firsts[:2])
+    assert (tmp_path / "ladder.json").read_bytes() == firsts[2]
+    assert len(list(tmp_path.iterdir())) == len(OUTPUTS) + 2  # only the JSON holds P(all in)
+    assert not (tmp_path / ".lock").exists()
 
 
 @pytest.mark.slow  # two die checks of the archived 2-level ladder (~1 min)

@@ -93,8 +93,12 @@ def test_out_of_plane_travel_is_the_z_stiffness_closed_form(design2):
 
 
 @pytest.mark.parametrize("args, fragment", [
-    (["--angle", "95deg"], "--angle = '95deg' is outside -90deg < angle < 90deg"),
-    (["--angle", "-90"], "is outside -90deg < angle < 90deg"),
+    (["--angle", "95deg"], "--angle = '95deg' is outside -89.9deg <= angle <= 89.9deg"),
+    (["--angle", "-90"], "is outside -89.9deg <= angle <= 89.9deg"),
+    (["--angle", "89.95deg"], "is outside"),  # accepted once, then refused by the model with a traceback
+    (["--angle-curve", "89.95deg", "--angle-step", "89.95deg"], "is outside"),
+    (["--angle", "15deg", "--plot", "p.png"], "one --angle has no curve to draw"),
+    (["--angle", "15deg", "--angle-step", "5um"], "--angle-step is the step of --angle-curve"),
     (["--angle", "2rad"], "is outside"),
     (["--angle", "nan"], "is outside"),
     (["--angle", "fifteen"], "is not an angle"),

@@ -274,7 +274,7 @@ _FIELD_CHECKS: dict[str, dict[str, Any]] = {
     "length": dict(lo=_FLOOR, hi=_LENGTH_HI, dimension="length"),
     "width": dict(lo=_FLOOR, hi=_LENGTH_HI, dimension="length"),
     "height": dict(lo=_FLOOR, hi=_LENGTH_HI, dimension="length"),
-    "angle": dict(lo=0.0, hi=math.pi / 2, lo_open=True, hi_open=True),
+    "angle": dict(lo=0.0, hi=math.pi / 2, lo_open=True, hi_open=True, dimension="angle"),
     "n_beams": dict(lo=1, hi=_MAX_COUNT, integer=True),
     "youngs_modulus": dict(lo=1.0, hi=1e13, dimension="pressure"),
     "poisson": dict(lo=0.0, hi=0.5, hi_open=True),
@@ -348,6 +348,9 @@ class VBeamActuator:
         """The actuator with its angle given in degrees, 0 < angle_degrees < 90 (other fields SI)."""
         if "angle" in fields_:
             raise DesignError("give the angle once: angle_degrees (deg) or angle (rad), not both")
+        if isinstance(angle_degrees, str) and any(c.isalpha() for c in angle_degrees):
+            raise DesignError(f"angle_degrees = {show(angle_degrees)}: angle_degrees is a plain number of degrees (3); "
+                              "an angle with its unit goes in angle (angle = 3deg)")
         deg = check_number("angle_degrees", angle_degrees, lo=0.0, hi=90.0, lo_open=True, hi_open=True,
                            error=DesignError)
         return cls(angle=math.radians(deg), **fields_)

@@ -8,6 +8,7 @@ import os
 import sys
 from pathlib import Path
 
+from ..errors import IntegrationError
 from ..model.air import MIN_PRESSURE
 from ..model.dynamics.simulate import MAX_FRICTION
 from ..model.threshold import METHODS
@@ -320,6 +321,10 @@ def cmd_threshold(args) -> int:
     return 0
 
 
+#: the default step of --angle-curve
+ANGLE_STEP = "5deg"
+
+
 def _angle(option: str, text: str) -> float:
     """An angle (rad) from '15deg', '15°', '0.26rad' or a bare number of degrees; |angle| < 90 deg."""
     raw = text.strip()
@@ -333,10 +338,12 @@ def _angle(option: str, text: str) -> float:
         value = float(number)
     except ValueError:
         raise UserError(f"{option} = {show(text)} is not an angle (15deg, 0.26rad, or a number of degrees)") from None
+    from ..model.dynamics.simulate import MAX_ANGLE
+
     angle = value * factor
-    if not (math.isfinite(angle) and abs(angle) < math.pi / 2):
-        raise UserError(f"{option} = {show(text)} is outside -90deg < angle < 90deg (an angle in the plane to the "
-                        "sensor's axis)")
+    if not (math.isfinite(angle) and abs(angle) <= MAX_ANGLE):
+        raise UserError(f"{option} = {show(text)} is outside -{math.degrees(MAX_ANGLE):g}deg <= angle <= "
+                        f"{math.degrees(MAX_ANGLE):g}deg (an angle in the plane to the sensor's axis)")
     return angle
 
 
@@ -359,13 +366,25 @@ def _off_axis(args, design, pulse, criterion, mus, xtol, max_g, damping, surviva
             f"kernel has no per-latch offsets yet), criterion full, mu = {mu:g}")
     if args.angle is not None:
         angle = _angle("--angle", args.angle)
-        r = threshold_at_angle(design, angle, mu, **kw)
+        if args.plot is not None:
+            raise UserError("--plot draws the --angle-curve; one --angle has no curve to draw")
+        if args.angle_step != ANGLE_STEP:
+            raise UserError("--angle-step is the step of --angle-curve; one --angle has none")
+        try:
+            r = threshold_at_angle(design, angle, mu, **kw)
+        except IntegrationError as exc:
+            raise IntegrationError(f"--angle {args.angle}: no threshold: far off the axis the slaved latch self-locks "
+                                   f"against the mass and the event cannot be integrated ({exc})") from None
         if args.json:
             emit(json.dumps(json_ready({"design": args.design, "mu": mu, "angle_deg": math.degrees(angle),
                                         "threshold_g": r.threshold_g, "axial_threshold_g": r.axial_g,
                                         "axial_limit_g": r.axial_limit_g, "departure": r.departure,
                                         "transverse_travel_m": r.transverse_travel, "in_range": r.in_range,
                                         "model": "1dof-single", "criterion": "full"})))
+            return 0
+        if not math.isfinite(r.threshold_g):
+            emit(head, f"angle {math.degrees(angle):g} deg: does not latch up to --max-g {max_g:g} g (T(0) = "
+                       f"{r.axial_g:.3f} g, T(0)/cos = {r.axial_limit_g:.3f} g)")
             return 0
         emit(head, f"angle {math.degrees(angle):g} deg: threshold {r.threshold_g:.3f} g (T(0) = {r.axial_g:.3f} g, "
                    f"T(0)/cos = {r.axial_limit_g:.3f} g, departure {100 * r.departure:+.3f} %; the mass moves "
@@ -588,7 +607,7 @@ def add_commands(sub) -> None:
     p.add_argument("--angle-curve", default=None, metavar="MAX",
                    help="thresholds from 0 to MAX (e.g. 45deg) in --angle-step steps, the first angle departing "
                         "from T(0)/cos by more than 1 %%; --plot FILE draws them")
-    p.add_argument("--angle-step", default="5deg", metavar="STEP", help="the step of --angle-curve [5deg]")
+    p.add_argument("--angle-step", default=ANGLE_STEP, metavar="STEP", help=f"the step of --angle-curve [{ANGLE_STEP}]")
     p.add_argument("--plot", default=None, metavar="FILE.png", help="with --angle-curve: the curve as a PNG")
     p.set_defaults(func=cmd_threshold)
 

@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable
@@ -462,6 +463,31 @@ def assemble(spec: LadderSpec, run_dirs: list[Path], *, progress: Callable[[str]
 
 #: the die's outputs beside its spec
 OUTPUTS = ("ladder.csv", "ladder.json", "bands.png", "front.png")
+_LOCK_TRIES, _LOCK_WAIT = 300, 0.2  # s: how long a write waits for another process's
+
+
+def _set_aside(path: Path, stamp: str) -> Path:
+    """Move ``path`` to ``<stem>.old-<stamp>[-n]<suffix>``, a name not yet taken: hard-linked
+    first (which never replaces a file), then unlinked."""
+    import os
+
+    n = 0
+    while True:
+        tail = f"-{n}" if n else ""
+        aside = path.with_name(f"{path.stem}.old-{stamp}{tail}{path.suffix}")
+        try:
+            os.link(path, aside)
+        except FileExistsError:
+            n += 1
+            continue
+        except OSError:  # no hard links on this file system: a rename, the name checked just before
+            if aside.exists():
+                n += 1
+                continue
+            os.rename(path, aside)
+            return aside
+        path.unlink()
+        return aside
 
 
 def _write(result: DieCheck) -> list[Path]:
@@ -482,14 +508,27 @@ def _write(result: DieCheck) -> list[Path]:
         png = io.BytesIO()
         plot(result, png)
         data[name] = png.getvalue()
-    moved = []
+    from ..archive.rundir import RunDirectory
+
+    moved: list[Path] = []
     stamp = pd.Timestamp.now(tz="UTC").strftime("%Y%m%d-%H%M%S")
-    for name in OUTPUTS:
-        path = folder / name
-        if path.is_file() and path.read_bytes() != data[name]:
-            aside = path.with_name(f"{path.stem}.old-{stamp}{path.suffix}")
-            path.rename(aside)
-            moved.append(aside)
-        if not path.exists():
-            atomic_write_bytes(path, data[name])
+    folder_lock = RunDirectory(folder)  # two assembles of one folder take turns: neither loses the other's outputs
+    for attempt in range(_LOCK_TRIES):
+        try:
+            folder_lock.acquire()
+            break
+        except RunError as exc:  # another process writes its outputs here (a second or so): wait for it
+            if attempt == _LOCK_TRIES - 1:
+                raise RunError(f"{result.spec.name}: another process has been writing the outputs in {folder} for "
+                               f"{_LOCK_TRIES * _LOCK_WAIT:g} s ({exc})") from None
+            time.sleep(_LOCK_WAIT)
+    try:
+        for name in OUTPUTS:
+            path = folder / name
+            if path.is_file() and path.read_bytes() != data[name]:
+                moved.append(_set_aside(path, stamp))
+            if not path.exists():
+                atomic_write_bytes(path, data[name])
+    finally:
+        folder_lock.release()
     return moved

@@ -12,8 +12,8 @@ Table 4.1). A ladder spec (TOML) says::
     max_bin_probability = 0.01            # the die chosen from the die-level front
     criterion = "full"
     material = "silicon-110"
-    [pulse]    kind = "half-sine", duration = "5.9ms"
     axes = ["x", "y"]                     # optional: each level also rotated by 90 deg, the second axis
+    [pulse]    kind = "half-sine", duration = "5.9ms"
     [scatter]  bias_mean = "1um", die_sigma = "0.3um", within_die_sigma = "0.05um", mu = [0.55, 0.8]
                angle_sigma = "2deg"       # optional: the die's misalignment to the shock, in the plane
     [search]   pop_size = 20, generations = 10, seed = 1, n_jobs = 2     (per level)
@@ -238,8 +238,12 @@ def _scatter(where: str, table: Any) -> DieScatter:
               for i, m in enumerate(mu))
     if not lo < hi:
         raise SpecError(f"{where}: scatter.mu = {show(mu)} must be [low, high] with low < high")
-    angle = check_number("scatter.angle_sigma", table.get("angle_sigma", 0.0), lo=0.0, hi=MAX_ANGLE_SIGMA,
-                         dimension="angle", where=where, error=SpecError, text=False)
+    given = table.get("angle_sigma", "0deg")
+    if not isinstance(given, str) and given != 0:  # a bare 2 would be 2 rad: say which unit
+        raise SpecError(f"{where}: scatter.angle_sigma = {show(given)} needs its unit: write \"2deg\" or "
+                        "\"0.035rad\"")
+    angle = check_number("scatter.angle_sigma", given, lo=0.0, hi=MAX_ANGLE_SIGMA, dimension="angle", where=where,
+                         error=SpecError, text=False)
     return DieScatter(mean, die, within, lo, hi, angle)
 
 
