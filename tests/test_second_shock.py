@@ -132,8 +132,48 @@ def test_the_contact_opening_objective(tmp_path):
             '[second_shock]\nadhesion = "10uN"\n')
     (tmp_path / "toy.toml").write_text(text)
     spec = load_problem(tmp_path / "toy.toml")
-    assert spec.second_shock == {"adhesion": pytest.approx(10e-6)}
+    assert spec.second_shock == {"adhesion": pytest.approx(10e-6), "rated_g": 0.0, "required": False}
     rec = evaluate_design(spec, (1.945e-3,))  # Design 1's spring length
     s = second_shock(D1, pulse=half_sine(5.9e-3), adhesion=10e-6)
     assert rec["opening_g"] == pytest.approx(s.opening_g, rel=1e-9)
     assert objective_vector(spec, rec) == [pytest.approx(1 - s.opening_g / 100)]
+
+
+def _device_spec(tmp_path, second: str):
+    from latchopt.optimize.specs import load_problem
+
+    p = tmp_path / "p.toml"
+    p.write_text('objectives = ["friction_sensitivity"]\ncriterion = "first-stop"\n[variables]\nwl = ["3um", "8um"]\n'
+                 '[constraint]\ntarget_g = 100.0\nwindow_g = 10.0\n' + second)
+    return load_problem(p)
+
+
+def test_a_rated_second_shock_is_a_constraint_in_units_of_the_window(tmp_path):
+    """[second_shock] required = true: g >= (1 - opening / rated) x window, so a contact the rated
+    shock opens is infeasible, one it leaves closed is not, and g is continuous across the limit."""
+    from latchopt.optimize.evaluation import constraint_vector, evaluate_design
+
+    plain = _device_spec(tmp_path, "")
+    rec = evaluate_design(plain, (8e-6,))  # Design 2: inside 100 +- 10 g, feasible
+    assert rec["feasible"]
+    opening = second_shock(SensorDesign.named("design2")).opening_g  # 76.4 g
+    for rated, binds in ((0.5 * opening, False), (2.0 * opening, True)):
+        spec = _device_spec(tmp_path, f"[second_shock]\nrated_g = {rated!r}\nrequired = true\n")
+        r = evaluate_design(spec, (8e-6,))
+        assert r["opening_g"] == pytest.approx(opening, rel=1e-12)
+        expected = max(rec["constraint_threshold_window"], (1 - opening / rated) * 10.0)
+        assert r["constraint_threshold_window"] == pytest.approx(expected, rel=1e-12)
+        assert constraint_vector(spec, r) == pytest.approx([expected], rel=1e-12)
+        assert (r["constraint_threshold_window"] > rec["constraint_threshold_window"]) == binds == (not r["feasible"])
+    # without required the rating is recorded, not enforced
+    loose = _device_spec(tmp_path, f"[second_shock]\nrated_g = {2 * opening!r}\n")
+    assert evaluate_design(loose, (8e-6,))["constraint_threshold_window"] == rec["constraint_threshold_window"]
+
+
+def test_a_required_second_shock_needs_its_rating(tmp_path):
+    from latchopt.errors import SpecError
+
+    with pytest.raises(SpecError, match=r"required = true needs the rated shock: rated_g = 50.0"):
+        _device_spec(tmp_path, "[second_shock]\nrequired = true\n")
+    with pytest.raises(SpecError, match="second_shock.rated_g"):
+        _device_spec(tmp_path, "[second_shock]\nrated_g = -1.0\n")

@@ -83,6 +83,8 @@ def plan(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | None = None) -
                 survival=SurvivalPlan(**spec.survival) if spec.survival else None,
                 closure=ClosurePlan(**spec.closure) if spec.closure else None,
                 second_shock=spec.second_shock["adhesion"] if spec.second_shock else None,
+                second_shock_rated_g=(spec.second_shock["rated_g"]
+                                      if spec.second_shock and spec.second_shock["required"] else None),
                 damping=_damping(spec, design))
     recorded = tuple(o.name for o in OBJECTIVES.values() if o.recorded(base))
     needs = frozenset(WINDOW.needs).union(*(OBJECTIVES[n].needs for n in recorded))
@@ -306,7 +308,8 @@ def record(p: Plan, results: Results) -> dict:
                                       rec.get("resettable", True), window_g=p.window_g,
                                       reset_required=p.reset is not None and p.reset.required,
                                       survival_shortfall=(rec.get("latch_survival_shortfall")
-                                                          if p.survival is not None and p.survival.required else None))
+                                                          if p.survival is not None and p.survival.required else None),
+                                      second_shock_shortfall=_second_shock_shortfall(rec, p.second_shock_rated_g))
     rec["latches"] = latches
     rec["feasible"] = bool(latches and rec[WINDOW.column] <= 0)
     rec["simulations"] = results.simulations
@@ -334,7 +337,16 @@ def constraint_vector(spec: ProblemSpec, rec: dict) -> list[float]:
     return [WINDOW.value(quantity, rec["latches"], rec.get("resettable", True), window_g=spec.window_g,
                          reset_required=bool(spec.reset.get("required")),
                          survival_shortfall=(rec.get("latch_survival_shortfall")
-                                             if spec.survival.get("required") else None))]
+                                             if spec.survival.get("required") else None),
+                         second_shock_shortfall=_second_shock_shortfall(
+                             rec, spec.second_shock["rated_g"] if spec.second_shock.get("required") else None))]
+
+
+def _second_shock_shortfall(rec: dict, rated_g: float | None) -> float | None:
+    """1 - opening level / rated second shock ([second_shock] required = true), or None."""
+    if rated_g is None or "opening_g" not in rec:
+        return None
+    return 1.0 - float(rec["opening_g"]) / rated_g
 
 
 class LatchProblem(Problem):

@@ -214,6 +214,7 @@ class Plan:
     survival: SurvivalPlan | None = None
     closure: ClosurePlan | None = None
     second_shock: float | None = None  # [second_shock] adhesion (N): the contact_opening evaluation
+    second_shock_rated_g: float | None = None  # [second_shock] required: the rated shock the contact holds
     penalties: tuple[tuple[str, float], ...] = ()
     band: tuple[float, ...] = ()  # m: etch biases the window holds at too ([constraint] bias_band)
     method: str = "margin"  # latch_threshold's search ([search] method)
@@ -367,17 +368,20 @@ class Constraint:
 
 
 def _window(threshold_error_g: float, latches: bool, resettable: bool = True, *, window_g: float,
-            reset_required: bool = False, survival_shortfall: float | None = None) -> float:
+            reset_required: bool = False, survival_shortfall: float | None = None,
+            second_shock_shortfall: float | None = None) -> float:
     """g = |T(mu1) - target| - window (Eq 4.33), or -1 without a window; at least 1 for a design
     that does not latch, or that [reset] required = true finds unresettable. With [survival]
     required = true (``survival_shortfall`` given: -min of the latch margins), also at least
     that shortfall in units of the window, so g stays continuous across the latch's limit and a
-    gradient stage can follow it back."""
+    gradient stage can follow it back; with [second_shock] required = true likewise
+    ``second_shock_shortfall`` = 1 - opening level / rated shock."""
     g = threshold_error_g - window_g if window_g > 0 else -1.0
     if reset_required and not resettable:  # [reset] required = true: as bad as not latching
         g = max(g, NON_LATCHING_VIOLATION)
-    if survival_shortfall is not None and math.isfinite(survival_shortfall):
-        g = max(g, survival_shortfall * max(window_g, 1.0))
+    for shortfall in (survival_shortfall, second_shock_shortfall):
+        if shortfall is not None and math.isfinite(shortfall):
+            g = max(g, shortfall * max(window_g, 1.0))
     return g if latches else max(g, NON_LATCHING_VIOLATION)
 
 

@@ -430,6 +430,11 @@ _p("reset.required", "bool", "a design its actuator cannot reset is infeasible",
 _p("second_shock.adhesion", "number", "pull-off force of the latched contact per latch (latchopt.model.second_shock; "
    "a [second_shock] table or the contact_opening objective turns it on)", default=0.0, dimension="force", lo=0.0,
    hi=1.0, field="second_shock")
+_p("second_shock.rated_g", "number", "the rated second shock: a forward pulse of this amplitude (the nominal pulse's "
+   "shape and length) must leave the latched contact closed", default=0.0, unit="g", lo=0.0, hi=MAX_G,
+   field="second_shock")
+_p("second_shock.required", "bool", "a design whose contact the rated second shock opens is infeasible (needs "
+   "rated_g > 0)", default=False, field="second_shock")
 _p("gas_damping.pressure", "number", "the gas pressure around the sensor: the slide film under the proof mass damps "
    "every shock of the evaluation (latchopt.model.gas_damping; a [gas_damping] table turns it on)",
    default=101325.0, dimension="pressure", lo=MIN_PRESSURE, hi=1e7, field="gas_damping")

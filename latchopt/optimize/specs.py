@@ -561,7 +561,10 @@ def _second_shock(where: str, data: dict, objectives: tuple[str, ...]) -> dict:
     _check_keys(f"{where} [second_shock]", table, PROBLEM_KEYS.allowed("second_shock"))
     if "second_shock" not in data and "contact_opening" not in objectives:
         return {}
-    return {key.name: _problem_key(where, table, key.path) for key in PROBLEM_KEYS if key.section == "second_shock"}
+    out = {key.name: _problem_key(where, table, key.path) for key in PROBLEM_KEYS if key.section == "second_shock"}
+    if out["required"] and not out["rated_g"] > 0:
+        raise SpecError(f"{where}: [second_shock] required = true needs the rated shock: rated_g = 50.0 (g)")
+    return out
 
 
 def _gas_damping(where: str, data: dict) -> dict:
