@@ -50,6 +50,70 @@ def _fmt(x: float, scale: float = 1.0, digits: str = ".1f") -> str:
     return "inf" if math.isinf(x) else ("-" if math.isnan(x) else format(x * scale, digits))
 
 
+RATED_SECOND_G = 150.0  # problems/friction-sensitivity-device.toml
+
+
+def _device_lines() -> list[str]:
+    """The device optimum (runs/hybrid-friction-device: the latch checks, a rated second shock and
+    the V-beam reset required) beside the optima without those requirements."""
+    from latchopt.actuators.reset import reset_check
+    from latchopt.model.second_shock import second_shock
+
+    device = _optimum("hybrid-friction-device")
+    if device is None:
+        return []
+    rows = []
+    for label, run in (("Table 4.4 (thesis)", None), ("`hybrid-friction`", "hybrid-friction"),
+                       ("`hybrid-friction-survival`", "hybrid-friction-survival"),
+                       ("`hybrid-friction-device`", "hybrid-friction-device")):
+        d = SensorDesign.named("table4.4") if run is None else _optimum(run)
+        if d is None:
+            continue
+        t3, t6 = latch_threshold(d, 0.3).threshold_g, latch_threshold(d, 0.6).threshold_g
+        surv = latch_survival(d, mu=0.3, shock_g=SHOCK_FACTOR * t3, reverse_shock_g=REVERSE_G)
+        sec = second_shock(d)
+        reset = reset_check(d, "vbeam-thesis", mu=0.6)
+        onset = reset_check(d, "vbeam-thesis", mu=0.6, peak_temperature_limit="plastic-onset")
+        rows.append((label, " / ".join(f"{getattr(d, v) * 1e6:.4g}" for v in VARIABLES), f"{t3:.2f} / {t6:.2f}",
+                     f"{t6 / t3 - 1:.4f}", f"{d.footprint_area * 1e6:.1f}",
+                     f"{surv.buckling_margin:+.2f} / {surv.stress_margin:+.2f}", f"{sec.opening_g:.1f}",
+                     f"{'yes' if reset.resettable else 'no (' + reset.limited_by + ')'}, {reset.min_current * 1e3:.1f} mA,"
+                     f" {reset.min_peak_temperature:.0f} K", "yes" if onset.resettable else f"no ({onset.limited_by})"))
+    res = pd.read_parquet(ROOT / "runs" / "hybrid-friction-device" / "result.parquet").iloc[0]
+    ev = pd.read_parquet(ROOT / "runs" / "hybrid-friction-device" / "evaluations.parquet")
+    gens = pd.read_parquet(ROOT / "runs" / "hybrid-friction-device" / "generations.parquet")
+    feasible = ev[ev.feasible.astype(bool)]
+    lines = [
+        "",
+        "## A device that survives, stays latched and resets",
+        "",
+        "`python -m latchopt run hybrid-friction-device` (problems/friction-sensitivity-device.toml): "
+        "`hybrid-friction-survival`",
+        f"with two more requirements, same seed and budget: a forward second shock of {RATED_SECOND_G:g} g (1.5 x "
+        "the 100 g threshold,",
+        "the nominal 5.9 ms half-sine) must leave the latched contact closed (`[second_shock] rated_g`, "
+        "latchopt.model.second_shock),",
+        "and the thesis' V-beam must reset it in air at mu 0.6 within the thesis' own actuator limits (melting "
+        "and buckling,",
+        "Sections 3.3 and 4.8.1; [reset-demonstration.md](reset-demonstration.md)). Each row recomputed here "
+        "from its design (K 2,",
+        f"reverse shock {REVERSE_G:g} g; the opening level of the nominal pulse; the V-beam at mu 0.6):",
+        "",
+        "| optimum | Lf / Wf / Hm / wl / ll (um) | T(0.3) / T(0.6) (g) | S | footprint (mm²) | buckling / stress "
+        "margin | second shock that opens (g) | V-beam reset (default limits) | V-beam reset under plastic-onset |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    lines += [
+        "",
+        f"The archived optimum: S = {res['friction_sensitivity']:.4f}, T(0.3) = {res['threshold_g_mu0.3']:.2f} g,"
+        f" the contact opening at {res['opening_g']:.1f} g, reset at {res['reset_current_mA']:.1f} mA"
+        f" ({len(ev)} evaluations, {len(feasible)} feasible; {float(gens.elapsed_s.max()) / 60:.0f} min on 2"
+        " cores; `python -m latchopt verify runs/hybrid-friction-device` agrees).",
+    ]
+    return lines
+
+
 def main() -> None:
     designs = _designs()
     thesis = [latch_survival(SensorDesign.named(n), shock_g=SHOCK_FACTOR * latch_threshold(SensorDesign.named(n), 0.3)
@@ -177,6 +241,7 @@ def main() -> None:
             "at a2543c2 (the continuous column margin; the first archive, 972bf18, is in git history at eaaa297).",
             "`python -m latchopt verify runs/hybrid-friction-survival` agrees.",
         ]
+    lines += _device_lines()
     Path(__file__).with_name("survival.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

@@ -353,35 +353,25 @@ def test_every_archived_level_is_chained_and_verifies(run_dir):
     assert any("journal format 2 (chained)" in m for m in found.ok)
 
 
-def test_the_summary_says_when_the_chosen_die_misses_the_limit():
+def _toy_check(path: Path, all_in: float, p_out: tuple[float, float] = (0.01, 0.01), worst: float = 0.01):
     from latchopt.die.check import DieCheck, LevelCheck
 
-    spec = _toy_spec(within=0.0)
+    spec = dataclasses.replace(_toy_spec(within=0.0), path=path / "toy.toml")
     row = dict(Lf=1.5e-3, Wf=12e-6, Hm=2e-3, wl=8e-6, ll=460e-6, footprint_mm2=8.0, nominal_g=50.0, band_low_g=48.0,
                band_high_g=52.0, wafer_band_low_g=45.0, wafer_band_high_g=55.0, bin_probability_error=0.008,
                search_bin_loss=0.02, search_bin_loss_error=0.01)
-    levels = (LevelCheck(50.0, 40.0, 60.0, bin_probability=0.03, **row),
-              LevelCheck(100.0, 80.0, 120.0, bin_probability=0.6, **row))
+    levels = (LevelCheck(50.0, 40.0, 60.0, bin_probability=p_out[0], **row),
+              LevelCheck(100.0, 80.0, 120.0, bin_probability=p_out[1], **row))
     front = pd.DataFrame({"worst_loss": [0.02], "footprint_mm2": [16.0], "pick": [(0, 0)]})
-    text = "\n".join(DieCheck(spec, levels, front, 0, 0.4, {"die_bias": {"worst_bin_probability": 0.6,
-                                                                      "threshold_sigma_pct": 5.0}}, 64).summary_lines())
+    return DieCheck(spec, levels, front, 0, all_in, {"die_bias": {"worst_bin_probability": worst,
+                                                                  "threshold_sigma_pct": 5.0}}, 64)
+
+
+def test_the_summary_says_when_the_chosen_die_misses_the_limit(tmp_path):
+    text = "\n".join(_toy_check(tmp_path, 0.4, (0.03, 0.6), 0.6).summary_lines())
     assert "no die of the front has a worst search loss <= max_bin_probability = 0.01" in text
     assert "puts 50 g (0.03 +- 0.008), 100 g (0.6 +- 0.008) above max_bin_probability" in text
     assert "WARNING: 100 g: most sensors fall outside the bin" in text
-
-
-def _toy_check(tmp_path: Path, all_in: float):
-    from latchopt.die.check import DieCheck, LevelCheck
-
-    spec = dataclasses.replace(_toy_spec(within=0.0), path=tmp_path / "toy.toml")
-    row = dict(Lf=1.5e-3, Wf=12e-6, Hm=2e-3, wl=8e-6, ll=460e-6, footprint_mm2=8.0, nominal_g=50.0, band_low_g=48.0,
-               band_high_g=52.0, wafer_band_low_g=45.0, wafer_band_high_g=55.0, bin_probability_error=0.008,
-               search_bin_loss=0.02, search_bin_loss_error=0.01)
-    levels = (LevelCheck(50.0, 40.0, 60.0, bin_probability=0.01, **row),
-              LevelCheck(100.0, 80.0, 120.0, bin_probability=0.01, **row))
-    front = pd.DataFrame({"worst_loss": [0.02], "footprint_mm2": [16.0], "pick": [(0, 0)]})
-    return DieCheck(spec, levels, front, 0, all_in, {"die_bias": {"worst_bin_probability": 0.01,
-                                                                  "threshold_sigma_pct": 5.0}}, 64)
 
 
 def test_outputs_written_twice_in_one_second_keep_every_earlier_version(tmp_path):
