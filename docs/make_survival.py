@@ -50,7 +50,11 @@ def _fmt(x: float, scale: float = 1.0, digits: str = ".1f") -> str:
     return "inf" if math.isinf(x) else ("-" if math.isnan(x) else format(x * scale, digits))
 
 
-RATED_SECOND_G = 150.0  # problems/friction-sensitivity-device.toml
+RATED_SECOND_G = 100.0  # problems/friction-sensitivity-device.toml
+
+
+def _verdict(check) -> str:
+    return "yes" if check.resettable else f"no ({check.limited_by})"
 
 
 def _device_lines() -> list[str]:
@@ -77,8 +81,8 @@ def _device_lines() -> list[str]:
         rows.append((label, " / ".join(f"{getattr(d, v) * 1e6:.4g}" for v in VARIABLES), f"{t3:.2f} / {t6:.2f}",
                      f"{t6 / t3 - 1:.4f}", f"{d.footprint_area * 1e6:.1f}",
                      f"{surv.buckling_margin:+.2f} / {surv.stress_margin:+.2f}", f"{sec.opening_g:.1f}",
-                     f"{'yes' if reset.resettable else 'no (' + reset.limited_by + ')'}, {reset.min_current * 1e3:.1f} mA,"
-                     f" {reset.min_peak_temperature:.0f} K", "yes" if onset.resettable else f"no ({onset.limited_by})"))
+                     f"{_verdict(reset)}, {reset.min_current * 1e3:.1f} mA, {reset.min_peak_temperature:.0f} K",
+                     _verdict(onset)))
     res = pd.read_parquet(ROOT / "runs" / "hybrid-friction-device" / "result.parquet").iloc[0]
     ev = pd.read_parquet(ROOT / "runs" / "hybrid-friction-device" / "evaluations.parquet")
     gens = pd.read_parquet(ROOT / "runs" / "hybrid-friction-device" / "generations.parquet")
@@ -89,8 +93,8 @@ def _device_lines() -> list[str]:
         "",
         "`python -m latchopt run hybrid-friction-device` (problems/friction-sensitivity-device.toml): "
         "`hybrid-friction-survival`",
-        f"with two more requirements, same seed and budget: a forward second shock of {RATED_SECOND_G:g} g (1.5 x "
-        "the 100 g threshold,",
+        f"with two more requirements, same seed and budget: a forward second shock of {RATED_SECOND_G:g} g (as "
+        "large as the threshold,",
         "the nominal 5.9 ms half-sine) must leave the latched contact closed (`[second_shock] rated_g`, "
         "latchopt.model.second_shock),",
         "and the thesis' V-beam must reset it in air at mu 0.6 within the thesis' own actuator limits (melting "

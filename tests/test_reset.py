@@ -4,8 +4,10 @@ actuator modules' own outputs, the brentq minimum current, and bad input."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -280,3 +282,44 @@ def test_bad_input_is_one_line(call, match):
 def test_mu_is_required_by_the_check():
     with pytest.raises(TypeError):
         reset_check(D2, "vbeam-thesis")  # type: ignore[call-arg]
+
+
+@pytest.mark.parametrize("fraction", [1.0, 0.8, 0.5, 0.25])
+def test_the_push_point_meets_an_integrated_cantilever(fraction):
+    """A push at a from the anchor against the friction at the tip: the closed form against the
+    cantilever's curvature M(x) / EI integrated twice (scipy), the push found so the tip moves
+    by r - di."""
+    from scipy.integrate import cumulative_trapezoid
+
+    d = SensorDesign.named("design2")
+    req = reset_requirement(d, 0.6, push_point=fraction * d.ll)
+    ll, a, f = d.ll, fraction * d.ll, 0.6 * req.preload  # the friction stays at the tip
+    ei = req.kl * ll**3 / 3
+    x = np.linspace(0.0, ll, 200_001)
+
+    def deflection(p_push: float, f_tip: float) -> np.ndarray:
+        moment = p_push * np.clip(a - x, 0.0, None) - f_tip * (ll - x)  # about the section at x
+        slope = cumulative_trapezoid(moment / ei, x, initial=0.0)
+        return cumulative_trapezoid(slope, x, initial=0.0)
+
+    unit, friction_only = deflection(1.0, 0.0), deflection(0.0, f)
+    p_push = (req.deflection - friction_only[-1]) / unit[-1]  # linear in P: the tip at r - di
+    assert req.friction_force == pytest.approx(f * 2 * ll**3 / (a**2 * (3 * ll - a)), rel=1e-12)
+    assert req.force == pytest.approx(p_push, rel=1e-8)
+    at_a = np.interp(a, x, p_push * unit + friction_only)
+    assert req.push_deflection == pytest.approx(at_a, rel=1e-8)
+    assert req.travel == pytest.approx(req.gap + at_a, rel=1e-8)
+
+
+def test_pushing_nearer_the_anchor_takes_more_force_over_a_shorter_stroke():
+    d = SensorDesign.named("design2")
+    tip = reset_requirement(d, 0.3)
+    assert reset_requirement(d, 0.3, push_point=d.ll) == dataclasses.replace(tip, push_point=d.ll,
+                                                                            push_deflection=tip.deflection)
+    near = [reset_requirement(d, 0.3, push_point=f * d.ll) for f in (0.9, 0.6, 0.3)]
+    assert all(a.force < b.force and a.travel > b.travel for a, b in zip([tip, *near], near, strict=False))
+    with pytest.raises(InputError, match="push_point"):
+        reset_requirement(d, 0.3, push_point=2 * d.ll)
+    # the V-beam is stiff: the shorter stroke lowers its floor of peak temperature
+    assert (reset_check(d, "vbeam-thesis", mu=0.3, push_point=0.6 * d.ll).min_peak_any_drive
+            < reset_check(d, "vbeam-thesis", mu=0.3).min_peak_any_drive)

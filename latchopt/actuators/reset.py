@@ -24,6 +24,13 @@ A.2.5 ``shock_final``:
   A.2.5 ``shock_final`` has exactly this term, commented out, in the latch equation,
   ``xdd=-kl*y(3)/m-sign(y(4))*mu*F/m`` with F = kaxial (y - ybar) the latched normal force.
   ``force = kl deflection + mu preload`` at full deflection, where the elastic part is largest.
+* **Push point.** The actuator pushes the latch at ``push_point`` a from its anchor (default the
+  tip, a = ll). The catch, and with it the friction mu N, stays at the tip. A cantilever of
+  length ll with a point load P at a and the friction F at the tip moves its tip by
+  P a^2 (3 ll - a) / (6 EI) - F ll^3 / (3 EI) (the standard cantilever formulas, superposed);
+  the tip must move by the deflection d, so P = (kl d + F) 2 ll^3 / (a^2 (3 ll - a)), kl = 3 EI /
+  ll^3, and the push point moves by P a^3 / (3 EI) - F a^2 (3 ll - a) / (6 EI). Nearer the anchor
+  the push needs more force over a shorter stroke; at the tip both reduce to kl d + F and d.
 * **Actuator.** Both thesis actuators are linear springs loaded by a thermal force: at travel s
   the available force is ``blocked - k_act s`` (the load line of Eq 3.4; Section 3.2.1). The
   rotational actuator (Section 2.2, 4.8) gives blocked = torque / r2 and k_act = k_theta / r2^2
@@ -121,10 +128,14 @@ class ResetRequirement:
     latch_force : kl deflection (N), Eq 4.30 stiffness of one latch
     preload : normal force of the latched mass on one latch, k y_l / 2 (N) (A.2.5 shock_final)
     friction_force : mu preload (N)
-    force : latch_force + friction_force (N): the push at the end of the stroke
+    force : latch_force + friction_force (N): the push at the end of the stroke (both scaled by the
+        lever 2 ll^3 / (a^2 (3 ll - a)) of a push point a short of the tip)
     mu : friction coefficient of the catch on the latch's flat back (-)
     latched_travel : y_l = 2 kaxial ybar / (k + 2 kaxial), the mass at rest on the latches (m)
     kl : latch tip stiffness (N/m), of the as-built design (etch_bias respected)
+    push_point : where the actuator pushes, from the latch's anchor (m); ll: the tip
+    push_deflection : the push point's own deflection when the tip has moved by ``deflection``
+        (m); ``travel`` = gap + push_deflection
     latch_buckling_ratio : preload over the Euler load of the latch as a fixed-free column,
         pi^2 E I / (4 ll^2) = pi^2 kl ll / 12 (-). Not in the thesis and not part of any verdict:
         A.2.5 ``shock_final`` loads the latch axially (kaxial) in the latched state; if that load
@@ -142,6 +153,8 @@ class ResetRequirement:
     latched_travel: float
     kl: float
     latch_buckling_ratio: float
+    push_point: float = math.nan
+    push_deflection: float = math.nan
 
 
 def temperature_limit(value: Any, *, name: str = "peak_temperature_limit", ambient: float = 298.0,
@@ -159,27 +172,42 @@ def _check_mu(mu: Any) -> float:
     return check_number("mu", mu, lo=0.0, hi=10.0)
 
 
-def reset_requirement(design: SensorDesign, mu: Any = 0.3, *, gap: Any = RESET_GAP) -> ResetRequirement:
+def reset_requirement(design: SensorDesign, mu: Any = 0.3, *, gap: Any = RESET_GAP,
+                      push_point: Any = None) -> ResetRequirement:
     """The deflection and force one latch of ``design`` needs to release the mass (SI).
 
     ``mu`` (-) is the friction coefficient at the catch (0.3: the thesis' nominal value, Sections
-    4.5-4.6), ``gap`` (m) the actuator-latch gap (3 um, Section 2.1). The lumped parameters are
-    the as-built ones (:meth:`SensorDesign.lumped`, so ``etch_bias`` thins the latch).
+    4.5-4.6), ``gap`` (m) the actuator-latch gap (3 um, Section 2.1), ``push_point`` (m) where
+    the actuator pushes, from the latch's anchor, 0 < a <= ll (None: the tip; module
+    docstring). The lumped parameters are the as-built ones (:meth:`SensorDesign.lumped`, so
+    ``etch_bias`` thins the latch).
     """
     if not isinstance(design, SensorDesign):
         raise InputError(f"design must be a SensorDesign (got {show(design)})")
     mu = _check_mu(mu)
     gap = check_number("gap", gap, lo=0.0, hi=1e-3, dimension="length")
+    ll = design.ll
+    a = ll if push_point is None else check_number("push_point", push_point, lo=0.0, lo_open=True, hi=ll,
+                                                   dimension="length")
     lp = design.lumped()
     deflection = lp.r - lp.di  # A.2.2 latchfr: 2 r cos(theta) - r - di at theta = 0 (y = ybar)
     latched = lp.latched_travel  # A.2.5 shock_final at rest, a = 0
     preload = lp.k * latched / 2  # = kaxial (ybar - y_l): one of two latches (Eq 4.16-4.26)
-    latch_force = lp.kl * deflection  # Eq 4.30, the tip stiffness of one latch
     friction = mu * preload  # A.2.5 shock_final: xdd = -kl*y(3)/m - sign(y(4))*mu*F/m
+    if a == ll:  # at the tip: the push is kl d + F over the stroke d (Eq 4.30), as printed
+        latch_force, moved, lever = lp.kl * deflection, deflection, 1.0
+    else:  # a point load P at a against the friction F at the tip, the tip moved by d
+        lever = 2 * ll**3 / (a**2 * (3 * ll - a))
+        latch_force = lp.kl * deflection * lever  # kl = 3 EI / ll^3
+        flexural = 3.0 / (lp.kl * ll**3)  # 1 / EI
+        moved = (lever * (lp.kl * deflection + friction) * a**3 * flexural / 3
+                 - friction * a**2 * (3 * ll - a) * flexural / 6)
     return ResetRequirement(
-        deflection=deflection, gap=gap, travel=gap + deflection, latch_force=latch_force, preload=preload,
-        friction_force=friction, force=latch_force + friction, mu=mu, latched_travel=latched, kl=lp.kl,
-        latch_buckling_ratio=preload / (math.pi**2 * lp.kl * design.ll / 12),  # kl = 3 E I / ll^3
+        deflection=deflection, gap=gap, travel=gap + moved, latch_force=latch_force, preload=preload,
+        friction_force=friction * lever, force=latch_force + friction * lever, mu=mu, latched_travel=latched,
+        kl=lp.kl,
+        latch_buckling_ratio=preload / (math.pi**2 * lp.kl * ll / 12),  # kl = 3 E I / ll^3
+        push_point=a, push_deflection=moved,
     )
 
 
@@ -436,7 +464,7 @@ def _first_current(evaluate: Callable[[float], ActuatorOutput | None], excess: C
     return float(brentq(signed, lo, hi, rtol=rtol, xtol=1e-15))
 
 
-def reset_check(design: SensorDesign, actuator: Any, *, mu: Any, gap: Any = RESET_GAP,
+def reset_check(design: SensorDesign, actuator: Any, *, mu: Any, gap: Any = RESET_GAP, push_point: Any = None,
                 peak_temperature_limit: Any = DEFAULT_TEMPERATURE_LIMIT, current_limit: Any = None,
                 power_limit: Any = None,
                 check_buckling: bool = True, rtol: float = 1e-12) -> ResetCheck:
@@ -444,14 +472,15 @@ def reset_check(design: SensorDesign, actuator: Any, *, mu: Any, gap: Any = RESE
 
     ``actuator``: a :class:`RotationalActuator`, a :class:`VBeamActuator` or a name of
     :data:`ACTUATORS`. ``mu`` (-) the friction coefficient at the catch; ``gap`` (m) the
-    actuator-latch gap (3 um, Section 2.1). Limits: ``peak_temperature_limit`` (K or a name of
+    actuator-latch gap (3 um, Section 2.1); ``push_point`` (m from the latch's anchor; None: the
+    tip) where the actuator pushes. Limits: ``peak_temperature_limit`` (K or a name of
     :data:`TEMPERATURE_LIMITS`; default "melting", the model's edge, see the module docstring;
     "plastic-onset" is 823.15 K), ``current_limit`` (A) and ``power_limit`` (W) of one
     actuator (None: none), each positive; ``check_buckling`` makes the Euler criterion of
     Section 2.1.1 part of the verdict. The minimum current is the brentq root (``rtol``) of
     available force - required force at the end of the stroke, which rises with the current.
     """
-    req = reset_requirement(design, mu, gap=gap)
+    req = reset_requirement(design, mu, gap=gap, push_point=push_point)
     act, name = _actuator(actuator)
     kind = "rotational" if isinstance(act, RotationalActuator) else "vbeam"
     t_lim = temperature_limit(peak_temperature_limit, ambient=act.ambient_temperature)

@@ -374,7 +374,11 @@ def cmd_reset(args) -> int:
         act = actuator_named(name)
         return act.replace(**vbeam) if vbeam and name == "vbeam-thesis" else act
 
-    checks = [reset_check(design, actuator(n), mu=mu, peak_temperature_limit=limit,
+    push = None
+    if args.push_point is not None:
+        push = check_number("--push-point", args.push_point, lo=0.0, lo_open=True, hi=design.ll, dimension="length",
+                            error=UserError)
+    checks = [reset_check(design, actuator(n), mu=mu, peak_temperature_limit=limit, push_point=push,
                           check_buckling=not args.no_buckling_check) for n in names]
     if args.json:
         emit(json.dumps(json_ready([{"design": args.design, "actuator": n, "resettable": c.resettable,
@@ -390,8 +394,10 @@ def cmd_reset(args) -> int:
                          for n, c in zip(names, checks, strict=True)]), default=float, allow_nan=False))
         return 0
     req = checks[0].requirement
-    lines = [f"{args.design} at mu {mu:g}: a reset pushes each latch {req.travel * 1e6:.1f} um (the "
-             f"{req.gap * 1e6:g} um gap + {req.deflection * 1e6:.1f} um deflection) with {req.force * 1e6:.1f} uN "
+    where = ("at its tip" if push is None else
+             f"{push * 1e6:g} um from its anchor (tip deflection {req.deflection * 1e6:.1f} um)")
+    lines = [f"{args.design} at mu {mu:g}: a reset pushes each latch {where} {req.travel * 1e6:.1f} um (the "
+             f"{req.gap * 1e6:g} um gap + {req.push_deflection * 1e6:.1f} um deflection) with {req.force * 1e6:.1f} uN "
              f"(latch {req.latch_force * 1e6:.1f} uN + friction {req.friction_force * 1e6:.1f} uN on a "
              f"{req.preload * 1e6:.1f} uN preload)",
              f"  limits: peak temperature {limit:g} K" + (f" ({limit_name})" if limit_name else "")
@@ -441,6 +447,8 @@ def add_commands(sub) -> None:
                         "limits of its thermal actuators are melting, buckling and fracture, Sections 3.3, 4.8.1) "
                         "or 'plastic-onset' (823.15 K, ~550 C, Section 4.8; contradicted by the thesis' own "
                         "V-beam resets, docs/reset-demonstration.md) [melting]")
+    p.add_argument("--push-point", default=None, metavar="LENGTH",
+                   help="where the actuator pushes the latch, from its anchor (e.g. 300um) [the tip]")
     p.add_argument("--no-buckling-check", action="store_true",
                    help="do not require the actuator beams to stay below their Euler load")
     p.add_argument("--pressure", default=None,
