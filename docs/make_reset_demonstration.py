@@ -75,6 +75,16 @@ def main() -> None:
                 if math.isfinite(c.min_current) else "no current delivers the stroke before the beam melts")
         verdicts.append((label, "yes" if c.resettable else f"no ({c.limited_by})",
                          "yes" if onset.resettable else f"no ({onset.limited_by})", need))
+    pushes = []
+    for fraction in (1.0, 0.8, 0.65, 0.5):
+        a = fraction * d2.ll
+        c = reset_check(d2, fit, mu=0.3, push_point=a)
+        onset = reset_check(d2, fit, mu=0.3, push_point=a, peak_temperature_limit="plastic-onset")
+        pushes.append((f"{a * 1e6:.0f} um ({fraction:g} ll)", f"{c.requirement.travel * 1e6:.1f} um",
+                       f"{c.requirement.force * 1e6:.0f} uN", f"{c.min_current * 1e3:.1f} mA",
+                       f"{c.min_peak_temperature:.0f} K", f"{c.min_peak_any_drive:.0f} K",
+                       "yes" if c.resettable else f"no ({c.limited_by})",
+                       "yes" if onset.resettable else f"no ({onset.limited_by})"))
     floor = needs[0].min_peak_any_drive
     req = needs[0].requirement
     expansion = base.expansion_for(req.force, req.travel)
@@ -195,6 +205,25 @@ def main() -> None:
         "  (the thesis has none); the V-beams' fracture (7 GPa) is not checked by `reset`.",
         f"* `reset --vbeam-resistivity {rho_fit:.4g} [--pressure 18.67Pa] [--peak-temperature-limit plastic-onset]`",
         "  reproduces each row.",
+        "",
+        "## Where the actuator pushes the latch",
+        "",
+        "The rows above push the latch at its tip, where the catch is. Fig 2.2, which shows the release",
+        "mechanism, is not in the text, so the push point is an assumption. Nearer the anchor the latch needs",
+        "more force over a shorter stroke (`reset --push-point`, latchopt/actuators/reset.py: a point load on",
+        "the cantilever against the catch's friction at the tip). For the stiff V-beam (786 N/m against the",
+        "latch's 4.2 N/m) the stroke decides, so the current and the peak fall (fitted rho0, air, mu 0.3):",
+        "",
+        "| push point from the anchor | stroke | force | current | steady peak | floor of any drive | resettable "
+        "(default) | resettable (plastic-onset) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    lines += ["| " + " | ".join(r) + " |" for r in pushes]
+    lines += [
+        "",
+        "A push point short of the tip would lower the model's 114 mA below the demonstrated 108 mA and",
+        "bring the peak under 823 K. The demonstration does not say where the actuator pushed, so the push",
+        "point is not fitted to it: the tip stays the default, the bound the catch's geometry sets.",
     ]
     Path(__file__).with_name("reset-demonstration.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
