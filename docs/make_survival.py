@@ -108,7 +108,26 @@ def _device_lines() -> list[str]:
         "|---|---|---|---|---|---|---|---|---|",
     ]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
+    latching = ev[ev.latches.astype(bool)]
+    window = latching[(latching["threshold_g_mu0.3"] - 100.0).abs() <= 3.0]
+
+    def share(frame: pd.DataFrame) -> str:
+        return (f"{int((~frame.latch_survives.astype(bool)).sum())} fail the latch checks, "
+                f"{int((frame.opening_g < RATED_SECOND_G).sum())} open under the {RATED_SECOND_G:g} g second shock, "
+                f"{int((~frame.resettable.astype(bool)).sum())} cannot be reset (the V-beam buckles)")
+
     lines += [
+        "",
+        f"Of the {len(latching)} latching designs the run evaluated, {share(latching)}; of the {len(window)} within "
+        f"100 +- 3 g, {share(window)}.",
+        "At the optimum neither new requirement binds: the contact opens near the static lift-off k ybar / M, which",
+        "a 100 g threshold also sits near, and the V-beam's reset seldom binds (its beams buckle under the",
+        "largest friction preloads). The",
+        "device run ends lower than `hybrid-friction-survival` although its problem is the tighter one: the",
+        "GA -> SLSQP route is local, and the extra constraints change which GA design seeds SLSQP, so the",
+        "survival run's optimum is not its problem's minimum either (that minimum is at most the device",
+        "run's). The thesis' Table 4.4 design, and `hybrid-friction`'s, fail the latch checks: their 3 um",
+        "latches buckle.",
         "",
         f"The archived optimum: S = {res['friction_sensitivity']:.4f}, T(0.3) = {res['threshold_g_mu0.3']:.2f} g,"
         f" the contact opening at {res['opening_g']:.1f} g, reset at {res['reset_current_mA']:.1f} mA"

@@ -98,6 +98,9 @@ def test_reset_json_is_the_reset_check():
     (["--peak-temperature-limit", "5000"], "--peak-temperature-limit"),
     (["--peak-temperature-limit", "1687.5"], "--peak-temperature-limit"),
     (["--peak-temperature-limit", "boiling"], "--peak-temperature-limit"),
+    (["--push-point", "1e-200"], "--push-point = '1e-200' is outside the allowed range"),
+    (["--push-point", "3ms"], "--push-point = '3ms' is a time"),
+    (["--push-point", "1mm"], "--push-point = '1mm' is outside the allowed range"),
     (["--peak-temperature-limit", "nan"], "--peak-temperature-limit"),
     (["--peak-temperature-limit", "298"], "--peak-temperature-limit"),
     (["--design", "nosuch"], "nosuch"),
@@ -251,3 +254,29 @@ def test_the_v_beam_angle_takes_an_angle_unit():
     assert VBeamActuator(angle="2deg").angle == pytest.approx(VBeamActuator.from_degrees(2.0).angle, rel=1e-15)
     assert VBeamActuator(angle="0.05rad").angle == 0.05 and VBeamActuator(angle=0.05).angle == 0.05
     assert VBeamActuator().replace(angle="3deg").angle == pytest.approx(math.radians(3.0), rel=1e-15)
+
+
+@pytest.mark.parametrize("value, expected", [('"melting"', 1687.0), ('" Plastic-Onset "', 823.15), ("900.0", 900.0),
+                                             ("900", 900.0)])
+def test_a_spec_names_its_reset_temperature_limit(tmp_path, value, expected):
+    from latchopt.optimize.specs import load_problem
+
+    p = tmp_path / "p.toml"
+    p.write_text('objectives = ["friction_sensitivity", "reset_margin"]\n[variables]\nwl = ["3um", "8um"]\n'
+                 f'[reset]\nactuator = "vbeam-thesis"\npeak_temperature_limit = {value}\n')
+    assert load_problem(p).reset["peak_temperature_limit"] == expected
+
+
+@pytest.mark.parametrize("value, fragment", [('"melt"', "give a temperature in K (a bare number) or one of melting"),
+                                             ('"900K"', "give a temperature in K (a bare number)"),
+                                             ("2000.0", "is outside the allowed range"), ("true", "must be a number")])
+def test_a_bad_reset_temperature_limit_in_a_spec_is_one_line(tmp_path, value, fragment):
+    from latchopt.errors import SpecError
+    from latchopt.optimize.specs import load_problem
+
+    p = tmp_path / "p.toml"
+    p.write_text('objectives = ["friction_sensitivity", "reset_margin"]\n[variables]\nwl = ["3um", "8um"]\n'
+                 f'[reset]\nactuator = "vbeam-thesis"\npeak_temperature_limit = {value}\n')
+    with pytest.raises(SpecError) as info:
+        load_problem(p)
+    assert "\n" not in str(info.value) and fragment in str(info.value) and "p.toml" in str(info.value), str(info.value)

@@ -323,3 +323,31 @@ def test_pushing_nearer_the_anchor_takes_more_force_over_a_shorter_stroke():
     # the V-beam is stiff: the shorter stroke lowers its floor of peak temperature
     assert (reset_check(d, "vbeam-thesis", mu=0.3, push_point=0.6 * d.ll).min_peak_any_drive
             < reset_check(d, "vbeam-thesis", mu=0.3).min_peak_any_drive)
+
+
+def test_a_push_point_nearer_the_anchor_than_a_latch_width_is_refused():
+    d = SensorDesign.named("design2")
+    for bad in (1e-200, 1e-9, 0.5 * d.wl, "3ms", math.nan):
+        with pytest.raises(InputError, match="push_point"):
+            reset_requirement(d, 0.3, push_point=bad)
+    assert reset_requirement(d, 0.3, push_point=d.wl).force > reset_requirement(d, 0.3).force
+
+
+def test_a_reset_out_of_reach_below_melting_says_so():
+    """A 30 um latch (design2's r - di needs the same 25 um at its stiff tip): the V-beam cannot
+    expand so far below melting, so the floor is infinite and the plastic onset unknown."""
+    from latchopt.actuators.reset import temperature_limit
+
+    d = SensorDesign.named("design2").replace(ll=30e-6)
+    c = reset_check(d, "vbeam-thesis", mu=0.3)
+    assert c.limited_by == "model" and c.min_peak_any_drive == math.inf and c.above_plastic_onset is None
+    assert "no drive reaches its stroke below the melting point" in c.summary()
+    act = VBeamActuator()
+    assert act.expansion_for("100uN", "28um") == act.expansion_for(100e-6, 28e-6)
+    with pytest.raises(InputError, match="force = '100um' is a length"):
+        act.expansion_for("100um", "28um")
+    assert temperature_limit(" Plastic-Onset ") == PLASTIC_LIMIT
+    with pytest.raises(InputError, match="not above the ambient 900 K"):
+        temperature_limit("plastic-onset", ambient=900.0)
+    with pytest.raises(InputError, match=r"bare number of kelvin \(900\)"):
+        temperature_limit("900K")

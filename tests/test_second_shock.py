@@ -173,7 +173,7 @@ def test_a_rated_second_shock_is_a_constraint_in_units_of_the_window(tmp_path):
 def test_a_required_second_shock_needs_its_rating(tmp_path):
     from latchopt.errors import SpecError
 
-    with pytest.raises(SpecError, match=r"required = true needs the rated shock: rated_g = 50.0"):
+    with pytest.raises(SpecError, match=r"required = true needs a rated shock above 0 \(rated_g = 0\)"):
         _device_spec(tmp_path, "[second_shock]\nrequired = true\n")
     with pytest.raises(SpecError, match="second_shock.rated_g"):
         _device_spec(tmp_path, "[second_shock]\nrated_g = -1.0\n")

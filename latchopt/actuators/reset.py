@@ -30,7 +30,10 @@ A.2.5 ``shock_final``:
   P a^2 (3 ll - a) / (6 EI) - F ll^3 / (3 EI) (the standard cantilever formulas, superposed);
   the tip must move by the deflection d, so P = (kl d + F) 2 ll^3 / (a^2 (3 ll - a)), kl = 3 EI /
   ll^3, and the push point moves by P a^3 / (3 EI) - F a^2 (3 ll - a) / (6 EI). Nearer the anchor
-  the push needs more force over a shorter stroke; at the tip both reduce to kl d + F and d.
+  the push needs more force; its stroke is shorter where the latch's own stiffness dominates the
+  need (Design 2: 17 um at 300 um against 25 um at the tip), longer where the friction does (the
+  Table 4.4 latch, kl 0.1 N/m: 64 um there), since the catch's friction then bends the latch
+  back against the push. At the tip both reduce to kl d + F and d.
 * **Actuator.** Both thesis actuators are linear springs loaded by a thermal force: at travel s
   the available force is ``blocked - k_act s`` (the load line of Eq 3.4; Section 3.2.1). The
   rotational actuator (Section 2.2, 4.8) gives blocked = torque / r2 and k_act = k_theta / r2^2
@@ -162,9 +165,15 @@ def temperature_limit(value: Any, *, name: str = "peak_temperature_limit", ambie
     """A peak-temperature limit (K) from a name of :data:`TEMPERATURE_LIMITS` or a temperature
     above ``ambient`` up to silicon's melting point (a bare number is K)."""
     if isinstance(value, str) and value.strip().lower() in TEMPERATURE_LIMITS:
-        return TEMPERATURE_LIMITS[value.strip().lower()]
+        limit = TEMPERATURE_LIMITS[value.strip().lower()]
+        if not limit > ambient:
+            raise error(f"{name} = {show(value)} ({limit:g} K) is not above the ambient {ambient:g} K")
+        return limit
     if isinstance(value, str) and not any(c.isdigit() for c in value):
         raise error(f"{name} = {show(value)}: give a temperature in K or one of {', '.join(TEMPERATURE_LIMITS)}")
+    if isinstance(value, str) and value.strip().endswith("K"):
+        raise error(f"{name} = {show(value)}: give the temperature as a bare number of kelvin "
+                    f"({value.strip()[:-1].strip()}) or one of {', '.join(TEMPERATURE_LIMITS)}")
     return check_number(name, value, lo=ambient, lo_open=True, hi=MELTING_LIMIT, error=error)
 
 
@@ -178,7 +187,7 @@ def reset_requirement(design: SensorDesign, mu: Any = 0.3, *, gap: Any = RESET_G
 
     ``mu`` (-) is the friction coefficient at the catch (0.3: the thesis' nominal value, Sections
     4.5-4.6), ``gap`` (m) the actuator-latch gap (3 um, Section 2.1), ``push_point`` (m) where
-    the actuator pushes, from the latch's anchor, 0 < a <= ll (None: the tip; module
+    the actuator pushes, from the latch's anchor, wl <= a <= ll (None: the tip; module
     docstring). The lumped parameters are the as-built ones (:meth:`SensorDesign.lumped`, so
     ``etch_bias`` thins the latch).
     """
@@ -187,7 +196,8 @@ def reset_requirement(design: SensorDesign, mu: Any = 0.3, *, gap: Any = RESET_G
     mu = _check_mu(mu)
     gap = check_number("gap", gap, lo=0.0, hi=1e-3, dimension="length")
     ll = design.ll
-    a = ll if push_point is None else check_number("push_point", push_point, lo=0.0, lo_open=True, hi=ll,
+    # nearer the anchor than a latch width the push is no point load on a slender beam
+    a = ll if push_point is None else check_number("push_point", push_point, lo=design.wl, hi=ll,
                                                    dimension="length")
     lp = design.lumped()
     deflection = lp.r - lp.di  # A.2.2 latchfr: 2 r cos(theta) - r - di at theta = 0 (y = ybar)
@@ -330,8 +340,8 @@ class ResetCheck:
     peak_temperature_limit (K), current_limit (A or None), power_limit (W or None), check_buckling
     min_peak_any_drive : V-beam: the lowest peak temperature (K) at which any drive (any heat
         path, any pulse) can deliver the reset, the uniform beam of
-        :meth:`VBeamActuator.uniform_temperature_for` at the expansion the reset needs; NaN for
-        the rotational actuator
+        :meth:`VBeamActuator.uniform_temperature_for` at the expansion the reset needs (inf: not
+        below the melting point); NaN for the rotational actuator
     """
 
     requirement: ResetRequirement
@@ -352,11 +362,12 @@ class ResetCheck:
     min_peak_any_drive: float = math.nan
 
     @property
-    def above_plastic_onset(self) -> bool:
+    def above_plastic_onset(self) -> bool | None:
         """The peak at ``min_current`` passes 823.15 K, the ~550 C onset of plastic deformation
         (Section 4.8): a warning, the verdict's limit only with ``peak_temperature_limit``
-        ``"plastic-onset"``."""
-        return self.min_peak_temperature > PLASTIC_LIMIT
+        ``"plastic-onset"``. None when no current delivers the reset."""
+        peak = self.min_peak_temperature
+        return None if math.isnan(peak) else peak > PLASTIC_LIMIT
 
     @property
     def min_power(self) -> float:
@@ -402,6 +413,8 @@ class ResetCheck:
             notes.append(f"peak above the ~550 C onset of plastic deformation ({PLASTIC_LIMIT:g} K, Section 4.8)")
         if math.isfinite(self.min_peak_any_drive):
             notes.append(f"no drive resets it below {self.min_peak_any_drive:.0f} K peak")
+        elif self.min_peak_any_drive == math.inf:
+            notes.append("no drive reaches its stroke below the melting point")
         tail = f" [{'; '.join(notes)}]" if notes else ""
         return f"{name}: {verdict}; {drive}; reset_margin {self.reset_margin:+.3f}{tail}"
 

@@ -508,15 +508,15 @@ class VBeamActuator:
         """The half-beam expansion (m, Eq 4.62) at which the actuator pushes ``force`` (N) at the
         stroke ``travel`` (m): the load line (Eq 3.4) blocked = force + n k travel, and the
         blocked force n 2 E A delta / (L/2) sin(theta) (Eq 4.64) solved for delta."""
-        force = check_number("force", force, lo=0.0)
-        travel = check_number("travel", travel, lo=0.0, dimension="length")
+        force = check_number("force", force, lo=0.0, dimension="force")
+        travel = check_number("travel", travel, lo=0.0, hi=self.length, dimension="length")
         blocked = force + self.total_stiffness * travel
         return blocked * self.segment_length / (2 * self.n_beams * self.youngs_modulus * self.area
                                                 * math.sin(self.angle))
 
     def uniform_temperature_for(self, expansion: Any) -> float:
         """The uniform beam temperature (K) whose Eq 4.62 expansion is ``expansion`` (m):
-        alpha(T) (T - T_inf) L/2 = expansion; the melting point if even that is short.
+        alpha(T) (T - T_inf) L/2 = expansion; inf if even the melting point is short of it.
 
         It bounds the peak temperature of *any* drive from below, whatever the heat path and
         the pulse: Eq 4.62 is the integral of f(T) = alpha(T) (T - T_inf) over the half-beam,
@@ -534,8 +534,8 @@ class VBeamActuator:
 
         if delta == 0.0:
             return T_inf
-        if f(SILICON_MELTING_POINT) < 0:
-            return SILICON_MELTING_POINT
+        if f(SILICON_MELTING_POINT) < 0:  # no beam below melting expands so far
+            return math.inf
         return float(brentq(f, T_inf, SILICON_MELTING_POINT, xtol=1e-9))
 
     def _operating_point(self, current: float, k_load: float, sol: ThermalSolution) -> VBeamOperatingPoint:

@@ -348,7 +348,7 @@ def cmd_reset(args) -> int:
     )
     from .common import read_design
 
-    names = args.actuator or list(ACTUATORS)
+    names = [n.strip().lower() for n in args.actuator] if args.actuator else list(ACTUATORS)
     for i, name in enumerate(names):
         if name not in ACTUATORS:
             raise UserError(f"--actuator = {show(name)}: choose one of {', '.join(ACTUATORS)}")
@@ -376,8 +376,8 @@ def cmd_reset(args) -> int:
 
     push = None
     if args.push_point is not None:
-        push = check_number("--push-point", args.push_point, lo=0.0, lo_open=True, hi=design.ll, dimension="length",
-                            error=UserError)
+        push = check_number("--push-point", args.push_point, lo=design.wl, hi=design.ll, dimension="length",
+                            error=UserError)  # from a latch width to the tip (reset_requirement)
     checks = [reset_check(design, actuator(n), mu=mu, peak_temperature_limit=limit, push_point=push,
                           check_buckling=not args.no_buckling_check) for n in names]
     if args.json:
@@ -398,8 +398,9 @@ def cmd_reset(args) -> int:
              f"{push * 1e6:g} um from its anchor (tip deflection {req.deflection * 1e6:.1f} um)")
     lines = [f"{args.design} at mu {mu:g}: a reset pushes each latch {where} {req.travel * 1e6:.1f} um (the "
              f"{req.gap * 1e6:g} um gap + {req.push_deflection * 1e6:.1f} um deflection) with {req.force * 1e6:.1f} uN "
-             f"(latch {req.latch_force * 1e6:.1f} uN + friction {req.friction_force * 1e6:.1f} uN on a "
-             f"{req.preload * 1e6:.1f} uN preload)",
+             f"(latch {req.latch_force * 1e6:.1f} uN + friction {req.friction_force * 1e6:.1f} uN"
+             + ("" if push is None else f", both at the push point (the friction at the tip: "
+                f"{req.mu * req.preload * 1e6:.1f} uN)") + f" on a {req.preload * 1e6:.1f} uN preload)",
              f"  limits: peak temperature {limit:g} K" + (f" ({limit_name})" if limit_name else "")
              + ("" if args.no_buckling_check else ", Euler buckling")]
     lines += [f"  {n}: {c.summary()}" for n, c in zip(names, checks, strict=True)]

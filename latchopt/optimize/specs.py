@@ -536,8 +536,11 @@ def _reset(where: str, data: dict, objectives: tuple[str, ...], mu: tuple[float,
     from ..actuators.reset import TEMPERATURE_LIMITS
 
     named = table.get("peak_temperature_limit")
-    if isinstance(named, str) and named in TEMPERATURE_LIMITS:  # a named limit is its temperature (K)
-        table = {**table, "peak_temperature_limit": TEMPERATURE_LIMITS[named]}
+    if isinstance(named, str):  # a named limit is its temperature (K); a number is written bare
+        if named.strip().lower() not in TEMPERATURE_LIMITS:
+            raise SpecError(f"{where}: reset.peak_temperature_limit = {show(named)}: give a temperature in K (a bare "
+                            f"number) or one of {', '.join(TEMPERATURE_LIMITS)}")
+        table = {**table, "peak_temperature_limit": TEMPERATURE_LIMITS[named.strip().lower()]}
     out = {}
     for key in PROBLEM_KEYS:
         if key.section == "reset":
@@ -563,7 +566,8 @@ def _second_shock(where: str, data: dict, objectives: tuple[str, ...]) -> dict:
         return {}
     out = {key.name: _problem_key(where, table, key.path) for key in PROBLEM_KEYS if key.section == "second_shock"}
     if out["required"] and not out["rated_g"] > 0:
-        raise SpecError(f"{where}: [second_shock] required = true needs the rated shock: rated_g = 50.0 (g)")
+        raise SpecError(f"{where}: [second_shock] required = true needs a rated shock above 0 (rated_g = "
+                        f"{show(out['rated_g'])}): give rated_g in g, e.g. the threshold target")
     return out
 
 

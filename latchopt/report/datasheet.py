@@ -147,7 +147,9 @@ def datasheet(design: SensorDesign, target: Target, progress: Callable[[str], No
     for name in ACTUATORS:
         c = reset_check(design, name, mu=mu_max)
         resets[name] = {"resettable": c.resettable, "limited_by": c.limited_by, "min_current_A": c.min_current,
-                        "min_peak_temperature_K": c.min_peak_temperature}
+                        "min_peak_temperature_K": c.min_peak_temperature,
+                        "peak_temperature_limit_K": c.peak_temperature_limit,
+                        "above_plastic_onset": c.above_plastic_onset}
     sheet["reset"] = resets
     return sheet
 
@@ -211,7 +213,12 @@ def summary_lines(sheet: dict, target: Target) -> list[str]:
     for name, r in sheet["reset"].items():
         verdict = "resettable" if r["resettable"] else f"not resettable ({r['limited_by']})"
         cur = r["min_current_A"]
-        lines.append(f"reset by {name}: {verdict}" + (f", {cur * 1e3:.1f} mA" if math.isfinite(cur) else ""))
+        peak = r.get("min_peak_temperature_K", math.nan)
+        lines.append(f"reset by {name}: {verdict}" + (f", {cur * 1e3:.1f} mA, {peak:.0f} K peak" if math.isfinite(cur)
+                                                       else "")
+                     + f" (limits: peak {r.get('peak_temperature_limit_K', math.nan):g} K, buckling"
+                     + ("; above the ~550 C onset of plastic deformation" if r.get("above_plastic_onset") else "")
+                     + ")")
     return lines
 
 
