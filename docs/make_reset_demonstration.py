@@ -85,6 +85,18 @@ def main() -> None:
                        f"{c.min_peak_temperature:.0f} K", f"{c.min_peak_any_drive:.0f} K",
                        "yes" if c.resettable else f"no ({c.limited_by})",
                        "yes" if onset.resettable else f"no ({onset.limited_by})"))
+    from latchopt.actuators.transient import first_mode_rate, pulsed_reset
+
+    tau = 1.0 / first_mode_rate(fit)
+    held = reset_check(d2, fit, mu=0.3)
+    held_default = reset_check(d2, base, mu=0.3)
+    pulses = []
+    for width in (10e-3, 3e-3, 1e-3, 0.3e-3):
+        r, r0 = pulsed_reset(held, width), pulsed_reset(held_default, width)
+        pulses.append((f"{width * 1e3:g} ms", f"{r.current * 1e3:.1f} mA", f"{r.peak_temperature:.0f} K",
+                       f"{r0.current * 1e3:.1f} mA", f"{r0.peak_temperature:.0f} K"))
+    near = reset_check(d2, base, mu=0.3, push_point=0.8 * d2.ll)
+    near_short, near_long = pulsed_reset(near, 0.1e-3), pulsed_reset(near, 0.32e-3)
     floor = needs[0].min_peak_any_drive
     req = needs[0].requirement
     expansion = base.expansion_for(req.force, req.travel)
@@ -226,6 +238,35 @@ def main() -> None:
         "A push point short of the tip would lower the model's 114 mA below the demonstrated 108 mA and",
         "bring the peak under 823 K. The demonstration does not say where the actuator pushed, so the push",
         "point is not fitted to it: the tip stays the default, the bound the catch's geometry sets.",
+        "",
+        "## A pulsed reset",
+        "",
+        "Section 2.1.1's remedy for overheating is \"a reset signal with a defined pulsewidth\". The transient",
+        "model (`latchopt.actuators.transient`: the heat equation behind Eq 4.55 on the same grid, backward",
+        "Euler, silicon's specific heat from ref [63]) gives the current whose pulse reaches the reset's",
+        "expansion at its end, and the peak then (`reset --pulse-width 1ms`). The beam's slowest thermal mode",
+        f"decays in {tau * 1e3:.2f} ms (conduction to the anchors and the gap; the thesis measured 270-350 Hz",
+        "cut-offs for its rotational actuators, Fig 3.40). Design 2, mu 0.3, at the tip:",
+        "",
+        "| pulse | current (fitted rho0) | peak at its end | current (A.2.1 rho0 5e-5) | peak at its end |",
+        "|---|---|---|---|---|",
+        f"| held | {held.min_current * 1e3:.1f} mA | {held.min_peak_temperature:.0f} K | "
+        f"{held_default.min_current * 1e3:.1f} mA | {held_default.min_peak_temperature:.0f} K |",
+    ]
+    lines += ["| " + " | ".join(r) + " |" for r in pulses]
+    lines += [
+        "",
+        "A shorter pulse needs more current and ends cooler, toward the floor of any drive (897 K), never",
+        "below it: pulsing cannot keep this reset under 823 K. Pushed at 0.8 ll (A.2.1 rho0; floor"
+        f" {near.min_peak_any_drive:.0f} K) a 0.1 ms pulse would end at {near_short.peak_temperature:.0f} K,"
+        " but that is shorter than ~10 periods of",
+        "the latch (31 us for Design 2), where the model's quasi-static push no longer holds (`reset` says",
+        f"so); a 0.32 ms pulse ends at {near_long.peak_temperature:.0f} K.",
+        "With A.2.1's resistivity a 1 ms pulse needs about the demonstrated 108 mA; that is not a fit (the",
+        "demonstration's pulse width is not given) and its voltage is not the 15 V.",
+    ]
+    lines += [
+        "",
     ]
     Path(__file__).with_name("reset-demonstration.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

@@ -280,3 +280,20 @@ def test_a_bad_reset_temperature_limit_in_a_spec_is_one_line(tmp_path, value, fr
     with pytest.raises(SpecError) as info:
         load_problem(p)
     assert "\n" not in str(info.value) and fragment in str(info.value) and "p.toml" in str(info.value), str(info.value)
+
+
+def test_the_reset_command_gives_a_pulsed_reset():
+    from conftest import cli_forked
+
+    r = cli_forked("reset", "--actuator", "vbeam-thesis", "--pulse-width", "1ms", "--json")
+    assert r.returncode == 0, r.stderr
+    pulse = json.loads(r.stdout)[0]["pulse"]
+    assert pulse["quasi_static"] and pulse["resettable"] and pulse["width_s"] == 1e-3
+    assert pulse["floor_K"] < pulse["peak_temperature_K"] < pulse["steady_peak_temperature_K"]
+    assert pulse["current_A"] > pulse["steady_current_A"]
+    r = cli_forked("reset", "--actuator", "vbeam-thesis", "--pulse-width", "20us")
+    assert r.returncode == 0 and "shorter than 10 periods of the latch" in r.stdout, r.stdout
+    for bad, fragment in ((["--pulse-width", "1um"], "is a length"), (["--pulse-width", "0"], "outside"),
+                          (["--actuator", "rotational-thesis", "--pulse-width", "1ms"], "modelled for the V-beam")):
+        r = cli_forked("reset", *bad)
+        assert r.returncode == 2 and r.stderr.count("\n") == 1 and fragment in r.stderr, r.stderr

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import sys
 from typing import Any
 
@@ -378,8 +379,16 @@ def cmd_reset(args) -> int:
     if args.push_point is not None:
         push = check_number("--push-point", args.push_point, lo=design.wl, hi=design.ll, dimension="length",
                             error=UserError)  # from a latch width to the tip (reset_requirement)
+    width = None
+    if args.pulse_width is not None:
+        width = check_number("--pulse-width", args.pulse_width, lo=1e-7, hi=1.0, dimension="time", error=UserError)
+        if "vbeam-thesis" not in names:
+            raise UserError(f"--pulse-width: a pulsed reset is modelled for the V-beam; --actuator {' '.join(names)} "
+                            "has none")
     checks = [reset_check(design, actuator(n), mu=mu, peak_temperature_limit=limit, push_point=push,
                           check_buckling=not args.no_buckling_check) for n in names]
+    pulsed = {n: _pulsed(c, width, limit, design) for n, c in zip(names, checks, strict=True)
+              if width is not None and c.kind == "vbeam"}
     if args.json:
         emit(json.dumps(json_ready([{"design": args.design, "actuator": n, "resettable": c.resettable,
                           "limited_by": c.limited_by, "reset_margin": c.reset_margin,
@@ -390,6 +399,7 @@ def cmd_reset(args) -> int:
                           "peak_temperature_limit": limit_name or "custom",
                           "above_plastic_onset": c.above_plastic_onset,
                           "min_peak_any_drive_K": c.min_peak_any_drive,
+                          **({"pulse": pulsed[n]} if n in pulsed else {}),
                           "requirement": asdict(c.requirement)}
                          for n, c in zip(names, checks, strict=True)]), default=float, allow_nan=False))
         return 0
@@ -404,8 +414,49 @@ def cmd_reset(args) -> int:
              f"  limits: peak temperature {limit:g} K" + (f" ({limit_name})" if limit_name else "")
              + ("" if args.no_buckling_check else ", Euler buckling")]
     lines += [f"  {n}: {c.summary()}" for n, c in zip(names, checks, strict=True)]
+    for n, r in pulsed.items():
+        assert width is not None
+        head = f"  {n}, a {width * 1e3:g} ms pulse: "
+        if r["current_A"] is None:
+            lines.append(head + r["why"])
+            continue
+        verdict = "resettable" if r["resettable"] else f"not resettable ({r['limited_by']})"
+        lines.append(head + f"{verdict}; {r['current_A'] * 1e3:.2f} mA, peak {r['peak_temperature_K']:.0f} K at its "
+                     f"end (held: {r['steady_current_A'] * 1e3:.2f} mA, {r['steady_peak_temperature_K']:.0f} K; no "
+                     f"drive below {r['floor_K']:.0f} K)")
+        if not r["quasi_static"]:
+            lines.append(f"    note: the pulse is shorter than {QUASI_STATIC_PERIODS:g} periods of the latch "
+                         f"({r['latch_period_s'] * 1e6:.0f} us each): its inertia, not modelled, matters")
     emit(*lines)
     return 0
+
+
+#: a pulse this many latch periods long pushes the latch quasi-statically, as the model assumes
+QUASI_STATIC_PERIODS = 10.0
+
+
+def _pulsed(check, width: float, limit: float, design) -> dict:
+    """The reset of a V-beam check by a pulse of ``width`` (s), against the peak limit (K); the
+    mechanics at the end of the stroke are those of the held reset (the same expansion), so its
+    buckling verdict carries over."""
+    from ..actuators.transient import pulsed_reset
+    from ..errors import LatchoptError
+
+    lp = design.lumped()
+    period = 2 * math.pi * math.sqrt(lp.m / lp.kl)  # the latch's lateral period (A.2.5 freql)
+    base = {"width_s": width, "steady_current_A": check.min_current,
+            "steady_peak_temperature_K": check.min_peak_temperature, "floor_K": check.min_peak_any_drive,
+            "latch_period_s": period, "quasi_static": width >= QUASI_STATIC_PERIODS * period}
+    if not math.isfinite(check.min_current):
+        return {**base, "current_A": None, "why": "no current delivers the reset (held or pulsed)"}
+    try:
+        r = pulsed_reset(check, width)
+    except LatchoptError as exc:
+        return {**base, "current_A": None, "why": str(exc)}
+    limited = ("peak_temperature_limit" if r.peak_temperature > limit
+               else "buckling" if check.check_buckling and check.buckling_ratio > 1 else "")
+    return {**base, "current_A": r.current, "peak_temperature_K": r.peak_temperature, "resettable": limited == "",
+            "limited_by": limited}
 
 
 def add_commands(sub) -> None:
@@ -448,6 +499,9 @@ def add_commands(sub) -> None:
                         "limits of its thermal actuators are melting, buckling and fracture, Sections 3.3, 4.8.1) "
                         "or 'plastic-onset' (823.15 K, ~550 C, Section 4.8; contradicted by the thesis' own "
                         "V-beam resets, docs/reset-demonstration.md) [melting]")
+    p.add_argument("--pulse-width", default=None, metavar="TIME",
+                   help="V-beam: also the reset by a current pulse of this width (e.g. 1ms): its current and the "
+                        "peak at its end (latchopt.actuators.transient)")
     p.add_argument("--push-point", default=None, metavar="LENGTH",
                    help="where the actuator pushes the latch, from its anchor (e.g. 300um) [the tip]")
     p.add_argument("--no-buckling-check", action="store_true",
