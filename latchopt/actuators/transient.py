@@ -44,11 +44,6 @@ from scipy.optimize import brentq
 from ..errors import InputError
 from ..units import check_number, show
 from .materials import (
-    ATMOSPHERE,
-    air_conductivity,
-    gas_conduction_factor,
-    shape_factor,
-    silicon_conductivity,
     silicon_expansion,
 )
 from .vbeam import SILICON_MELTING_POINT, VBeamActuator
@@ -87,14 +82,6 @@ class TransientSolution:
     temperatures: np.ndarray  # K at the last time
 
 
-def _properties(act: VBeamActuator, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    ks = silicon_conductivity(T)
-    q = shape_factor(act.width, act.height, act.gap) * air_conductivity(T) / (act.gap * act.height)
-    if act.pressure != ATMOSPHERE:
-        q = q * gas_conduction_factor(T, act.pressure, act.gap)
-    return ks, q
-
-
 def _expansion(act: VBeamActuator, x: np.ndarray, rises: np.ndarray) -> float:
     temps = act.ambient_temperature + rises
     alpha = (silicon_expansion(temps) if act.expansion_coefficient is None
@@ -124,7 +111,7 @@ def transient(act: VBeamActuator, current_per_beam: Any, duration: Any, *, steps
         old, guess = rise, rise
         for _ in range(_MAX_ITERATIONS):
             T = T_inf + guess
-            ks, q = _properties(act, T)
+            ks, q = act.heat_paths(T)
             capacity = SILICON_DENSITY * silicon_specific_heat(T) / dt
             bands = np.zeros((3, n))
             bands[1] = 2 * ks / dx**2 + q + capacity
@@ -157,7 +144,7 @@ def first_mode_rate(act: VBeamActuator) -> float:
     to the anchor in the half-beam's first mode, sin(pi x / L) (a fixed anchor and an adiabatic
     apex), plus the air gap's loss, (k_s (pi / L)^2 + q) / (rho_m c)."""
     T = np.array([act.ambient_temperature])
-    ks, q = _properties(act, T)
+    ks, q = act.heat_paths(T)
     c = SILICON_DENSITY * float(silicon_specific_heat(T)[0])
     return float((ks[0] * (math.pi / act.length) ** 2 + q[0]) / c)
 

@@ -414,6 +414,16 @@ class VBeamActuator:
         return euler_buckling_load(self.length, self.width, self.height, self.youngs_modulus)
 
     # ---- electro-thermal ---------------------------------------------------------------------
+    def heat_paths(self, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """At the node temperatures ``T`` (K): the silicon's conductivity k_s (W/m K, Eq 4.59) and
+        the air gap's loss per kelvin and unit volume q = S k_a / (g h) (W/m^3 K, Eq 4.55, 4.58,
+        4.60), scaled for a rarefied gas (:func:`~.materials.gas_conduction_factor`)."""
+        ks = silicon_conductivity(T)
+        q = shape_factor(self.width, self.height, self.gap) * air_conductivity(T) / (self.gap * self.height)
+        if self.pressure != ATMOSPHERE:  # rarefied gas in the gap (materials.gas_conduction_factor)
+            q = q * gas_conduction_factor(T, self.pressure, self.gap)
+        return ks, q
+
     def thermal(self, current_per_beam: Any, *, elements: int = 200) -> ThermalSolution:
         """Steady temperature of one beam carrying ``current_per_beam`` (A), Eq 4.55-4.62.
 
@@ -430,16 +440,12 @@ class VBeamActuator:
         dx = half / n
         x = np.linspace(0.0, half, n + 1)
         J = i_beam / self.area
-        S = shape_factor(self.width, self.height, self.gap)
         rise = np.zeros(n)  # unknowns T - T_inf at x[1:]; the anchor node is held at T_inf
         iterations = 0
         while True:
             iterations += 1
             T = T_inf + rise
-            ks = silicon_conductivity(T)
-            q = S * air_conductivity(T) / (self.gap * self.height)  # Eq 4.55 loss per kelvin
-            if self.pressure != ATMOSPHERE:  # rarefied gas in the gap (materials.gas_conduction_factor)
-                q = q * gas_conduction_factor(T, self.pressure, self.gap)
+            ks, q = self.heat_paths(T)
             rho = self.resistivity + self.resistivity_tc * rise
             bands = np.zeros((3, n))
             bands[1] = 2 * ks / dx**2 + q
