@@ -417,3 +417,43 @@ def test_the_archived_die_reassembles_byte_for_byte_and_checks_on_two_axes_misal
     assert doc["all_in_bins"] <= before["all_in_bins"] and "angle" in doc["parts"]
     assert 0 < doc["parts"]["angle"]["threshold_sigma_pct"] < 2.0  # ~ sigma^2 / sqrt 2 = 0.54 % of 1 / cos
     assert len(list(copy.glob("ladder.old-*.csv"))) == 1  # the first outputs are kept, not overwritten
+
+
+def test_the_die_mask_draws_every_level_and_turns_the_second_axis(tmp_path):
+    """write_mask: one cell per level pre-compensated by b0 / 2 per edge, which the mask's own
+    model check measures back as the as-built design; the y copies are the same cells turned."""
+    import gdstk
+
+    from latchopt.die.check import write_mask
+    from latchopt.mask.check import compare, measure
+    from latchopt.mask.geometry import draw_sensor
+
+    check = _toy_check(tmp_path, 0.5)
+    two = dataclasses.replace(check, spec=dataclasses.replace(check.spec, axes=("x", "y")))
+    path, old, cells = write_mask(two, tmp_path / "die.gds")
+    assert old is None and cells == ["L50g", "L100g", "L50g_Y", "L100g_Y"]
+    lib = gdstk.read_gds(str(path))
+    top = next(c for c in lib.top_level())
+    refs = {r.cell.name: r for r in top.references}
+    assert sorted(r.cell.name for r in top.references) == ["L100g", "L100g", "L50g", "L50g"]
+    assert sorted(round(r.rotation, 9) for r in top.references) == [0, 0, round(math.pi / 2, 9), round(math.pi / 2, 9)]
+    cell = next(c for c in lib.cells if c.name == "L50g")
+    c = two.levels[0]
+    design = SensorDesign.named("design2").with_material(two.spec.material).replace(
+        **{v: getattr(c, v) for v in LADDER_VARIABLES}, etch_bias=two.spec.scatter.bias_mean)
+    drawing = draw_sensor(design, design.etch_bias / 2)
+    rows = compare(measure(cell, design, drawing.bias), design, drawing.grid_sites,
+                   drawing.grid_sites - len(drawing.holes))
+    assert rows and all(r.ok for r in rows), [r for r in rows if not r.ok]
+    assert refs  # the references carry their cells
+    # a second mask sets the first aside, nothing is lost
+    first = path.read_bytes()
+    _, old, _ = write_mask(check, tmp_path / "die.gds")
+    assert old is not None and old.read_bytes() == first and old.name.startswith("die.old-")
+
+
+def test_a_bad_mask_path_is_refused_before_anything_runs(tmp_path):
+    p = _spec(tmp_path, "levels_g = [50, 100]")
+    r = cli_forked("ladder", str(p), "--mask", str(tmp_path / "die.png"))
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "--mask" in r.stderr, r.stderr
+    assert sorted(q.name for q in tmp_path.iterdir()) == ["ladder.toml"]

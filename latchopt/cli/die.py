@@ -1,7 +1,7 @@
 """``ladder``: a die of sensors at a ladder of thresholds, from its spec to a checked die.
 
     python -m latchopt ladder runs/ladder-25-400/ladder.toml [--generations N] [--n-jobs N]
-        [--fresh] [--json]
+        [--fresh] [--json] [--mask DIE.gds]
 
 For each level it writes ``DIR/level-<L>g/problem.toml`` and ``run.toml`` (DIR is the ladder
 spec's folder) and runs that level's robust search into ``DIR/level-<L>g/run/``, an archive
@@ -21,7 +21,7 @@ from pathlib import Path
 
 from ..errors import LatchoptError
 from ..units import show_path
-from .common import ProgressLine, UserError, emit, json_ready
+from .common import ProgressLine, UserError, check_plot_path, emit, json_ready
 
 __all__ = ["add_commands"]
 
@@ -36,6 +36,10 @@ def add_commands(sub) -> None:
     p.add_argument("--assemble-only", action="store_true",
                    help="do not search: assemble and check the die from the levels' archives as they are")
     p.add_argument("--json", action="store_true", help="print the die's table as JSON")
+    p.add_argument("--mask", default=None, metavar="FILE.gds",
+                   help="also the checked die as a GDSII mask: every level's sensor side by side, the second "
+                        "axis turned by 90 deg, pre-compensated for the expected bias (an existing file is set "
+                        "aside)")
     p.set_defaults(func=cmd_ladder)
 
 
@@ -93,6 +97,7 @@ def cmd_ladder(args) -> int:
     from .runs import cmd_run
 
     spec = load_ladder(args.spec)
+    mask = check_plot_path("--mask", args.mask, ("gds",)) if args.mask is not None else None
     for option in ("generations", "n_jobs"):
         value = getattr(args, option)
         if value is not None and not (isinstance(value, int) and 1 <= value <= 10_000):
@@ -121,10 +126,21 @@ def cmd_ladder(args) -> int:
     line = ProgressLine(out)
     result = assemble(spec, [d for _, d in paths], progress=lambda s: line(f"[{spec.name}] {s}"))
     line.done(f"[{spec.name}] die assembled and checked in {time.perf_counter() - start:.0f} s")
+    mask_line = None
+    if mask is not None:
+        from ..die.check import write_mask
+        from ..mask.export import DRCError
+
+        try:
+            written, old, cells = write_mask(result, Path(mask))
+        except DRCError as exc:
+            raise UserError(f"--mask: {exc}") from None
+        mask_line = (f"  mask: {show_path(str(written))} (cells {', '.join(cells)}; top cell DIE)"
+                     + (f"; the previous one kept as {old.name}" if old is not None else ""))
     if args.json:
         emit(json.dumps(json_ready(result.to_dict()), indent=2, default=float, allow_nan=False))
         return 0
-    emit(*result.summary_lines())
+    emit(*result.summary_lines(), *([mask_line] if mask_line else []))
     return 0
 
 

@@ -463,6 +463,32 @@ def assemble(spec: LadderSpec, run_dirs: list[Path], *, progress: Callable[[str]
 
 #: the die's outputs beside its spec
 OUTPUTS = ("ladder.csv", "ladder.json", "bands.png", "front.png")
+
+
+def write_mask(result: DieCheck, path: Path) -> tuple[Path, Path | None, list[str]]:
+    """The checked die as a GDSII mask (:mod:`latchopt.mask`): each level's sensor drawn with the
+    per-edge pre-compensation b0 / 2 (so its lines are drawn at the widths the searches varied,
+    and etch to the as-built ones the model simulated), placed side by side, the second axis'
+    copies turned by 90 degrees. The design-rule check must pass (a :class:`~latchopt.mask.export.
+    DRCError` otherwise, nothing written). An existing file at ``path`` is first set aside.
+    Returns the path, where the old file went (or None) and the cell names."""
+    from ..mask.export import export
+    from ..mask.geometry import draw_sensor
+
+    spec = result.spec
+    b0 = spec.scatter.bias_mean
+    base = SensorDesign.named("design2").with_material(spec.material)
+    drawings = {}
+    for c in result.levels:
+        design = base.replace(**{v: getattr(c, v) for v in LADDER_VARIABLES}, etch_bias=b0)
+        drawings[f"L{c.level_g:g}g".replace(".", "p")] = draw_sensor(design, b0 / 2)
+    rotated = {f"{name}_Y": name for name in drawings} if "y" in spec.axes else {}
+    stamp = pd.Timestamp.now(tz="UTC").strftime("%Y%m%d-%H%M%S")
+    tmp = path.with_name(f".{path.name}.new")
+    export(drawings, tmp, rotated=rotated)  # DRC first: a violation writes nothing
+    old = _set_aside(path, stamp) if path.exists() else None
+    tmp.replace(path)
+    return path, old, [*drawings, *rotated]
 _LOCK_TRIES, _LOCK_WAIT = 300, 0.2  # s: how long a write waits for another process's
 
 

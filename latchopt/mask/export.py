@@ -14,6 +14,7 @@ a failed write leaves no partial file either.
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 from dataclasses import dataclass
@@ -49,16 +50,19 @@ def _layer_map(layers: dict[str, Layer]) -> list[str]:
 
 
 def build_library(drawings: dict[str, SensorDrawing], top: str = "DIE",
-                  layers: dict[str, Layer] | None = None) -> gdstk.Library:
+                  layers: dict[str, Layer] | None = None, rotated: dict[str, str] | None = None) -> gdstk.Library:
     """A library of one cell per drawing (named by its key) and a die cell ``top`` placing them
     side by side, ringed by the bond ring (layer ``bondring``) and outlined by the cleave
-    streets (layer ``streets``); ``layers`` is the layer map (default :data:`LAYERS`)."""
+    streets (layer ``streets``); ``layers`` is the layer map (default :data:`LAYERS`).
+    ``rotated`` maps a name to a drawing's key: that cell placed again, turned by 90 degrees
+    (a sensor of the second axis, Section 2.1.1)."""
     layers = layers if layers is not None else LAYERS
     lib = gdstk.Library(name="latchopt", unit=UM, precision=GRID)
     die = gdstk.Cell(top)
     x = 0.0
     boxes = []
     margin = ring = 0.0
+    cells = {}
     for name, drawing in drawings.items():
         cell = drawing.cell(name, layers)
         lib.add(cell)
@@ -68,10 +72,18 @@ def build_library(drawings: dict[str, SensorDrawing], top: str = "DIE",
         notes = layers["notes"]
         for i, text in enumerate(drawing.describe()):  # the design, as text in the sensor's cell
             cell.add(gdstk.Label(text, (x0, y0 - 40.0 * (i + 1)), layer=notes.layer, texttype=notes.datatype))
-        die.add(gdstk.Reference(cell, (x - x0, 0.0)))
+        cells[name] = cell
+    placements = [(name, cells[name], 0.0) for name in drawings]
+    placements += [(name, cells[of], math.pi / 2) for name, of in (rotated or {}).items()]
+    for name, cell, angle in placements:
+        ref = gdstk.Reference(cell, (0.0, 0.0), rotation=angle)
+        (x0, y0), (x1, y1) = ref.bounding_box()
+        ref.origin = (x - x0, 0.0)
+        die.add(ref)
         boxes.append((x, y0, x + x1 - x0, y1))
-        x += x1 - x0 + drawing.params.die_margin / UM
-        margin, ring = drawing.params.die_margin / UM, drawing.params.ring_width / UM
+        params = drawings[name if name in drawings else (rotated or {})[name]].params
+        x += x1 - x0 + params.die_margin / UM
+        margin, ring = params.die_margin / UM, params.ring_width / UM
     if boxes:
         bx0, by0 = min(b[0] for b in boxes) - margin, min(b[1] for b in boxes) - margin
         bx1, by1 = max(b[2] for b in boxes) + margin, max(b[3] for b in boxes) + margin
@@ -90,7 +102,8 @@ def build_library(drawings: dict[str, SensorDrawing], top: str = "DIE",
 
 
 def export(drawings: dict[str, SensorDrawing], path: str | Path, *, rules: DesignRules | None = None,
-           force: bool = False, layers: dict[str, Layer] | None = None) -> ExportResult:
+           force: bool = False, layers: dict[str, Layer] | None = None,
+           rotated: dict[str, str] | None = None) -> ExportResult:
     """Check every drawing against ``rules``, then write the GDSII file ``path``.
 
     A violation raises :class:`DRCError` (one line: the count, the first one with its
@@ -102,7 +115,7 @@ def export(drawings: dict[str, SensorDrawing], path: str | Path, *, rules: Desig
         first = violations[0]
         raise DRCError(f"design-rule check: {len(violations)} violation(s), the first {first}; "
                        f"nothing written to {path} (--force writes it anyway)", violations)
-    lib = build_library(drawings, layers=layers)
+    lib = build_library(drawings, layers=layers, rotated=rotated)
     target = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.absolute().parent)
     os.close(fd)
