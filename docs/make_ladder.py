@@ -250,7 +250,8 @@ def main() -> None:
         "",
         "`python -m latchopt ladder SPEC` runs every level's search not yet done and then assembles the die; "
         "`--generations N` (or a larger `[search] generations`) extends every level, `--fresh` starts them over "
-        "(old results moved aside), `--assemble-only` re-assembles from the archives, `--json` prints the die. "
+        "(old results moved aside), `--assemble-only` re-assembles from the archives, `--json` prints the die, "
+        "`--mask DIE.gds` also writes the checked die as a GDSII mask. "
         "A level's search is an archive like any other (`show`, `verify`, `report` take `DIR/level-<L>g/run`). "
         "An output that would change (ladder.csv, ladder.json, bands.png, front.png) is first kept as "
         "`<name>.old-<UTC time>`. The table's columns: the bin after the guard bands; the design (drawn, "
@@ -266,6 +267,15 @@ def main() -> None:
         *_table(five),
         "",
         "![bands against bins](../runs/ladder-25-400/bands.png)",
+        "",
+        "The die as a mask, `python -m latchopt ladder runs/ladder-25-400/ladder.toml --assemble-only --mask "
+        "runs/ladder-25-400/die.gds`: each level's sensor drawn with the per-edge pre-compensation b0 / 2 = "
+        f"{s['bias_mean'] * 1e6 / 2:g} µm (its lines at the searched drawn widths, etching to the as-built ones the "
+        "model simulated), side by side in one DIE cell with the bond ring and streets of `latchopt.mask`; the "
+        "design-rule check passes (with `axes = [\"x\", \"y\"]` each sensor is placed again, turned by 90°). "
+        "The picture is `latchopt.mask.render.render_die` of that file:",
+        "",
+        "![the 5-level die](ladder-die-25-400.png)",
         "",
         "`tests/test_ladder.py::test_the_archived_ladder_re_evaluates_and_its_bands_do_not_overlap` re-evaluates "
         "the 50 and 100 g levels of this table and checks that their bands are as recorded, inside their bins, "
@@ -374,6 +384,10 @@ def main() -> None:
         "15°), and a problem spec may minimise `cross_axis` (T(5°)/T(0) − 1, at least 1/cos 5° − 1 = 0.38 %).",
         "",
     ]
+    from latchopt.mask.render import render_die
+
+    render_die(ROOT / "runs" / "ladder-25-400" / "die.gds", ROOT / "docs" / "ladder-die-25-400.png",
+               title="ladder-25-400: the checked die (runs/ladder-25-400/die.gds)")
     (ROOT / "docs" / "ladder.md").write_text("\n".join(text))
     print("wrote docs/ladder.md")
 

@@ -39,3 +39,44 @@ def render(drawing: SensorDrawing, path: str | Path, title: str = "", dpi: int =
     fig.savefig(out, dpi=dpi)
     plt.close(fig)
     return out
+
+
+def render_die(gds: str | Path, path: str | Path, title: str = "", dpi: int = 110) -> Path:
+    """Draw the top cell of the GDSII file ``gds`` (a die of :func:`~.export.build_library`) to
+    ``path``: the device layer filled, the metal in gold, the bond ring and the streets outlined."""
+    import gdstk
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Polygon as Patch
+
+    from .geometry import LAYERS
+
+    top = gdstk.read_gds(str(gds)).top_level()[0]
+    style = {LAYERS["device"].layer: dict(facecolor="0.35", edgecolor="none"),
+             LAYERS["pad"].layer: dict(facecolor="goldenrod", edgecolor="none"),
+             LAYERS["contact"].layer: dict(facecolor="goldenrod", edgecolor="none", alpha=0.6),
+             LAYERS["bondring"].layer: dict(facecolor="none", edgecolor="tab:orange", lw=0.6),
+             LAYERS["streets"].layer: dict(facecolor="none", edgecolor="tab:blue", lw=0.6)}
+    (x0, y0), (x1, y1) = top.bounding_box()
+    fig, ax = plt.subplots(figsize=(min(14.0, 3.0 + 9.0 * (x1 - x0) / max(y1 - y0, 1.0) / 3.0), 4.2))
+    for p in top.get_polygons():
+        if p.layer in style:
+            ax.add_patch(Patch(p.points, closed=True, **style[p.layer]))
+    for ref in top.references:
+        (a, b), (c, d) = ref.bounding_box()
+        turned = " (turned 90°)" if abs(ref.rotation) > 1e-9 else ""
+        ax.text(0.5 * (a + c), d + 60, f"{ref.cell.name}{turned}", ha="center", va="bottom", fontsize=7)
+    pad = 0.02 * max(x1 - x0, y1 - y0)
+    ax.set_xlim(x0 - pad, x1 + pad)
+    ax.set_ylim(y0 - pad, y1 + pad + 300)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (um)")
+    ax.set_ylabel("y (um)")
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    out = Path(path)
+    fig.savefig(out, dpi=dpi)
+    plt.close(fig)
+    return out
