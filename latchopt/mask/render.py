@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from .geometry import SensorDrawing
 
@@ -30,9 +31,16 @@ def render(drawing: SensorDrawing, path: str | Path, title: str = "", dpi: int =
     seen = dict(zip(labels, handles, strict=True))
     ax.legend(seen.values(), seen.keys(), loc="upper right", fontsize=8)
     ax.autoscale()
+    return _save(fig, ax, path, title, dpi, "y (um), the sensing axis")
+
+
+def _save(fig, ax, path: str | Path, title: str, dpi: int, ylabel: str) -> Path:
+    """Equal axes in um, the title, and the figure written to ``path`` (its format from the extension)."""
+    import matplotlib.pyplot as plt
+
     ax.set_aspect("equal")
     ax.set_xlabel("x (um)")
-    ax.set_ylabel("y (um), the sensing axis")
+    ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
     out = Path(path)
@@ -53,13 +61,17 @@ def render_die(gds: str | Path, path: str | Path, title: str = "", dpi: int = 11
 
     from .geometry import LAYERS
 
-    top = gdstk.read_gds(str(gds)).top_level()[0]
-    style = {LAYERS["device"].layer: dict(facecolor="0.35", edgecolor="none"),
-             LAYERS["pad"].layer: dict(facecolor="goldenrod", edgecolor="none"),
-             LAYERS["contact"].layer: dict(facecolor="goldenrod", edgecolor="none", alpha=0.6),
-             LAYERS["bondring"].layer: dict(facecolor="none", edgecolor="tab:orange", lw=0.6),
-             LAYERS["streets"].layer: dict(facecolor="none", edgecolor="tab:blue", lw=0.6)}
-    (x0, y0), (x1, y1) = top.bounding_box()
+    top = next(c for c in gdstk.read_gds(str(gds)).top_level() if isinstance(c, gdstk.Cell))
+    style: dict[int, dict[str, Any]] = {
+        LAYERS["device"].layer: dict(facecolor="0.35", edgecolor="none"),
+        LAYERS["pad"].layer: dict(facecolor="goldenrod", edgecolor="none"),
+        LAYERS["contact"].layer: dict(facecolor="goldenrod", edgecolor="none", alpha=0.6),
+        LAYERS["bondring"].layer: dict(facecolor="none", edgecolor="tab:orange", lw=0.6),
+        LAYERS["streets"].layer: dict(facecolor="none", edgecolor="tab:blue", lw=0.6)}
+    box = top.bounding_box()
+    if box is None:
+        raise ValueError(f"{gds}: its top cell {top.name} is empty")
+    (x0, y0), (x1, y1) = box
     fig, ax = plt.subplots(figsize=(min(14.0, 3.0 + 9.0 * (x1 - x0) / max(y1 - y0, 1.0) / 3.0), 4.2))
     for p in top.get_polygons():
         if p.layer in style:
@@ -71,12 +83,4 @@ def render_die(gds: str | Path, path: str | Path, title: str = "", dpi: int = 11
     pad = 0.02 * max(x1 - x0, y1 - y0)
     ax.set_xlim(x0 - pad, x1 + pad)
     ax.set_ylim(y0 - pad, y1 + pad + 300)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (um)")
-    ax.set_ylabel("y (um)")
-    ax.set_title(title, fontsize=9)
-    fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out, dpi=dpi)
-    plt.close(fig)
-    return out
+    return _save(fig, ax, path, title, dpi, "y (um)")
