@@ -244,7 +244,7 @@ def main() -> None:
         "| `[scatter] angle_sigma` | the die's in-plane misalignment to the shock's axis, shared by its sensors "
         "(an angle: \"2deg\", at most 10deg) | 0 |",
         "| `axes` | `[\"x\"]`, or `[\"x\", \"y\"]`: every level also rotated by 90 deg for the second axis "
-        "(Section 2.1.1) | [\"x\"] |",
+        "(Section 2.1.1); a top-level key, so it goes above the first `[table]` | [\"x\"] |",
         "| `[search] pop_size, generations, seed, n_jobs` | each level's NSGA-II | 20, 10, 1, 2 |",
         "| `[levels.<L>] Lf, Wf, Hm, wl, ll` | a level's own box, [low, high] lengths | Table 4.3 |",
         "",
@@ -273,7 +273,9 @@ def main() -> None:
         f"{s['bias_mean'] * 1e6 / 2:g} µm (its lines at the searched drawn widths, etching to the as-built ones the "
         "model simulated), side by side in one DIE cell with the bond ring and streets of `latchopt.mask`; the "
         "design-rule check passes (with `axes = [\"x\", \"y\"]` each sensor is placed again, turned by 90°). "
-        "The picture is `latchopt.mask.render.render_die` of that file:",
+        "The file holds one cell per level, `L<level>g` (`L25g` ... `L400g`); a second axis' copies are "
+        "the same cells placed again turned by 90° (listed as `L<level>g_Y`). The picture is "
+        "`latchopt.mask.render.render_die` of that file:",
         "",
         "![the 5-level die](ladder-die-25-400.png)",
         "",

@@ -405,12 +405,12 @@ def cmd_reset(args) -> int:
         return 0
     req = checks[0].requirement
     where = ("at its tip" if push is None else
-             f"{push * 1e6:g} um from its anchor (tip deflection {req.deflection * 1e6:.1f} um)")
+             f"{push * 1e6:g} um from its anchor, for a tip deflection of {req.deflection * 1e6:.1f} um,")
     lines = [f"{args.design} at mu {mu:g}: a reset pushes each latch {where} {req.travel * 1e6:.1f} um (the "
              f"{req.gap * 1e6:g} um gap + {req.push_deflection * 1e6:.1f} um deflection) with {req.force * 1e6:.1f} uN "
              f"(latch {req.latch_force * 1e6:.1f} uN + friction {req.friction_force * 1e6:.1f} uN"
-             + ("" if push is None else f", both at the push point (the friction at the tip: "
-                f"{req.mu * req.preload * 1e6:.1f} uN)") + f" on a {req.preload * 1e6:.1f} uN preload)",
+             + ("" if push is None else f", both as pushed here; {req.mu * req.preload * 1e6:.1f} uN of friction "
+                "at the tip") + f"; a {req.preload * 1e6:.1f} uN preload)",
              f"  limits: peak temperature {limit:g} K" + (f" ({limit_name})" if limit_name else "")
              + ("" if args.no_buckling_check else ", Euler buckling")]
     lines += [f"  {n}: {c.summary()}" for n, c in zip(names, checks, strict=True)]

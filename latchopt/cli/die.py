@@ -135,8 +135,11 @@ def cmd_ladder(args) -> int:
             written, old, cells = write_mask(result, Path(mask))
         except DRCError as exc:
             raise UserError(f"--mask: {exc}") from None
-        mask_line = (f"  mask: {show_path(str(written))} (cells {', '.join(cells)}; top cell DIE)"
-                     + (f"; the previous one kept as {old.name}" if old is not None else ""))
+        turned = [c for c in cells if c.endswith("_Y")]
+        mask_line = (f"  mask: {show_path(str(written))}, design-rule check passed: cells "
+                     f"{', '.join(c for c in cells if c not in turned)} in the top cell DIE"
+                     + (f", each placed again turned by 90 deg ({', '.join(turned)})" if turned else "")
+                     + (f"; the previous file kept as {old.name}" if old is not None else ""))
     if args.json:
         emit(json.dumps(json_ready(result.to_dict()), indent=2, default=float, allow_nan=False))
         return 0

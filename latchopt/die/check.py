@@ -216,7 +216,8 @@ class DieCheck:
     def summary_lines(self) -> list[str]:
         s = self.spec.scatter
         axes = f" on {len(self.spec.axes)} axes (each level also rotated by 90 deg)" if len(self.spec.axes) > 1 else ""
-        tilt = f"; the die at +- {math.degrees(s.angle_sigma):g} deg to the shock" if s.angle_sigma else ""
+        tilt = (f"; the die misaligned to the shock by sigma {math.degrees(s.angle_sigma):g} deg" if s.angle_sigma
+                else "")
         out = [f"\n[{self.spec.name}] {self.spec.sensors} sensors{axes}, {self.footprint_mm2:.3f} mm^2 together "
                f"(die {self.chosen + 1} of a {len(self.front)}-die front); bias {s.bias_mean * 1e6:g} um "
                f"+- {s.die_sigma * 1e6:g} um die to die, +- {s.within_sigma * 1e6:g} um within a die; "
