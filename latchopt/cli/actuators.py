@@ -487,7 +487,8 @@ def add_commands(sub) -> None:
 
     p = sub.add_parser("reset", help="can the thesis' reset actuators reset this sensor? (Sections 2.1-2.2)")
     p.add_argument("--design", default="design2",
-                   help="named design (design1, design2, table4.4, ga-best, hybrid-friction-thesis) or a TOML file")
+                   help="named design (design1, design2, table4.4, ga-best, hybrid-friction-thesis) or a TOML file "
+                        "[design2]")
     p.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a design field (repeatable)")
     p.add_argument("--material", default=None, metavar="thesis-optimisation|silicon-110",
                    help="a material preset for the sensor, before --set [the design's own]")
