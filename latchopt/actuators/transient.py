@@ -43,10 +43,7 @@ from scipy.optimize import brentq
 
 from ..errors import InputError
 from ..units import check_number, show
-from .materials import (
-    silicon_expansion,
-)
-from .vbeam import SILICON_MELTING_POINT, VBeamActuator
+from .vbeam import SILICON_MELTING_POINT, VBeamActuator, conduction_bands
 
 __all__ = ["SILICON_DENSITY", "silicon_specific_heat", "TransientSolution", "transient", "pulse_width_for",
            "current_for_pulse", "first_mode_rate", "PulsedReset", "pulsed_reset"]
@@ -83,10 +80,8 @@ class TransientSolution:
 
 
 def _expansion(act: VBeamActuator, x: np.ndarray, rises: np.ndarray) -> float:
-    temps = act.ambient_temperature + rises
-    alpha = (silicon_expansion(temps) if act.expansion_coefficient is None
-             else np.full_like(temps, act.expansion_coefficient))
-    return float(np.trapezoid(alpha * rises, x))
+    """Eq 4.62, as :meth:`VBeamActuator.thermal` takes it."""
+    return float(np.trapezoid(act.expansion_coefficient_at(act.ambient_temperature + rises) * rises, x))
 
 
 def transient(act: VBeamActuator, current_per_beam: Any, duration: Any, *, steps: int = 400, elements: int = 200,
@@ -113,11 +108,8 @@ def transient(act: VBeamActuator, current_per_beam: Any, duration: Any, *, steps
             T = T_inf + guess
             ks, q = act.heat_paths(T)
             capacity = SILICON_DENSITY * silicon_specific_heat(T) / dt
-            bands = np.zeros((3, n))
-            bands[1] = 2 * ks / dx**2 + q + capacity
-            bands[0, 1:] = -ks[:-1] / dx**2
-            bands[2, :-1] = -ks[1:] / dx**2
-            bands[2, -2] = -2 * ks[-1] / dx**2  # apex: mirror node, dT/dx = 0
+            bands = conduction_bands(ks, q, dx)
+            bands[1] += capacity  # backward Euler: rho_m c / dt on the diagonal
             source = J2 * (act.resistivity + act.resistivity_tc * guess) + capacity * old
             new = solve_banded((1, 1), bands, source)
             if not np.all(np.isfinite(new)) or T_inf + float(np.max(new)) >= SILICON_MELTING_POINT:

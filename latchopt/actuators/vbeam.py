@@ -77,6 +77,7 @@ __all__ = [
     "shape_factor",
     "TABLE_4_5",
     "SILICON_MELTING_POINT",
+    "conduction_bands",
 ]
 
 #: Table 4.5, the parameters of the Fig 4.28 FEA and calculations (SI): load P, span L,
@@ -265,6 +266,19 @@ class VBeamOperatingPoint:
         return dataclasses.asdict(self)
 
 
+def conduction_bands(ks: np.ndarray, q: np.ndarray, dx: float) -> np.ndarray:
+    """The banded matrix (scipy.linalg.solve_banded's (1, 1) layout) of Eq 4.61 on the half-beam's
+    nodes 1..n: conduction k_i (T_{i-1} - 2 T_i + T_{i+1}) / dx^2 with the anchor node held and a
+    mirror node at the adiabatic apex, plus the air gap's loss q on the diagonal (1/m^2 W/m K)."""
+    n = ks.shape[0]
+    bands = np.zeros((3, n))
+    bands[1] = 2 * ks / dx**2 + q
+    bands[0, 1:] = -ks[:-1] / dx**2  # upper: row j, column j + 1
+    bands[2, :-1] = -ks[1:] / dx**2  # lower: row j + 1, column j
+    bands[2, -2] = -2 * ks[-1] / dx**2  # apex: mirror node, dT/dx = 0
+    return bands
+
+
 # ---- the actuator ---------------------------------------------------------------------------------
 _LENGTH_HI = 1.0  # m
 _FLOOR = 1e-9  # m, as latchopt.model.design
@@ -414,6 +428,13 @@ class VBeamActuator:
         return euler_buckling_load(self.length, self.width, self.height, self.youngs_modulus)
 
     # ---- electro-thermal ---------------------------------------------------------------------
+    def expansion_coefficient_at(self, T: np.ndarray) -> np.ndarray:
+        """alpha (1/K) at the node temperatures ``T``: Eq 4.63, or the fixed
+        ``expansion_coefficient``."""
+        if self.expansion_coefficient is None:
+            return silicon_expansion(T)
+        return np.full_like(T, self.expansion_coefficient)
+
     def heat_paths(self, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """At the node temperatures ``T`` (K): the silicon's conductivity k_s (W/m K, Eq 4.59) and
         the air gap's loss per kelvin and unit volume q = S k_a / (g h) (W/m^3 K, Eq 4.55, 4.58,
@@ -447,11 +468,7 @@ class VBeamActuator:
             T = T_inf + rise
             ks, q = self.heat_paths(T)
             rho = self.resistivity + self.resistivity_tc * rise
-            bands = np.zeros((3, n))
-            bands[1] = 2 * ks / dx**2 + q
-            bands[0, 1:] = -ks[:-1] / dx**2  # upper: row j, column j + 1
-            bands[2, :-1] = -ks[1:] / dx**2  # lower: row j + 1, column j
-            bands[2, -2] = -2 * ks[-1] / dx**2  # apex: mirror node, dT/dx = 0
+            bands = conduction_bands(ks, q, dx)
             new_rise = solve_banded((1, 1), bands, J**2 * rho)  # Eq 4.61 in T - T_inf
             hot = not np.all(np.isfinite(new_rise)) or T_inf + float(np.max(new_rise)) >= SILICON_MELTING_POINT
             change = float(np.max(np.abs(new_rise - rise))) if not hot else math.inf
@@ -465,9 +482,7 @@ class VBeamActuator:
                 break
         rises = np.concatenate(([0.0], rise))
         temps = T_inf + rises
-        alpha = (silicon_expansion(temps) if self.expansion_coefficient is None
-                 else np.full_like(temps, self.expansion_coefficient))
-        expansion = float(np.trapezoid(alpha * rises, x))  # Eq 4.62
+        expansion = float(np.trapezoid(self.expansion_coefficient_at(temps) * rises, x))  # Eq 4.62
         rho_t = self.resistivity + self.resistivity_tc * rises
         resistance = 2 * float(np.trapezoid(rho_t, x)) / self.area  # both halves
         return ThermalSolution(
@@ -534,9 +549,7 @@ class VBeamActuator:
         T_inf, half = self.ambient_temperature, self.segment_length
 
         def f(T: float) -> float:
-            alpha = (float(silicon_expansion(np.array([T]))[0]) if self.expansion_coefficient is None
-                     else self.expansion_coefficient)
-            return alpha * (T - T_inf) * half - delta
+            return float(self.expansion_coefficient_at(np.array([T]))[0]) * (T - T_inf) * half - delta
 
         if delta == 0.0:
             return T_inf
