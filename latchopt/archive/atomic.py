@@ -14,7 +14,7 @@ from typing import Callable
 
 import pandas as pd
 
-__all__ = ["atomic_write_bytes", "atomic_write_parquet", "dated_name"]
+__all__ = ["atomic_write_bytes", "atomic_write_parquet", "dated_name", "set_aside_file"]
 
 
 def dated_name(path: Path, why: str) -> Path:
@@ -27,6 +27,28 @@ def dated_name(path: Path, why: str) -> Path:
         target = path.with_name(f"{path.name}.{why}-{stamp}-{n}")
         n += 1
     return target
+
+
+def set_aside_file(path: Path, stamp: str, why: str = "old") -> Path:
+    """Move the file ``path`` to ``<stem>.<why>-<stamp>[-n]<suffix>`` (the suffix kept, so it
+    still opens as what it is), a name not yet taken: hard-linked first, which never replaces a
+    file (two processes setting aside at once keep both), then unlinked. Returns the new path."""
+    n = 0
+    while True:
+        aside = path.with_name(f"{path.stem}.{why}-{stamp}{f'-{n}' if n else ''}{path.suffix}")
+        try:
+            os.link(path, aside)
+        except FileExistsError:
+            n += 1
+            continue
+        except OSError:  # no hard links on this file system: a rename, the name checked just before
+            if aside.exists():
+                n += 1
+                continue
+            os.rename(path, aside)
+            return aside
+        path.unlink()
+        return aside
 
 
 def atomic_write_bytes(path: Path, data: bytes, fault: Callable[[str], None] | None = None) -> None:

@@ -473,48 +473,22 @@ def write_mask(result: DieCheck, path: Path) -> tuple[Path, Path | None, list[st
     copies turned by 90 degrees. The design-rule check must pass (a :class:`~latchopt.mask.export.
     DRCError` otherwise, nothing written). An existing file at ``path`` is first set aside.
     Returns the path, where the old file went (or None) and the cell names."""
+    from ..archive.atomic import set_aside_file
     from ..mask.export import export
     from ..mask.geometry import draw_sensor
 
     spec = result.spec
-    b0 = spec.scatter.bias_mean
-    base = SensorDesign.named("design2").with_material(spec.material)
-    drawings = {}
-    for c in result.levels:
-        design = base.replace(**{v: getattr(c, v) for v in LADDER_VARIABLES}, etch_bias=b0)
-        drawings[f"L{c.level_g:g}g".replace(".", "p")] = draw_sensor(design, b0 / 2)
+    drawings = {f"L{c.level_g:g}g".replace(".", "p"):
+                draw_sensor(_design(spec, {v: getattr(c, v) for v in LADDER_VARIABLES}), spec.scatter.bias_mean / 2)
+                for c in result.levels}
     rotated = {f"{name}_Y": name for name in drawings} if "y" in spec.axes else {}
     stamp = pd.Timestamp.now(tz="UTC").strftime("%Y%m%d-%H%M%S")
     tmp = path.with_name(f".{path.name}.new")
     export(drawings, tmp, rotated=rotated)  # DRC first: a violation writes nothing
-    old = _set_aside(path, stamp) if path.exists() else None
+    old = set_aside_file(path, stamp) if path.exists() else None
     tmp.replace(path)
     return path, old, [*drawings, *rotated]
 _LOCK_TRIES, _LOCK_WAIT = 300, 0.2  # s: how long a write waits for another process's
-
-
-def _set_aside(path: Path, stamp: str) -> Path:
-    """Move ``path`` to ``<stem>.old-<stamp>[-n]<suffix>``, a name not yet taken: hard-linked
-    first (which never replaces a file), then unlinked."""
-    import os
-
-    n = 0
-    while True:
-        tail = f"-{n}" if n else ""
-        aside = path.with_name(f"{path.stem}.old-{stamp}{tail}{path.suffix}")
-        try:
-            os.link(path, aside)
-        except FileExistsError:
-            n += 1
-            continue
-        except OSError:  # no hard links on this file system: a rename, the name checked just before
-            if aside.exists():
-                n += 1
-                continue
-            os.rename(path, aside)
-            return aside
-        path.unlink()
-        return aside
 
 
 def _write(result: DieCheck) -> list[Path]:
@@ -523,7 +497,7 @@ def _write(result: DieCheck) -> list[Path]:
     import io
     import json
 
-    from ..archive.atomic import atomic_write_bytes
+    from ..archive.atomic import atomic_write_bytes, set_aside_file
     from ..units import json_ready
     from .plots import plot_bands, plot_die_front
 
@@ -553,7 +527,7 @@ def _write(result: DieCheck) -> list[Path]:
         for name in OUTPUTS:
             path = folder / name
             if path.is_file() and path.read_bytes() != data[name]:
-                moved.append(_set_aside(path, stamp))
+                moved.append(set_aside_file(path, stamp))
             if not path.exists():
                 atomic_write_bytes(path, data[name])
     finally:
