@@ -114,6 +114,9 @@ def test_the_current_for_a_pulse_is_the_inverse_of_its_width(need):
     r = pulsed_reset(check, 1e-3)
     assert r.current == pytest.approx(current) and r.steady_current == check.min_current < r.current
     assert r.floor < r.peak_temperature < r.steady_peak_temperature
+    assert r.resettable  # the default limit, melting; under the 823 K plastic onset it is not
+    onset = reset_check(SensorDesign.named("design2"), FITTED, mu=0.3, peak_temperature_limit="plastic-onset")
+    assert pulsed_reset(onset, 1e-3).limited_by == "peak_temperature_limit"
 
 
 @pytest.mark.parametrize("call, name", [

@@ -205,7 +205,10 @@ def current_for_pulse(act: VBeamActuator, width: Any, expansion: Any, *, steps: 
 @dataclass(frozen=True)
 class PulsedReset:
     """A reset by a current pulse of ``width`` (s): the current (A) and the hottest node at the end
-    of the pulse (K), beside the steady reset's current and peak and the floor of any drive (K)."""
+    of the pulse (K), beside the steady reset's current and peak and the floor of any drive (K);
+    the verdict under the check's limits: the peak at the pulse's end against its peak limit,
+    then (with its buckling check) the Euler load, which is the held reset's (the same expansion
+    at the end of the stroke, so the same forces)."""
 
     width: float
     current: float
@@ -213,6 +216,11 @@ class PulsedReset:
     steady_current: float
     steady_peak_temperature: float
     floor: float
+    limited_by: str = ""
+
+    @property
+    def resettable(self) -> bool:
+        return self.limited_by == ""
 
 
 def pulsed_reset(check, width: Any, *, steps: int = 400) -> PulsedReset:
@@ -224,5 +232,7 @@ def pulsed_reset(check, width: Any, *, steps: int = 400) -> PulsedReset:
     req = check.requirement
     need = act.expansion_for(req.force, req.travel)
     current, peak = current_for_pulse(act, width, need, steps=steps)
+    limited = ("peak_temperature_limit" if peak > check.peak_temperature_limit
+               else "buckling" if check.check_buckling and check.buckling_ratio > 1 else "")
     return PulsedReset(float(width), current, peak, check.min_current, check.min_peak_temperature,
-                       check.min_peak_any_drive)
+                       check.min_peak_any_drive, limited)

@@ -387,7 +387,7 @@ def cmd_reset(args) -> int:
                             "has none")
     checks = [reset_check(design, actuator(n), mu=mu, peak_temperature_limit=limit, push_point=push,
                           check_buckling=not args.no_buckling_check) for n in names]
-    pulsed = {n: _pulsed(c, width, limit, design) for n, c in zip(names, checks, strict=True)
+    pulsed = {n: _pulsed(c, width, design) for n, c in zip(names, checks, strict=True)
               if width is not None and c.kind == "vbeam"}
     if args.json:
         emit(json.dumps(json_ready([{"design": args.design, "actuator": n, "resettable": c.resettable,
@@ -435,10 +435,9 @@ def cmd_reset(args) -> int:
 QUASI_STATIC_PERIODS = 10.0
 
 
-def _pulsed(check, width: float, limit: float, design) -> dict:
-    """The reset of a V-beam check by a pulse of ``width`` (s), against the peak limit (K); the
-    mechanics at the end of the stroke are those of the held reset (the same expansion), so its
-    buckling verdict carries over."""
+def _pulsed(check, width: float, design) -> dict:
+    """The reset of a V-beam check by a pulse of ``width`` (s), under the check's limits
+    (:func:`latchopt.actuators.transient.pulsed_reset`), with the latch's quasi-static flag."""
     from ..actuators.transient import pulsed_reset
     from ..errors import LatchoptError
 
@@ -453,10 +452,8 @@ def _pulsed(check, width: float, limit: float, design) -> dict:
         r = pulsed_reset(check, width)
     except LatchoptError as exc:
         return {**base, "current_A": None, "why": str(exc)}
-    limited = ("peak_temperature_limit" if r.peak_temperature > limit
-               else "buckling" if check.check_buckling and check.buckling_ratio > 1 else "")
-    return {**base, "current_A": r.current, "peak_temperature_K": r.peak_temperature, "resettable": limited == "",
-            "limited_by": limited}
+    return {**base, "current_A": r.current, "peak_temperature_K": r.peak_temperature, "resettable": r.resettable,
+            "limited_by": r.limited_by}
 
 
 def add_commands(sub) -> None:
