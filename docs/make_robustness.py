@@ -25,6 +25,7 @@ sys.path.insert(0, str(ROOT))
 import pandas as pd  # noqa: E402
 
 from latchopt import SensorDesign, latch_threshold  # noqa: E402
+from latchopt.fab.contour import latch_yield_contour  # noqa: E402
 from latchopt.fab.robust import latch_yield, latch_yield_surface  # noqa: E402
 from latchopt.optimize.specs import load_problem  # noqa: E402
 
@@ -33,6 +34,35 @@ MUS = (0.3, 0.6)
 VARIABLES = ("Lf", "Wf", "Hm", "wl", "ll")
 FRESH_SAMPLES, FRESH_SEED = 256, 2
 ROBUST_MAX_S = 0.05
+#: the dense reference: exact thresholds at this many biases (evenly over the 0.1-99.9 % quantiles)
+#: x friction values (evenly over the wafer's range), a bicubic spline, 2**20 Sobol points
+DENSE_BIASES, DENSE_MUS, DENSE_POINTS = 17, 5, 2**20
+
+
+def _dense_yield(design: SensorDesign, scatter, target: float, window: float) -> tuple[float, int]:
+    """The yield through a dense grid of exact thresholds (an independent check of the
+    estimators, not one of them): (Y, simulations); the mass outside the grid's biases (0.2 %)
+    counts as out of the window."""
+    import numpy as np
+    from scipy.interpolate import RectBivariateSpline
+    from scipy.stats import qmc, truncnorm
+
+    a = (0.0 - scatter.bias_mean) / scatter.bias_sigma
+    ends = truncnorm.ppf([0.001, 0.999], a, np.inf, loc=scatter.bias_mean, scale=scatter.bias_sigma)
+    bs = np.linspace(*ends, DENSE_BIASES)
+    mus = np.linspace(scatter.mu_low, scatter.mu_high, DENSE_MUS)
+    grid = np.empty((bs.size, mus.size))
+    sims = 0
+    for j, m in enumerate(mus):
+        for i, b in enumerate(bs):
+            r = latch_threshold(design.replace(etch_bias=float(b)), float(m), method="matched")
+            grid[i, j], sims = r.threshold_g, sims + r.simulations
+    u = qmc.Sobol(d=2, scramble=True, seed=7).random_base2(DENSE_POINTS.bit_length() - 1)
+    b = truncnorm.ppf(u[:, 0], a, np.inf, loc=scatter.bias_mean, scale=scatter.bias_sigma)
+    t = RectBivariateSpline(bs, mus, grid, kx=3, ky=3)(b, scatter.mu_low + u[:, 1] * (scatter.mu_high - scatter.mu_low),
+                                                        grid=False)
+    inside = (b >= ends[0]) & (b <= ends[1]) & (t >= target - window) & (t <= target + window)
+    return float(inside.mean()), sims
 
 
 def _from_result(run: str, pick=None) -> tuple[SensorDesign, str]:
@@ -64,7 +94,8 @@ def main() -> None:
     assert scatter is not None
     fresh = replace(scatter, samples=FRESH_SAMPLES, seed=FRESH_SEED)
     head = ["design"] + [f"T b={b:g} µm µ={m:g}" for b in BIASES_UM for m in MUS] + [
-        f"yield ({scatter.samples} samples)", f"yield ({FRESH_SAMPLES} fresh)", "yield (surface)"]
+        f"yield ({scatter.samples} samples)", f"yield ({FRESH_SAMPLES} fresh)", "yield (surface)",
+        "yield (contour)", "yield (dense grid)"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     sources = []
     for label, (design, source) in designs.items():
@@ -83,6 +114,11 @@ def main() -> None:
         y = latch_yield_surface(design, scatter, wafer.target_g, wafer.yield_window_g)
         agree = "" if abs(y.value - fresh_y.value) <= y.stderr + 2 * fresh_y.stderr else " **disagrees**"
         cells.append(f"{y.value:.3f} ± {y.stderr:.3f} ({y.simulations} sims){agree}")
+        y = latch_yield_contour(design, scatter, wafer.target_g, wafer.yield_window_g)
+        dense, dense_sims = _dense_yield(design, scatter, wafer.target_g, wafer.yield_window_g)
+        agree = "" if abs(y.value - fresh_y.value) <= y.stderr + 2 * fresh_y.stderr else " **disagrees**"
+        cells.append(f"{y.value:.4f} ± {y.stderr:.4f} ({y.simulations} sims){agree}")
+        cells.append(f"{dense:.4f} ({dense_sims} sims)")
         lines.append("| " + " | ".join(cells) + " |")
         geo = ", ".join(f"{v} {getattr(design, v) * 1e6:.4g} µm" for v in VARIABLES)
         sources.append(f"- {label}: {geo} ({source})")
@@ -98,8 +134,14 @@ def main() -> None:
         "latch_yield_surface): 21 exact thresholds at 7 bias quantiles x 3 friction values, a spline over (b, µ) "
         "integrated over 16384 wafer points; its ± is a stated error, the wafer probability of the points the "
         "spline cannot classify for sure (within the difference to a coarser spline of a window edge) plus the "
-        "QMC error; '**disagrees**' marks a surface yield farther from the 256-sample count than that error plus "
-        "twice the count's.",
+        "QMC error. Yield (contour): `fab.yield.estimator = \"contour\"` (latchopt/fab/contour.py, the "
+        "estimator of the yield-100g archive): the window's two contours T(b) = 95 g and 105 g in the etch bias, "
+        "each bracketed to 2 nm by a 2DOF run that does not latch and one that does, guided by the 1DOF model, at 3 "
+        "Gauss-Legendre friction nodes; its ± is a stated error, half the wafer mass between the brackets' ends plus "
+        "the quadrature's error estimated on the 1DOF guide. '**disagrees**' marks a surface or contour yield "
+        "farther from the 256-sample count than its error plus twice the count's. Yield (dense grid): an independent "
+        f"check, not an estimator: exact thresholds at {DENSE_BIASES} biases (0.1-99.9 % quantiles) x {DENSE_MUS} "
+        f"friction values, a bicubic spline over them, {DENSE_POINTS} Sobol points.",
         "",
         *lines,
         "",

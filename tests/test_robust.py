@@ -293,15 +293,22 @@ ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
 
 
 @pytest.mark.skipif(not (ROOT / "runs" / "yield-100g" / "result.csv").is_file(), reason="no yield-100g archive")
-def test_the_archived_yield_is_reproduced_to_the_last_digit():
+def test_the_archived_yield_is_reproduced_within_its_stated_error():
+    """The archive's estimator ("contour") again on its optimum. Each estimate lies within its
+    stated error of the true yield, so two differ by at most the sum (on the machine that wrote
+    the archive they are the same to the last digit; another CPU may move a guide's last bits)."""
     import pandas as pd
 
+    from latchopt.fab.contour import latch_yield_contour
+
     spec = load_run("yield-100g", ROOT).problem
+    assert spec.yield_estimator == "contour"
     row = pd.read_csv(ROOT / "runs" / "yield-100g" / "result.csv").iloc[0]
     design = SensorDesign.from_dict({v: float(row[v]) for v in spec.variables}, base=spec.base_design())
-    y = latch_yield(design, spec.scatter, spec.target_g, spec.yield_window_g, pulse=spec.pulses()[0],
-                    criterion=spec.criterion)
-    assert y.value == row["yield"] and y.stderr == row["yield_stderr"]
+    y = latch_yield_contour(design, spec.scatter, spec.target_g, spec.yield_window_g, pulse=spec.pulses()[0],
+                            criterion=spec.criterion, max_g=spec.max_g)
+    assert abs(y.value - row["yield"]) <= y.stderr + row["yield_stderr"]
+    assert 0 < row["yield_stderr"] <= 0.02
 
 
 @pytest.mark.skipif(not (ROOT / "runs" / "nsga2-robust" / "result.csv").is_file(), reason="no nsga2-robust archive")

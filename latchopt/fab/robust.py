@@ -206,8 +206,9 @@ SURFACE_BIAS_QUANTILES = (0.002, 0.03, 0.2, 0.5, 0.8, 0.97, 0.998)
 SURFACE_MU_FRACTIONS = (0.0, 0.5, 1.0)
 SURFACE_SAMPLES = 2**14
 #: the yield estimators: "count" classifies each wafer sample by simulation; "surface" integrates
-#: a response surface of T over (bias, mu) from exact thresholds at a grid
-YIELD_ESTIMATORS = ("count", "surface")
+#: a response surface of T over (bias, mu) from exact thresholds at a grid; "contour" integrates
+#: the window's two contours in the bias over mu (:mod:`latchopt.fab.contour`)
+YIELD_ESTIMATORS = ("count", "surface", "contour")
 
 
 def threshold_grid(design: SensorDesign, biases, mus, *, pulse: Pulse | None = None, criterion: str | None = None,

@@ -207,6 +207,11 @@ def _spread(p: Plan, done: dict[str, Any]) -> SpreadGrid:
 
 def _wafer(p: Plan, done: dict[str, Any]) -> YieldResult:
     assert p.wafer is not None
+    from ..fab.contour import latch_yield_contour
+
+    if p.wafer.estimator == "contour":
+        return latch_yield_contour(p.design, p.wafer.scatter, p.target_g, p.wafer.window_g, pulse=p.pulses[0],
+                                   criterion=p.criterion, max_g=p.max_g, damping=p.damping)
     estimate = latch_yield_surface if p.wafer.estimator == "surface" else latch_yield
     return estimate(p.design, p.wafer.scatter, p.target_g, p.wafer.window_g, pulse=p.pulses[0], criterion=p.criterion,
                     damping=p.damping)

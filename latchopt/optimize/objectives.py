@@ -148,7 +148,7 @@ class WaferPlan:
 
     scatter: WaferScatter
     window_g: float
-    estimator: str = "count"  # fab.yield.estimator: "count" or "surface"
+    estimator: str = "count"  # fab.yield.estimator: "count", "surface" or "contour"
 
 
 @dataclass(frozen=True)

@@ -412,8 +412,9 @@ _p("fab.yield.window_g", "number", "the yield's window around constraint.target_
    default_text="constraint.window_g", unit="g", lo=0.0, lo_open=True, hi=MAX_G, field="yield_window_g")
 _p("fab.yield.estimator", "text", "how the yield is found: \"count\" classifies each wafer sample by simulation "
    "(binomial error); \"surface\" integrates a response surface of T over (bias, mu) from 21 exact thresholds "
-   "(criterion \"full\"; fab/robust.py latch_yield_surface)", default="count", choices=YIELD_ESTIMATORS,
-   field="yield_estimator")
+   "(criterion \"full\"; fab/robust.py latch_yield_surface); \"contour\" integrates the window's two contours "
+   "in the bias over mu, each bracketed by 2DOF runs (criterion \"full\"; fab/contour.py)", default="count",
+   choices=YIELD_ESTIMATORS, field="yield_estimator")
 _p("reset.actuator", "text", "the thesis actuator of the reset check (a [reset] table turns the check on)",
    default="rotational-thesis",
    choices=ACTUATORS, field="reset")

@@ -231,7 +231,7 @@ class ProblemSpec:
     spread_biases: tuple[float, ...] = _pk("fab.spread_bias")  # m, the biases of threshold_spread
     scatter: WaferScatter | None = spec_field(default=None)  # the wafer of the yield objective ([fab.yield])
     yield_window_g: float = spec_field(default=0.0)  # g, the yield's window around target_g
-    yield_estimator: str = _pk("fab.yield.estimator")  # "count" or "surface" (fab.robust)
+    yield_estimator: str = _pk("fab.yield.estimator")  # "count", "surface" or "contour" (fab)
     reset: dict = spec_field(default_factory=dict)  # [reset]: actuator, mu, peak_temperature_limit (K), ...
     survival: dict = spec_field(default_factory=dict)  # [survival]: the latch checks (model.survival), SI
     closure: dict = spec_field(default_factory=dict)  # [closure]: the closure timing (model.closure), SI
@@ -515,6 +515,9 @@ def load_problem(path: str | Path) -> ProblemSpec:
             raise SpecError(f"{where}: the yield needs a window 0 < fab.yield.window_g < constraint.target_g = "
                             f"{target_g:g} (got {show(window)})")
         fab["yield_window_g"] = window
+        if fab["yield_estimator"] == "contour" and criterion != "full":
+            raise SpecError(f"{where}: fab.yield.estimator = \"contour\" is guided by the 1DOF \"full\" model "
+                            f"(criterion is {criterion!r}); use \"count\" or \"surface\"")
     return ProblemSpec(
         name=name, variables=tuple(names), lower=tuple(lower), upper=tuple(upper),
         base=base, pulse_duration=duration, mu=mu, objectives=objectives,

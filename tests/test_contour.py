@@ -1,0 +1,127 @@
+"""The contour yield (latchopt/fab/contour.py): its bracket, its quadrature, its agreement with a
+sample count, and its refusals."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.stats import norm, truncnorm
+
+from latchopt import SensorDesign, simulate
+from latchopt.errors import IntegrationError, SpecError
+from latchopt.fab import contour as C
+from latchopt.fab.robust import WaferScatter, latch_yield
+from latchopt.optimize.specs import load_problem
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_the_friction_rule_is_gauss_legendre_on_the_uniform_wafer():
+    """The weights are the mean over U(mu_low, mu_high): 3 nodes integrate a quintic exactly."""
+    wafer = WaferScatter(1e-6, 0.3e-6, 0.55, 0.8)
+    mus, w = C._nodes(wafer, 3)
+    assert w.sum() == pytest.approx(1.0, abs=1e-15)
+    assert mus.min() > 0.55 and mus.max() < 0.8
+    poly = np.polynomial.Polynomial([0.3, -1.0, 2.0, 0.5, -4.0, 1.5])
+    exact = (poly.integ()(0.8) - poly.integ()(0.55)) / 0.25
+    assert float(np.dot(w, poly(mus))) == pytest.approx(exact, rel=1e-13)
+    one_mu, one_w = C._nodes(WaferScatter(1e-6, 0.3e-6, 0.6, 0.6), 3)
+    assert list(one_mu) == [0.6] and list(one_w) == [1.0]
+
+
+def test_the_window_mass_is_the_truncated_normal_between_the_contours():
+    wafer = WaferScatter(1e-6, 0.3e-6, 0.55, 0.8)
+    cdf = C._bias_cdf(wafer)
+    # far from the truncation at 0 (3.3 sigma) the truncated normal is nearly the normal
+    assert C._window_mass(cdf, 0.8e-6, 1.2e-6, 5e-6) == pytest.approx(
+        (norm.cdf(0.2 / 0.3) - norm.cdf(-0.2 / 0.3)) / norm.sf(-1 / 0.3), rel=1e-12)
+    # the line is gone above b_built: that mass is not yield
+    assert C._window_mass(cdf, 0.8e-6, 1.2e-6, 1.0e-6) == pytest.approx(float(cdf(1.0e-6) - cdf(0.8e-6)))
+    assert C._window_mass(cdf, 1.2e-6, 0.8e-6, 5e-6) == 0.0  # contours crossed: an empty window
+    a = -1 / 0.3
+    assert float(cdf(0.7e-6)) == pytest.approx(truncnorm.cdf(0.7e-6, a, np.inf, loc=1e-6, scale=0.3e-6))
+
+
+def test_a_certified_contour_brackets_the_switch_in_the_bias():
+    """The bracket's ends are what the contour claims: the design does not latch at the amplitude
+    with bias ``below`` and does with ``above``, 2 nm apart, from a guide off by 4 nm."""
+    d = SensorDesign.named("design2")
+    b_built = min(d.Wf, d.wl) - 1e-9
+    guide = C._guide(d, 80.0, 0.6, b_built, None, 0.0)
+    c = C._certify(d, 80.0, 0.6, guide + 4e-9, b_built, None, "full", 0.0)
+    assert 0 < c.above - c.below <= 2 * C.CONTOUR_HALF_WIDTH * (1 + 1e-9)
+    assert not simulate(d.replace(etch_bias=c.below), 80.0, mu=0.6).latched
+    assert simulate(d.replace(etch_bias=c.above), 80.0, mu=0.6).latched
+    assert c.simulations > 2  # it had to march: the guide was off
+
+
+def test_the_contour_yield_agrees_with_fresh_samples_within_its_stated_error():
+    """Against 64 fresh samples classified by simulation (another Sobol seed): within the
+    contour's stated error plus twice the count's binomial error, with fewer simulations."""
+    design = SensorDesign.named("design2")
+    wafer = WaferScatter(1e-6, 0.3e-6, 0.55, 0.8, samples=64, seed=11)
+    y = C.latch_yield_contour(design, wafer, 80.0, 5.0, criterion="full")
+    count = latch_yield(design, wafer, 80.0, 5.0, criterion="full")
+    assert y.samples == C.CONTOUR_MU_NODES and 0.1 < y.value < 0.9 and 0 < y.stderr < 0.01
+    assert abs(y.value - count.value) <= y.stderr + 2 * count.stderr
+    assert y.simulations < count.simulations
+
+
+@pytest.mark.skipif(not (ROOT / "runs" / "yield-100g" / "result.csv").is_file(), reason="no yield-100g archive")
+def test_on_the_archived_yield_optimum_the_stated_error_is_within_the_issues_aim():
+    """Issue 21, item 3: an error <= 0.02 at no more simulations than the 32-sample count."""
+    import pandas as pd
+
+    spec = load_problem(ROOT / "problems" / "yield-100g.toml")
+    row = pd.read_csv(ROOT / "runs" / "yield-100g" / "result.csv").iloc[0]
+    design = SensorDesign.from_dict({v: float(row[v]) for v in spec.variables}, base=spec.base_design())
+    count = spec.scatter and latch_yield(design, spec.scatter, spec.target_g, spec.yield_window_g,
+                                         pulse=spec.pulses()[0], criterion="full")
+    y = C.latch_yield_contour(design, spec.scatter, spec.target_g, spec.yield_window_g, pulse=spec.pulses()[0],
+                              criterion="full")
+    assert y.stderr <= 0.02 and y.simulations <= count.simulations
+    assert abs(y.value - count.value) <= y.stderr + 2 * count.stderr
+
+
+def test_a_window_beyond_every_built_bias_costs_one_run_per_friction_node():
+    d = SensorDesign.named("design2")
+    wafer = WaferScatter(1e-6, 0.3e-6, 0.55, 0.8)
+    y = C.latch_yield_contour(d, wafer, 900.0, 5.0, criterion="full")
+    assert y.value == 0.0 and y.stderr == 0.0 and y.simulations == C.CONTOUR_MU_NODES
+
+
+def test_a_threshold_that_is_not_monotone_in_the_bias_hands_over_to_the_count(monkeypatch):
+    """The bracket stands on T falling with the bias; where a run says otherwise the estimate
+    is the sample count's."""
+    d = SensorDesign.named("design2")
+    wafer = WaferScatter(1e-6, 0.3e-6, 0.55, 0.8, samples=4)
+    real = C._latch_margin
+    b_built = min(d.Wf, d.wl) - 1e-9
+    # the true 2DOF contour, so that the flipped runs straddle it
+    guide = C._certify(d, 80.0, 0.6, C._guide(d, 80.0, 0.6, b_built, None, 0.0), b_built, None, "full", 0.0).bias
+
+    def flipped(design, bias, amplitude, mu, model, *rest):
+        m = real(design, bias, amplitude, mu, model, *rest)
+        return -m if model == "2dof" else m  # the 2DOF runs say T rises with the bias
+
+    monkeypatch.setattr(C, "_latch_margin", flipped)
+    with pytest.raises(IntegrationError, match="not monotone"):
+        C._certify(d, 80.0, 0.6, guide, b_built, None, "full", 0.0)
+    y = C.latch_yield_contour(d, wafer, 80.0, 5.0, criterion="full")
+    monkeypatch.undo()
+    assert y.samples == 4 and y == latch_yield(d, wafer, 80.0, 5.0, criterion="full")
+
+
+def test_the_contour_estimator_refuses_the_first_stop_rule(tmp_path):
+    with pytest.raises(ValueError, match="criterion 'full' only"):
+        C.latch_yield_contour(SensorDesign.named("design2"), WaferScatter(1e-6, 0.3e-6, 0.55, 0.8), 80.0, 5.0,
+                              criterion="first-stop")
+    text = (ROOT / "problems" / "yield-100g.toml").read_text()
+    spec = tmp_path / "p.toml"
+    assert 'estimator = "contour"' in text  # the shipped yield problem runs the contour yield
+    spec.write_text(text.replace('criterion = "full"', 'criterion = "first-stop"'))
+    with pytest.raises(SpecError) as err:
+        load_problem(spec)
+    assert "fab.yield.estimator" in str(err.value) and "\n" not in str(err.value)
