@@ -26,6 +26,7 @@ from ..model.design import SensorDesign
 from ..model.threshold import ThresholdResult, latch_threshold
 from .objectives import (
     NEEDS,
+    NON_LATCHING_VIOLATION,
     OBJECTIVES,
     WINDOW,
     BandGrid,
@@ -79,6 +80,7 @@ def plan(spec: ProblemSpec, x: tuple[float, ...], xtol_g: float | None = None) -
                 objectives=tuple(spec.objectives), mu=tuple(spec.mu), pulses=tuple(spec.pulses()),
                 criterion=spec.criterion, xtol_g=xtol_g if xtol_g is not None else spec.xtol_g, max_g=spec.max_g,
                 target_g=spec.target_g, window_g=spec.window_g, method=spec.search_method, screen=spec.screen,
+                skip_infeasible=spec.skip_infeasible_objectives,
                 reset=ResetPlan(**spec.reset) if spec.reset else None,  # load_problem fills [reset] in
                 survival=SurvivalPlan(**spec.survival) if spec.survival else None,
                 closure=ClosurePlan(**spec.closure) if spec.closure else None,
@@ -270,20 +272,61 @@ assert tuple(_EVALUATIONS) == NEEDS
 
 
 def run(p: Plan) -> Results:
-    """Every evaluation ``p`` needs, once each, in the order of :data:`~.objectives.NEEDS`."""
+    """Every evaluation ``p`` needs, once each, in the order of :data:`~.objectives.NEEDS`.
+
+    With ``p.skip_infeasible`` ([search] skip_infeasible_objectives), an evaluation the
+    constraint cannot depend on (:func:`constraint_needs`) is skipped once the nominal thresholds
+    (and the bias band) put the window's violation at NON_LATCHING_VIOLATION or more: the
+    skipped ones could only raise g to that value (a difference that does not latch), so g is
+    what the full evaluation would give, and pymoo's GA and NSGA-II rank an infeasible design by
+    g alone (feasibility-first survival and tournaments). ``Results.skipped`` names them.
+    """
     done: dict[str, Any] = {}
+    skipped: list[str] = []
+    keep = constraint_needs(p)
+    hopeless: bool | None = None
     for name, evaluation in _EVALUATIONS.items():
-        if name in p.needs:
-            done[name] = evaluation(p, done)
-    return Results(**done)
+        if name not in p.needs:
+            continue
+        if p.skip_infeasible and name not in keep:
+            hopeless = _hopeless(p, done) if hopeless is None else hopeless
+            if hopeless:
+                skipped.append(name)
+                continue
+        done[name] = evaluation(p, done)
+    return Results(**done, skipped=tuple(skipped))
+
+
+def constraint_needs(p: Plan) -> frozenset[str]:
+    """The evaluations the window's g can depend on beyond NON_LATCHING_VIOLATION: the threshold
+    table, the bias band, and the survival and second-shock checks when they are required (their
+    shortfalls raise g past 1). The reset verdict only raises g to 1."""
+    keep = {"thresholds", "band"}
+    if p.survival is not None and p.survival.required:
+        keep.add("survival")
+    if p.second_shock_rated_g is not None:
+        keep.add("second_shock")
+    return frozenset(keep)
+
+
+def _hopeless(p: Plan, done: dict[str, Any]) -> bool:
+    """Whether the thresholds found so far put the window's g at NON_LATCHING_VIOLATION or more."""
+    partial = Results(thresholds=done["thresholds"], band=done.get("band"))
+    quantity = OBJECTIVES[WINDOW.quantity]
+    g = WINDOW.value(quantity.compute(p, partial)[quantity.column], partial.latches, window_g=p.window_g)
+    return g >= NON_LATCHING_VIOLATION
 
 
 def record(p: Plan, results: Results) -> dict:
     """The evaluation record of ``p``: every recorded objective's columns from ``results``, laid
     out as the archives are (see :mod:`~.objectives`), then the constraint and the verdict."""
     values = {}
+    skipped = set(results.skipped)
     for name in p.recorded:
         o = OBJECTIVES[name]
+        if skipped & set(o.needs):  # not evaluated: no value is claimed
+            values[name] = dict.fromkeys(o.columns, float("nan"))
+            continue
         values[name] = dict(o.compute(p, results))
         missing = [c for c in o.columns if c not in values[name]]
         if missing:
@@ -318,6 +361,9 @@ def record(p: Plan, results: Results) -> dict:
     rec["latches"] = latches
     rec["feasible"] = bool(latches and rec[WINDOW.column] <= 0)
     rec["simulations"] = results.simulations
+    if results.skipped:
+        assert not rec["feasible"]  # only a design already infeasible skips anything
+        rec["skipped"] = ",".join(results.skipped)
     return rec
 
 
@@ -326,7 +372,9 @@ def objective_vector(spec: ProblemSpec, rec: dict) -> list[float]:
     a screened record, which has no 2DOF values, takes the penalties too)."""
     if (spec.window_g == 0 and not rec["latches"]) or _is_screened(rec):
         return [OBJECTIVES[o].penalty(spec) for o in spec.objectives]
-    return [rec[OBJECTIVES[o].column] for o in spec.objectives]
+    skipped = set(rec["skipped"].split(",")) if isinstance(rec.get("skipped"), str) else set()
+    return [OBJECTIVES[o].penalty(spec) if skipped & set(OBJECTIVES[o].needs) else rec[OBJECTIVES[o].column]
+            for o in spec.objectives]
 
 
 def _is_screened(rec: dict) -> bool:

@@ -219,6 +219,7 @@ class Plan:
     band: tuple[float, ...] = ()  # m: etch biases the window holds at too ([constraint] bias_band)
     method: str = "margin"  # latch_threshold's search ([search] method)
     screen: str = "none"  # the screening fidelity ([search] screen; see optimize.screening)
+    skip_infeasible: bool = False  # [search] skip_infeasible_objectives (evaluation.run)
     damping: float = 0.0  # N s/m on the mass in every shock: the [gas_damping] film (model.gas_damping)
 
     def penalty(self, name: str) -> float:
@@ -277,6 +278,7 @@ class Results:
     survival: LatchSurvival | None = None
     closure: ClosureTiming | None = None
     second_shock: SecondShock | None = None
+    skipped: tuple[str, ...] = ()  # needs not evaluated: [search] skip_infeasible_objectives
 
     @property
     def latches(self) -> bool:

@@ -240,6 +240,7 @@ class ProblemSpec:
     bias_band: tuple[float, ...] = _pk("constraint.bias_band")  # m: the window holds at these biases too
     search_method: str = _pk("search.method")  # latch_threshold's method: "margin" or "matched" (criterion "full")
     screen: str = _pk("search.screen")  # the screening fidelity: "none" or "1dof-single" (optimize.screening)
+    skip_infeasible_objectives: bool = _pk("search.skip_infeasible_objectives")  # evaluation.run
     #: the keys declared without a field of their own: {TOML path: value}
     options: dict = spec_field(default_factory=dict)
 
@@ -474,6 +475,7 @@ def load_problem(path: str | Path) -> ProblemSpec:
     if screen != "none" and criterion != "full":
         raise SpecError(f"{where}: search.screen = {show(screen)} screens criterion \"full\" (criterion is "
                         f"{criterion!r}); use search.screen = \"none\"")
+    skip = _problem_key(where, search, "search.skip_infeasible_objectives")
     bias_band: tuple[float, ...] = ()
     if "bias_band" in constraint:
         key = PROBLEM_KEYS["constraint.bias_band"]
@@ -524,7 +526,7 @@ def load_problem(path: str | Path) -> ProblemSpec:
         target_g=target_g, window_g=window_g, max_g=max_g, xtol_g=xtol_g, description=description,
         criterion=criterion, pulse_kind=kind, pulse_durations=durations, pulse_samples=samples, **fab,
         reset=reset, survival=survival, closure=closure, second_shock=second, bias_band=bias_band,
-        search_method=search_method, screen=screen, gas_damping=gas,
+        search_method=search_method, screen=screen, skip_infeasible_objectives=skip, gas_damping=gas,
         options=PROBLEM_KEYS.read_options(data, where),
     )
 
@@ -745,6 +747,9 @@ def find_spec(name_or_path: str | os.PathLike, kind: str = "run", root: Path | N
 
 #: shipped runs that were renamed: a name looked up in vain says the new one. On 2026-12-24 the
 #: full-criterion twins became the main jobs and the first-stop runs took the -thesis suffix
+#: the algorithms whose selection never reads an infeasible design's objectives (pymoo's
+#: feasibility-first survival and tournament): search.skip_infeasible_objectives is theirs
+SKIPPING_ALGORITHMS = ("ga", "nsga2")
 RENAMED_RUNS = {"nsga2-footprint-full": "nsga2-footprint", "hybrid-friction-full": "hybrid-friction"}
 
 
@@ -920,4 +925,8 @@ def load_run(name_or_path: str, root: Path | None = None) -> RunSpec:
     if local and "local" not in ALGORITHMS[spec.algorithm].stages:  # after the values: each is named first
         raise SpecError(f"{where}: [local] is for the local stage of algorithm.name = \"hybrid\" or \"gradient\" "
                         f"({show(spec.algorithm)} has none)")
+    if problem.skip_infeasible_objectives and spec.algorithm not in SKIPPING_ALGORITHMS:
+        raise SpecError(f"{where}: search.skip_infeasible_objectives = true in problem {show(problem.name)} is for "
+                        f"algorithms {' and '.join(SKIPPING_ALGORITHMS)}, which rank infeasible designs by their "
+                        f"violation alone (algorithm.name is {show(spec.algorithm)})")
     return spec
