@@ -125,3 +125,25 @@ def test_the_contour_estimator_refuses_the_first_stop_rule(tmp_path):
     with pytest.raises(SpecError) as err:
         load_problem(spec)
     assert "fab.yield.estimator" in str(err.value) and "\n" not in str(err.value)
+
+
+def test_the_largest_built_bias_leaves_a_line_the_model_simulates():
+    """A bias of exactly W - 1 nm passes SensorDesign.replace but, rounded, leaves the fabricated
+    line 5e-22 m short of 1 nm on this width (a design the yield-100g GA visited): the contour
+    steps below it."""
+    d = SensorDesign.named("design2").replace(wl=4.7055985716429195e-06)
+    b = C.largest_built_bias(d)
+    assert d.wl - 1.01e-9 < b < d.wl - 1e-9
+    assert d.replace(etch_bias=b).fabricated().wl >= 1e-9
+
+
+def test_a_contour_row_says_which_estimator_found_its_yield():
+    from latchopt.optimize.evaluation import evaluate_design
+    from latchopt.optimize.objectives import OBJECTIVES
+
+    spec = load_problem(ROOT / "problems" / "yield-100g.toml")
+    d = SensorDesign.named("design2")
+    rec = evaluate_design(spec, tuple(getattr(d, v) for v in spec.variables))
+    assert rec["yield_estimator"] == "contour" and 0 < rec["yield"] < 1 and rec["yield_stderr"] <= 0.02
+    line = OBJECTIVES["yield"].summary.best(OBJECTIVES["yield"], rec, {"yield_estimator": "contour"})
+    assert "contour" in line and "Monte-Carlo" not in line

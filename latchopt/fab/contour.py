@@ -26,9 +26,10 @@ yield needs no wafer samples, only the contours at a few mu:
   monotone T), plus the quadrature's error in mu, estimated on the 1DOF guide: the difference
   between the CONTOUR_MU_NODES rule and a CHECK_MU_NODES rule applied to the 1DOF contours.
 
-A node whose 1DOF guide fails (a self-locking latch near mu ~ 1) or whose matched threshold does
-not latch hands the whole estimate over to the sample count of
-:func:`~latchopt.fab.robust.latch_yield`.
+A node whose 1DOF guide fails (a self-locking latch near mu ~ 1), whose matched threshold does
+not latch, or whose 2DOF runs say T is not monotone in the bias hands the whole estimate over to
+the sample count of :func:`~latchopt.fab.robust.latch_yield`; ``YieldResult.estimator`` then
+says "count".
 """
 
 from __future__ import annotations
@@ -46,7 +47,8 @@ from ..model.threshold import latch_threshold
 from ..units import check_number
 from .robust import WaferScatter, YieldResult, latch_yield
 
-__all__ = ["latch_yield_contour", "Contour", "CONTOUR_MU_NODES", "CHECK_MU_NODES", "CONTOUR_HALF_WIDTH"]
+__all__ = ["latch_yield_contour", "largest_built_bias", "Contour", "CONTOUR_MU_NODES", "CHECK_MU_NODES",
+           "CONTOUR_HALF_WIDTH"]
 
 #: Gauss-Legendre nodes of the yield's integral over the friction range
 CONTOUR_MU_NODES = 3
@@ -78,6 +80,19 @@ class Contour:
     def bias(self) -> float:
         """The contour's estimate (m): the middle of its bracket."""
         return 0.5 * (self.below + self.above)
+
+
+def largest_built_bias(design: SensorDesign) -> float:
+    """The largest etch bias (m) that leaves ``design`` a line: the narrowest drawn width less the
+    model's smallest length, stepped down (by 1e-3 of it) past the rounding that would leave less."""
+    b = min(design.Wf, design.wl) - _MIN_LINE
+    for _ in range(8):
+        try:
+            design.replace(etch_bias=b).fabricated()  # the widths it simulates, not just the bias
+            return b
+        except DesignError:
+            b = max(b - 1e-3 * _MIN_LINE, 0.0)
+    raise DesignError(f"no etch bias leaves a line of {design.to_dict()}")
 
 
 def _latch_margin(design: SensorDesign, bias: float, amplitude: float, mu: float, model: str, pulse, criterion,
@@ -180,7 +195,7 @@ def latch_yield_contour(design: SensorDesign, scatter: WaferScatter, target_g: f
         raise ValueError(f"the contour yield is guided by the 1DOF 'full' model: criterion 'full' only "
                          f"(got {criterion!r})")
     lo, hi = target - window, target + window
-    b_built = min(design.Wf, design.wl) - _MIN_LINE
+    b_built = largest_built_bias(design)
     cdf = _bias_cdf(scatter)
     mus, weights = _nodes(scatter, CONTOUR_MU_NODES)
     value = bracket_error = 0.0
@@ -198,7 +213,7 @@ def latch_yield_contour(design: SensorDesign, scatter: WaferScatter, target_g: f
                                              b_built, cdf, pulse, damping)
     except (IntegrationError, DesignError):
         return latch_yield(design, scatter, target, window, pulse=pulse, criterion="full", damping=damping)
-    return YieldResult(value, bracket_error + quadrature_error, len(mus), 0, 0, 0, sims, ())
+    return YieldResult(value, bracket_error + quadrature_error, len(mus), 0, 0, 0, sims, (), "contour")
 
 
 @dataclass(frozen=True)

@@ -97,6 +97,7 @@ class YieldResult:
     unbuilt: int  # samples whose bias leaves no line
     simulations: int
     inside: tuple[bool, ...]  # per sample, in the order of WaferScatter.points()
+    estimator: str = "count"  # the estimator that found it (YIELD_ESTIMATORS; a fallback says "count")
 
 
 @dataclass(frozen=True)
@@ -317,4 +318,4 @@ def latch_yield_surface(design: SensorDesign, scatter: WaferScatter, target_g: f
     error = float(doubtful.mean()) + 1.0 / math.sqrt(n)
     low = int((built & (t < lo)).sum())
     high = int((built & (t > hi)).sum())
-    return YieldResult(y, error, n, low, high, int((~built).sum()), sims, ())
+    return YieldResult(y, error, n, low, high, int((~built).sum()), sims, (), "surface")

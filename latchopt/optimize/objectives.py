@@ -487,11 +487,14 @@ def _threshold_spread(plan: Plan, results: Results) -> dict[str, float]:
     return out
 
 
-def _yield(plan: Plan, results: Results) -> dict[str, float]:
+def _yield(plan: Plan, results: Results) -> dict[str, Any]:
     """The yield Y of the wafer (:func:`latchopt.fab.robust.latch_yield`), minimised as 1 - Y."""
     y = results.wafer
     assert y is not None  # needs = ("wafer",)
-    return {"yield": y.value, "yield_loss": 1.0 - y.value, "yield_stderr": y.stderr}
+    out: dict[str, Any] = {"yield": y.value, "yield_loss": 1.0 - y.value, "yield_stderr": y.stderr}
+    if plan.wafer is not None and plan.wafer.estimator == "contour":  # which one found it: a fallback counts
+        out["yield_estimator"] = y.estimator
+    return out
 
 
 def _reset_margin(plan: Plan, results: Results) -> dict[str, Any]:
@@ -573,6 +576,13 @@ def _in_headline(o: Objective, row: Any, problem: Mapping) -> None:
 def _yield_line(o: Objective, row: Any, problem: Mapping) -> str | None:
     if "yield" not in row:
         return None
+    estimator = row.get("yield_estimator", problem.get("yield_estimator", "count"))
+    if estimator == "contour":
+        return (f"  yield {row['yield']:.4g} +- {row['yield_stderr']:.2g} (the contour estimate's stated error: "
+                "fab/contour.py)")
+    if estimator == "surface":
+        return (f"  yield {row['yield']:.4g} +- {row['yield_stderr']:.2g} (the response surface's stated error: "
+                "fab/robust.py)")
     return (f"  yield {row['yield']:.4g} +- {row['yield_stderr']:.2g} (Monte-Carlo standard error) of "
             f"{problem.get('scatter', {}).get('samples', '?')} wafer samples")
 
