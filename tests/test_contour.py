@@ -18,28 +18,29 @@ from latchopt.optimize.specs import load_problem
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_the_friction_rule_is_gauss_legendre_on_the_uniform_wafer():
-    """The weights are the mean over U(mu_low, mu_high): 3 nodes integrate a quintic exactly."""
+def test_the_contours_are_interpolated_in_mu_through_the_ends_and_the_middle():
+    """The quadratic through three nodes is exact on a quadratic contour, and one node (a single
+    mu) is a constant; the mean over mu is a midpoint rule over the whole range."""
     wafer = WaferScatter(1e-6, 0.3e-6, 0.55, 0.8)
-    mus, w = C._nodes(wafer, 3)
-    assert w.sum() == pytest.approx(1.0, abs=1e-15)
-    assert mus.min() > 0.55 and mus.max() < 0.8
-    poly = np.polynomial.Polynomial([0.3, -1.0, 2.0, 0.5, -4.0, 1.5])
-    exact = (poly.integ()(0.8) - poly.integ()(0.55)) / 0.25
-    assert float(np.dot(w, poly(mus))) == pytest.approx(exact, rel=1e-13)
-    one_mu, one_w = C._nodes(WaferScatter(1e-6, 0.3e-6, 0.6, 0.6), 3)
-    assert list(one_mu) == [0.6] and list(one_w) == [1.0]
+    mus = C._mu_nodes(wafer)
+    assert list(mus) == [0.55, 0.675, 0.8]
+    quad = np.polynomial.Polynomial([1e-6, -2e-6, 3e-6])
+    at = C._midpoints(wafer)
+    assert at.size == C.MU_POINTS and at.min() > 0.55 and at.max() < 0.8
+    assert np.allclose(C._through(mus, quad(mus), at), quad(at), rtol=1e-12, atol=0)
+    one = WaferScatter(1e-6, 0.3e-6, 0.6, 0.6)
+    assert list(C._mu_nodes(one)) == [0.6] and list(C._through(C._mu_nodes(one), [2e-6], C._midpoints(one))) == [2e-6]
 
 
 def test_the_window_mass_is_the_truncated_normal_between_the_contours():
     wafer = WaferScatter(1e-6, 0.3e-6, 0.55, 0.8)
     cdf = C._bias_cdf(wafer)
     # far from the truncation at 0 (3.3 sigma) the truncated normal is nearly the normal
-    assert C._window_mass(cdf, 0.8e-6, 1.2e-6, 5e-6) == pytest.approx(
+    assert float(C._window_mass(cdf, 0.8e-6, 1.2e-6, 5e-6)) == pytest.approx(
         (norm.cdf(0.2 / 0.3) - norm.cdf(-0.2 / 0.3)) / norm.sf(-1 / 0.3), rel=1e-12)
     # the line is gone above b_built: that mass is not yield
-    assert C._window_mass(cdf, 0.8e-6, 1.2e-6, 1.0e-6) == pytest.approx(float(cdf(1.0e-6) - cdf(0.8e-6)))
-    assert C._window_mass(cdf, 1.2e-6, 0.8e-6, 5e-6) == 0.0  # contours crossed: an empty window
+    assert float(C._window_mass(cdf, 0.8e-6, 1.2e-6, 1.0e-6)) == pytest.approx(float(cdf(1.0e-6) - cdf(0.8e-6)))
+    assert float(C._window_mass(cdf, 1.2e-6, 0.8e-6, 5e-6)) == 0.0  # contours crossed: an empty window
     a = -1 / 0.3
     assert float(cdf(0.7e-6)) == pytest.approx(truncnorm.cdf(0.7e-6, a, np.inf, loc=1e-6, scale=0.3e-6))
 
@@ -147,3 +148,22 @@ def test_a_contour_row_says_which_estimator_found_its_yield():
     assert rec["yield_estimator"] == "contour" and 0 < rec["yield"] < 1 and rec["yield_stderr"] <= 0.02
     line = OBJECTIVES["yield"].summary.best(OBJECTIVES["yield"], rec, {"yield_estimator": "contour"})
     assert "contour" in line and "Monte-Carlo" not in line
+
+
+def test_a_narrow_wafer_is_the_share_of_the_friction_range_inside_the_window():
+    """With the bias held to 5 nm, Y is the share of U(0.55, 0.8) whose threshold at the mean bias
+    lies in the window, a step in mu that a rule on a few friction nodes misses (an attacker's
+    case: 0.278 +- 0.004 against 0.350 before the contours were interpolated in mu). The edge is
+    found here by bisecting mu on exact thresholds, independently of the contours."""
+    from scipy.optimize import brentq
+
+    from latchopt import latch_threshold
+
+    d = SensorDesign.named("design2")
+    y = C.latch_yield_contour(d, WaferScatter(1e-6, 5e-9, 0.55, 0.8), 87.0, 7.5, criterion="full")
+    at = d.replace(etch_bias=1e-6)
+    assert latch_threshold(at, 0.55, method="matched").threshold_g < 94.5 < latch_threshold(at, 0.8).threshold_g
+    edge = brentq(lambda mu: latch_threshold(at, mu, method="matched").threshold_g - 94.5, 0.55, 0.8, xtol=1e-4)
+    share = (edge - 0.55) / 0.25  # T(0.55) > 79.5 g: the low edge is not reached
+    assert latch_threshold(at, 0.55, method="matched").threshold_g > 79.5
+    assert abs(y.value - share) <= y.stderr + 1e-4 / 0.25

@@ -2,7 +2,8 @@
 
 A design whose nominal thresholds already put the window's violation at >= 1 skips the
 evaluations that feed objectives alone. Its constraint is the full evaluation's, its row says
-what was skipped and claims no value for it, and a GA / NSGA-II run takes the same path.
+what was skipped and claims no value for it, and an NSGA-II run takes the same path. pymoo's GA
+breaks ties in the violation by the objective, so it is refused there.
 """
 
 import dataclasses
@@ -132,12 +133,24 @@ def test_a_bad_value_is_one_line(tmp_path, value):
     assert "search.skip_infeasible_objectives" in str(err.value) and "\n" not in str(err.value)
 
 
-def test_an_algorithm_that_reads_infeasible_objectives_is_refused(tmp_path):
+@pytest.mark.parametrize("algorithm", ["hybrid", "ga"])
+def test_an_algorithm_that_reads_infeasible_objectives_is_refused(tmp_path, algorithm):
+    """hybrid's local stage reads objectives at infeasible points; pymoo's GA breaks ties in the
+    violation (every non-latching design has the same) by the objective."""
     (tmp_path / "p.toml").write_text(PROBLEM.format(skip=SKIP).replace(
         '["friction_sensitivity", "bias_sensitivity", "footprint"]', '["bias_sensitivity"]'))
-    (tmp_path / "run.toml").write_text(RUN.format(problem="p.toml", algorithm="hybrid").replace(
+    (tmp_path / "run.toml").write_text(RUN.format(problem="p.toml", algorithm=algorithm).replace(
         "[hypervolume]\nref = [1.0, 1.0, 20.0]\n", ""))
     with pytest.raises(SpecError) as err:
         load_run(str(tmp_path / "run.toml"))
-    assert "skip_infeasible_objectives" in str(err.value) and "hybrid" in str(err.value)
+    assert "skip_infeasible_objectives" in str(err.value) and algorithm in str(err.value)
     assert "\n" not in str(err.value)
+
+
+def test_show_says_a_skipped_objective_was_not_evaluated(tmp_path):
+    lazy = _problem(tmp_path)
+    rec = evaluate_design(lazy, TABLE44)
+    o = OBJECTIVES["bias_sensitivity"]
+    assert "not evaluated" in o.summary.best(o, rec, {}) and "nan" not in o.summary.best(o, rec, {})
+    full = evaluate_design(_problem(tmp_path, skip="", name="q.toml"), TABLE44)  # evaluated: its value
+    assert o.summary.best(o, full, {}) == f"  {o.label}: {full['bias_sensitivity_per_um']:.4g} {o.unit}"

@@ -11,7 +11,11 @@ stiffnesses grow as the cube of the width), so at one mu the sensors whose thres
 with F the bias distribution's CDF and b_built the largest bias that leaves a line. So the
 yield needs no wafer samples, only the contours at a few mu:
 
-* **mu**: Gauss-Legendre nodes over [mu_low, mu_high] (CONTOUR_MU_NODES).
+* **mu**: each contour c_A(mu) is found at CONTOUR_MU_NODES friction values, the ends and the
+  middle of [mu_low, mu_high], and interpolated between them by the quadratic through the three
+  (T, and so c_A, is smooth in mu); F(c_A(mu)) is then averaged over MU_POINTS midpoints. The
+  contours are interpolated, not the integrand: with a narrow bias distribution F(c_A(mu)) is a
+  step in mu that no rule on a few nodes integrates, while c_A(mu) stays smooth.
 * **The guide**: the single-factor 1DOF model under "full" (``model="1dof-single"``, 0.2 ms a
   run) gives its own contour by Brent's method on its latch margin, in the bias, at the
   amplitude A / r, where r = T2 / T1 is the 2DOF-to-1DOF threshold ratio of one "matched"
@@ -22,9 +26,10 @@ yield needs no wafer samples, only the contours at a few mu:
   monotone in b). When the guide is off, the bracket marches out, doubling, and is bisected
   down to 2 x CONTOUR_HALF_WIDTH.
 * **The stated error** (``YieldResult.stderr``, not binomial): half the wafer mass between the
-  bracket ends of every contour, weighted as the quadrature weighs them (certain, given the
-  monotone T), plus the quadrature's error in mu, estimated on the 1DOF guide: the difference
-  between the CONTOUR_MU_NODES rule and a CHECK_MU_NODES rule applied to the 1DOF contours.
+  yields of the brackets' outer and inner ends (certain, given the monotone T), plus the
+  interpolation's: on the 1DOF guide (at the mean ratio r), the largest distance e_A between its
+  contour and the quadratic through its own nodes at CHECK_FRACTIONS of the range, turned into
+  the mean over mu of the wafer mass within e_A of c_A(mu).
 
 A node whose 1DOF guide fails (a self-locking latch near mu ~ 1), whose matched threshold does
 not latch, or whose 2DOF runs say T is not monotone in the bias hands the whole estimate over to
@@ -47,13 +52,15 @@ from ..model.threshold import latch_threshold
 from ..units import check_number
 from .robust import WaferScatter, YieldResult, latch_yield
 
-__all__ = ["latch_yield_contour", "largest_built_bias", "Contour", "CONTOUR_MU_NODES", "CHECK_MU_NODES",
-           "CONTOUR_HALF_WIDTH"]
+__all__ = ["latch_yield_contour", "largest_built_bias", "Contour", "CONTOUR_MU_NODES", "CHECK_FRACTIONS",
+           "MU_POINTS", "CONTOUR_HALF_WIDTH"]
 
-#: Gauss-Legendre nodes of the yield's integral over the friction range
+#: friction nodes: the ends and the middle of the range
 CONTOUR_MU_NODES = 3
-#: the rule the quadrature error is estimated against, on the 1DOF guide
-CHECK_MU_NODES = 6
+#: where the 1DOF guide checks the quadratic in mu, as fractions of the range
+CHECK_FRACTIONS = (0.125, 0.375, 0.625, 0.875)
+#: midpoints of the mean over mu of F(c(mu)) (CDF evaluations only)
+MU_POINTS = 4096
 #: m: half the width of a contour's certified bracket (1 nm of etch bias)
 CONTOUR_HALF_WIDTH = 1e-9
 #: m: the guide's contour is found to this bias
@@ -168,18 +175,32 @@ def _bias_cdf(scatter: WaferScatter):
     return lambda b: truncnorm.cdf(b, a, np.inf, loc=scatter.bias_mean, scale=scatter.bias_sigma)
 
 
-def _nodes(scatter: WaferScatter, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Gauss-Legendre nodes in mu and their weights, summing to 1 (the mean over U(mu_low, mu_high))."""
+def _mu_nodes(scatter: WaferScatter) -> np.ndarray:
+    """The friction nodes: the ends and the middle of [mu_low, mu_high] (one when they are equal)."""
     if scatter.mu_high == scatter.mu_low:
-        return np.array([scatter.mu_low]), np.array([1.0])
-    x, w = np.polynomial.legendre.leggauss(n)
-    return scatter.mu_low + 0.5 * (x + 1.0) * (scatter.mu_high - scatter.mu_low), 0.5 * w
+        return np.array([scatter.mu_low])
+    return np.linspace(scatter.mu_low, scatter.mu_high, CONTOUR_MU_NODES)
 
 
-def _window_mass(cdf, c_hi: float, c_lo: float, b_built: float) -> float:
-    """P(c_hi <= b <= min(c_lo, b_built)): the mass of the biases whose T is in the window."""
-    top = min(c_lo, b_built)
-    return float(max(cdf(top) - cdf(c_hi), 0.0)) if top > c_hi else 0.0
+def _through(nodes: np.ndarray, values, at: np.ndarray) -> np.ndarray:
+    """The polynomial through (nodes, values), at ``at`` (a constant through one node)."""
+    values = np.asarray(values, dtype=float)
+    if nodes.size == 1:
+        return np.full(at.shape, values[0])
+    return np.polynomial.polynomial.polyval(at, np.polynomial.polynomial.polyfit(nodes, values, nodes.size - 1))
+
+
+def _midpoints(scatter: WaferScatter) -> np.ndarray:
+    if scatter.mu_high == scatter.mu_low:
+        return np.array([scatter.mu_low])
+    return scatter.mu_low + (np.arange(MU_POINTS) + 0.5) / MU_POINTS * (scatter.mu_high - scatter.mu_low)
+
+
+def _window_mass(cdf, c_hi, c_lo, b_built: float) -> np.ndarray:
+    """P(c_hi <= b <= min(c_lo, b_built)) at each pair of contours (m): the mass of the biases
+    whose T is in the window (0 where the contours cross)."""
+    c_hi, top = np.asarray(c_hi, dtype=float), np.minimum(np.asarray(c_lo, dtype=float), b_built)
+    return np.where(top > c_hi, np.clip(cdf(top) - cdf(c_hi), 0.0, None), 0.0)
 
 
 def latch_yield_contour(design: SensorDesign, scatter: WaferScatter, target_g: float, window_g: float, *,
@@ -197,44 +218,52 @@ def latch_yield_contour(design: SensorDesign, scatter: WaferScatter, target_g: f
     lo, hi = target - window, target + window
     b_built = largest_built_bias(design)
     cdf = _bias_cdf(scatter)
-    mus, weights = _nodes(scatter, CONTOUR_MU_NODES)
-    value = bracket_error = 0.0
-    sims = 0
-    ratios = []
+    mus = _mu_nodes(scatter)
     try:
-        for mu, w in zip(mus, weights, strict=True):
-            node = _node(design, float(mu), lo, hi, b_built, cdf, pulse, max_g, damping)
-            value += w * node.mass
-            bracket_error += w * node.error
-            sims += node.simulations
-            if node.ratio is not None:
-                ratios.append(node.ratio)
-        quadrature_error = _quadrature_error(design, scatter, lo, hi, float(np.mean(ratios)) if ratios else 1.0,
-                                             b_built, cdf, pulse, damping)
+        nodes = [_node(design, float(mu), lo, hi, b_built, pulse, max_g, damping) for mu in mus]
+        ratios = [n.ratio for n in nodes if n.ratio is not None]
+        spans = _interpolation_error(design, scatter, mus, (lo, hi), float(np.mean(ratios)) if ratios else 1.0,
+                                     b_built, pulse, damping)
     except (IntegrationError, DesignError):
         return latch_yield(design, scatter, target, window, pulse=pulse, criterion="full", damping=damping)
-    return YieldResult(value, bracket_error + quadrature_error, len(mus), 0, 0, 0, sims, (), "contour")
+    at = _midpoints(scatter)
+
+    def curve(edge: int, end: str) -> np.ndarray:  # a contour over mu, clipped to the biases there are
+        return np.clip(_through(mus, [getattr(n.contours[edge], end) for n in nodes], at), 0.0, b_built)
+
+    def mean_mass(c_hi: np.ndarray, c_lo: np.ndarray) -> float:
+        return float(np.mean(_window_mass(cdf, c_hi, c_lo, b_built)))
+
+    value = mean_mass(curve(1, "bias"), curve(0, "bias"))
+    bracket_error = 0.5 * (mean_mass(curve(1, "below"), curve(0, "above"))
+                           - mean_mass(curve(1, "above"), curve(0, "below")))
+    interpolation_error = sum(float(np.mean(cdf(np.minimum(c + e, b_built)) - cdf(np.maximum(c - e, 0.0))))
+                              for c, e in zip((curve(0, "bias"), curve(1, "bias")), spans, strict=True) if e > 0)
+    return YieldResult(min(max(value, 0.0), 1.0), bracket_error + interpolation_error, len(mus), 0, 0, 0,
+                       sum(n.simulations for n in nodes), (), "contour")
 
 
 @dataclass(frozen=True)
 class _Node:
-    """One friction node: the window's wafer mass in the bias, half its bracket's uncertainty,
-    the 2DOF simulations, and the matched ratio T2 / T1 (None where none was needed)."""
+    """One friction node: the contours of the window's low and high edges (in that order), the
+    2DOF simulations, and the matched ratio T2 / T1 (None where none was needed)."""
 
-    mass: float
-    error: float
+    contours: tuple[Contour, Contour]
     simulations: int
     ratio: float | None
 
 
-def _node(design, mu, lo, hi, b_built, cdf, pulse, max_g, damping) -> _Node:
+def _node(design, mu, lo, hi, b_built, pulse, max_g, damping) -> _Node:
     g_lo, g_hi = (_guide(design, a, mu, b_built, pulse, damping) for a in (lo, hi))
     # the window lies beyond the built biases on one side: one 2DOF run shows it (the 2DOF
-    # threshold is the higher, so it confirms the 1DOF one as a rule)
+    # threshold is the higher, so it confirms the 1DOF one as a rule), and both contours sit
+    # at that end
     if g_hi >= b_built and _latch_margin(design, b_built, hi, mu, "2dof", pulse, "full", damping) <= 0:
-        return _Node(0.0, 0.0, 1, None)  # T > hi at every built bias
+        at = tuple(Contour(a, mu, b_built, b_built, b_built, 0) for a in (lo, hi))  # T > hi at every built bias
+        return _Node(at, 1, None)  # type: ignore[arg-type]
     if g_lo <= 0.0 and _latch_margin(design, 0.0, lo, mu, "2dof", pulse, "full", damping) > 0:
-        return _Node(0.0, 0.0, 1, None)  # T <= lo at every bias
+        at = tuple(Contour(a, mu, 0.0, 0.0, 0.0, 0) for a in (lo, hi))  # T <= lo at every bias
+        return _Node(at, 1, None)  # type: ignore[arg-type]
     sims = int(g_hi >= b_built) + int(g_lo <= 0.0)
     mid = min(max(0.5 * (g_lo + g_hi), 0.0), b_built)
     t = latch_threshold(design.replace(etch_bias=mid), mu, pulse=pulse, criterion="full", method="matched",
@@ -244,21 +273,18 @@ def _node(design, mu, lo, hi, b_built, cdf, pulse, max_g, damping) -> _Node:
         raise IntegrationError("the matched threshold at the window's middle bias gave no ratio")
     c_lo, c_hi = (_certify(design, a, mu, _guide(design, a / r, mu, b_built, pulse, damping), b_built, pulse,
                            "full", damping) for a in (lo, hi))
-    outer = _window_mass(cdf, c_hi.below, c_lo.above, b_built)
-    inner = _window_mass(cdf, c_hi.above, c_lo.below, b_built)
-    return _Node(_window_mass(cdf, c_hi.bias, c_lo.bias, b_built), 0.5 * (outer - inner),
-                 sims + t.simulations + c_lo.simulations + c_hi.simulations, r)
+    return _Node((c_lo, c_hi), sims + t.simulations + c_lo.simulations + c_hi.simulations, r)
 
 
-def _quadrature_error(design, scatter, lo, hi, ratio, b_built, cdf, pulse, damping) -> float:
-    """|CONTOUR_MU_NODES rule - CHECK_MU_NODES rule| of the yield on the 1DOF guide's contours
-    (the 2DOF thresholds scaled by ``ratio``): the estimate of the quadrature's error in mu."""
-    if scatter.mu_high == scatter.mu_low:
-        return 0.0
-    rules = []
-    for n in (CONTOUR_MU_NODES, CHECK_MU_NODES):
-        mus, weights = _nodes(scatter, n)
-        rules.append(sum(w * _window_mass(cdf, _guide(design, hi / ratio, float(mu), b_built, pulse, damping),
-                                          _guide(design, lo / ratio, float(mu), b_built, pulse, damping), b_built)
-                         for mu, w in zip(mus, weights, strict=True)))
-    return abs(rules[0] - rules[1])
+def _interpolation_error(design, scatter, mus, edges, ratio, b_built, pulse, damping) -> tuple[float, ...]:
+    """Per window edge, the largest distance (m) at CHECK_FRACTIONS between the 1DOF guide's
+    contour (at amplitude edge / ``ratio``) and the quadratic through its values at ``mus``."""
+    if mus.size == 1:
+        return tuple(0.0 for _ in edges)
+    checks = scatter.mu_low + np.asarray(CHECK_FRACTIONS) * (scatter.mu_high - scatter.mu_low)
+    out = []
+    for a in edges:
+        at_nodes = [_guide(design, a / ratio, float(mu), b_built, pulse, damping) for mu in mus]
+        at_checks = np.array([_guide(design, a / ratio, float(mu), b_built, pulse, damping) for mu in checks])
+        out.append(float(np.max(np.abs(at_checks - np.clip(_through(mus, at_nodes, checks), 0.0, b_built)))))
+    return tuple(out)

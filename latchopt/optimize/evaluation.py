@@ -278,8 +278,10 @@ def run(p: Plan) -> Results:
     constraint cannot depend on (:func:`constraint_needs`) is skipped once the nominal thresholds
     (and the bias band) put the window's violation at NON_LATCHING_VIOLATION or more: the
     skipped ones could only raise g to that value (a difference that does not latch), so g is
-    what the full evaluation would give, and pymoo's GA and NSGA-II rank an infeasible design by
-    g alone (feasibility-first survival and tournaments). ``Results.skipped`` names them.
+    what the full evaluation would give, and pymoo's NSGA-II ranks an infeasible design by g alone
+    (feasibility-first survival, random tie-breaks in its tournaments; its GA breaks ties by the
+    objective, so the key is NSGA-II's). ``Results.skipped`` names them; such a row's
+    ``latches`` is that of what was evaluated.
     """
     done: dict[str, Any] = {}
     skipped: list[str] = []

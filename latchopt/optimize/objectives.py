@@ -295,8 +295,18 @@ class Results:
 
 
 # ---- declarations ------------------------------------------------------------------------------
+def _not_evaluated(o: Objective, row: Any) -> str | None:
+    """The line of an objective a [search] skip_infeasible_objectives row did not evaluate."""
+    skipped = row.get("skipped") if hasattr(row, "get") else None
+    if isinstance(skipped, str) and set(skipped.split(",")) & set(o.needs):
+        return f"  {o.label}: not evaluated (skipped: the design misses the window by 1 or more)"
+    return None
+
+
 def _best_line(o: Objective, row: Any, problem: Mapping) -> str | None:
-    return f"  {o.label}: {row[o.column]:.4g} {o.unit}".rstrip() if o.column in row else None
+    if o.column not in row:
+        return None
+    return _not_evaluated(o, row) or f"  {o.label}: {row[o.column]:.4g} {o.unit}".rstrip()
 
 
 def _front_range(o: Objective, lo: float, hi: float) -> str:
@@ -576,6 +586,8 @@ def _in_headline(o: Objective, row: Any, problem: Mapping) -> None:
 def _yield_line(o: Objective, row: Any, problem: Mapping) -> str | None:
     if "yield" not in row:
         return None
+    if _not_evaluated(o, row):
+        return _not_evaluated(o, row)
     estimator = row.get("yield_estimator", problem.get("yield_estimator", "count"))
     if estimator == "contour":
         return (f"  yield {row['yield']:.4g} +- {row['yield_stderr']:.2g} (the contour estimate's stated error: "

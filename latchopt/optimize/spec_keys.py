@@ -393,8 +393,8 @@ _p("search.screen", "text", "a cheap fidelity that skips the 2DOF evaluation of 
    "feasible; optimize/screening.py)", default="none", choices=SCREENS, field="screen")
 _p("search.skip_infeasible_objectives", "bool", "skip the evaluations that feed objectives alone (bias, spread, "
    "yield, closure, reset, survival and second shock unless required) for a design whose nominal thresholds "
-   "already violate the window by >= 1: NSGA-II and GA rank an infeasible design by its violation alone, so "
-   "the search is unchanged; those rows say which were skipped (algorithms ga and nsga2 only)", default=False,
+   "already violate the window by >= 1: NSGA-II ranks an infeasible design by its violation alone, so the "
+   "search is unchanged; those rows say which were skipped (algorithm nsga2 only)", default=False,
    field="skip_infeasible_objectives")
 _p("fab.bias_step", "number", "half-step of the bias_sensitivity difference", default=DEFAULT_BIAS_STEP,
    dimension="length", lo=MIN_BIAS_STEP, hi=MAX_FAB_LENGTH, field="bias_step")

@@ -747,9 +747,11 @@ def find_spec(name_or_path: str | os.PathLike, kind: str = "run", root: Path | N
 
 #: shipped runs that were renamed: a name looked up in vain says the new one. On 2026-12-24 the
 #: full-criterion twins became the main jobs and the first-stop runs took the -thesis suffix
-#: the algorithms whose selection never reads an infeasible design's objectives (pymoo's
-#: feasibility-first survival and tournament): search.skip_infeasible_objectives is theirs
-SKIPPING_ALGORITHMS = ("ga", "nsga2")
+#: the algorithms whose selection never reads an infeasible design's objectives: pymoo's NSGA-II
+#: sorts infeasible designs by their violation alone and breaks a tie in a tournament at random
+#: (its GA breaks ties in the violation by the objective, and non-latching designs tie often), so
+#: search.skip_infeasible_objectives is NSGA-II's
+SKIPPING_ALGORITHMS = ("nsga2",)
 RENAMED_RUNS = {"nsga2-footprint-full": "nsga2-footprint", "hybrid-friction-full": "hybrid-friction"}
 
 
@@ -927,6 +929,6 @@ def load_run(name_or_path: str, root: Path | None = None) -> RunSpec:
                         f"({show(spec.algorithm)} has none)")
     if problem.skip_infeasible_objectives and spec.algorithm not in SKIPPING_ALGORITHMS:
         raise SpecError(f"{where}: search.skip_infeasible_objectives = true in problem {show(problem.name)} is for "
-                        f"algorithms {' and '.join(SKIPPING_ALGORITHMS)}, which rank infeasible designs by their "
+                        f"algorithm {' or '.join(SKIPPING_ALGORITHMS)}, which ranks infeasible designs by their "
                         f"violation alone (algorithm.name is {show(spec.algorithm)})")
     return spec
