@@ -34,22 +34,22 @@ MUS = (0.3, 0.6)
 VARIABLES = ("Lf", "Wf", "Hm", "wl", "ll")
 FRESH_SAMPLES, FRESH_SEED = 256, 2
 ROBUST_MAX_S = 0.05
-#: the dense reference: exact thresholds at this many biases (evenly over the 0.1-99.9 % quantiles)
+#: the dense reference: exact thresholds at this many biases (evenly from 0 to the 99.95 % quantile)
 #: x friction values (evenly over the wafer's range), a bicubic spline, 2**20 Sobol points
 DENSE_BIASES, DENSE_MUS, DENSE_POINTS = 17, 5, 2**20
 
 
 def _dense_yield(design: SensorDesign, scatter, target: float, window: float) -> tuple[float, int]:
     """The yield through a dense grid of exact thresholds (an independent check of the
-    estimators, not one of them): (Y, simulations); the mass outside the grid's biases (0.2 %)
+    estimators, not one of them): (Y, simulations); the mass above the grid's last bias (0.05 %)
     counts as out of the window."""
     import numpy as np
     from scipy.interpolate import RectBivariateSpline
     from scipy.stats import qmc, truncnorm
 
     a = (0.0 - scatter.bias_mean) / scatter.bias_sigma
-    ends = truncnorm.ppf([0.001, 0.999], a, np.inf, loc=scatter.bias_mean, scale=scatter.bias_sigma)
-    bs = np.linspace(*ends, DENSE_BIASES)
+    top = float(truncnorm.ppf(0.9995, a, np.inf, loc=scatter.bias_mean, scale=scatter.bias_sigma))
+    bs = np.linspace(0.0, top, DENSE_BIASES)
     mus = np.linspace(scatter.mu_low, scatter.mu_high, DENSE_MUS)
     grid = np.empty((bs.size, mus.size))
     sims = 0
@@ -61,7 +61,7 @@ def _dense_yield(design: SensorDesign, scatter, target: float, window: float) ->
     b = truncnorm.ppf(u[:, 0], a, np.inf, loc=scatter.bias_mean, scale=scatter.bias_sigma)
     t = RectBivariateSpline(bs, mus, grid, kx=3, ky=3)(b, scatter.mu_low + u[:, 1] * (scatter.mu_high - scatter.mu_low),
                                                         grid=False)
-    inside = (b >= ends[0]) & (b <= ends[1]) & (t >= target - window) & (t <= target + window)
+    inside = (b <= top) & (t >= target - window) & (t <= target + window)
     return float(inside.mean()), sims
 
 
@@ -140,7 +140,7 @@ def main() -> None:
         "Gauss-Legendre friction nodes; its ± is a stated error, half the wafer mass between the brackets' ends plus "
         "the quadrature's error estimated on the 1DOF guide. '**disagrees**' marks a surface or contour yield "
         "farther from the 256-sample count than its error plus twice the count's. Yield (dense grid): an independent "
-        f"check, not an estimator: exact thresholds at {DENSE_BIASES} biases (0.1-99.9 % quantiles) x {DENSE_MUS} "
+        f"check, not an estimator: exact thresholds at {DENSE_BIASES} biases (0 to the 99.95 % quantile) x {DENSE_MUS} "
         f"friction values, a bicubic spline over them, {DENSE_POINTS} Sobol points.",
         "",
         *lines,

@@ -154,3 +154,18 @@ def test_show_says_a_skipped_objective_was_not_evaluated(tmp_path):
     assert "not evaluated" in o.summary.best(o, rec, {}) and "nan" not in o.summary.best(o, rec, {})
     full = evaluate_design(_problem(tmp_path, skip="", name="q.toml"), TABLE44)  # evaluated: its value
     assert o.summary.best(o, full, {}) == f"  {o.label}: {full['bias_sensitivity_per_um']:.4g} {o.unit}"
+
+
+def test_report_draws_a_front_without_any_feasible_design(tmp_path):
+    """An attacker's find (older than the key): with friction sensitivity on the y axis, a run
+    with no feasible design crashed report, which log-scaled an empty axis."""
+    (tmp_path / "p.toml").write_text(PROBLEM.format(skip=SKIP).replace("target_g = 100.0", "target_g = 990.0")
+                                     .replace("window_g = 3.0", "window_g = 0.5"))
+    (tmp_path / "run.toml").write_text(RUN.format(problem="p.toml", algorithm="nsga2").replace(
+        "pop_size = 8", "pop_size = 4").replace("generations = 2", "generations = 1"))
+    out = tmp_path / "out"
+    assert cli("run", str(tmp_path / "run.toml"), "--out", str(out)).returncode == 0
+    assert not pd.read_parquet(out / "evaluations.parquet").feasible.any()
+    r = cli("report", str(out), "--out", str(tmp_path / "rep"))
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "rep" / "front.png").is_file()

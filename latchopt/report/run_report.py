@@ -269,7 +269,8 @@ def _render(spec: RunSpec, tables: dict[str, pd.DataFrame]) -> list[tuple[str, b
             d2 = SensorDesign.named("design2")
             ax.axvline(d2.footprint_area * 1e6, color="k", ls=":", lw=1,
                        label=f"Design 2 footprint ({d2.footprint_area * 1e6:.1f} mm²)")
-        if y_obj.name == "friction_sensitivity":
+        positive = pd.concat([feas[y_obj.column], res[y_obj.column]]) > 0
+        if y_obj.name == "friction_sensitivity" and positive.any():  # no feasible design: nothing to log-scale
             ax.set_yscale("log")
         ax.set_xlabel(x_obj.axis_label)
         ax.set_ylabel(y_obj.axis_label)
