@@ -167,3 +167,18 @@ def test_a_narrow_wafer_is_the_share_of_the_friction_range_inside_the_window():
     share = (edge - 0.55) / 0.25  # T(0.55) > 79.5 g: the low edge is not reached
     assert latch_threshold(at, 0.55, method="matched").threshold_g > 79.5
     assert abs(y.value - share) <= y.stderr + 1e-4 / 0.25
+
+
+def test_a_contour_clipped_at_zero_bias_over_part_of_the_range_refines_the_friction_nodes():
+    """A design the yield-100g GA visited: at mu 0.55 every bias latches below 95 g, so the
+    low edge's contour sits at b = 0 there and bends away; the quadratic through three nodes
+    stated 0.19, so the intervals are halved (5 nodes) and the stated error falls below 0.02,
+    agreeing with 128 fresh samples."""
+    d = SensorDesign.named("design2").replace(Lf=0.0015817476956083683, Wf=5.11219286254973e-06,
+                                              Hm=0.0027346410112843982, wl=1.2425316569210521e-05,
+                                              ll=0.0005298242293752956, etch_bias=1e-6)
+    wafer = WaferScatter(1e-6, 0.3e-6, 0.55, 0.8, samples=128, seed=5)
+    y = C.latch_yield_contour(d, wafer, 100.0, 5.0, criterion="full")
+    assert C.CONTOUR_MU_NODES < y.samples <= C.MAX_MU_NODES and y.stderr <= 0.02
+    count = latch_yield(d, wafer, 100.0, 5.0, criterion="full")
+    assert abs(y.value - count.value) <= y.stderr + 2 * count.stderr

@@ -15,7 +15,10 @@ yield needs no wafer samples, only the contours at a few mu:
   middle of [mu_low, mu_high], and interpolated between them by the quadratic through the three
   (T, and so c_A, is smooth in mu); F(c_A(mu)) is then averaged over MU_POINTS midpoints. The
   contours are interpolated, not the integrand: with a narrow bias distribution F(c_A(mu)) is a
-  step in mu that no rule on a few nodes integrates, while c_A(mu) stays smooth.
+  step in mu that no rule on a few nodes integrates, while c_A(mu) stays smooth. Where the
+  interpolation's stated error exceeds REFINE_ABOVE (a contour that bends, or is clipped at
+  b = 0 where the window lies below every threshold), every interval is halved, up to
+  MAX_MU_NODES nodes, and the contours are interpolated by a monotone cubic (PCHIP).
 * **The guide**: the single-factor 1DOF model under "full" (``model="1dof-single"``, 0.2 ms a
   run) gives its own contour by Brent's method on its latch margin, in the bias, at the
   amplitude A / r, where r = T2 / T1 is the 2DOF-to-1DOF threshold ratio of one "matched"
@@ -28,8 +31,8 @@ yield needs no wafer samples, only the contours at a few mu:
 * **The stated error** (``YieldResult.stderr``, not binomial): half the wafer mass between the
   yields of the brackets' outer and inner ends (certain, given the monotone T), plus the
   interpolation's: on the 1DOF guide (at the mean ratio r), the largest distance e_A between its
-  contour and the quadratic through its own nodes at CHECK_FRACTIONS of the range, turned into
-  the mean over mu of the wafer mass within e_A of c_A(mu).
+  contour and the interpolant through its own nodes at the quarter points of each interval,
+  turned into the mean over mu of the wafer mass within that interval's e_A of c_A(mu).
 
 A node whose 1DOF guide fails (a self-locking latch near mu ~ 1), whose matched threshold does
 not latch, or whose 2DOF runs say T is not monotone in the bias hands the whole estimate over to
@@ -52,13 +55,15 @@ from ..model.threshold import latch_threshold
 from ..units import check_number
 from .robust import WaferScatter, YieldResult, latch_yield
 
-__all__ = ["latch_yield_contour", "largest_built_bias", "Contour", "CONTOUR_MU_NODES", "CHECK_FRACTIONS",
-           "MU_POINTS", "CONTOUR_HALF_WIDTH"]
+__all__ = ["latch_yield_contour", "largest_built_bias", "Contour", "CONTOUR_MU_NODES", "REFINE_ABOVE",
+           "MAX_MU_NODES", "MU_POINTS", "CONTOUR_HALF_WIDTH"]
 
 #: friction nodes: the ends and the middle of the range
 CONTOUR_MU_NODES = 3
-#: where the 1DOF guide checks the quadratic in mu, as fractions of the range
-CHECK_FRACTIONS = (0.125, 0.375, 0.625, 0.875)
+#: the interpolation's yield error above which every friction interval is halved, up to
+#: MAX_MU_NODES nodes (a contour that bends in mu, or is clipped at b = 0 or the last built bias)
+REFINE_ABOVE = 0.005
+MAX_MU_NODES = 9
 #: midpoints of the mean over mu of F(c(mu)) (CDF evaluations only)
 MU_POINTS = 4096
 #: m: half the width of a contour's certified bracket (1 nm of etch bias)
@@ -183,11 +188,17 @@ def _mu_nodes(scatter: WaferScatter) -> np.ndarray:
 
 
 def _through(nodes: np.ndarray, values, at: np.ndarray) -> np.ndarray:
-    """The polynomial through (nodes, values), at ``at`` (a constant through one node)."""
+    """The contour through (nodes, values), at ``at``: the quadratic through three nodes (a
+    constant through one); through more (a refined range, where a contour bends or is clipped at
+    a bias end) the monotone cubic of scipy's PchipInterpolator, which does not overshoot."""
     values = np.asarray(values, dtype=float)
     if nodes.size == 1:
         return np.full(at.shape, values[0])
-    return np.polynomial.polynomial.polyval(at, np.polynomial.polynomial.polyfit(nodes, values, nodes.size - 1))
+    if nodes.size <= CONTOUR_MU_NODES:
+        return np.polynomial.polynomial.polyval(at, np.polynomial.polynomial.polyfit(nodes, values, nodes.size - 1))
+    from scipy.interpolate import PchipInterpolator
+
+    return PchipInterpolator(nodes, values)(at)
 
 
 def _midpoints(scatter: WaferScatter) -> np.ndarray:
@@ -219,28 +230,37 @@ def latch_yield_contour(design: SensorDesign, scatter: WaferScatter, target_g: f
     b_built = largest_built_bias(design)
     cdf = _bias_cdf(scatter)
     mus = _mu_nodes(scatter)
-    try:
-        nodes = [_node(design, float(mu), lo, hi, b_built, pulse, max_g, damping) for mu in mus]
-        ratios = [n.ratio for n in nodes if n.ratio is not None]
-        spans = _interpolation_error(design, scatter, mus, (lo, hi), float(np.mean(ratios)) if ratios else 1.0,
-                                     b_built, pulse, damping)
-    except (IntegrationError, DesignError):
-        return latch_yield(design, scatter, target, window, pulse=pulse, criterion="full", damping=damping)
+    found: dict[float, _Node] = {}
     at = _midpoints(scatter)
 
-    def curve(edge: int, end: str) -> np.ndarray:  # a contour over mu, clipped to the biases there are
+    def curve(nodes: list[_Node], edge: int, end: str) -> np.ndarray:  # a contour over mu, clipped
         return np.clip(_through(mus, [getattr(n.contours[edge], end) for n in nodes], at), 0.0, b_built)
 
     def mean_mass(c_hi: np.ndarray, c_lo: np.ndarray) -> float:
         return float(np.mean(_window_mass(cdf, c_hi, c_lo, b_built)))
 
-    value = mean_mass(curve(1, "bias"), curve(0, "bias"))
-    bracket_error = 0.5 * (mean_mass(curve(1, "below"), curve(0, "above"))
-                           - mean_mass(curve(1, "above"), curve(0, "below")))
-    interpolation_error = sum(float(np.mean(cdf(np.minimum(c + e, b_built)) - cdf(np.maximum(c - e, 0.0))))
-                              for c, e in zip((curve(0, "bias"), curve(1, "bias")), spans, strict=True) if e > 0)
+    try:
+        while True:
+            nodes = [found[float(mu)] if float(mu) in found else
+                     found.setdefault(float(mu), _node(design, float(mu), lo, hi, b_built, pulse, max_g, damping))
+                     for mu in mus]
+            ratios = [n.ratio for n in nodes if n.ratio is not None]
+            spans = _interpolation_error(design, scatter, mus, (lo, hi), float(np.mean(ratios)) if ratios else 1.0,
+                                         b_built, pulse, damping)
+            where = np.clip(np.searchsorted(mus, at) - 1, 0, max(mus.size - 2, 0))  # each midpoint's interval
+            interpolation_error = sum(
+                float(np.mean(cdf(np.minimum(c + e[where], b_built)) - cdf(np.maximum(c - e[where], 0.0))))
+                for c, e in zip((curve(nodes, 0, "bias"), curve(nodes, 1, "bias")), spans, strict=True))
+            if interpolation_error <= REFINE_ABOVE or mus.size >= MAX_MU_NODES:
+                break
+            mus = np.sort(np.concatenate([mus, 0.5 * (mus[1:] + mus[:-1])]))  # halve every interval
+    except (IntegrationError, DesignError):
+        return latch_yield(design, scatter, target, window, pulse=pulse, criterion="full", damping=damping)
+    value = mean_mass(curve(nodes, 1, "bias"), curve(nodes, 0, "bias"))
+    bracket_error = 0.5 * (mean_mass(curve(nodes, 1, "below"), curve(nodes, 0, "above"))
+                           - mean_mass(curve(nodes, 1, "above"), curve(nodes, 0, "below")))
     return YieldResult(min(max(value, 0.0), 1.0), bracket_error + interpolation_error, len(mus), 0, 0, 0,
-                       sum(n.simulations for n in nodes), (), "contour")
+                       sum(n.simulations for n in found.values()), (), "contour")
 
 
 @dataclass(frozen=True)
@@ -276,15 +296,20 @@ def _node(design, mu, lo, hi, b_built, pulse, max_g, damping) -> _Node:
     return _Node((c_lo, c_hi), sims + t.simulations + c_lo.simulations + c_hi.simulations, r)
 
 
-def _interpolation_error(design, scatter, mus, edges, ratio, b_built, pulse, damping) -> tuple[float, ...]:
-    """Per window edge, the largest distance (m) at CHECK_FRACTIONS between the 1DOF guide's
-    contour (at amplitude edge / ``ratio``) and the quadratic through its values at ``mus``."""
+def _interpolation_error(design, scatter, mus, edges, ratio, b_built, pulse, damping) -> tuple[np.ndarray, ...]:
+    """Per window edge, per interval between the nodes ``mus``, the largest distance (m) between
+    the 1DOF guide's contour (at amplitude edge / ``ratio``) and the interpolant
+    (:func:`_through`) through its values at the nodes, at the interval's quarter points (one
+    zero when there is one node)."""
     if mus.size == 1:
-        return tuple(0.0 for _ in edges)
-    checks = scatter.mu_low + np.asarray(CHECK_FRACTIONS) * (scatter.mu_high - scatter.mu_low)
+        return tuple(np.zeros(1) for _ in edges)
+    h = np.diff(mus)
+    quarters = np.stack([mus[:-1] + h / 4, mus[:-1] + 3 * h / 4], axis=1)  # (interval, 2)
     out = []
     for a in edges:
         at_nodes = [_guide(design, a / ratio, float(mu), b_built, pulse, damping) for mu in mus]
-        at_checks = np.array([_guide(design, a / ratio, float(mu), b_built, pulse, damping) for mu in checks])
-        out.append(float(np.max(np.abs(at_checks - np.clip(_through(mus, at_nodes, checks), 0.0, b_built)))))
+        at_checks = np.array([[_guide(design, a / ratio, float(mu), b_built, pulse, damping) for mu in pair]
+                              for pair in quarters])
+        interpolated = np.clip(_through(mus, at_nodes, quarters.ravel()), 0.0, b_built).reshape(quarters.shape)
+        out.append(np.max(np.abs(at_checks - interpolated), axis=1))
     return tuple(out)
