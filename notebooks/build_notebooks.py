@@ -253,7 +253,7 @@ for a, (x, y) in zip(ax, [("friction_sensitivity", "bias_sensitivity_per_um"), (
 plt.colorbar(sc, ax=ax[1], label="drawn latch width wl (µm)"); ax[0].legend(); fig.tight_layout()
 """,
     """
-# the yield optimum on its own 32 wafer samples and on 256 fresh ones (common random numbers)
+# the yield optimum's archived yield (the contour estimate, fab/contour.py) and 256 fresh wafer samples
 from dataclasses import replace
 from latchopt.fab.robust import latch_yield
 from latchopt.optimize.specs import load_problem
@@ -263,8 +263,8 @@ best = pd.read_parquet(RUNS / "yield-100g" / "result.parquet").iloc[0]
 design = SensorDesign.named("design2").replace(**{v: float(best[v]) for v in ["Lf", "Wf", "Hm", "wl", "ll"]},
                                                etch_bias=1e-6)
 fresh = latch_yield(design, replace(problem.scatter, samples=256, seed=2), 100.0, problem.yield_window_g)
-print(f"archived yield {best['yield']:.3f} ± {best['yield_stderr']:.3f} on 32 samples; "
-      f"{fresh.value:.3f} ± {fresh.stderr:.3f} on 256 fresh ones")
+print(f"archived yield {best['yield']:.4f} ± {best['yield_stderr']:.4f} (the contour estimate's stated error); "
+      f"{fresh.value:.3f} ± {fresh.stderr:.3f} on 256 fresh samples")
 """,
     """
 # threshold against the etch bias for the yield optimum and Design 2, at the wafer's friction range
