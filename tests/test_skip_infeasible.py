@@ -169,3 +169,9 @@ def test_report_draws_a_front_without_any_feasible_design(tmp_path):
     r = cli("report", str(out), "--out", str(tmp_path / "rep"))
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "rep" / "front.png").is_file()
+
+
+def test_a_quoted_true_says_to_drop_the_quotes(tmp_path):
+    with pytest.raises(SpecError) as err:
+        _problem(tmp_path, skip='skip_infeasible_objectives = "true"')
+    assert str(err.value).endswith("must be true or false (write it without quotes)")

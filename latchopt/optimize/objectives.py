@@ -299,7 +299,7 @@ def _not_evaluated(o: Objective, row: Any) -> str | None:
     """The line of an objective a [search] skip_infeasible_objectives row did not evaluate."""
     skipped = row.get("skipped") if hasattr(row, "get") else None
     if isinstance(skipped, str) and set(skipped.split(",")) & set(o.needs):
-        return f"  {o.label}: not evaluated (skipped: the design misses the window by 1 or more)"
+        return f"  {o.label}: not evaluated (skipped: the design misses the window by 1 g or more)"
     return None
 
 
@@ -591,10 +591,10 @@ def _yield_line(o: Objective, row: Any, problem: Mapping) -> str | None:
     estimator = row.get("yield_estimator", problem.get("yield_estimator", "count"))
     if estimator == "contour":
         return (f"  yield {row['yield']:.4g} +- {row['yield_stderr']:.2g} (the contour estimate's stated error: "
-                "fab/contour.py)")
+                "latchopt/fab/contour.py)")
     if estimator == "surface":
         return (f"  yield {row['yield']:.4g} +- {row['yield_stderr']:.2g} (the response surface's stated error: "
-                "fab/robust.py)")
+                "latchopt/fab/robust.py)")
     return (f"  yield {row['yield']:.4g} +- {row['yield_stderr']:.2g} (Monte-Carlo standard error) of "
             f"{problem.get('scatter', {}).get('samples', '?')} wafer samples")
 

@@ -155,7 +155,9 @@ class Key:
                 message = f"{label} = {show(value)}: choose one of {', '.join(self.options)}"
         elif self.kind == "bool":
             if not isinstance(value, bool):
-                message = f"{label} = {show(value)} must be true or false"
+                quoted = isinstance(value, str) and value.strip().lower() in ("true", "false")
+                message = (f"{label} = {show(value)} must be true or false"
+                           + (" (write it without quotes)" if quoted else ""))
         elif self.kind == "address":
             return check_address(label, value, where=where, error=SpecError)
         else:
@@ -393,8 +395,9 @@ _p("search.screen", "text", "a cheap fidelity that skips the 2DOF evaluation of 
    "feasible; optimize/screening.py)", default="none", choices=SCREENS, field="screen")
 _p("search.skip_infeasible_objectives", "bool", "skip the evaluations that feed objectives alone (bias, spread, "
    "yield, closure, reset, survival and second shock unless required) for a design whose nominal thresholds "
-   "already violate the window by >= 1: NSGA-II ranks an infeasible design by its violation alone, so the "
-   "search is unchanged; those rows say which were skipped (algorithm nsga2 only)", default=False,
+   "already miss the window by 1 g or more (g = |T - target| - window >= 1): NSGA-II ranks an infeasible "
+   "design by its violation alone, so the search is unchanged; those rows say which were skipped (algorithm "
+   "nsga2 only)", default=False,
    field="skip_infeasible_objectives")
 _p("fab.bias_step", "number", "half-step of the bias_sensitivity difference", default=DEFAULT_BIAS_STEP,
    dimension="length", lo=MIN_BIAS_STEP, hi=MAX_FAB_LENGTH, field="bias_step")
@@ -417,7 +420,7 @@ _p("fab.yield.window_g", "number", "the yield's window around constraint.target_
    default_text="constraint.window_g", unit="g", lo=0.0, lo_open=True, hi=MAX_G, field="yield_window_g")
 _p("fab.yield.estimator", "text", "how the yield is found: \"count\" classifies each wafer sample by simulation "
    "(binomial error); \"surface\" integrates a response surface of T over (bias, mu) from 21 exact thresholds "
-   "(criterion \"full\"; fab/robust.py latch_yield_surface); \"contour\" integrates the window's two contours "
+   "(fab/robust.py latch_yield_surface); \"contour\" integrates the window's two contours "
    "in the bias over mu, each bracketed by 2DOF runs (criterion \"full\"; fab/contour.py)", default="count",
    choices=YIELD_ESTIMATORS, field="yield_estimator")
 _p("reset.actuator", "text", "the thesis actuator of the reset check (a [reset] table turns the check on)",
