@@ -138,7 +138,8 @@ def main() -> None:
         "estimator of the yield-100g archive): the window's two contours T(b) = 95 g and 105 g in the etch bias, "
         "each bracketed to 2 nm by a 2DOF run that does not latch and one that does, guided by the 1DOF model, at µ "
         "0.55 / 0.675 / 0.8 (more where a contour bends) and interpolated in µ; its ± is a stated error, half the "
-        "wafer mass between the brackets' ends plus the interpolation's error measured on the 1DOF guide. '**disagrees**' marks a surface or contour yield "
+        "wafer mass between the brackets' ends plus the interpolation's error measured on the 1DOF guide. "
+        "'**disagrees**' marks a surface or contour yield "
         "farther from the 256-sample count than its error plus twice the count's. Yield (dense grid): an independent "
         f"check, not an estimator: exact thresholds at {DENSE_BIASES} biases (0 to the 99.95 % quantile) x {DENSE_MUS} "
         f"friction values, a bicubic spline over them, {DENSE_POINTS} Sobol points.",
