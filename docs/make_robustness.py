@@ -45,10 +45,10 @@ def _dense_yield(design: SensorDesign, scatter, target: float, window: float) ->
     counts as out of the window."""
     import numpy as np
     from scipy.interpolate import RectBivariateSpline
-    from scipy.stats import qmc, truncnorm
+    from scipy.stats import qmc
 
-    a = (0.0 - scatter.bias_mean) / scatter.bias_sigma
-    top = float(truncnorm.ppf(0.9995, a, np.inf, loc=scatter.bias_mean, scale=scatter.bias_sigma))
+    wafer_bias = scatter.bias_distribution()
+    top = float(wafer_bias.ppf(0.9995))
     bs = np.linspace(0.0, top, DENSE_BIASES)
     mus = np.linspace(scatter.mu_low, scatter.mu_high, DENSE_MUS)
     grid = np.empty((bs.size, mus.size))
@@ -58,7 +58,7 @@ def _dense_yield(design: SensorDesign, scatter, target: float, window: float) ->
             r = latch_threshold(design.replace(etch_bias=float(b)), float(m), method="matched")
             grid[i, j], sims = r.threshold_g, sims + r.simulations
     u = qmc.Sobol(d=2, scramble=True, seed=7).random_base2(DENSE_POINTS.bit_length() - 1)
-    b = truncnorm.ppf(u[:, 0], a, np.inf, loc=scatter.bias_mean, scale=scatter.bias_sigma)
+    b = wafer_bias.ppf(u[:, 0])
     t = RectBivariateSpline(bs, mus, grid, kx=3, ky=3)(b, scatter.mu_low + u[:, 1] * (scatter.mu_high - scatter.mu_low),
                                                         grid=False)
     inside = (b <= top) & (t >= target - window) & (t <= target + window)

@@ -34,7 +34,7 @@ def test_the_contours_are_interpolated_in_mu_through_the_ends_and_the_middle():
 
 def test_the_window_mass_is_the_truncated_normal_between_the_contours():
     wafer = WaferScatter(1e-6, 0.3e-6, 0.55, 0.8)
-    cdf = C._bias_cdf(wafer)
+    cdf = wafer.bias_distribution().cdf
     # far from the truncation at 0 (3.3 sigma) the truncated normal is nearly the normal
     assert float(C._window_mass(cdf, 0.8e-6, 1.2e-6, 5e-6)) == pytest.approx(
         (norm.cdf(0.2 / 0.3) - norm.cdf(-0.2 / 0.3)) / norm.sf(-1 / 0.3), rel=1e-12)
@@ -182,3 +182,14 @@ def test_a_contour_clipped_at_zero_bias_over_part_of_the_range_refines_the_frict
     assert C.CONTOUR_MU_NODES < y.samples <= C.MAX_MU_NODES and y.stderr <= 0.02
     count = latch_yield(d, wafer, 100.0, 5.0, criterion="full")
     assert abs(y.value - count.value) <= y.stderr + 2 * count.stderr
+
+
+def test_a_bias_whose_decimal_line_is_short_of_1_nm_is_refused_where_it_is_given():
+    """The deeper fix of the same find: SensorDesign refuses the bias itself, so fabricated()
+    never meets a design it cannot build (the count estimator then counts such a sample as not
+    built instead of failing)."""
+    from latchopt.errors import DesignError
+
+    d = SensorDesign.named("design2").replace(wl=4.7055985716429195e-06)
+    with pytest.raises(DesignError, match="etch_bias"):
+        d.replace(etch_bias=d.wl - 1e-9)

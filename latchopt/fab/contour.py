@@ -96,11 +96,12 @@ class Contour:
 
 def largest_built_bias(design: SensorDesign) -> float:
     """The largest etch bias (m) that leaves ``design`` a line: the narrowest drawn width less the
-    model's smallest length, stepped down (by 1e-3 of it) past the rounding that would leave less."""
+    model's smallest length, stepped down (by 1e-3 of it) past the rounding that would leave less
+    (SensorDesign refuses a bias whose as-built line is short of it)."""
     b = min(design.Wf, design.wl) - _MIN_LINE
     for _ in range(8):
         try:
-            design.replace(etch_bias=b).fabricated()  # the widths it simulates, not just the bias
+            design.replace(etch_bias=b)
             return b
         except DesignError:
             b = max(b - 1e-3 * _MIN_LINE, 0.0)
@@ -173,13 +174,6 @@ def _certify(design, amplitude, mu, guide, b_built, pulse, criterion, damping) -
         latches(0.5 * (lo + hi))
 
 
-def _bias_cdf(scatter: WaferScatter):
-    from scipy.stats import truncnorm
-
-    a = (0.0 - scatter.bias_mean) / scatter.bias_sigma
-    return lambda b: truncnorm.cdf(b, a, np.inf, loc=scatter.bias_mean, scale=scatter.bias_sigma)
-
-
 def _mu_nodes(scatter: WaferScatter) -> np.ndarray:
     """The friction nodes: the ends and the middle of [mu_low, mu_high] (one when they are equal)."""
     if scatter.mu_high == scatter.mu_low:
@@ -228,7 +222,7 @@ def latch_yield_contour(design: SensorDesign, scatter: WaferScatter, target_g: f
                          f"(got {criterion!r})")
     lo, hi = target - window, target + window
     b_built = largest_built_bias(design)
-    cdf = _bias_cdf(scatter)
+    cdf = scatter.bias_distribution().cdf
     mus = _mu_nodes(scatter)
     found: dict[float, _Node] = {}
     at = _midpoints(scatter)
@@ -241,9 +235,10 @@ def latch_yield_contour(design: SensorDesign, scatter: WaferScatter, target_g: f
 
     try:
         while True:
-            nodes = [found[float(mu)] if float(mu) in found else
-                     found.setdefault(float(mu), _node(design, float(mu), lo, hi, b_built, pulse, max_g, damping))
-                     for mu in mus]
+            for mu in mus:
+                if float(mu) not in found:
+                    found[float(mu)] = _node(design, float(mu), lo, hi, b_built, pulse, max_g, damping)
+            nodes = [found[float(mu)] for mu in mus]
             ratios = [n.ratio for n in nodes if n.ratio is not None]
             spans = _interpolation_error(design, scatter, mus, (lo, hi), float(np.mean(ratios)) if ratios else 1.0,
                                          b_built, pulse, damping)

@@ -74,13 +74,19 @@ class WaferScatter:
             raise InputError(f"samples = {show(self.samples)} must be a power of two (a balanced Sobol sample)")
         check_number("seed", self.seed, lo=0, hi=2**32 - 1, integer=True)
 
+    def bias_distribution(self):
+        """The etch bias's distribution: scipy's frozen N(bias_mean, bias_sigma) truncated at b = 0 (m)."""
+        from scipy.stats import truncnorm
+
+        a = (0.0 - self.bias_mean) / self.bias_sigma  # truncation at b = 0, in standard units
+        return truncnorm(a, np.inf, loc=self.bias_mean, scale=self.bias_sigma)
+
     def points(self) -> np.ndarray:
         """The wafer samples, an (n, 2) array of (bias m, mu); the same for every call."""
-        from scipy.stats import qmc, truncnorm
+        from scipy.stats import qmc
 
         u = qmc.Sobol(d=2, scramble=True, seed=self.seed).random_base2(int(self.samples).bit_length() - 1)
-        a = (0.0 - self.bias_mean) / self.bias_sigma  # truncation at b = 0, in standard units
-        bias = truncnorm.ppf(u[:, 0], a, np.inf, loc=self.bias_mean, scale=self.bias_sigma)
+        bias = self.bias_distribution().ppf(u[:, 0])
         mu = self.mu_low + u[:, 1] * (self.mu_high - self.mu_low)
         return np.column_stack([bias, mu])
 
@@ -283,13 +289,13 @@ def latch_yield_surface(design: SensorDesign, scatter: WaferScatter, target_g: f
     that side already (T falls with the bias), plus the QMC error of the integral, 1/sqrt(n).
     Falls back to :func:`latch_yield` when a node does not latch or its bias leaves no line.
     """
-    from scipy.stats import qmc, truncnorm
+    from scipy.stats import qmc
 
     target = check_number("target_g", target_g, lo=0.0, lo_open=True, hi=1e6)
     window = check_number("window_g", window_g, lo=0.0, lo_open=True, hi=target, hi_open=True)
     lo, hi = target - window, target + window
-    a = (0.0 - scatter.bias_mean) / scatter.bias_sigma
-    b_nodes = truncnorm.ppf(SURFACE_BIAS_QUANTILES, a, np.inf, loc=scatter.bias_mean, scale=scatter.bias_sigma)
+    wafer_bias = scatter.bias_distribution()
+    b_nodes = wafer_bias.ppf(SURFACE_BIAS_QUANTILES)
     mu_nodes = np.array([scatter.mu_low + f * (scatter.mu_high - scatter.mu_low) for f in SURFACE_MU_FRACTIONS])
     if scatter.mu_high == scatter.mu_low:
         mu_nodes = np.array([scatter.mu_low - 1e-3, scatter.mu_low, scatter.mu_low + 1e-3])
@@ -299,7 +305,7 @@ def latch_yield_surface(design: SensorDesign, scatter: WaferScatter, target_g: f
         return latch_yield(design, scatter, target, window, pulse=pulse, criterion=criterion, damping=damping)
     fine, coarse, grid, sims = found
     u = qmc.Sobol(d=2, scramble=True, seed=scatter.seed).random_base2(int(SURFACE_SAMPLES).bit_length() - 1)
-    bias = truncnorm.ppf(u[:, 0], a, np.inf, loc=scatter.bias_mean, scale=scatter.bias_sigma)
+    bias = wafer_bias.ppf(u[:, 0])
     mu = scatter.mu_low + u[:, 1] * (scatter.mu_high - scatter.mu_low)
     t = fine(bias, mu, grid=False)
     d = np.abs(t - coarse(bias, mu, grid=False)) + xtol_g

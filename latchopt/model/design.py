@@ -124,6 +124,12 @@ def check_field(name: str, value: Any, *, label: str | None = None, where: str |
     return x
 
 
+def _thinned(width: float, bias: float) -> float:
+    """An etched line's as-built width (m): the difference taken in decimal on the shortest
+    reprs, so Design 2 with a 1 um bias is exactly the design drawn with Wf = 11 um."""
+    return float(Decimal(repr(width)) - Decimal(repr(bias)))
+
+
 @dataclass(frozen=True)
 class SensorDesign:
     """One latching shock-sensor design (SI units throughout).
@@ -220,7 +226,10 @@ class SensorDesign:
             )
         if self.etch_bias:
             name, width = min((("Wf", self.Wf), ("wl", self.wl)), key=lambda nw: nw[1])
-            if not self.etch_bias <= width - _FLOOR["length"][0]:
+            # the as-built width as fabricated() takes it, too: the float test alone can pass a
+            # bias whose decimal difference leaves 5e-22 m short of 1 nm
+            if not (self.etch_bias <= width - _FLOOR["length"][0]
+                    and _thinned(width, self.etch_bias) >= _FLOOR["length"][0]):
                 raise DesignError(
                     f"etch_bias = {show(self.etch_bias)} m must be smaller than the narrowest line it thins, "
                     f"{name} = {show(width)} m (as built Wf - etch_bias and wl - etch_bias, at least 1 nm)"
@@ -335,11 +344,8 @@ class SensorDesign:
         """
         if not self.etch_bias:
             return self
-
-        def thinned(width: float) -> float:
-            return float(Decimal(repr(width)) - Decimal(repr(self.etch_bias)))
-
-        return dataclasses.replace(self, Wf=thinned(self.Wf), wl=thinned(self.wl), etch_bias=0.0, etch_mass=False)
+        return dataclasses.replace(self, Wf=_thinned(self.Wf, self.etch_bias), wl=_thinned(self.wl, self.etch_bias),
+                                   etch_bias=0.0, etch_mass=False)
 
     # ---- geometry -----------------------------------------------------------------------
     @property
